@@ -1,0 +1,32 @@
+# crossdet: the two sacred commands are `make demo` and `make test`.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+export PYOPENGL_PLATFORM ?= egl
+DATA ?= ../shared/data/cmu-mbzirc-dev
+
+.PHONY: demo test bench venv clean
+
+$(BIN)/python:
+	$(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+
+$(STAMP): pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install -q -e '.[render,dev,eval]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/python -m crossdet.demo --data $(DATA)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q tests
+
+bench: $(STAMP)
+	mkdir -p benchmarks/results
+	$(BIN)/python -m pytest -q benchmarks --benchmark-only --benchmark-json=benchmarks/results/latest.json
+
+clean:
+	rm -rf $(VENV) build *.egg-info

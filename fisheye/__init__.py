@@ -1,0 +1,23 @@
+"""fisheye: camera models (Kannala-Brandt, pinhole), the lookup-table undistorter, camera files.
+
+Light on purpose: numpy, OpenCV, PyYAML and numba only.
+"""
+
+from ._base import CameraModel
+from .defaults import default_camera
+from .io import camera_from_dict, load_camera, save_camera
+from .kannala_brandt import KannalaBrandt
+from .lut import LutUndistorter, init_undistort_map
+from .pinhole import Pinhole
+
+__all__ = [
+    "CameraModel",
+    "KannalaBrandt",
+    "LutUndistorter",
+    "Pinhole",
+    "camera_from_dict",
+    "default_camera",
+    "init_undistort_map",
+    "load_camera",
+    "save_camera",
+]
