@@ -1,0 +1,12 @@
+"""crossdet: find the MBZIRC landing pattern (black ring + X cross) in fisheye or perspective frames.
+
+Light on purpose (numpy, OpenCV, scikit-image, and :mod:`fisheye`); never imports :mod:`render`.
+"""
+
+from .detection import Detection
+from .detector import STAGES, Detector
+from .params import VARIANTS, DetectorParams
+
+__version__ = "0.1.0"
+
+__all__ = ["Detection", "Detector", "DetectorParams", "STAGES", "VARIANTS", "__version__"]

@@ -1,0 +1,56 @@
+"""The detector's result type."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["Detection"]
+
+Ellipse = tuple[tuple[float, float], tuple[float, float], float]
+
+
+@dataclass(frozen=True)
+class Detection:
+    """One landing pattern found in a frame.
+
+    Attributes
+    ----------
+    center : (float, float)
+        Pattern centre (crossing of the cross bars) in the input image's pixels.
+    variant : str
+        Cross verification that accepted it: ``"closing"``, ``"thinning"`` or ``"lines"``.
+    score : float
+        Confidence in 0..1.
+    ellipse : ((cx, cy), (w, h), angle_deg) or None
+        The ring's outer ellipse in image pixels (``cv2.fitEllipse`` convention,
+        full axes); None for a partial view found by the cross alone.
+    distance_m : float or None
+        Camera-to-pattern distance from the ring's apparent size (camera known).
+    ray : (float, float, float) or None
+        Unit ray to the centre in the camera frame (camera known).
+    """
+
+    center: tuple[float, float]
+    variant: str
+    score: float
+    ellipse: Ellipse | None = None
+    distance_m: float | None = None
+    ray: tuple[float, float, float] | None = None
+
+    @property
+    def diameter_px(self) -> float | None:
+        """Ring's major axis in pixels (None without a ring)."""
+        return None if self.ellipse is None else float(max(self.ellipse[1]))
+
+    def to_dict(self) -> dict:
+        e = self.ellipse
+        return {
+            "center": [float(self.center[0]), float(self.center[1])],
+            "variant": self.variant,
+            "score": float(self.score),
+            "ellipse": None if e is None else {"center": [float(e[0][0]), float(e[0][1])],
+                                                "axes": [float(e[1][0]), float(e[1][1])],
+                                                "angle_deg": float(e[2])},
+            "distance_m": None if self.distance_m is None else float(self.distance_m),
+            "ray": None if self.ray is None else [float(v) for v in self.ray],
+        }

@@ -1,0 +1,210 @@
+"""The landing-pattern detector: threshold -> candidates -> verify -> refine -> Detection."""
+
+from __future__ import annotations
+
+import time
+
+import cv2
+import numpy as np
+
+import fisheye
+
+from .candidates import RingCandidate, ring_candidates
+from .detection import Detection
+from .image import as_gray
+from .params import VARIANTS, DetectorParams
+from .rectify import Patch, ViewGeometry
+from .threshold import levels_for_altitude, pyramid, threshold
+from .verify import PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_lines, verify_thinning
+
+__all__ = ["Detector", "STAGES"]
+
+STAGES = ("threshold", "candidates", "verification", "refinement", "partial")
+_VERIFY = {"closing": verify_closing, "thinning": verify_thinning, "lines": verify_lines}
+
+
+class Detector:
+    """Finds the MBZIRC landing pattern (black ring + X cross) in a frame.
+
+    Parameters
+    ----------
+    camera : fisheye.CameraModel or None
+        The calibrated camera; None for an uncalibrated (perspective) camera,
+        in which case geometry is done in image pixels.
+    params : DetectorParams, optional
+        Thresholds; defaults follow the paper.
+
+    Examples
+    --------
+    >>> import numpy as np, fisheye
+    >>> det = Detector(fisheye.default_camera())
+    >>> det.detect(np.full((480, 752), 128, np.uint8))
+    []
+    """
+
+    def __init__(self, camera: fisheye.CameraModel | None, params: DetectorParams | None = None) -> None:
+        if camera is not None and not isinstance(camera, fisheye.CameraModel):
+            raise TypeError(f"camera must be a fisheye camera model or None, got {type(camera).__name__}")
+        if params is not None and not isinstance(params, DetectorParams):
+            raise TypeError(f"params must be a DetectorParams, got {type(params).__name__}")
+        self.camera = camera
+        self.params = params or DetectorParams()
+        lut = None
+        if camera is not None:
+            try:
+                lut = fisheye.LutUndistorter(camera, bins=self.params.lut_bins)
+            except ValueError:
+                lut = None  # tangential distortion: exact undistortion instead
+        self.geometry = ViewGeometry(camera, lut)
+
+    # ------------------------------------------------------------------------------------
+    def detect(self, image, altitude_m: float | None = None, *, timings: dict | None = None) -> list[Detection]:
+        """Detect the pattern in one frame.
+
+        Parameters
+        ----------
+        image : ndarray
+            HxW uint8 gray or HxWx3 BGR uint8, the camera's size.
+        altitude_m : float, optional
+            Camera height above the board; narrows the threshold scales searched.
+        timings : dict, optional
+            If given, filled with seconds spent per stage (``STAGES``).
+
+        Returns
+        -------
+        list of Detection
+            Best first; empty when there is no pattern (never raises on a valid frame).
+        """
+        gray = as_gray(image, size=None if self.camera is None else self.camera.size)
+        if altitude_m is not None and not (np.isfinite(altitude_m) and altitude_m > 0):
+            raise ValueError(f"altitude_m must be a positive number of metres or None, got {altitude_m!r}")
+        t = {k: 0.0 for k in STAGES}
+        clock = time.perf_counter
+        p = self.params
+        t0 = clock()
+        focal = None if self.camera is None else self.camera.fx
+        levels = levels_for_altitude(altitude_m, focal, p)
+        pyr = pyramid(gray, max(levels) + 1)
+        binaries = {L: threshold(pyr[L], p, prefilter=L == 0) for L in levels if L < len(pyr)}
+        t1 = clock()
+        t["threshold"] = t1 - t0
+        cands: list[RingCandidate] = []
+        for L, b in binaries.items():
+            cands.extend(ring_candidates(b, L, p))
+        cands.sort(key=lambda c: -c.major_px)
+        cands = _dedupe(cands)[: p.max_candidates]
+        t2 = clock()
+        t["candidates"] = t2 - t1
+        found: list[Detection] = []
+        for cand in cands:
+            det = self._verify(gray, cand, t)
+            if det is not None:
+                found.append(det)
+        found = _nms(found)
+        if p.partial and "lines" in p.variants and not any(d.ellipse is not None and d.variant == "lines" for d in found):
+            if altitude_m is None or altitude_m < 2.5:
+                t3 = clock()
+                from .partial import detect_partial
+
+                found = _nms(found + detect_partial(gray, pyr, self.geometry, p, exclude=found))
+                t["partial"] = clock() - t3
+        found.sort(key=lambda d: -d.score)
+        if timings is not None:
+            timings.update(t)
+            timings["total"] = clock() - t0
+            timings["candidates_n"] = len(cands)
+        return found
+
+    # ------------------------------------------------------------------------------------
+    def choose_variant(self, minor_px: float) -> str:
+        """The paper's size bands (axis < 30 px closing, 30-150 thinning, else lines), within ``params.variants``."""
+        p = self.params
+        band = "closing" if minor_px < p.closing_max_px else "thinning" if minor_px < p.thinning_max_px else "lines"
+        if band in p.variants:
+            return band
+        order = {v: i for i, v in enumerate(VARIANTS)}
+        return min(p.variants, key=lambda v: abs(order[v] - order[band]))
+
+    def _verify(self, gray: np.ndarray, cand: RingCandidate, t: dict) -> Detection | None:
+        p = self.params
+        clock = time.perf_counter
+        t0 = clock()
+        variant = self.choose_variant(cand.minor_px)
+        try:
+            view = self.geometry.virtual(cand.contour, cand.ellipse[0])
+        except ValueError:
+            return None
+        pts_v = view.from_pixels(cand.contour)
+        pts_v = pts_v[np.isfinite(pts_v).all(axis=1)]
+        if len(pts_v) < 8:
+            return None
+        ell_v = cv2.fitEllipse(pts_v.astype(np.float32))
+        if min(ell_v[1]) <= 0:
+            return None
+        patch = Patch(gray, view, ell_v, PATCH_RADIUS[variant])
+        lv = patch_levels(patch)
+        ok = lv is not None and lv.contrast >= p.min_contrast and lv.ring_fill >= 0.75
+        ev = _VERIFY[variant](patch, lv, p) if ok else None
+        t1 = clock()
+        t["verification"] += t1 - t0
+        if ev is None:
+            return None
+        ref = refine_center(patch, lv, ev)
+        t["refinement"] += clock() - t1
+        if ref is None:
+            return None
+        c_patch, spreads = ref
+        if np.hypot(c_patch[0] - patch.c, c_patch[1] - patch.c) > p.max_center_offset * patch.R:
+            return None
+        if max(spreads) > 0.13:
+            return None  # the "bars" are not bar-like
+        center = patch.to_pixels(c_patch[None, :])[0]
+        if not np.all(np.isfinite(center)):
+            return None
+        fit_q = max(0.0, 1.0 - cand.residual / p.max_fit_residual)
+        contrast_q = min(1.0, lv.contrast / 80.0)
+        score = float(np.clip(0.25 * fit_q + 0.25 * contrast_q + 0.5 * ev.evidence, 0.0, 1.0))
+        if score < p.min_score:
+            return None
+        distance = None
+        ray = patch.ray(c_patch)
+        if self.camera is not None:
+            # the major semi-axis in the virtual pinhole view is the least foreshortened
+            distance = float(view.f * (p.ring_diameter_m / 2) / (max(ell_v[1]) / 2))
+        (ex, ey), (ew, eh), ea = cand.ellipse
+        return Detection(
+            center=(float(center[0]), float(center[1])),
+            variant=variant,
+            score=score,
+            ellipse=((float(ex), float(ey)), (float(ew), float(eh)), float(ea)),
+            distance_m=distance,
+            ray=None if ray is None else tuple(float(v) for v in ray),
+        )
+
+
+def _dedupe(cands: list[RingCandidate]) -> list[RingCandidate]:
+    """Drop a candidate whose centre and size repeat a larger-or-equal one (same ring, other level/edge)."""
+    keep: list[RingCandidate] = []
+    for c in cands:
+        (x, y), r = c.ellipse[0], c.major_px / 2
+        if any(np.hypot(x - k.ellipse[0][0], y - k.ellipse[0][1]) < 0.2 * r and abs(k.major_px - c.major_px) < 0.15 * c.major_px
+               for k in keep):
+            continue
+        keep.append(c)
+    return keep
+
+
+def _nms(dets: list[Detection]) -> list[Detection]:
+    """One detection per pattern: suppress lower scores whose centre lies inside a better one's ring."""
+    dets = sorted(dets, key=lambda d: -d.score)
+    keep: list[Detection] = []
+    for d in dets:
+        clash = False
+        for k in keep:
+            r = 0.5 * max(k.diameter_px or 0.0, d.diameter_px or 0.0, 20.0)
+            if np.hypot(d.center[0] - k.center[0], d.center[1] - k.center[1]) < r:
+                clash = True
+                break
+        if not clash:
+            keep.append(d)
+    return keep

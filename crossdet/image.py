@@ -1,0 +1,51 @@
+"""Frame validation: what the detector accepts, with messages that say what to fix."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+__all__ = ["as_gray"]
+
+
+def as_gray(image, *, size: tuple[int, int] | None = None) -> np.ndarray:
+    """Validate a frame and return it as a contiguous HxW uint8 gray image.
+
+    Parameters
+    ----------
+    image : ndarray
+        HxW uint8 gray or HxWx3 BGR uint8 (HxWx1 and BGRA are accepted too).
+    size : (width, height), optional
+        The camera's image size; a frame of another size is rejected.
+
+    Raises
+    ------
+    TypeError
+        Not a numpy array, or not uint8 (float frames: convert with
+        ``(img * 255).clip(0, 255).astype(np.uint8)`` first).
+    ValueError
+        Empty, wrong number of channels, or a size other than the camera's.
+    """
+    if not isinstance(image, np.ndarray):
+        raise TypeError(f"image must be a numpy array (HxW or HxWx3 uint8), got {type(image).__name__}")
+    if image.dtype != np.uint8:
+        hint = " (it contains NaN)" if image.dtype.kind == "f" and np.isnan(image).any() else ""
+        raise TypeError(f"image must be uint8, got {image.dtype}{hint}; convert to 8-bit first")
+    if image.size == 0:
+        raise ValueError(f"image is empty (shape {image.shape})")
+    if image.ndim == 3 and image.shape[2] == 1:
+        image = image[:, :, 0]
+    if image.ndim == 2:
+        gray = image
+    elif image.ndim == 3 and image.shape[2] == 3:
+        gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    elif image.ndim == 3 and image.shape[2] == 4:
+        gray = cv2.cvtColor(image, cv2.COLOR_BGRA2GRAY)
+    else:
+        raise ValueError(f"image must be HxW gray or HxWx3 BGR, got shape {image.shape}")
+    if gray.shape[0] < 16 or gray.shape[1] < 16:
+        raise ValueError(f"image is too small ({gray.shape[1]}x{gray.shape[0]}); need at least 16x16")
+    if size is not None and (gray.shape[1], gray.shape[0]) != tuple(size):
+        raise ValueError(f"image is {gray.shape[1]}x{gray.shape[0]} but the camera is {size[0]}x{size[1]}; "
+                         f"pass the matching camera (or Detector(None) for an uncalibrated one)")
+    return np.ascontiguousarray(gray)

@@ -1,0 +1,80 @@
+"""Every threshold of the detector in one frozen dataclass."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields
+
+__all__ = ["DetectorParams", "VARIANTS"]
+
+VARIANTS = ("closing", "thinning", "lines")
+
+
+@dataclass(frozen=True)
+class DetectorParams:
+    """Detector thresholds; defaults follow the paper (Baca et al. 2017, sec. III) where it gives them.
+
+    Size bands (paper): ring axis < ``closing_max_px`` -> closing, up to
+    ``thinning_max_px`` -> Guo-Hall thinning, above (or ring not whole) -> lines.
+    """
+
+    # --- stage 1: adaptive threshold --------------------------------------------------
+    block_size: int = 11          #: adaptive-threshold block (paper: 5 and 11 px), applied per pyramid level
+    offset: float = 10.0          #: adaptive-threshold offset C (gray levels); low C floods with noise contours
+    pyramid_levels: int = 3       #: levels searched when the altitude is unknown (x1, x1/2, x1/4)
+    # --- stage 2: ring candidates -----------------------------------------------------
+    min_ring_px: float = 7.0      #: smallest ring (outer diameter, px) considered
+    min_contour_points: int = 14  #: early filter: contours shorter than this are skipped
+    max_fit_residual: float = 0.09  #: mean |r - 1| of contour points in the unit-circle frame of the fit
+    max_axis_ratio: float = 6.0   #: most oblique ring accepted (major / minor axis)
+    min_hole_fraction: float = 0.12  #: hole area / ellipse area (ring must be hollow)
+    max_hole_fraction: float = 0.85
+    min_contrast: float = 18.0    #: white board vs black ring, gray levels
+    max_candidates: int = 40      #: verified per frame, largest first
+    # --- stage 3: cross verification ------------------------------------------------------
+    closing_max_px: float = 30.0  #: paper: axis < 30 px -> closing + four areas
+    thinning_max_px: float = 150.0  #: paper: 30-150 px -> Guo-Hall thinning
+    variants: tuple[str, ...] = VARIANTS  #: allowed variants; force one to test its working range
+    max_area_ratio: float = 3.0   #: closing: largest / smallest of the four areas
+    max_center_offset: float = 0.2  #: crossing point to ellipse centre, in ring radii
+    min_line_length: float = 0.9  #: thinning: skeleton support of each bar, in ring radii
+    bar_width_range: tuple[float, float] = (0.1, 0.34)  #: lines: bar width in ring radii (nominal 0.2)
+    min_score: float = 0.35       #: detections below are dropped
+    # --- partial views (no whole ring) ---------------------------------------------------
+    partial: bool = True          #: search for the cross alone when the ring is not whole
+    partial_min_bar_px: float = 6.0  #: thinnest bar for the partial-view search (px)
+    # --- geometry --------------------------------------------------------------------------
+    ring_diameter_m: float = 1.0  #: outer ring diameter (PATTERN.md)
+    lut_bins: int = 1000          #: LUT undistorter table size (paper)
+
+    def __post_init__(self) -> None:
+        if self.block_size < 3 or self.block_size % 2 == 0:
+            raise ValueError(f"block_size must be an odd integer >= 3, got {self.block_size}")
+        if not 1 <= self.pyramid_levels <= 5:
+            raise ValueError(f"pyramid_levels must be in 1..5, got {self.pyramid_levels}")
+        v = tuple(self.variants)
+        object.__setattr__(self, "variants", v)
+        bad = [x for x in v if x not in VARIANTS]
+        if bad or not v:
+            raise ValueError(f"variants must be a non-empty subset of {VARIANTS}, got {v}")
+        if not 0 < self.closing_max_px <= self.thinning_max_px:
+            raise ValueError("need 0 < closing_max_px <= thinning_max_px")
+        lo, hi = self.bar_width_range
+        if not 0 < lo < hi:
+            raise ValueError(f"bar_width_range must be (lo, hi) with 0 < lo < hi, got {self.bar_width_range}")
+        if self.ring_diameter_m <= 0:
+            raise ValueError(f"ring_diameter_m must be positive, got {self.ring_diameter_m}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "DetectorParams":
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ValueError(f"unknown DetectorParams keys: {unknown}")
+        d = dict(data)
+        for k in ("variants", "bar_width_range"):
+            if k in d:
+                d[k] = tuple(d[k])
+        return cls(**d)

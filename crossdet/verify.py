@@ -1,0 +1,221 @@
+"""Stage 3: cross verification inside a ring's canonical patch, and the sub-pixel centre (stage 4).
+
+Each variant returns a :class:`CrossEvidence` (bar directions, a first centre,
+an evidence score in 0..1) or None when there is no cross.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .guo_hall import guo_hall
+from .params import DetectorParams
+from .rectify import Patch
+
+__all__ = ["CrossEvidence", "PatchLevels", "patch_levels", "verify_closing", "verify_thinning", "verify_lines",
+           "refine_center", "PATCH_RADIUS"]
+
+#: canonical ring radius (px) per variant
+PATCH_RADIUS = {"closing": 16, "thinning": 28, "lines": 40}
+
+INNER = 0.74  # cross tips at 0.76, ring inner edge at 0.80 (in ring radii)
+
+
+@dataclass(frozen=True)
+class PatchLevels:
+    dark: float
+    white: float
+    threshold: float
+    contrast: float
+    ring_fill: float  #: fraction of the ring annulus darker than the threshold
+
+
+@dataclass(frozen=True)
+class CrossEvidence:
+    angles: tuple[float, float]  #: bar directions (rad) in patch coordinates
+    center: tuple[float, float]  #: first centre estimate, patch pixels (x, y)
+    evidence: float
+
+
+def patch_levels(p: Patch) -> PatchLevels | None:
+    """Black ring vs white board levels in the patch; None if there is no ring-on-white."""
+    r, img, ok = p.radius, p.img, p.valid
+    ring = img[(r > 0.84) & (r < 0.96) & ok]
+    outside = img[(r > 1.06) & (r < 1.22) & ok]
+    inner = img[(r < INNER) & ok]
+    if ring.size < 8 or outside.size < 8 or inner.size < 8:
+        return None
+    dark = float(np.median(ring))
+    white = float(min(np.median(outside), np.percentile(inner, 85)))
+    thr = 0.5 * (dark + white)
+    return PatchLevels(dark, white, thr, white - dark, float(np.mean(ring < thr)))
+
+
+def _disk(p: Patch, rmax: float) -> np.ndarray:
+    return (p.radius < rmax) & p.valid
+
+
+def verify_closing(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvidence | None:
+    """Four closed white areas of similar size between the bars (paper, circle axis < 30 px)."""
+    dark = (p.img < lv.threshold).astype(np.uint8)
+    dark = cv2.morphologyEx(dark, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3)))
+    white = ((dark == 0) & _disk(p, INNER + 0.02)).astype(np.uint8)
+    n, _, stats, cents = cv2.connectedComponentsWithStats(white, connectivity=4)
+    disk_area = np.pi * (INNER * p.R) ** 2
+    big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] > 0.03 * disk_area]
+    if len(big) != 4:
+        return None
+    areas = stats[big, cv2.CC_STAT_AREA].astype(float)
+    if areas.max() / areas.min() > params.max_area_ratio:
+        return None
+    cc = cents[big] - p.c
+    ang = np.sort(np.arctan2(cc[:, 1], cc[:, 0]))
+    gaps = np.diff(np.append(ang, ang[0] + 2 * np.pi))
+    if np.any(np.abs(np.degrees(gaps) - 90) > 35):
+        return None
+    # white areas must not reach the centre: the bars cross there
+    if np.any(np.hypot(cc[:, 0], cc[:, 1]) < 0.2 * p.R):
+        return None
+    mids = ang + gaps / 2  # bar directions lie between the areas
+    a1, a2 = float(mids[0]), float(mids[1])
+    dm = dark.astype(bool) & _disk(p, 0.6)
+    ys, xs = np.nonzero(dm)
+    if xs.size < 4:
+        return None
+    center = (float(xs.mean()), float(ys.mean()))
+    evidence = float(1.0 - (areas.max() - areas.min()) / areas.max())
+    return CrossEvidence((a1, a2), center, 0.5 + 0.5 * evidence)
+
+
+def _hough_pairs(lines: np.ndarray, min_sep_deg: float = 55.0):
+    """First line and the strongest one at least ``min_sep_deg`` away in direction."""
+    if lines is None or len(lines) < 2:
+        return None
+    rho0, th0 = lines[0, 0]
+    for rho, th in lines[1:, 0]:
+        d = abs(np.degrees(th - th0)) % 180
+        d = min(d, 180 - d)
+        if d >= min_sep_deg:
+            return (float(rho0), float(th0)), (float(rho), float(th))
+    return None
+
+
+def _intersect(l1, l2):
+    (r1, t1), (r2, t2) = l1, l2
+    A = np.array([[np.cos(t1), np.sin(t1)], [np.cos(t2), np.sin(t2)]])
+    if abs(np.linalg.det(A)) < 1e-6:
+        return None
+    return np.linalg.solve(A, [r1, r2])
+
+
+def verify_thinning(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvidence | None:
+    """Guo-Hall skeleton of the dark pixels inside the ring: its two longest lines cross at the centre."""
+    dark = (p.img < lv.threshold) & _disk(p, INNER)
+    skel = guo_hall(dark)
+    if skel.sum() < params.min_line_length * p.R:
+        return None
+    lines = cv2.HoughLines(skel.astype(np.uint8), 1, np.pi / 180, int(0.5 * p.R))
+    pair = _hough_pairs(lines)
+    if pair is None:
+        return None
+    x = _intersect(*pair)
+    if x is None or np.hypot(x[0] - p.c, x[1] - p.c) > params.max_center_offset * p.R:
+        return None
+    ys, xs = np.nonzero(skel)
+    support = []
+    for rho, th in pair:
+        d = np.abs(xs * np.cos(th) + ys * np.sin(th) - rho)
+        support.append(int(np.sum(d < 1.5)))
+    if min(support) < params.min_line_length * p.R:
+        return None
+    # a Hough normal angle th means direction th + 90 deg
+    angles = (pair[0][1] + np.pi / 2, pair[1][1] + np.pi / 2)
+    frac = min(1.0, sum(support) / (2 * 1.4 * p.R))
+    return CrossEvidence(angles, (float(x[0]), float(x[1])), 0.5 + 0.5 * frac)
+
+
+def verify_lines(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvidence | None:
+    """Two pairs of parallel edge lines, each pair one bar's borders at the bar width apart."""
+    blur = cv2.GaussianBlur(p.img, (3, 3), 0)
+    lo = max(5.0, 0.3 * lv.contrast)
+    edges = cv2.Canny(blur, lo, 2 * lo)
+    edges[~_disk(p, INNER - 0.02)] = 0
+    lines = cv2.HoughLines(edges, 1, np.pi / 180, int(0.35 * p.R))
+    if lines is None:
+        return None
+    lines = lines[:40, 0]
+    wlo, whi = params.bar_width_range
+    bars = []  # (mid rho, theta, votes-rank)
+    for i in range(len(lines)):
+        for j in range(i + 1, len(lines)):
+            r1, t1 = lines[i]
+            r2, t2 = lines[j]
+            if abs(t1 - t2) > np.pi / 2:  # same line direction across the theta wrap
+                t2 -= np.pi if t2 > t1 else -np.pi
+                r2 = -r2
+            if abs(t1 - t2) > np.radians(4):
+                continue
+            sep = abs(r1 - r2)
+            if wlo * p.R <= sep <= whi * p.R:
+                bars.append(((r1 + r2) / 2, (t1 + t2) / 2, i + j))
+    if len(bars) < 2:
+        return None
+    bars.sort(key=lambda b: b[2])
+    first = bars[0]
+    for b in bars[1:]:
+        d = abs(np.degrees(b[1] - first[1])) % 180
+        d = min(d, 180 - d)
+        if d >= 55:
+            x = _intersect(first[:2], b[:2])
+            if x is None or np.hypot(x[0] - p.c, x[1] - p.c) > params.max_center_offset * p.R:
+                continue
+            angles = (first[1] + np.pi / 2, b[1] + np.pi / 2)
+            return CrossEvidence(angles, (float(x[0]), float(x[1])), 0.9)
+    return None
+
+
+def refine_center(p: Patch, lv: PatchLevels, ev: CrossEvidence, *, iterations: int = 3):
+    """Sub-pixel centre: intersection of the two bar centre lines fitted to the dark-pixel weights.
+
+    Returns ``(center_xy, bar_spread)`` in patch pixels, or None if a bar is missing.
+    ``bar_spread`` is each bar's weighted perpendicular standard deviation in ring radii
+    (a 0.2-radius bar gives about 0.058).
+    """
+    c = np.array(ev.center, dtype=np.float64)
+    H, W = p.img.shape
+    yy, xx = np.mgrid[0:H, 0:W]
+    base = _disk(p, INNER)
+    wgt = np.clip((lv.white - p.img.astype(np.float64)) / max(lv.contrast, 1.0), 0.0, 1.0)
+    angles = list(ev.angles)
+    spreads = [0.0, 0.0]
+    for _ in range(iterations):
+        fits = []
+        for k, a in enumerate(angles):
+            d = np.array([np.cos(a), np.sin(a)])
+            n = np.array([-d[1], d[0]])
+            rx, ry = xx - c[0], yy - c[1]
+            along = rx * d[0] + ry * d[1]
+            perp = rx * n[0] + ry * n[1]
+            sel = base & (np.abs(along) > 0.22 * p.R) & (np.abs(perp) < 0.22 * p.R)
+            w = wgt[sel]
+            if w.sum() < 0.5 * p.R:
+                return None
+            px = np.column_stack([xx[sel], yy[sel]]).astype(np.float64)
+            m = (px * w[:, None]).sum(0) / w.sum()
+            q = px - m
+            cov = (q * w[:, None]).T @ q / w.sum()
+            evals, evecs = np.linalg.eigh(cov)
+            direction = evecs[:, 1]
+            angles[k] = float(np.arctan2(direction[1], direction[0]))
+            spreads[k] = float(np.sqrt(max(evals[0], 0.0)) / p.R)
+            fits.append((m, direction))
+        (m1, d1), (m2, d2) = fits
+        A = np.column_stack([d1, -d2])
+        if abs(np.linalg.det(A)) < 1e-3:
+            return None
+        t = np.linalg.solve(A, m2 - m1)
+        c = m1 + t[0] * d1
+    return c, tuple(spreads)
