@@ -60,7 +60,8 @@ def _disk(p: Patch, rmax: float) -> np.ndarray:
 
 def verify_closing(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvidence | None:
     """Four closed white areas of similar size between the bars (paper, circle axis < 30 px)."""
-    dark = (p.img < lv.threshold).astype(np.uint8)
+    # small rings are blurred to grey: count anything clearly below the white board as ink
+    dark = (p.img < lv.white - 0.3 * lv.contrast).astype(np.uint8)
     dark = cv2.morphologyEx(dark, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3)))
     white = ((dark == 0) & _disk(p, INNER + 0.02)).astype(np.uint8)
     n, _, stats, cents = cv2.connectedComponentsWithStats(white, connectivity=4)

@@ -1,0 +1,11 @@
+"""render: labelled fisheye images of the MBZIRC landing pattern (pyrender + trimesh, headless EGL).
+
+Optional extra: ``pip install 'crossdet[render]'``. ``import render`` works without
+OpenGL; :func:`render` then raises :class:`RenderUnavailable` saying what to install.
+"""
+
+from .contact import contact_sheet
+from .params import DISTRACTORS, GROUND_TYPES, SceneParams
+from .renderer import RenderUnavailable, Renderer, render
+
+__all__ = ["DISTRACTORS", "GROUND_TYPES", "RenderUnavailable", "Renderer", "SceneParams", "contact_sheet", "render"]

@@ -1,0 +1,154 @@
+"""Dataset specs (TOML): fixed values, lists (choice), uniform/normal ranges per scene parameter."""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["Spec", "load_spec", "sample_params", "DERIVED"]
+
+TOP_KEYS = {"name", "count", "seed", "camera", "negatives", "params", "negatives_params"}
+#: spec-only keys turned into drone offsets: the pattern's angle off the camera axis (before tilt)
+DERIVED = {"off_axis_deg", "off_axis_azimuth_deg"}
+
+
+def _scene_fields() -> dict:
+    from dataclasses import fields
+
+    from render.params import SceneParams
+
+    return {f.name: f for f in fields(SceneParams)}
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    count: int
+    seed: int
+    camera: str
+    negatives: float
+    params: dict = field(default_factory=dict)
+    negatives_params: dict = field(default_factory=dict)
+    source: str = "<dict>"
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "count": self.count, "seed": self.seed, "camera": self.camera,
+                "negatives": self.negatives, "params": self.params, "negatives_params": self.negatives_params}
+
+
+def _check_dist(path: str, v) -> None:
+    if isinstance(v, dict):
+        if len(v) != 1:
+            raise ValueError(f"{path}: a distribution is one of {{uniform = [lo, hi]}}, {{normal = [mean, sd]}}, "
+                             f"{{choice = [...]}}; got keys {sorted(v)}")
+        (kind, arg), = v.items()
+        if kind in ("uniform", "normal"):
+            if not (isinstance(arg, list) and len(arg) == 2 and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in arg)):
+                raise ValueError(f"{path}.{kind}: expected two numbers, got {arg!r}")
+            if kind == "uniform" and arg[0] > arg[1]:
+                raise ValueError(f"{path}.uniform: lower bound {arg[0]} is above upper bound {arg[1]}")
+            if kind == "normal" and arg[1] < 0:
+                raise ValueError(f"{path}.normal: standard deviation must be >= 0, got {arg[1]}")
+        elif kind == "choice":
+            if not isinstance(arg, list) or not arg:
+                raise ValueError(f"{path}.choice: expected a non-empty list, got {arg!r}")
+        else:
+            raise ValueError(f"{path}: unknown distribution {kind!r} (uniform, normal, choice)")
+    elif isinstance(v, list) and not v:
+        raise ValueError(f"{path}: an empty list has nothing to choose from")
+
+
+def _draw(rng: np.random.Generator, v):
+    if isinstance(v, dict):
+        (kind, arg), = v.items()
+        if kind == "uniform":
+            return float(rng.uniform(arg[0], arg[1]))
+        if kind == "normal":
+            return float(rng.normal(arg[0], arg[1]))
+        v = arg
+    if isinstance(v, list):
+        return v[int(rng.integers(len(v)))]
+    return v
+
+
+def load_spec(path: str | os.PathLike) -> Spec:
+    """Read and validate a spec; every error names the key's path."""
+    p = Path(path)
+    if not p.exists():
+        raise FileNotFoundError(f"spec not found: {p}")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{p}: malformed TOML: {exc}") from None
+    return spec_from_dict(data, source=str(p))
+
+
+def spec_from_dict(data: dict, *, source: str = "<dict>") -> Spec:
+    unknown = sorted(set(data) - TOP_KEYS)
+    if unknown:
+        raise ValueError(f"{source}: unknown keys {unknown}; known: {sorted(TOP_KEYS)}")
+    count = data.get("count", 100)
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ValueError(f"{source}: count must be a positive integer, got {count!r}")
+    seed = data.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"{source}: seed must be a non-negative integer, got {seed!r}")
+    neg = data.get("negatives", 0.0)
+    if isinstance(neg, bool) or not isinstance(neg, (int, float)) or not 0 <= neg <= 1:
+        raise ValueError(f"{source}: negatives must be a fraction in [0, 1], got {neg!r}")
+    camera = data.get("camera", "default")
+    if not isinstance(camera, str):
+        raise ValueError(f"{source}: camera must be 'default' or a camera file path, got {camera!r}")
+    names = _scene_fields()
+    for section in ("params", "negatives_params"):
+        sec = data.get(section, {})
+        if not isinstance(sec, dict):
+            raise ValueError(f"{source}: [{section}] must be a table")
+        for k, v in sec.items():
+            if k not in names and k not in DERIVED:
+                raise ValueError(f"{source}: unknown key {section}.{k}; scene parameters are {sorted(names)} "
+                                 f"plus {sorted(DERIVED)}")
+            _check_dist(f"{section}.{k}", v)
+    spec = Spec(str(data.get("name", Path(source).stem)), count, seed, camera, float(neg),
+                dict(data.get("params", {})), dict(data.get("negatives_params", {})), source)
+    # dry run: every sampled value must make a valid SceneParams (ranges, types) before anything renders
+    for i in range(min(spec.count, 20)):
+        try:
+            sample_params(spec, i)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{source}: sample {i} is invalid: {exc}") from None
+    return spec
+
+
+def sample_params(spec: Spec, index: int, *, seed: int | None = None):
+    """The scene of sample ``index``: a pure function of (spec, seed, index), so shards and workers agree."""
+    from render.params import SceneParams
+
+    s = spec.seed if seed is None else seed
+    rng = np.random.default_rng([s, index])
+    negative = bool(rng.random() < spec.negatives)
+    values = {k: _draw(rng, v) for k, v in sorted(spec.params.items())}
+    if negative:
+        values.update({k: _draw(rng, v) for k, v in sorted(spec.negatives_params.items())})
+        values["pattern"] = "none"
+    off = float(values.pop("off_axis_deg", 0.0))
+    az = math.radians(float(values.pop("off_axis_azimuth_deg", 0.0)))
+    h = float(values.get("height_above_board_m", 5.0))
+    r = h * math.tan(math.radians(min(off, 89.0)))
+    values["offset_x_m"] = values.get("offset_x_m", 0.0) + r * math.cos(az)
+    values["offset_y_m"] = values.get("offset_y_m", 0.0) + r * math.sin(az)
+    values["seed"] = int(np.random.default_rng([s, index, 1]).integers(2**31))
+    for k in ("distractors",):
+        if k in values:
+            values[k] = tuple(values[k])
+    return SceneParams(**values)

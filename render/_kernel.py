@@ -1,0 +1,94 @@
+"""Compiled per-sample shading (numba): hit point, sun, sky, drone and car shadows."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["shade_samples"]
+
+
+@njit(cache=True, nogil=True)
+def _drone_inside(qx, qy, motors, body_r, arm_r, motor_r):  # pragma: no cover - compiled
+    d = body_r - math.hypot(qx, qy)
+    for k in range(motors.shape[0]):
+        mx, my = motors[k, 0], motors[k, 1]
+        mm = mx * mx + my * my
+        t = (qx * mx + qy * my) / mm
+        t = min(max(t, 0.0), 1.0)
+        d = max(d, arm_r - math.hypot(qx - t * mx, qy - t * my))
+        d = max(d, motor_r - math.hypot(qx - mx, qy - my))
+    return d
+
+
+@njit(cache=True, nogil=True)
+def shade_samples(albedo, cls, rays_c, depth, axis_cos, Rwc, origin, board_h, sun, ambient, sky, car_direct,
+                  drone_on, d_o, d_R, motors, body_r, arm_r, motor_r, reach, sun_diam,
+                  car_c, car_R, car_half, car_top, out_L, out_shadow):  # pragma: no cover - compiled
+    n = albedo.shape[0]
+    cos_i = max(sun[2], 0.0)
+    dn0, dn1, dn2 = d_R[0, 2], d_R[1, 2], d_R[2, 2]
+    denom = sun[0] * dn0 + sun[1] * dn1 + sun[2] * dn2
+    for i in range(n):
+        c = cls[i]
+        if c == 3:
+            out_L[i] = sky * (cos_i + ambient)
+            out_shadow[i] = 0.0
+            continue
+        rx = Rwc[0, 0] * rays_c[i, 0] + Rwc[0, 1] * rays_c[i, 1] + Rwc[0, 2] * rays_c[i, 2]
+        ry = Rwc[1, 0] * rays_c[i, 0] + Rwc[1, 1] * rays_c[i, 1] + Rwc[1, 2] * rays_c[i, 2]
+        rz = Rwc[2, 0] * rays_c[i, 0] + Rwc[2, 1] * rays_c[i, 1] + Rwc[2, 2] * rays_c[i, 2]
+        t = depth[i] / max(axis_cos[i], 1e-6)
+        if c == 0 and rz < -1e-9:
+            t = (0.0 - origin[2]) / rz
+        elif c == 1 and rz < -1e-9:
+            t = (board_h - origin[2]) / rz
+        px = origin[0] + t * rx
+        py = origin[1] + t * ry
+        pz = origin[2] + t * rz
+        if c == 2:
+            direct = car_direct * cos_i + 0.2
+        else:
+            direct = cos_i
+        frac = 0.0
+        if drone_on and c != 2 and abs(denom) > 1e-9:
+            tt = ((d_o[0] - px) * dn0 + (d_o[1] - py) * dn1 + (d_o[2] - pz) * dn2) / denom
+            if tt > 0:
+                qx0 = px + tt * sun[0] - d_o[0]
+                qy0 = py + tt * sun[1] - d_o[1]
+                qz0 = pz + tt * sun[2] - d_o[2]
+                qx = qx0 * d_R[0, 0] + qy0 * d_R[1, 0] + qz0 * d_R[2, 0]
+                qy = qx0 * d_R[0, 1] + qy0 * d_R[1, 1] + qz0 * d_R[2, 1]
+                w = max(tt * sun_diam, 1e-4)
+                if math.hypot(qx, qy) < reach + w:
+                    inside = _drone_inside(qx, qy, motors, body_r, arm_r, motor_r)
+                    frac = min(max(0.5 + inside / w, 0.0), 1.0)
+        blocked = False
+        if c == 0 and sun[2] > 0:
+            # slab test against the car box, in the car frame
+            lx = (px - car_c[0]) * car_R[0, 0] + (py - car_c[1]) * car_R[1, 0]
+            ly = (px - car_c[0]) * car_R[0, 1] + (py - car_c[1]) * car_R[1, 1]
+            lz = pz
+            sx = sun[0] * car_R[0, 0] + sun[1] * car_R[1, 0]
+            sy = sun[0] * car_R[0, 1] + sun[1] * car_R[1, 1]
+            sz = sun[2]
+            tmin, tmax = 1e-4, 1e9
+            ok = True
+            for (q, d, lo, hi) in ((lx, sx, -car_half[0], car_half[0]), (ly, sy, -car_half[1], car_half[1]),
+                                   (lz, sz, 0.0, car_top)):
+                if abs(d) < 1e-12:
+                    if q < lo or q > hi:
+                        ok = False
+                else:
+                    a = (lo - q) / d
+                    b = (hi - q) / d
+                    if a > b:
+                        a, b = b, a
+                    tmin = max(tmin, a)
+                    tmax = min(tmax, b)
+            blocked = ok and tmax >= tmin
+        lit = 0.0 if blocked else direct * (1.0 - frac)
+        out_L[i] = albedo[i] * (lit + ambient)
+        out_shadow[i] = frac

@@ -1,0 +1,90 @@
+"""Exact labels from geometry (never from the image)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+import fisheye
+
+from .geometry import DroneShadow, T_world_camera, board_center, rot_z, sun_direction
+from .params import SceneParams
+
+__all__ = ["make_label", "project_world"]
+
+RING_OUTER_M = 0.5
+RING_INNER_M = 0.4
+BAR_HALF_M = 0.38
+
+
+def project_world(camera: fisheye.CameraModel, T_wc: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """World points (N, 3) -> pixels (N, 2) (NaN beyond the lens's range)."""
+    T_cw = np.linalg.inv(T_wc)
+    Pc = P @ T_cw[:3, :3].T + T_cw[:3, 3]
+    return camera.project(Pc)
+
+
+def _ellipse(px: np.ndarray):
+    if not np.isfinite(px).all():
+        return None
+    (cx, cy), (w, h), a = cv2.fitEllipse(px.astype(np.float32))
+    return {"center": [float(cx), float(cy)], "axes": [float(w), float(h)], "angle_deg": float(a)}
+
+
+def make_label(p: SceneParams, camera: fisheye.CameraModel, *, exposure: float, distractors: list) -> dict:
+    T = T_world_camera(p)
+    c = board_center(p)
+    Rc = rot_z(np.radians(p.car_heading_deg))
+    has = p.pattern == "mbzirc"
+    a = np.linspace(0, 2 * np.pi, 180, endpoint=False)
+    circle = np.column_stack([np.cos(a), np.sin(a), np.zeros_like(a)])
+    outer = project_world(camera, T, c + RING_OUTER_M * circle @ Rc.T)
+    inner = project_world(camera, T, c + RING_INNER_M * circle @ Rc.T)
+    center = project_world(camera, T, c[None])[0]
+    in_img_outer = np.isfinite(outer).all(axis=1) & camera.in_image(np.nan_to_num(outer, nan=-1e9))
+    center_ok = bool(np.isfinite(center).all() and camera.in_image(center[None])[0])
+    if not has:
+        in_view = "none"
+    elif in_img_outer.all():
+        in_view = "full"
+    elif in_img_outer.any() or center_ok:
+        in_view = "partial"
+    else:
+        in_view = "none"
+    diag = np.array([[1, 1, 0], [-1, -1, 0], [1, -1, 0], [-1, 1, 0]]) / np.sqrt(2) * BAR_HALF_M
+    bars = project_world(camera, T, c + diag @ Rc.T)
+    oe = _ellipse(outer) if has and np.isfinite(outer).all() else None
+    ie = _ellipse(inner) if has and np.isfinite(inner).all() else None
+    # fraction of the pattern disc in the drone's shadow
+    shadow = 0.0
+    if has and p.drone_shadow:
+        rr, aa = np.meshgrid(np.sqrt(np.linspace(0.0025, 1, 20)) * RING_OUTER_M, np.linspace(0, 2 * np.pi, 40, endpoint=False))
+        disc = c + np.column_stack([rr.ravel() * np.cos(aa.ravel()), rr.ravel() * np.sin(aa.ravel()), np.zeros(rr.size)])
+        shadow = float(DroneShadow(p).fraction(disc, sun_direction(p)).mean())
+    return {
+        "center_px": [float(center[0]), float(center[1])] if has and center_ok else None,
+        "in_view": in_view,
+        "ring_outer_ellipse": oe,
+        "ring_inner_ellipse": ie,
+        "ring_diameter_px": None if oe is None else float(max(oe["axes"])),
+        "cross_bars_px": None if not has or not np.isfinite(bars).all() else
+        [[bars[0].tolist(), bars[1].tolist()], [bars[2].tolist(), bars[3].tolist()]],
+        "camera_height_m": float(p.camera_height_m),
+        "height_above_board_m": float(p.height_above_board_m),
+        "T_world_camera": T.tolist(),
+        "board_center_world": c.tolist(),
+        "has_pattern": has,
+        "sun_elevation_deg": float(p.sun_elevation_deg),
+        "sun_azimuth_deg": float(p.sun_azimuth_deg),
+        "shadow_on_pattern": shadow,
+        "drone_shadow": bool(p.drone_shadow),
+        "ground": p.ground,
+        "distractors": distractors,
+        "off_axis_deg": float(np.degrees(np.arccos(np.clip(
+            (np.linalg.inv(T) @ np.append(c, 1))[2] / np.linalg.norm((np.linalg.inv(T) @ np.append(c, 1))[:3]), -1, 1)))),
+        "exposure": float(exposure),
+        "noise": {"read": float(p.noise), "photons": float(p.photons)},
+        "blur_px": float(p.blur_px),
+        "seed": int(p.seed),
+        "params": p.to_dict(),
+    }

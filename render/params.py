@@ -1,0 +1,128 @@
+"""Every parameter of a rendered scene, in one frozen dataclass."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, fields
+
+__all__ = ["SceneParams", "GROUND_TYPES", "DISTRACTORS", "GROUND_ALBEDO"]
+
+#: mean ground albedo per type (PATTERN.md)
+GROUND_ALBEDO = {"asphalt": 0.11, "fresh_asphalt": 0.05, "sand": 0.40, "concrete": 0.45}
+GROUND_TYPES = tuple(GROUND_ALBEDO)
+DISTRACTORS = ("ring", "cross", "tyre_marks", "board")
+
+
+@dataclass(frozen=True)
+class SceneParams:
+    """A scene: drone pose, car, sun, ground, camera effects and seed.
+
+    ``SceneParams()`` is a nadir view from 5 m above the board. World frame:
+    x east, y north, z up, metres; the board centre is at ``(car_x, car_y, board_height_m)``.
+    """
+
+    # drone / camera
+    height_above_board_m: float = 5.0
+    offset_x_m: float = 0.0        #: drone position east of the board centre
+    offset_y_m: float = 0.0        #: drone position north of the board centre
+    yaw_deg: float = 0.0
+    roll_deg: float = 0.0
+    pitch_deg: float = 0.0
+    drone_shadow: bool = True      #: the drone (body and arms) casts a shadow
+    drone_span_m: float = 0.55     #: motor-to-motor span of the hexacopter
+    # car and board
+    car_x_m: float = 0.0
+    car_y_m: float = 0.0
+    car_heading_deg: float = 0.0
+    board_height_m: float = 1.5
+    pattern: str = "mbzirc"        #: "mbzirc", "none" (negatives) or "dot" (geometry check)
+    board_frame: bool = True       #: dark frame around the board (real boards have one)
+    # environment
+    ground: str = "asphalt"
+    lane_lines: bool = True
+    distractors: tuple[str, ...] = ()
+    sun_elevation_deg: float = 60.0
+    sun_azimuth_deg: float = 135.0  #: clockwise from north
+    ambient: float = 0.25           #: sky irradiance as a fraction of the direct sun (shade/sun ~ 0.1-0.3)
+    # camera effects
+    exposure: float | None = None   #: linear gain; None = auto exposure
+    vignetting: float = 0.3         #: relative fall-off at 90 deg off-axis
+    noise: float = 0.01             #: Gaussian read noise (fraction of full scale)
+    photons: float = 2000.0         #: full-well photons (Poisson shot noise); 0 disables
+    blur_px: float = 0.0            #: motion blur length in pixels
+    blur_angle_deg: float = 0.0
+    jpeg_quality: int | None = None
+    color: bool = False             #: BGR output instead of gray
+    # rendering quality
+    face_px: int = 512              #: front cube face size
+    side_face_px: int = 320         #: side faces
+    supersample: int = 2            #: samples per pixel per axis
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "distractors", tuple(self.distractors))
+        _range(self, "height_above_board_m", 0.05, 100.0)
+        _range(self, "board_height_m", 0.0, 5.0)
+        _range(self, "sun_elevation_deg", 1.0, 90.0)
+        _range(self, "sun_azimuth_deg", -360.0, 360.0)
+        _range(self, "roll_deg", -60.0, 60.0)
+        _range(self, "pitch_deg", -60.0, 60.0)
+        _range(self, "ambient", 0.0, 2.0)
+        _range(self, "vignetting", 0.0, 1.0)
+        _range(self, "noise", 0.0, 0.5)
+        _range(self, "photons", 0.0, 1e7)
+        _range(self, "blur_px", 0.0, 50.0)
+        _range(self, "drone_span_m", 0.05, 3.0)
+        if self.ground not in GROUND_ALBEDO:
+            raise ValueError(f"ground must be one of {GROUND_TYPES}, got {self.ground!r}")
+        if self.pattern not in ("mbzirc", "none", "dot"):
+            raise ValueError(f"pattern must be 'mbzirc', 'none' or 'dot', got {self.pattern!r}")
+        bad = [d for d in self.distractors if d not in DISTRACTORS]
+        if bad:
+            raise ValueError(f"distractors must be taken from {DISTRACTORS}, got {bad}")
+        if self.exposure is not None and not (math.isfinite(self.exposure) and self.exposure > 0):
+            raise ValueError(f"exposure must be a positive gain or None (auto), got {self.exposure}")
+        if self.jpeg_quality is not None and not 1 <= self.jpeg_quality <= 100:
+            raise ValueError(f"jpeg_quality must be in 1..100 or None, got {self.jpeg_quality}")
+        for name, lo, hi in (("face_px", 64, 4096), ("side_face_px", 32, 4096), ("supersample", 1, 4)):
+            v = getattr(self, name)
+            if int(v) != v or not lo <= v <= hi:
+                raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {v!r}")
+        if int(self.seed) != self.seed or self.seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
+
+    @property
+    def camera_height_m(self) -> float:
+        return self.board_height_m + self.height_above_board_m
+
+    def replace(self, **changes) -> "SceneParams":
+        d = asdict(self)
+        d.update(changes)
+        return SceneParams(**d)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["distractors"] = list(self.distractors)
+        return d
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "SceneParams":
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ValueError(f"unknown scene parameters: {unknown}; known: {sorted(names)}")
+        return cls(**data)
+
+    @classmethod
+    def from_json(cls, text: str) -> "SceneParams":
+        return cls.from_dict(json.loads(text))
+
+
+def _range(p: SceneParams, name: str, lo: float, hi: float) -> None:
+    v = getattr(p, name)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
+        raise ValueError(f"{name} must be a number in [{lo}, {hi}], got {v!r}")

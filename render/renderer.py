@@ -1,0 +1,147 @@
+"""The fisheye renderer: five cube faces with pyrender, resampled through the camera model."""
+
+from __future__ import annotations
+
+import os
+
+import cv2
+import numpy as np
+
+import fisheye
+
+from .effects import apply_camera
+from .labels import make_label
+from .params import SceneParams
+from .rig import FACES, rig_for
+from .scene import CLASS_STEP, build_scene
+from ._kernel import shade_samples
+from .geometry import SUN_DIAMETER_RAD, CarBox, DroneShadow, T_world_camera, sun_direction
+from .shade import SKY_RADIANCE
+
+__all__ = ["Renderer", "render", "RenderUnavailable"]
+
+_GL_HINT = ("rendering needs OpenGL through EGL: install the Debian packages libegl1 libgl1 libgl1-mesa-dri "
+            "(apt-get install -y libegl1 libgl1-mesa-dri) and set PYOPENGL_PLATFORM=egl; "
+            "and the Python extra: pip install 'crossdet[render]'")
+
+
+class RenderUnavailable(RuntimeError):
+    """OpenGL/EGL (or pyrender) is missing; the message says what to install."""
+
+
+_FLIP = np.diag([1.0, -1.0, -1.0, 1.0])  # OpenCV camera axes -> OpenGL camera axes
+
+
+class Renderer:
+    """One offscreen OpenGL context (keep one per process) and the render loop."""
+
+    def __init__(self) -> None:
+        os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+        try:
+            import pyrender
+        except Exception as exc:  # ImportError, or OpenGL failing at import
+            raise RenderUnavailable(f"{_GL_HINT} ({type(exc).__name__}: {exc})") from None
+        self._pyrender = pyrender
+        try:
+            self._r = pyrender.OffscreenRenderer(256, 256)
+        except Exception as exc:
+            raise RenderUnavailable(f"{_GL_HINT} ({type(exc).__name__}: {exc})") from None
+
+    def close(self) -> None:
+        self._r.delete()
+
+    def _faces(self, scene, T_wc: np.ndarray, rig) -> tuple[np.ndarray, np.ndarray]:
+        """Render the used faces into one atlas (RGB, depth)."""
+        pr = self._pyrender
+        rows, cols = rig.atlas_shape
+        color = np.zeros((rows, cols, 3), np.uint8)
+        depth = np.zeros((rows, cols), np.float32)
+        cam = pr.PerspectiveCamera(yfov=np.pi / 2, aspectRatio=1.0, znear=0.1, zfar=400.0)
+        node = scene.add(cam, pose=np.eye(4))
+        for name in rig.faces_used:
+            S = rig.sizes[name]
+            pose = np.eye(4)
+            pose[:3, :3] = T_wc[:3, :3] @ FACES[name]
+            pose[:3, 3] = T_wc[:3, 3]
+            scene.set_pose(node, pose @ _FLIP)
+            self._r.viewport_width = S
+            self._r.viewport_height = S
+            c, d = self._r.render(scene, flags=pr.RenderFlags.FLAT)
+            o = rig.offsets[name]
+            color[o:o + S, :S] = c
+            depth[o:o + S, :S] = d
+        scene.remove_node(node)
+        return color, depth
+
+    def render(self, params: SceneParams | None = None, camera: fisheye.CameraModel | None = None):
+        """Render one frame; returns ``(image, label)`` (see :func:`render.render`)."""
+        p = params or SceneParams()
+        if not isinstance(p, SceneParams):
+            raise TypeError(f"params must be a render.SceneParams, got {type(p).__name__}")
+        cam = camera or fisheye.default_camera()
+        if not isinstance(cam, fisheye.CameraModel):
+            raise TypeError(f"camera must be a fisheye camera model, got {type(cam).__name__}")
+        rig = rig_for(cam, p.supersample, p.face_px, p.side_face_px)
+        scene, placed = build_scene(p)
+        T = T_world_camera(p)
+        color, depth = self._faces(scene, T, rig)
+        albedo = cv2.remap(color[..., 0], rig.map_x, rig.map_y, cv2.INTER_LINEAR).astype(np.float32) / 255.0
+        albedo = albedo ** 2.2
+        cls = cv2.remap(color[..., 2], rig.map_x, rig.map_y, cv2.INTER_NEAREST)
+        cls = np.rint(cls.astype(np.float32) / CLASS_STEP).astype(np.int8)
+        zf = cv2.remap(depth, rig.map_x, rig.map_y, cv2.INTER_NEAREST)
+        Hs, Ws = albedo.shape
+        L = np.empty(Hs * Ws)
+        shadow = np.empty(Hs * Ws)
+        sun = sun_direction(p)
+        drone = DroneShadow(p)
+        car = CarBox(p)
+        shade_samples(albedo.ravel().astype(np.float64), cls.ravel(), rig.rays.reshape(-1, 3), zf.ravel().astype(np.float64),
+                      rig.axis_cos, T[:3, :3].copy(), T[:3, 3].copy(), float(p.board_height_m), sun, float(p.ambient),
+                      SKY_RADIANCE, 0.5, bool(p.drone_shadow), drone.o, drone.R, drone.motors, drone.body_r, drone.arm_r,
+                      drone.motor_r, float(np.linalg.norm(drone.motors[0]) + drone.motor_r), SUN_DIAMETER_RAD,
+                      car.c, car.R, car.half, float(car.top), L, shadow)
+        L = L.reshape(Hs, Ws)
+        ss = p.supersample
+        valid_s = rig.valid.astype(np.float32)
+        L = (L * valid_s).reshape(Hs // ss, ss, Ws // ss, ss).mean(axis=(1, 3))
+        valid = valid_s.reshape(Hs // ss, ss, Ws // ss, ss).mean(axis=(1, 3)) > 0.5
+        theta = rig.theta.reshape(Hs // ss, ss, Ws // ss, ss).mean(axis=(1, 3))
+        rng = np.random.default_rng([p.seed, 11])
+        img, gain = apply_camera(L, valid, theta, p, rng)
+        if p.color:
+            tint = {"sand": (0.85, 0.97, 1.08), "concrete": (1.0, 1.0, 1.0)}.get(p.ground, (1.02, 1.0, 0.98))
+            img = np.clip(img[..., None] * np.array(tint)[None, None, :], 0, 255).astype(np.uint8)
+        label = make_label(p, cam, exposure=gain, distractors=placed)
+        return img, label
+
+
+_RENDERER: Renderer | None = None
+
+
+def render(params: SceneParams | None = None, camera: fisheye.CameraModel | None = None):
+    """Render a labelled frame.
+
+    Parameters
+    ----------
+    params : SceneParams, optional
+        The scene; default ``SceneParams()`` (nadir, 5 m above the board).
+    camera : fisheye.CameraModel, optional
+        Default :func:`fisheye.default_camera`.
+
+    Returns
+    -------
+    image : ndarray
+        HxW uint8 gray (or HxWx3 BGR with ``params.color``).
+    label : dict
+        Exact labels from the geometry (``center_px``, ``in_view``, ellipses, poses, ...).
+
+    Raises
+    ------
+    RenderUnavailable
+        No OpenGL/EGL; the message names the Debian packages to install.
+    """
+    global _RENDERER
+    if _RENDERER is None:
+        _RENDERER = Renderer()
+    return _RENDERER.render(params, camera)
