@@ -20,6 +20,8 @@ class DetectorParams:
     # --- stage 1: adaptive threshold --------------------------------------------------
     block_size: int = 11          #: adaptive-threshold block (paper: 5 and 11 px), applied per pyramid level
     offset: float = 10.0          #: adaptive-threshold offset C (gray levels); low C floods with noise contours
+    fine_block_size: int = 5      #: block at full resolution, for the smallest rings (paper: 5 px)
+    fine_offset: float = 6.0      #: offset C at full resolution
     pyramid_levels: int = 3       #: levels searched when the altitude is unknown (x1, x1/2, x1/4)
     # --- stage 2: ring candidates -----------------------------------------------------
     min_ring_px: float = 7.0      #: smallest ring (outer diameter, px) considered
@@ -47,6 +49,8 @@ class DetectorParams:
     lut_bins: int = 1000          #: LUT undistorter table size (paper)
 
     def __post_init__(self) -> None:
+        if self.fine_block_size < 3 or self.fine_block_size % 2 == 0:
+            raise ValueError(f"fine_block_size must be an odd integer >= 3, got {self.fine_block_size}")
         if self.block_size < 3 or self.block_size % 2 == 0:
             raise ValueError(f"block_size must be an odd integer >= 3, got {self.block_size}")
         if not 1 <= self.pyramid_levels <= 5:

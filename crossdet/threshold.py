@@ -35,6 +35,8 @@ def threshold(gray: np.ndarray, params: DetectorParams, *, prefilter: bool = Fal
     """
     if prefilter:
         gray = cv2.GaussianBlur(gray, (3, 3), 0)
+        return cv2.adaptiveThreshold(gray, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY_INV,
+                                     params.fine_block_size, params.fine_offset)
     return cv2.adaptiveThreshold(gray, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY_INV,
                                  params.block_size, params.offset)
 

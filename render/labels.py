@@ -62,7 +62,7 @@ def make_label(p: SceneParams, camera: fisheye.CameraModel, *, exposure: float, 
         disc = c + np.column_stack([rr.ravel() * np.cos(aa.ravel()), rr.ravel() * np.sin(aa.ravel()), np.zeros(rr.size)])
         shadow = float(DroneShadow(p).fraction(disc, sun_direction(p)).mean())
     return {
-        "center_px": [float(center[0]), float(center[1])] if has and center_ok else None,
+        "center_px": [float(center[0]), float(center[1])] if p.pattern != "none" and center_ok else None,
         "in_view": in_view,
         "ring_outer_ellipse": oe,
         "ring_inner_ellipse": ie,

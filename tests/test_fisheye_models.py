@@ -169,7 +169,7 @@ def test_property_project_unproject(x, y, z, scale):
     cam = fisheye.default_camera()
     p = np.array([[x, y, z]]) * scale
     n = np.linalg.norm(p)
-    if n < 1e-6 or np.arccos(p[0, 2] / n) > cam.theta_max:
+    if n < 1e-6 or np.arccos(p[0, 2] / n) > np.radians(100):  # the lens sees 92.5 deg; allow margin
         return
     px = cam.project(p)
     ray = cam.unproject(px)

@@ -1,0 +1,157 @@
+"""``crossdet`` command line: detect, dataset generate/show, eval. Bad input -> one line on stderr, exit 2."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["main"]
+
+EPILOG = """examples:
+  crossdet detect frame.png --camera camera.yaml --altitude-m 4
+  crossdet dataset generate datasets/specs/default.toml --out datasets/generated/default --workers 2
+  crossdet dataset show datasets/generated/default
+  crossdet eval datasets/generated/default --report reports/default
+  crossdet eval ../shared/data/cmu-mbzirc-dev --format cmu
+"""
+
+
+def _detect(a) -> int:
+    import cv2
+
+    import fisheye
+
+    from .detector import Detector
+
+    cam = fisheye.load_camera(a.camera) if a.camera else None
+    det = Detector(cam)
+    if a.draw:
+        Path(a.draw).mkdir(parents=True, exist_ok=True)
+    for path in a.images:
+        if not Path(path).exists():
+            raise FileNotFoundError(f"image not found: {path}")
+        img = cv2.imread(path, cv2.IMREAD_UNCHANGED)
+        if img is None:
+            raise ValueError(f"cannot read image {path} (not an image OpenCV can decode)")
+        if img.dtype != "uint8":
+            raise ValueError(f"{path}: expected an 8-bit image, got {img.dtype}")
+        t = time.perf_counter()
+        found = det.detect(img, altitude_m=a.altitude_m)
+        ms = (time.perf_counter() - t) * 1000
+        print(json.dumps({"image": path, "detections": [d.to_dict() for d in found], "ms": round(ms, 3)}))
+        if a.draw:
+            from render.contact import draw_label  # drawing helper only (no OpenGL import)
+
+            cv2.imwrite(str(Path(a.draw) / Path(path).name), draw_label(img, None, detections=found))
+    return 0
+
+
+def _shard(text: str) -> tuple[int, int]:
+    try:
+        k, n = (int(x) for x in text.split("/"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--shard must look like K/N (e.g. 2/4), got {text!r}") from None
+    return k, n
+
+
+def _generate(a) -> int:
+    from .dataset.generate import generate
+    from .dataset.spec import load_spec
+
+    spec = load_spec(a.spec)
+    t = time.perf_counter()
+    m = generate(spec, a.out, count=a.count, seed=a.seed, workers=a.workers, shard=a.shard, resume=a.resume)
+    dt = time.perf_counter() - t
+    print(f"{m['images']} images ({m['positives']} with the pattern) in {a.out} in {dt:.1f} s")
+    return 0
+
+
+def _show(a) -> int:
+    import cv2
+
+    from render.contact import contact_sheet
+
+    from .dataset.generate import read_labels
+
+    out = Path(a.dir)
+    labels = read_labels(out)
+    if not labels:
+        raise FileNotFoundError(f"no labels.jsonl in {out}")
+    from collections import Counter
+
+    c = Counter()
+    for rec in labels.values():
+        h = rec["height_above_board_m"]
+        band = "0-1.5" if h < 1.5 else "1.5-4" if h < 4 else "4-8" if h < 8 else "8-15+"
+        c[(band, rec["in_view"], "pattern" if rec["has_pattern"] else "negative")] += 1
+    for k in sorted(c):
+        print(f"{k[0]:>6} m  {k[1]:<8} {k[2]:<9} {c[k]:5d}")
+    recs = [labels[i] for i in sorted(labels)][:16]
+    imgs = [cv2.imread(str(out / r["image"]), cv2.IMREAD_GRAYSCALE) for r in recs]
+    caps = [f"{r['height_above_board_m']:.1f} m {r['in_view']}" for r in recs]
+    contact_sheet(imgs, recs, out / "contact_sheet.png", captions=caps)
+    print(f"contact sheet: {out / 'contact_sheet.png'}")
+    return 0
+
+
+def _eval(a) -> int:
+    from .evaluate import evaluate, format_table, write_report
+
+    variants = a.variants.split(",") if a.variants else None
+    res = evaluate(a.dataset, fmt=a.format, variants=variants)
+    title = f"{Path(a.dataset).name} ({a.format}{', variants ' + a.variants if a.variants else ''})"
+    print(format_table(res, title=title))
+    if a.report:
+        print(f"report: {write_report(res, a.report, title=title)}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="crossdet", description="MBZIRC landing-pattern detector and tools",
+                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
+    sub = p.add_subparsers(dest="cmd", required=True)
+    d = sub.add_parser("detect", help="detect the pattern in images, one JSON line each")
+    d.add_argument("images", nargs="+")
+    d.add_argument("--camera", help="camera file (ROS/Kalibr/OpenCV/crossdet); default: uncalibrated")
+    d.add_argument("--altitude-m", type=float, default=None, help="camera height above the board")
+    d.add_argument("--draw", metavar="OUT_DIR", help="write images with detections drawn")
+    d.set_defaults(fn=_detect)
+    ds = sub.add_parser("dataset", help="generate / inspect labelled rendered datasets").add_subparsers(dest="dcmd", required=True)
+    g = ds.add_parser("generate", help="render a spec into a dataset folder")
+    g.add_argument("spec")
+    g.add_argument("--out", required=True)
+    g.add_argument("--count", type=int)
+    g.add_argument("--seed", type=int)
+    g.add_argument("--workers", type=int, default=1)
+    g.add_argument("--shard", type=_shard, default=(1, 1), metavar="K/N")
+    g.add_argument("--resume", action="store_true")
+    g.set_defaults(fn=_generate)
+    s = ds.add_parser("show", help="counts per altitude band and a contact sheet")
+    s.add_argument("dir")
+    s.set_defaults(fn=_show)
+    e = sub.add_parser("eval", help="detection rate and latency on a dataset")
+    e.add_argument("dataset")
+    e.add_argument("--format", choices=("labels", "cmu"), default="labels")
+    e.add_argument("--variants", help="comma list, e.g. thinning (forces that variant at every size)")
+    e.add_argument("--report", metavar="DIR")
+    e.set_defaults(fn=_eval)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.fn(args)
+    except (ValueError, TypeError, FileNotFoundError) as exc:
+        print(f"crossdet: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("crossdet: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

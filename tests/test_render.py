@@ -1,0 +1,107 @@
+"""Renders checked against their own labels (geometry, not image heuristics)."""
+
+import cv2
+import numpy as np
+import pytest
+
+import fisheye
+
+render = pytest.importorskip("render")
+from render import SceneParams  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def draw():
+    return render.render
+
+
+def _dot_centroid(img, label, win=8):
+    """Intensity-weighted centroid of the dark dot (2 cm) at the pattern centre."""
+    cx, cy = label["center_px"]
+    x0, y0 = int(round(cx)) - win, int(round(cy)) - win
+    patch = img[y0:y0 + 2 * win + 1, x0:x0 + 2 * win + 1].astype(float)
+    w = np.clip(np.percentile(patch, 90) - patch, 0, None)
+    w[w < 0.3 * w.max()] = 0
+    yy, xx = np.mgrid[0:patch.shape[0], 0:patch.shape[1]]
+    return x0 + (w * xx).sum() / w.sum(), y0 + (w * yy).sum() / w.sum()
+
+
+@pytest.mark.parametrize("h, off_deg", [(2.0, 0.0), (1.5, 30.0), (1.0, 45.0), (0.6, 60.0)])
+def test_label_center_matches_rendered_dot(draw, h, off_deg):
+    off = h * np.tan(np.radians(off_deg))
+    p = SceneParams(height_above_board_m=h, offset_x_m=off, pattern="dot", noise=0.0, photons=0.0, vignetting=0.0,
+                    lane_lines=False, drone_shadow=False, face_px=1024, side_face_px=1024, supersample=3, board_frame=False)
+    img, lab = draw(p)
+    u, v = _dot_centroid(img, lab)
+    assert abs(lab["off_axis_deg"] - off_deg) < 0.5
+    assert np.hypot(u - lab["center_px"][0], v - lab["center_px"][1]) <= 0.3
+
+
+def test_label_geometry_closed_form(draw):
+    """Nadir view from 5 m: centre at the principal point, ring diameter f * theta_d(atan(0.5/5)) * 2."""
+    img, lab = draw(SceneParams())
+    cam = fisheye.default_camera()
+    assert lab["center_px"] == pytest.approx([cam.cx, cam.cy], abs=1e-6)
+    d = 2 * cam.fx * cam._distort_radius(np.arctan(0.5 / 5.0))
+    assert lab["ring_diameter_px"] == pytest.approx(d, rel=1e-3)
+    assert lab["in_view"] == "full"
+    # the rendered ring really is where the label says: dark on the label's ellipse, white just outside
+    e = lab["ring_outer_ellipse"]
+    r_mid = 0.45 / 0.5 * e["axes"][0] / 2
+    a = np.linspace(0, 2 * np.pi, 90, endpoint=False)
+    ring = img[np.rint(cam.cy + r_mid * np.sin(a)).astype(int), np.rint(cam.cx + r_mid * np.cos(a)).astype(int)]
+    out = img[np.rint(cam.cy + 1.2 * r_mid * np.sin(a)).astype(int), np.rint(cam.cx + 1.2 * r_mid * np.cos(a)).astype(int)]
+    assert np.median(out) - np.median(ring) > 60
+
+
+def test_deterministic(draw):
+    p = SceneParams(height_above_board_m=3.0, seed=7, blur_px=1.5, distractors=("ring", "tyre_marks"))
+    a, la = draw(p)
+    b, lb = draw(p)
+    assert a.tobytes() == b.tobytes() and la == lb
+    c, _ = draw(p.replace(seed=8))
+    assert c.tobytes() != a.tobytes()
+
+
+def test_drone_shadow_edge_is_sharp(draw):
+    """Penumbra across the drone's body shadow on the board is a few cm, as the 0.53 deg sun gives."""
+    p = SceneParams(height_above_board_m=1.0, sun_elevation_deg=89.0, sun_azimuth_deg=0.0, noise=0.0, photons=0.0,
+                    vignetting=0.0, pattern="none", board_frame=False, lane_lines=False, face_px=1024, supersample=3,
+                    exposure=0.6)
+    img, lab = draw(p)
+    no, _ = draw(p.replace(drone_shadow=False))
+    cam = fisheye.default_camera()
+    # sun near zenith: the body disc (r = 11 cm) shadows the board under the camera
+    row = img[int(cam.cy), int(cam.cx) - 60:int(cam.cx) + 60].astype(float)
+    ref = no[int(cam.cy), int(cam.cx) - 60:int(cam.cx) + 60].astype(float)
+    assert row[60] < 0.6 * ref[60]  # in shadow
+    lo, hi = row.min(), ref.max()
+    frac = (row - lo) / (hi - lo)
+    edge = np.nonzero((frac > 0.1) & (frac < 0.9))[0]
+    left = edge[edge < 60]
+    width_px = left.max() - left.min() + 1 if left.size else 0
+    # 1 m below: penumbra ~ 1.0 * 0.0093 = 9 mm ~ 1.7 px at f = 180 px/m-ish; allow 4 px (AA + resampling)
+    assert 0 < width_px <= 4
+
+
+def test_bad_params():
+    with pytest.raises(ValueError, match="height_above_board_m"):
+        SceneParams(height_above_board_m=-1)
+    with pytest.raises(ValueError, match="sun_elevation_deg"):
+        SceneParams(sun_elevation_deg=-5)
+    with pytest.raises(ValueError, match="ground"):
+        SceneParams(ground="lava")
+    with pytest.raises(ValueError, match="unknown scene parameters"):
+        SceneParams.from_dict({"altitude": 3})
+
+
+def test_json_round_trip():
+    p = SceneParams(distractors=("ring",), exposure=1.5)
+    assert SceneParams.from_json(p.to_json()) == p
+
+
+def test_pinhole_camera(draw):
+    cam = fisheye.Pinhole(np.array([[400.0, 0, 320], [0, 400, 240], [0, 0, 1]]), [-0.1, 0.01, 0, 0], (640, 480))
+    img, lab = draw(SceneParams(height_above_board_m=4.0), cam)
+    assert img.shape == (480, 640)
+    assert lab["center_px"] == pytest.approx([320, 240], abs=1e-6)
