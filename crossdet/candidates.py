@@ -44,11 +44,13 @@ def fit_residual(points: np.ndarray, ellipse) -> float:
     return float(np.mean(np.abs(np.hypot(u, v) - 1.0)))
 
 
-def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams) -> list[RingCandidate]:
+def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
+                    offset: tuple[int, int] = (0, 0)) -> list[RingCandidate]:
     """Outer contours of dark components that are ellipses with a hole of the right size.
 
     Cheap filters first (contour length, bounding box), then the ellipse fit,
     its residual, and the hole test from the two-level contour hierarchy.
+    ``offset`` (level-0 pixels) places a region-of-interest binary in the frame.
     """
     contours, hier = cv2.findContours(binary, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
     if hier is None:
@@ -82,7 +84,8 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams) -> l
         frac = holes / (np.pi * ea * eb / 4)
         if not params.min_hole_fraction <= frac <= params.max_hole_fraction:
             continue
-        pts_l0 = pts * scale
-        e0 = ((ex * scale, ey * scale), (ea * scale, eb * scale), ell[2])
+        ox, oy = offset
+        pts_l0 = pts * scale + [ox, oy]
+        e0 = ((ex * scale + ox, ey * scale + oy), (ea * scale, eb * scale), ell[2])
         out.append(RingCandidate(pts_l0, e0, res, float(frac), level))
     return out

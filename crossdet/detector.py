@@ -14,7 +14,7 @@ from .detection import Detection
 from .image import as_gray
 from .params import VARIANTS, DetectorParams
 from .rectify import Patch, ViewGeometry
-from .threshold import levels_for_altitude, pyramid, threshold
+from .threshold import board_rois, fine_threshold, levels_for_altitude, pyramid, threshold
 from .verify import PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_lines, verify_thinning
 
 __all__ = ["Detector", "STAGES"]
@@ -84,22 +84,33 @@ class Detector:
         t0 = clock()
         focal = None if self.camera is None else self.camera.fx
         levels = levels_for_altitude(altitude_m, focal, p)
-        pyr = pyramid(gray, max(levels) + 1)
-        binaries = {L: threshold(pyr[L], p, prefilter=L == 0) for L in levels if L < len(pyr)}
+        pyr = pyramid(gray, max(max(levels) + 1, 2))
+        binaries = {L: threshold(pyr[L], p) for L in levels if 0 < L < len(pyr)}
+        fine = []
+        if 0 in levels:
+            # whole frame, smoothed (robust to noise); plus the unsmoothed small-block threshold
+            # inside small bright-board regions, where the thinnest rings survive
+            fine.append(((0, 0), threshold(gray, p, prefilter=True)))
+            rois = board_rois(pyr[1], p, gray.shape) if len(pyr) > 1 else []
+            if sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in rois) <= p.max_roi_fraction * gray.size:
+                fine.extend(((x0, y0), fine_threshold(gray[y0:y1, x0:x1], p)) for x0, y0, x1, y1 in rois)
         t1 = clock()
         t["threshold"] = t1 - t0
         cands: list[RingCandidate] = []
+        for off, b in fine:
+            cands.extend(ring_candidates(b, 0, p, offset=off))
         for L, b in binaries.items():
             cands.extend(ring_candidates(b, L, p))
-        cands.sort(key=lambda c: -c.major_px)
-        cands = _dedupe(cands)[: p.max_candidates]
+        cands = _group(cands)[: p.max_candidates]
         t2 = clock()
         t["candidates"] = t2 - t1
         found: list[Detection] = []
-        for cand in cands:
-            det = self._verify(gray, cand, t)
-            if det is not None:
-                found.append(det)
+        for group in cands:
+            for cand in group:  # the same ring from several thresholds: best fit first, stop at the first that verifies
+                det = self._verify(gray, cand, t)
+                if det is not None:
+                    found.append(det)
+                    break
         found = _nms(found)
         if p.partial and "lines" in p.variants and not any(d.ellipse is not None and d.variant == "lines" for d in found):
             if altitude_m is None or altitude_m < 2.5:
@@ -182,16 +193,22 @@ class Detector:
         )
 
 
-def _dedupe(cands: list[RingCandidate]) -> list[RingCandidate]:
-    """Drop a candidate whose centre and size repeat a larger-or-equal one (same ring, other level/edge)."""
-    keep: list[RingCandidate] = []
-    for c in cands:
+def _group(cands: list[RingCandidate]) -> list[list[RingCandidate]]:
+    """Group candidates of the same ring (centre within 0.2 radii, size within 15 %); largest rings first.
+
+    Within a group, the best ellipse fit comes first.
+    """
+    groups: list[list[RingCandidate]] = []
+    for c in sorted(cands, key=lambda c: c.residual):
         (x, y), r = c.ellipse[0], c.major_px / 2
-        if any(np.hypot(x - k.ellipse[0][0], y - k.ellipse[0][1]) < 0.2 * r and abs(k.major_px - c.major_px) < 0.15 * c.major_px
-               for k in keep):
-            continue
-        keep.append(c)
-    return keep
+        for g in groups:
+            k = g[0]
+            if np.hypot(x - k.ellipse[0][0], y - k.ellipse[0][1]) < 0.2 * r and abs(k.major_px - c.major_px) < 0.15 * c.major_px:
+                g.append(c)
+                break
+        else:
+            groups.append([c])
+    return sorted(groups, key=lambda g: -g[0].major_px)
 
 
 def _nms(dets: list[Detection]) -> list[Detection]:

@@ -22,6 +22,11 @@ class DetectorParams:
     offset: float = 10.0          #: adaptive-threshold offset C (gray levels); low C floods with noise contours
     fine_block_size: int = 5      #: block at full resolution, for the smallest rings (paper: 5 px)
     fine_offset: float = 6.0      #: offset C at full resolution
+    board_block_size: int = 31    #: half-resolution block for the bright-board regions of small rings
+    board_offset: float = 8.0     #: a board is this much brighter than its surroundings (gray levels)
+    board_min_px: float = 8.0     #: board size range at full resolution (px) searched at full resolution
+    board_max_px: float = 160.0  #: large: a saturated car roof merges with the board
+    max_roi_fraction: float = 0.3  #: above this share of the frame, skip the region search
     pyramid_levels: int = 3       #: levels searched when the altitude is unknown (x1, x1/2, x1/4)
     # --- stage 2: ring candidates -----------------------------------------------------
     min_ring_px: float = 7.0      #: smallest ring (outer diameter, px) considered

@@ -9,7 +9,7 @@ import numpy as np
 
 from .params import DetectorParams
 
-__all__ = ["pyramid", "threshold", "levels_for_altitude"]
+__all__ = ["pyramid", "threshold", "fine_threshold", "board_rois", "levels_for_altitude"]
 
 
 def pyramid(gray: np.ndarray, levels: int) -> list[np.ndarray]:
@@ -39,6 +39,57 @@ def threshold(gray: np.ndarray, params: DetectorParams, *, prefilter: bool = Fal
                                      params.fine_block_size, params.fine_offset)
     return cv2.adaptiveThreshold(gray, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY_INV,
                                  params.block_size, params.offset)
+
+
+def fine_threshold(gray: np.ndarray, params: DetectorParams) -> np.ndarray:
+    """Full-resolution threshold with the small block (paper: 5 px) for rings of 8-30 px."""
+    return cv2.adaptiveThreshold(gray, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY_INV,
+                                 params.fine_block_size, params.fine_offset)
+
+
+def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]) -> list[tuple[int, int, int, int]]:
+    """Regions (x0, y0, x1, y1 in full-resolution pixels) around small bright boards.
+
+    A small pattern sits on a white board that is brighter than its surroundings:
+    bright blobs of the half-resolution image (brighter than their 31 px block
+    mean by ``board_offset``), compact and of board size, give the regions where
+    the full-resolution, small-block threshold runs. This keeps the noisy
+    full-resolution contour search off the rest of the frame.
+    """
+    bright = cv2.adaptiveThreshold(half, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY,
+                                   params.board_block_size, -params.board_offset)
+    contours, _ = cv2.findContours(bright, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    H, W = shape0
+    lo, hi = params.board_min_px / 2, params.board_max_px / 2
+    rois = []
+    for c in contours:
+        if len(c) < 3:
+            continue
+        x, y, w, h = cv2.boundingRect(c)
+        if not (lo <= max(w, h) <= hi) or max(w, h) > 4 * min(w, h):
+            continue
+        m = max(w, h) // 5 + 2
+        rois.append((max(0, 2 * (x - m)), max(0, 2 * (y - m)), min(W, 2 * (x + w + m)), min(H, 2 * (y + h + m))))
+    return _merge(rois)
+
+
+def _merge(rois):
+    """Union of overlapping boxes, repeated until no two overlap (few boxes: quadratic is fine)."""
+    boxes = [list(r) for r in rois]
+    merged = True
+    while merged:
+        merged = False
+        out: list[list[int]] = []
+        for r in boxes:
+            for o in out:
+                if r[0] < o[2] and o[0] < r[2] and r[1] < o[3] and o[1] < r[3]:
+                    o[0], o[1], o[2], o[3] = min(o[0], r[0]), min(o[1], r[1]), max(o[2], r[2]), max(o[3], r[3])
+                    merged = True
+                    break
+            else:
+                out.append(r)
+        boxes = out
+    return [tuple(o) for o in boxes]
 
 
 def levels_for_altitude(altitude_m: float | None, focal_px: float | None, params: DetectorParams) -> list[int]:
