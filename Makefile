@@ -13,7 +13,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install -q --upgrade pip
 
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install -q -e '.[render,dev,eval]'
+	$(BIN)/python -m pip install -q -e '.[render,dev,eval,dask]'
 	touch $(STAMP)
 
 venv: $(STAMP)

@@ -63,7 +63,8 @@ def _generate(a) -> int:
 
     spec = load_spec(a.spec)
     t = time.perf_counter()
-    m = generate(spec, a.out, count=a.count, seed=a.seed, workers=a.workers, shard=a.shard, resume=a.resume)
+    m = generate(spec, a.out, count=a.count, seed=a.seed, workers=a.workers, shard=a.shard, resume=a.resume,
+                 executor=a.executor, scheduler=a.scheduler)
     dt = time.perf_counter() - t
     print(f"{m['images']} images ({m['positives']} with the pattern) in {a.out} in {dt:.1f} s")
     return 0
@@ -94,6 +95,22 @@ def _show(a) -> int:
     caps = [f"{r['height_above_board_m']:.1f} m {r['in_view']}" for r in recs]
     contact_sheet(imgs, recs, out / "contact_sheet.png", captions=caps)
     print(f"contact sheet: {out / 'contact_sheet.png'}")
+    return 0
+
+
+def _merge(a) -> int:
+    from .dataset.export import merge
+
+    m = merge(a.parts, a.out)
+    print(f"merged {len(a.parts)} shards into {a.out}: {m['images']} images")
+    return 0
+
+
+def _export(a) -> int:
+    from .dataset.export import export_coco, export_yolo
+
+    path = export_coco(a.dir, a.output) if a.format == "coco" else export_yolo(a.dir, a.output)
+    print(f"{a.format}: {path}")
     return 0
 
 
@@ -128,10 +145,21 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--workers", type=int, default=1)
     g.add_argument("--shard", type=_shard, default=(1, 1), metavar="K/N")
     g.add_argument("--resume", action="store_true")
+    g.add_argument("--executor", choices=("local", "dask"), default="local")
+    g.add_argument("--scheduler", help="Dask scheduler address for --executor dask")
     g.set_defaults(fn=_generate)
     s = ds.add_parser("show", help="counts per altitude band and a contact sheet")
     s.add_argument("dir")
     s.set_defaults(fn=_show)
+    mg = ds.add_parser("merge", help="join shard folders (--shard K/N runs) into one dataset")
+    mg.add_argument("parts", nargs="+")
+    mg.add_argument("--out", required=True)
+    mg.set_defaults(fn=_merge)
+    ex = ds.add_parser("export", help="write COCO keypoints JSON or YOLO txt labels")
+    ex.add_argument("dir")
+    ex.add_argument("--format", choices=("coco", "yolo"), required=True)
+    ex.add_argument("--output", help="file (coco) or folder (yolo); default inside DIR")
+    ex.set_defaults(fn=_export)
     e = sub.add_parser("eval", help="detection rate and latency on a dataset")
     e.add_argument("dataset")
     e.add_argument("--format", choices=("labels", "cmu"), default="labels")

@@ -96,3 +96,105 @@ def test_eval_cli_on_generated(tmp_path, capsys):
     assert main(["eval", str(tmp_path / "a"), "--report", str(tmp_path / "rep")]) == 0
     out = capsys.readouterr().out
     assert "recall" in out and (tmp_path / "rep" / "plots.png").exists()
+
+
+def test_merge_equals_single_run(tmp_path):
+    assert _gen(tmp_path / "a") == 0
+    assert _gen(tmp_path / "s1", "--shard", "1/2") == 0
+    assert _gen(tmp_path / "s2", "--shard", "2/2") == 0
+    assert main(["dataset", "merge", str(tmp_path / "s2"), str(tmp_path / "s1"), "--out", str(tmp_path / "m")]) == 0
+    assert _snapshot(tmp_path / "m") == _snapshot(tmp_path / "a")
+    ma = json.loads((tmp_path / "a" / "manifest.json").read_text())
+    mm = json.loads((tmp_path / "m" / "manifest.json").read_text())
+    assert ma == mm
+    assert main(["dataset", "merge", str(tmp_path / "s1"), "--out", str(tmp_path / "bad")]) == 2
+
+
+def test_export_coco_yolo(tmp_path):
+    from crossdet.dataset.export import ellipse_bbox
+
+    assert _gen(tmp_path / "a") == 0
+    assert main(["dataset", "export", str(tmp_path / "a"), "--format", "coco"]) == 0
+    coco = json.loads((tmp_path / "a" / "coco.json").read_text())
+    labels = [json.loads(l) for l in (tmp_path / "a" / "labels.jsonl").read_text().splitlines()]
+    pos = [r for r in labels if r["has_pattern"]]
+    assert len(coco["annotations"]) == len(pos) and len(coco["images"]) == len(labels)
+    ann = coco["annotations"][0]
+    rec = next(r for r in labels if r["index"] == ann["image_id"])
+    assert ann["keypoints"][:2] == rec["center_px"]
+    x, y, w, h = ann["bbox"]
+    # the box contains every point of the projected ring ellipse
+    e = rec["ring_outer_ellipse"]
+    import cv2
+    pts = cv2.ellipse2Poly((int(e["center"][0]), int(e["center"][1])), (int(e["axes"][0] / 2), int(e["axes"][1] / 2)),
+                           int(e["angle_deg"]), 0, 360, 5)
+    assert (pts[:, 0] >= x - 1.5).all() and (pts[:, 0] <= x + w + 1.5).all()
+    assert (pts[:, 1] >= y - 1.5).all() and (pts[:, 1] <= y + h + 1.5).all()
+    assert ellipse_bbox({"center": [10, 20], "axes": [4, 2], "angle_deg": 90}) == pytest.approx((9, 18, 2, 4))
+    assert main(["dataset", "export", str(tmp_path / "a"), "--format", "yolo"]) == 0
+    txt = (tmp_path / "a" / "yolo" / "labels" / f"{ann['image_id']:06d}.txt").read_text().split()
+    assert txt[0] == "0" and 0 < float(txt[1]) < 1
+
+
+def test_grid_spec(tmp_path):
+    from crossdet.dataset.spec import load_spec, sample_params
+
+    spec = load_spec(ROOT / "datasets" / "specs" / "altitude-sweep.toml")
+    cells = {(sample_params(spec, i).height_above_board_m, sample_params(spec, i).sun_elevation_deg) for i in range(60)}
+    assert len(cells) == 60  # every grid cell once in the first 60 samples
+
+
+def test_unwritable_out(tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    assert main(["dataset", "generate", str(SPEC), "--out", str(blocker / "x"), "--count", "2"]) == 2
+    assert "cannot write" in capsys.readouterr().err
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        if os.access(ro, os.W_OK):
+            pytest.skip("running as a user that ignores permissions (root)")
+        assert main(["dataset", "generate", str(SPEC), "--out", str(ro / "x"), "--count", "2"]) == 2
+        assert "cannot write" in capsys.readouterr().err
+    finally:
+        ro.chmod(0o700)
+
+
+def test_write_failure_keeps_written_images(tmp_path, monkeypatch):
+    """A write error midway (e.g. disk full) is a clear error; finished images and labels stay valid; resume completes."""
+    from crossdet.dataset import generate as g
+    from crossdet.dataset.spec import load_spec
+
+    real = g._atomic_write
+    calls = {"n": 0}
+
+    def failing(path, data):
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise OSError(28, "No space left on device")
+        return real(path, data)
+
+    monkeypatch.setattr(g, "_atomic_write", failing)
+    spec = load_spec(SPEC)
+    with pytest.raises(ValueError, match="No space left"):
+        g.generate(spec, tmp_path / "d", count=6, progress=False)
+    monkeypatch.setattr(g, "_atomic_write", real)
+    kept = g.read_labels(tmp_path / "d")
+    assert len(kept) == 3 and all((tmp_path / "d" / r["image"]).exists() for r in kept.values())
+    g.generate(spec, tmp_path / "d", count=6, resume=True, progress=False)
+    g.generate(spec, tmp_path / "ref", count=6, progress=False)
+    assert _snapshot(tmp_path / "d") == _snapshot(tmp_path / "ref")
+
+
+def test_dask_local_cluster(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    from crossdet.dataset.generate import generate
+    from crossdet.dataset.spec import load_spec
+
+    spec = load_spec(SPEC)
+    generate(spec, tmp_path / "local", count=4, progress=False)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        generate(spec, tmp_path / "dask", count=4, progress=False, executor="dask", scheduler=cluster.scheduler_address)
+    assert _snapshot(tmp_path / "dask") == _snapshot(tmp_path / "local")

@@ -37,6 +37,15 @@ def _init(spec_dict: dict, source: str, seed: int) -> None:
     _WORKER.update(spec=spec, seed=seed, camera=_camera(spec))
 
 
+def _dask_task(index: int, spec_dict: dict, source: str, seed: int):
+    """A task for a Dask worker process (one renderer per worker process; run workers with --nthreads 1)."""
+    key = (json.dumps(spec_dict, sort_keys=True), source, seed)
+    if _WORKER.get("key") != key:
+        _init(spec_dict, source, seed)
+        _WORKER["key"] = key
+    return _task(index)
+
+
 def _task(index: int):
     from render import render
 
@@ -84,7 +93,8 @@ def _check_out(out: Path) -> None:
 
 
 def generate(spec: Spec, out: str | os.PathLike, *, count: int | None = None, seed: int | None = None,
-             workers: int = 1, shard: tuple[int, int] = (1, 1), resume: bool = False, progress: bool = True) -> dict:
+             workers: int = 1, shard: tuple[int, int] = (1, 1), resume: bool = False, progress: bool = True,
+             executor: str = "local", scheduler: str | None = None) -> dict:
     """Render the spec's samples into ``out``; returns the manifest.
 
     Sample ``i`` depends only on (spec, seed, i), so any number of workers or
@@ -92,6 +102,8 @@ def generate(spec: Spec, out: str | os.PathLike, *, count: int | None = None, se
     ``i % N == K - 1``. Each image is written to a temp file and renamed;
     its label line is appended only after. ``resume`` keeps what is complete.
     At the end labels are rewritten in index order (atomically).
+    ``executor="dask"`` sends the same tasks to a Dask distributed scheduler at
+    ``scheduler`` (``tcp://host:8786``); results are written here as they arrive.
     """
     out = Path(out)
     n_total = spec.count if count is None else int(count)
@@ -101,6 +113,10 @@ def generate(spec: Spec, out: str | os.PathLike, *, count: int | None = None, se
         raise ValueError(f"shard must be K/N with 1 <= K <= N, got {k}/{n}")
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
+    if executor not in ("local", "dask"):
+        raise ValueError(f"executor must be 'local' or 'dask', got {executor!r}")
+    if executor == "dask" and not scheduler:
+        raise ValueError("--executor dask needs --scheduler ADDRESS (e.g. tcp://10.0.0.5:8786)")
     manifest_path = out / "manifest.json"
     if out.exists() and any(out.iterdir()) and not resume:
         if manifest_path.exists() or (out / "labels.jsonl").exists():
@@ -120,7 +136,20 @@ def generate(spec: Spec, out: str | os.PathLike, *, count: int | None = None, se
         bar = tqdm(total=len(indices), initial=len(indices) - len(todo), unit="img", disable=not progress,
                    desc=f"render {spec.name}")
         args = (spec.to_dict(), spec.source, seed)
-        if workers == 1:
+        client = None
+        if executor == "dask":
+            try:
+                from dask.distributed import Client, as_completed
+            except ImportError:
+                raise ValueError("the dask executor needs the extra: pip install 'crossdet[dask]'") from None
+            try:
+                client = Client(scheduler, timeout="20s")
+            except OSError as exc:
+                raise ValueError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+            futures = client.map(_dask_task, todo, spec_dict=args[0], source=args[1], seed=args[2], pure=False)
+            results = (f.result() for f in as_completed(futures))
+            pool = None
+        elif workers == 1:
             _init(*args)
             results = map(_task, todo)
             pool = None
@@ -140,6 +169,8 @@ def generate(spec: Spec, out: str | os.PathLike, *, count: int | None = None, se
         finally:
             if pool is not None:
                 pool.terminate()
+            if client is not None:
+                client.close()
             bar.close()
     except OSError as exc:
         raise ValueError(f"writing the dataset to {out} failed: {exc.strerror or exc}; what was already written "

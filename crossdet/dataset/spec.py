@@ -1,4 +1,4 @@
-"""Dataset specs (TOML): fixed values, lists (choice), uniform/normal ranges per scene parameter."""
+"""Dataset specs (TOML): fixed values, lists (choice), uniform/normal ranges and grid axes per scene parameter."""
 
 from __future__ import annotations
 
@@ -59,11 +59,11 @@ def _check_dist(path: str, v) -> None:
                 raise ValueError(f"{path}.uniform: lower bound {arg[0]} is above upper bound {arg[1]}")
             if kind == "normal" and arg[1] < 0:
                 raise ValueError(f"{path}.normal: standard deviation must be >= 0, got {arg[1]}")
-        elif kind == "choice":
+        elif kind in ("choice", "grid"):
             if not isinstance(arg, list) or not arg:
-                raise ValueError(f"{path}.choice: expected a non-empty list, got {arg!r}")
+                raise ValueError(f"{path}.{kind}: expected a non-empty list, got {arg!r}")
         else:
-            raise ValueError(f"{path}: unknown distribution {kind!r} (uniform, normal, choice)")
+            raise ValueError(f"{path}: unknown distribution {kind!r} (uniform, normal, choice, grid)")
     elif isinstance(v, list) and not v:
         raise ValueError(f"{path}: an empty list has nothing to choose from")
 
@@ -79,6 +79,10 @@ def _draw(rng: np.random.Generator, v):
     if isinstance(v, list):
         return v[int(rng.integers(len(v)))]
     return v
+
+
+def _is_grid(v) -> bool:
+    return isinstance(v, dict) and "grid" in v
 
 
 def load_spec(path: str | os.PathLike) -> Spec:
@@ -97,7 +101,12 @@ def spec_from_dict(data: dict, *, source: str = "<dict>") -> Spec:
     unknown = sorted(set(data) - TOP_KEYS)
     if unknown:
         raise ValueError(f"{source}: unknown keys {unknown}; known: {sorted(TOP_KEYS)}")
-    count = data.get("count", 100)
+    grid_cells = 1
+    for section in ("params",):
+        for v in (data.get(section) or {}).values():
+            if isinstance(v, dict) and "grid" in v and isinstance(v["grid"], list):
+                grid_cells *= max(1, len(v["grid"]))
+    count = data.get("count", grid_cells if grid_cells > 1 else 100)
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise ValueError(f"{source}: count must be a positive integer, got {count!r}")
     seed = data.get("seed", 0)
@@ -137,7 +146,14 @@ def sample_params(spec: Spec, index: int, *, seed: int | None = None):
     s = spec.seed if seed is None else seed
     rng = np.random.default_rng([s, index])
     negative = bool(rng.random() < spec.negatives)
-    values = {k: _draw(rng, v) for k, v in sorted(spec.params.items())}
+    values = {k: _draw(rng, v) for k, v in sorted(spec.params.items()) if not _is_grid(v)}
+    # grid axes: sample i takes cell i mod (number of cells), axes in key order (last varies fastest)
+    cell = index
+    for k, v in sorted(spec.params.items(), reverse=True):
+        if _is_grid(v):
+            axis = v["grid"]
+            values[k] = axis[cell % len(axis)]
+            cell //= len(axis)
     if negative:
         values.update({k: _draw(rng, v) for k, v in sorted(spec.negatives_params.items())})
         values["pattern"] = "none"
