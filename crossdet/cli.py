@@ -43,9 +43,9 @@ def _detect(a) -> int:
         ms = (time.perf_counter() - t) * 1000
         print(json.dumps({"image": path, "detections": [d.to_dict() for d in found], "ms": round(ms, 3)}))
         if a.draw:
-            from render.contact import draw_label  # drawing helper only (no OpenGL import)
+            from .draw import draw_detections
 
-            cv2.imwrite(str(Path(a.draw) / Path(path).name), draw_label(img, None, detections=found))
+            cv2.imwrite(str(Path(a.draw) / Path(path).name), draw_detections(img, found))
     return 0
 
 
@@ -118,11 +118,16 @@ def _eval(a) -> int:
     from .evaluate import evaluate, format_table, write_report
 
     variants = a.variants.split(",") if a.variants else None
-    res = evaluate(a.dataset, fmt=a.format, variants=variants)
+    res = evaluate(a.dataset, fmt=a.format, variants=variants, baselines=a.baselines)
     title = f"{Path(a.dataset).name} ({a.format}{', variants ' + a.variants if a.variants else ''})"
     print(format_table(res, title=title))
+    per_variant = None
+    if a.each_variant:
+        per_variant = {v: evaluate(a.dataset, fmt=a.format, variants=[v]) for v in ("closing", "thinning", "lines")}
+        for v, r in per_variant.items():
+            print(format_table(r, title=f"forced variant: {v}", groups=("altitude",) if a.format == "labels" else ()))
     if a.report:
-        print(f"report: {write_report(res, a.report, title=title)}")
+        print(f"report: {write_report(res, a.report, title=title, per_variant=per_variant)}")
     return 0
 
 
@@ -165,6 +170,10 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--format", choices=("labels", "cmu"), default="labels")
     e.add_argument("--variants", help="comma list, e.g. thinning (forces that variant at every size)")
     e.add_argument("--report", metavar="DIR")
+    e.add_argument("--baselines", action="store_true",
+                   help="also run an ellipse-only baseline (no cross check) and OpenCV's ArUco AprilTag detector")
+    e.add_argument("--each-variant", action="store_true",
+                   help="also evaluate each variant forced alone at every size (its working range)")
     e.set_defaults(fn=_eval)
     return p
 

@@ -30,11 +30,11 @@ def main(argv=None) -> int:
     else:
         generate(load_spec(ROOT / "datasets" / "specs" / "default.toml"), out, workers=a.workers,
                  resume=out.exists())
-    res = evaluate(out)
+    res = evaluate(out, baselines=True)
     print(format_table(res, title="rendered default set (default fisheye camera)"))
     print(f"report: {write_report(res, Path(a.report) / 'default', title='rendered default set')}")
     if Path(a.data).exists():
-        res = evaluate(a.data, fmt="cmu")
+        res = evaluate(a.data, fmt="cmu", baselines=True)
         print(format_table(res, title="real photos: cmu-mbzirc-dev (uncalibrated, Detector(None))"))
         print(f"report: {write_report(res, Path(a.report) / 'cmu', title='cmu-mbzirc-dev')}")
     else:

@@ -48,15 +48,82 @@ def _load(dataset: Path, fmt: str):
                                         "positive": pos, "groups": groups, "diameter": d, "height": h}
 
 
+def _match(found_centers, truth) -> tuple[bool, float | None, int]:
+    """One-to-one: the first centre within tolerance is the hit, every other one a false positive."""
+    hit, err, fp = False, None, 0
+    for c in found_centers:
+        if truth["positive"] and not hit:
+            e = float(np.hypot(c[0] - truth["center"][0], c[1] - truth["center"][1]))
+            if e <= truth["tol"]:
+                hit, err = True, e
+                continue
+        fp += 1
+    return hit, err, fp
+
+
+class _Baselines:
+    """Ellipse-only detector (our stages 1-2 plus the ring contrast check, no cross) and ArUco AprilTag 36h11."""
+
+    def __init__(self, det: Detector) -> None:
+        self.det = det
+        self.aruco = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11),
+                                             cv2.aruco.DetectorParameters())
+
+    def ellipse_only(self, gray: np.ndarray) -> list:
+        from .candidates import ring_candidates
+        from .threshold import pyramid, threshold
+
+        pyr = pyramid(gray, self.det.params.pyramid_levels)
+        cands = []
+        for L, g in enumerate(pyr):
+            cands += ring_candidates(threshold(g, self.det.params, prefilter=L == 0), L, self.det.params)
+        cands.sort(key=lambda c: -c.major_px)
+        out = []
+        for c in cands:
+            x, y = c.ellipse[0]
+            if all(np.hypot(x - o[0], y - o[1]) > 0.5 * c.major_px for o in out):
+                out.append((x, y))
+        return out
+
+    def run(self, gray: np.ndarray, truth: dict) -> dict:
+        t0 = time.perf_counter()
+        centers = self.ellipse_only(gray)
+        t1 = time.perf_counter()
+        self.aruco.detectMarkers(gray)
+        t2 = time.perf_counter()
+        hit, err, fp = _match(centers, truth)
+        return {"hit": hit, "error_px": err, "false_positives": fp, "ms": (t1 - t0) * 1000, "aruco_ms": (t2 - t1) * 1000}
+
+
 def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, camera: fisheye.CameraModel | None = None,
-             progress: bool = True, limit: int | None = None) -> list[dict]:
-    """Run the detector on every frame of a dataset; one result record per frame."""
+             progress: bool = True, limit: int | None = None, baselines: bool = False) -> list[dict]:
+    """Run the detector on every frame of a dataset; one result record per frame.
+
+    Parameters
+    ----------
+    dataset : path
+        A generated dataset folder (``labels.jsonl``) or a CMU folder (``fmt="cmu"``).
+    fmt : {"labels", "cmu"}
+    variants : list of str, optional
+        Allowed verification variants; one name forces that variant at every size.
+    camera : fisheye.CameraModel, optional
+        Default: the dataset's ``camera.yaml`` (labels) or none (cmu).
+    baselines : bool
+        Also run the ellipse-only baseline and ArUco's AprilTag detector on each frame.
+
+    Returns
+    -------
+    list of dict
+        ``hit``, ``error_px``, ``false_positives``, ``ms``, ``stages_ms``, ``variant``, ``groups``, ``detections``
+        (and ``baseline`` with ``baselines=True``).
+    """
     cv2.setNumThreads(1)
     dataset = Path(dataset)
     if fmt == "labels" and camera is None and (dataset / "camera.yaml").exists():
         camera = fisheye.load_camera(dataset / "camera.yaml")
     params = DetectorParams() if not variants else DetectorParams(variants=tuple(variants))
     det = Detector(camera, params)
+    base = _Baselines(det) if baselines else None
     items = list(_load(dataset, fmt))[:limit]
     from tqdm import tqdm
 
@@ -69,18 +136,15 @@ def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, 
         t0 = time.perf_counter()
         found = det.detect(img, timings=tm)
         ms = (time.perf_counter() - t0) * 1000
-        hit, err, fp = False, None, 0
-        for d in found:
-            if truth["positive"] and not hit:
-                e = float(np.hypot(d.center[0] - truth["center"][0], d.center[1] - truth["center"][1]))
-                if e <= truth["tol"]:
-                    hit, err = True, e
-                    continue
-            fp += 1
-        out.append({"image": str(path), "positive": truth["positive"], "hit": hit, "error_px": err, "false_positives": fp,
-                    "ms": ms, "stages_ms": {k: v * 1000 for k, v in tm.items() if k != "candidates_n"},
-                    "variant": found[0].variant if found else None, "groups": truth["groups"],
-                    "diameter_px": truth.get("diameter"), "detections": [d.to_dict() for d in found]})
+        hit, err, fp = _match([d.center for d in found], truth)
+        rec = {"image": str(path), "positive": truth["positive"], "hit": hit, "error_px": err, "false_positives": fp,
+               "ms": ms, "stages_ms": {k: v * 1000 for k, v in tm.items() if k != "candidates_n"},
+               "variant": found[0].variant if found else None, "groups": truth["groups"], "truth": truth["center"],
+               "diameter_px": truth.get("diameter"), "height_m": truth.get("height"),
+               "detections": [d.to_dict() for d in found]}
+        if base is not None:
+            rec["baseline"] = base.run(img, truth)
+        out.append(rec)
     return out
 
 
@@ -99,12 +163,12 @@ def _row(name: str, rs: list[dict]) -> str:
             f"{np.median(ms):5.2f} / {np.percentile(ms, 95):5.2f} |")
 
 
-def format_table(results: list[dict], *, title: str = "") -> str:
-    """Markdown table: overall, then each grouping key."""
+def format_table(results: list[dict], *, title: str = "", groups=None) -> str:
+    """Markdown table: overall, then each grouping key (``groups`` limits which), each variant, baselines."""
     head = ("| group                  |  pos |  neg | recall | prec.  | FP/1000 neg | err px med / p95 | ms med / p95 |\n"
             "|------------------------|------|------|--------|--------|-------------|------------------|--------------|")
     lines = [f"### {title}" if title else "", head, _row("all", results)]
-    keys = sorted({k for r in results for k in r["groups"]})
+    keys = sorted({k for r in results for k in r["groups"]} if groups is None else groups)
     for k in keys:
         for v in sorted({r["groups"].get(k) for r in results if k in r["groups"]}, key=str):
             lines.append(_row(f"{k}: {v}", [r for r in results if r["groups"].get(k) == v]))
@@ -112,11 +176,56 @@ def format_table(results: list[dict], *, title: str = "") -> str:
         sel = [r for r in results if r["variant"] == v]
         if sel:
             lines.append(_row(f"variant: {v}", sel))
+    if results and "baseline" in results[0]:
+        b = [dict(r, **r["baseline"], stages_ms={}) for r in results]
+        lines.append(_row("baseline: ellipse only", b))
+        am = [r["baseline"]["aruco_ms"] for r in results]
+        lines.append(f"| reference: ArUco AprilTag 36h11 latency (same frames) | | | | | | | "
+                     f"{np.median(am):5.2f} / {np.percentile(am, 95):5.2f} |")
+    stages = {}
+    for r in results:
+        for k, v in r["stages_ms"].items():
+            stages.setdefault(k, []).append(v)
+    if stages:
+        lines.append("")
+        lines.append("stage ms (median / p95): " + ", ".join(
+            f"{k} {np.median(v):.2f} / {np.percentile(v, 95):.2f}" for k, v in stages.items()))
     return "\n".join(x for x in lines if x is not None)
 
 
-def write_report(results: list[dict], report: str | os.PathLike, *, title: str) -> Path:
-    """report.md, results.jsonl and PNG plots (recall vs altitude/size, latency histogram)."""
+def _sheets(results: list[dict], report: Path) -> list[str]:
+    """Contact sheets: the worst misses (largest rings missed) and all false positives."""
+    from .draw import draw_detections, tile
+
+    written = []
+    misses = sorted([r for r in results if r["positive"] and not r["hit"]], key=lambda r: -(r.get("diameter_px") or 0))[:16]
+    fps = [r for r in results if r["false_positives"]][:32]
+    for name, rs in (("worst_misses.png", misses), ("false_positives.png", fps)):
+        tiles = []
+        for r in rs:
+            img = cv2.imread(r["image"], cv2.IMREAD_GRAYSCALE)
+            if img is None:
+                continue
+            cap = f"{Path(r['image']).name} d={r.get('diameter_px') or 0:.0f}px"
+            tiles.append(draw_detections(img, r["detections"], truth=r.get("truth"), caption=cap))
+        if tiles:
+            tile(tiles, report / name)
+            written.append(name)
+    return written
+
+
+def _recall_by_altitude(results):
+    xs, ys = [], []
+    for lo, hi in ALT_BANDS:
+        sel = [r for r in results if r["positive"] and r.get("height_m") is not None and lo <= r["height_m"] < hi]
+        if sel:
+            xs.append(f"{lo:g}-{hi:g}")
+            ys.append(100 * np.mean([r["hit"] for r in sel]))
+    return xs, ys
+
+
+def write_report(results: list[dict], report: str | os.PathLike, *, title: str, per_variant: dict | None = None) -> Path:
+    """report.md, results.jsonl, PNG plots and contact sheets of the worst misses and all false positives."""
     report = Path(report)
     report.mkdir(parents=True, exist_ok=True)
     with open(report / "results.jsonl", "w") as f:
@@ -155,5 +264,28 @@ def write_report(results: list[dict], report: str | os.PathLike, *, title: str) 
     fig.tight_layout()
     fig.savefig(report / "plots.png", dpi=90)
     plt.close(fig)
-    (report / "report.md").write_text(f"# {title}\n\n{format_table(results)}\n\n![plots](plots.png)\n")
+    md = [f"# {title}", "", format_table(results), "", "![plots](plots.png)", ""]
+    if any(r.get("height_m") is not None for r in results):
+        fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+        runs = {"auto (size bands)": results, **(per_variant or {})}
+        for name, rs in runs.items():
+            xs, ys = _recall_by_altitude(rs)
+            ax[0].plot(xs, ys, marker="o", label=name)
+            ms = [r["ms"] for r in rs]
+            ax[1].hist(ms, bins=30, histtype="step", label=name)
+        ax[0].set_xlabel("height above board (m)")
+        ax[0].set_ylabel("recall %")
+        ax[0].legend()
+        ax[1].set_xlabel("latency ms")
+        ax[1].legend()
+        fig.tight_layout()
+        fig.savefig(report / "variants.png", dpi=90)
+        plt.close(fig)
+        md += ["![recall vs altitude and latency per variant](variants.png)", ""]
+    for name in _sheets(results, report):
+        md += [f"![{name}]({name})", ""]
+    if per_variant:
+        for v, rs in per_variant.items():
+            md += [format_table(rs, title=f"forced variant: {v}", groups=("altitude",)), ""]
+    (report / "report.md").write_text("\n".join(md))
     return report / "report.md"

@@ -93,9 +93,34 @@ def test_cli_detect_prints_json(tmp_path, capsys):
 
 def test_eval_cli_on_generated(tmp_path, capsys):
     assert _gen(tmp_path / "a") == 0
-    assert main(["eval", str(tmp_path / "a"), "--report", str(tmp_path / "rep")]) == 0
+    assert main(["eval", str(tmp_path / "a"), "--report", str(tmp_path / "rep"), "--baselines"]) == 0
     out = capsys.readouterr().out
-    assert "recall" in out and (tmp_path / "rep" / "plots.png").exists()
+    assert "recall" in out and "baseline: ellipse only" in out and "ArUco" in out
+    assert (tmp_path / "rep" / "plots.png").exists() and (tmp_path / "rep" / "variants.png").exists()
+    res = [json.loads(l) for l in (tmp_path / "rep" / "results.jsonl").read_text().splitlines()]
+    assert len(res) == 8 and all("baseline" in r and "stages_ms" in r for r in res)
+
+
+def test_cross_check_rejects_what_ellipse_only_accepts(tmp_path):
+    """A lone ring distractor: the ellipse-only baseline fires, the detector with cross verification does not."""
+    import cv2
+
+    import render
+
+    from crossdet.evaluate import evaluate
+
+    d = tmp_path / "neg"
+    (d / "images").mkdir(parents=True)
+    lines = []
+    for i in range(3):
+        img, lab = render.render(render.SceneParams(height_above_board_m=4.0, pattern="none", distractors=("ring",), seed=i,
+                                                    offset_x_m=3.0))
+        cv2.imwrite(str(d / "images" / f"{i:06d}.png"), img)
+        lines.append(json.dumps({"index": i, "image": f"images/{i:06d}.png", **lab}))
+    (d / "labels.jsonl").write_text("\n".join(lines) + "\n")
+    res = evaluate(d, baselines=True, progress=False)
+    assert sum(r["false_positives"] for r in res) == 0
+    assert sum(r["baseline"]["false_positives"] for r in res) >= 2
 
 
 def test_merge_equals_single_run(tmp_path):
