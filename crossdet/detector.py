@@ -13,7 +13,7 @@ from .candidates import RingCandidate, ring_candidates
 from .detection import Detection
 from .image import as_gray
 from .params import VARIANTS, DetectorParams
-from .rectify import Patch, ViewGeometry
+from .rectify import Patch, ViewGeometry, concentric_rectification, ellipse_affine
 from .threshold import board_rois, fine_threshold, levels_for_altitude, pyramid, threshold
 from .verify import PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_lines, verify_thinning
 
@@ -136,6 +136,43 @@ class Detector:
         order = {v: i for i, v in enumerate(VARIANTS)}
         return min(p.variants, key=lambda v: abs(order[v] - order[band]))
 
+    def _rectified_patch(self, gray: np.ndarray, view, ell_v, R: int) -> Patch:
+        """Canonical patch of a ring: ellipse moved onto the ring's real outer edge, then (large rings)
+        rectified projectively from the outer and inner edges (two concentric circles)."""
+        patch = Patch(gray, view, ell_v, R)
+        edge = patch.edge(rising=True)
+        if edge is None:
+            return patch
+        e_out = cv2.fitEllipse(edge.astype(np.float32))
+        if not (min(e_out[1]) > 0 and 0.7 < max(e_out[1]) / max(ell_v[1]) < 1.3):
+            return patch
+        patch = Patch(gray, view, e_out, R)
+        patch.outer_ellipse = e_out
+        if max(e_out[1]) < self.params.rectify_min_px:
+            return patch
+        inner = patch.edge(rising=False, r_lo=0.62, r_hi=0.95)
+        if inner is None:
+            return patch
+        e_in = cv2.fitEllipse(inner.astype(np.float32))
+        ratio = max(e_in[1]) / max(e_out[1])
+        if not 0.65 < ratio < 0.92:
+            return patch
+        # normalise (centre, scale) for conditioning, rectify, and fit the outer edge again in the rectified plane
+        s = max(e_out[1]) / 2
+        Tn = np.array([[1 / s, 0, -e_out[0][0] / s], [0, 1 / s, -e_out[0][1] / s], [0, 0, 1]])
+        norm = lambda e: (((e[0][0] - e_out[0][0]) / s, (e[0][1] - e_out[0][1]) / s), (e[1][0] / s, e[1][1] / s), e[2])
+        H = concentric_rectification(norm(e_out), norm(e_in))
+        if H is None:
+            return patch
+        pts = np.column_stack([(edge - e_out[0]) / s, np.ones(len(edge))]) @ H.T
+        if np.any(pts[:, 2] <= 0):
+            return patch
+        e_r = cv2.fitEllipse((pts[:, :2] / pts[:, 2:3]).astype(np.float32))
+        G = np.linalg.inv(Tn) @ np.linalg.inv(H) @ ellipse_affine(e_r)
+        rect = Patch(gray, view, G, R)
+        rect.outer_ellipse = e_out
+        return rect
+
     def _verify(self, gray: np.ndarray, cand: RingCandidate, t: dict) -> Detection | None:
         p = self.params
         clock = time.perf_counter
@@ -152,7 +189,7 @@ class Detector:
         ell_v = cv2.fitEllipse(pts_v.astype(np.float32))
         if min(ell_v[1]) <= 0:
             return None
-        patch = Patch(gray, view, ell_v, PATCH_RADIUS[variant])
+        patch = self._rectified_patch(gray, view, ell_v, PATCH_RADIUS[variant])
         lv = patch_levels(patch)
         ok = lv is not None and lv.contrast >= p.min_contrast and lv.ring_fill >= 0.75
         ev = _VERIFY[variant](patch, lv, p) if ok else None
@@ -181,7 +218,8 @@ class Detector:
         ray = patch.ray(c_patch)
         if self.camera is not None:
             # the major semi-axis in the virtual pinhole view is the least foreshortened
-            distance = float(view.f * (p.ring_diameter_m / 2) / (max(ell_v[1]) / 2))
+            outer = getattr(patch, "outer_ellipse", ell_v)
+            distance = float(view.f * (p.ring_diameter_m / 2) / (max(outer[1]) / 2))
         (ex, ey), (ew, eh), ea = cand.ellipse
         return Detection(
             center=(float(center[0]), float(center[1])),

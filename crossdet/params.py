@@ -37,6 +37,7 @@ class DetectorParams:
     max_hole_fraction: float = 0.85
     min_contrast: float = 18.0    #: white board vs black ring, gray levels
     max_candidates: int = 40      #: verified per frame, largest first
+    rectify_min_px: float = 40.0  #: rings this large (px) are rectified projectively from both ring edges
     # --- stage 3: cross verification ------------------------------------------------------
     closing_max_px: float = 30.0  #: paper: axis < 30 px -> closing + four areas
     thinning_max_px: float = 150.0  #: paper: 30-150 px -> Guo-Hall thinning

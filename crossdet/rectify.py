@@ -14,7 +14,7 @@ import numpy as np
 
 import fisheye
 
-__all__ = ["ViewGeometry", "Patch"]
+__all__ = ["ViewGeometry", "Patch", "conic", "concentric_rectification", "ellipse_affine"]
 
 
 def _rotation_to(ray: np.ndarray) -> np.ndarray:
@@ -89,37 +89,83 @@ class VirtualView:
         return r / np.linalg.norm(r)
 
 
-class Patch:
-    """Gray patch in canonical coordinates: the ring's outer ellipse is the circle of radius ``R`` px.
+def ellipse_affine(ellipse) -> np.ndarray:
+    """3x3 map from the unit circle to ``ellipse`` (cv2 convention: full axes, degrees)."""
+    (ecx, ecy), (w, h), ang = ellipse
+    t = np.radians(ang)
+    c, s = np.cos(t), np.sin(t)
+    return np.array([[c * w / 2, -s * h / 2, ecx], [s * w / 2, c * h / 2, ecy], [0.0, 0.0, 1.0]])
 
-    Canonical pixel ``(i, j)`` has unit-circle coordinates ``((j - c) / R, (i - c) / R)``
-    with ``c = (n - 1) / 2``.
+
+def conic(ellipse) -> np.ndarray:
+    """Symmetric 3x3 conic matrix ``C`` with ``x^T C x = 0`` on the ellipse."""
+    Ai = np.linalg.inv(ellipse_affine(ellipse))
+    return Ai.T @ np.diag([1.0, 1.0, -1.0]) @ Ai
+
+
+def concentric_rectification(outer, inner) -> np.ndarray | None:
+    """Homography H that sends the image of the common centre's polar (the plane's vanishing line) to infinity.
+
+    For the images of two concentric circles, the centre's image ``c`` is the
+    generalised eigenvector of ``(C_outer, C_inner)`` with the distinct eigenvalue and
+    the vanishing line is ``C_outer c``. After ``H`` the two conics are concentric
+    ellipses related by an affinity, so an affine normalisation rectifies the
+    plane up to a similarity: straight bars, unbiased centre.
+    """
+    C1, C2 = conic(outer), conic(inner)
+    try:
+        w, V = np.linalg.eig(np.linalg.solve(C2, C1))
+    except np.linalg.LinAlgError:
+        return None
+    if np.max(np.abs(w.imag)) > 1e-6 * np.max(np.abs(w)):
+        return None
+    w = w.real
+    gaps = [min(abs(w[i] - w[j]) for j in range(3) if j != i) for i in range(3)]
+    k = int(np.argmax(gaps))
+    c = V[:, k].real
+    if abs(c[2]) < 1e-12:
+        return None
+    c = c / c[2]
+    line = C1 @ c
+    scale = line @ c
+    if abs(scale) < 1e-12:
+        return None
+    line = line / scale  # w(c) = 1
+    H = np.eye(3)
+    H[2] = line
+    return H
+
+
+class Patch:
+    """Gray patch in canonical coordinates: the ring's outer edge is the circle of radius ``R`` px.
+
+    Canonical pixel ``(i, j)`` has unit coordinates ``u = ((j - c) / R, (i - c) / R)`` with
+    ``c = (n - 1) / 2``; ``G`` (3x3) maps homogeneous unit coordinates to the virtual view
+    (an affinity from the ring's ellipse, or a homography after two-circle rectification).
     """
 
-    def __init__(self, gray: np.ndarray, view: VirtualView, ellipse_v, R: int, *, extent: float = 1.3) -> None:
-        (ecx, ecy), (w, h), ang = ellipse_v
-        t = np.radians(ang)
-        c, s = np.cos(t), np.sin(t)
-        # unit circle -> virtual: v = e + Rot(ang) diag(w/2, h/2) u
-        self.A = np.array([[c * w / 2, -s * h / 2], [s * w / 2, c * h / 2]])
-        self.e = np.array([ecx, ecy])
+    def __init__(self, gray: np.ndarray, view: VirtualView, G, R: int, *, extent: float = 1.3) -> None:
+        G = ellipse_affine(G) if not isinstance(G, np.ndarray) else np.asarray(G, dtype=np.float64)
+        self.G = G
         self.R = int(R)
         self.n = 2 * int(np.ceil(extent * R)) + 1
         self.c = (self.n - 1) / 2.0
         self.view = view
         n = self.n
+        # canonical pixel -> unit
+        S = np.array([[1.0 / self.R, 0, -self.c / self.R], [0, 1.0 / self.R, -self.c / self.R], [0, 0, 1.0]])
+        M = G @ S
         if view.R is None:
-            # canonical pixel -> unit -> image pixel, all affine
-            M = self.A / self.R
-            off = self.e - M @ np.array([self.c, self.c])
-            self.img = cv2.warpAffine(gray, np.column_stack([M, off]), (n, n),
-                                      flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REPLICATE)
+            self.img = cv2.warpPerspective(gray, M, (n, n), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                           borderMode=cv2.BORDER_REPLICATE)
             self.valid = np.ones((n, n), bool)
         else:
             jj, ii = np.meshgrid(np.arange(n, dtype=np.float64), np.arange(n, dtype=np.float64))
-            unit = np.column_stack([(jj.ravel() - self.c) / self.R, (ii.ravel() - self.c) / self.R])
-            px = view.to_pixels(self.e + unit @ self.A.T)
-            ok = np.isfinite(px).all(axis=1)
+            q = np.column_stack([jj.ravel(), ii.ravel(), np.ones(n * n)]) @ M.T
+            with np.errstate(divide="ignore", invalid="ignore"):
+                virt = q[:, :2] / q[:, 2:3]
+            px = view.to_pixels(virt)
+            ok = np.isfinite(px).all(axis=1) & (q[:, 2] > 0)
             px[~ok] = -10
             mx = px[:, 0].reshape(n, n).astype(np.float32)
             my = px[:, 1].reshape(n, n).astype(np.float32)
@@ -128,14 +174,52 @@ class Patch:
         yy, xx = np.mgrid[0:n, 0:n]
         self.radius = np.hypot(xx - self.c, yy - self.c) / self.R  # in ring radii
 
+    def unit_to_virtual(self, unit: np.ndarray) -> np.ndarray:
+        q = np.column_stack([unit, np.ones(len(unit))]) @ self.G.T
+        return q[:, :2] / q[:, 2:3]
+
+    def edge(self, *, rising: bool = True, rays: int = 48, r_lo: float = 0.8, r_hi: float = 1.27) -> np.ndarray | None:
+        """Sub-pixel points of a radial step, in virtual-view coordinates.
+
+        Along ``rays`` spokes the strongest rising (dark -> white going outwards: the
+        ring's outer edge) or falling (white -> dark: its inner edge) step between
+        ``r_lo`` and ``r_hi`` ring radii is located (parabolic peak of the gradient).
+        Spokes without a clear step are skipped; None if fewer than 12 remain.
+        """
+        n_r = 48
+        rr = np.linspace(r_lo, r_hi, n_r)
+        aa = np.linspace(0, 2 * np.pi, rays, endpoint=False)
+        mx = (self.c + self.R * np.outer(np.cos(aa), rr)).astype(np.float32)
+        my = (self.c + self.R * np.outer(np.sin(aa), rr)).astype(np.float32)
+        prof = cv2.remap(self.img.astype(np.float32), mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        ok = cv2.remap(self.valid.astype(np.uint8), mx, my, cv2.INTER_NEAREST).all(axis=1)
+        g = np.diff(prof, axis=1)
+        if not rising:
+            g = -g
+        k = np.argmax(g, axis=1)
+        peak = g[np.arange(rays), k]
+        spread = prof.max(axis=1) - prof.min(axis=1)
+        good = ok & (k > 0) & (k < n_r - 2) & (peak > 0.15 * np.maximum(spread, 1e-6)) & (spread > 10)
+        if good.sum() < 12:
+            return None
+        k, idx = k[good], np.nonzero(good)[0]
+        gm, g0, gp = g[idx, k - 1], g[idx, k], g[idx, k + 1]
+        den = gm - 2 * g0 + gp
+        off = np.where(np.abs(den) > 1e-9, 0.5 * (gm - gp) / np.where(np.abs(den) > 1e-9, den, 1.0), 0.0)
+        step = rr[1] - rr[0]
+        r_edge = rr[k] + (0.5 + np.clip(off, -0.5, 0.5)) * step
+        unit = np.column_stack([np.cos(aa[idx]) * r_edge, np.sin(aa[idx]) * r_edge])
+        return self.unit_to_virtual(unit)
+
     def to_unit(self, pts: np.ndarray) -> np.ndarray:
         return (np.asarray(pts, dtype=np.float64) - self.c) / self.R
 
+    def to_virtual(self, pts_patch: np.ndarray) -> np.ndarray:
+        return self.unit_to_virtual(self.to_unit(np.atleast_2d(pts_patch)))
+
     def to_pixels(self, pts_patch: np.ndarray) -> np.ndarray:
         """Canonical patch pixel coordinates (x=j, y=i) -> image pixels."""
-        unit = self.to_unit(np.atleast_2d(pts_patch))
-        return self.view.to_pixels(self.e + unit @ self.A.T)
+        return self.view.to_pixels(self.to_virtual(pts_patch))
 
     def ray(self, pt_patch) -> np.ndarray | None:
-        unit = self.to_unit(np.atleast_2d(pt_patch))[0]
-        return self.view.ray(self.e + self.A @ unit)
+        return self.view.ray(self.to_virtual(pt_patch)[0])
