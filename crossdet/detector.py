@@ -138,7 +138,7 @@ class Detector:
 
     def _rectified_patch(self, gray: np.ndarray, view, ell_v, R: int) -> Patch:
         """Canonical patch of a ring: ellipse moved onto the ring's real outer edge, then (large rings)
-        rectified projectively from the outer and inner edges (two concentric circles)."""
+        rectified projectively from the outer and inner edges (two concentric circles), twice."""
         patch = Patch(gray, view, ell_v, R)
         edge = patch.edge(rising=True)
         if edge is None:
@@ -150,28 +150,19 @@ class Detector:
         patch.outer_ellipse = e_out
         if max(e_out[1]) < self.params.rectify_min_px:
             return patch
-        inner = patch.edge(rising=False, r_lo=0.62, r_hi=0.95)
-        if inner is None:
-            return patch
-        e_in = cv2.fitEllipse(inner.astype(np.float32))
-        ratio = max(e_in[1]) / max(e_out[1])
-        if not 0.65 < ratio < 0.92:
-            return patch
-        # normalise (centre, scale) for conditioning, rectify, and fit the outer edge again in the rectified plane
-        s = max(e_out[1]) / 2
-        Tn = np.array([[1 / s, 0, -e_out[0][0] / s], [0, 1 / s, -e_out[0][1] / s], [0, 0, 1]])
-        norm = lambda e: (((e[0][0] - e_out[0][0]) / s, (e[0][1] - e_out[0][1]) / s), (e[1][0] / s, e[1][1] / s), e[2])
-        H = concentric_rectification(norm(e_out), norm(e_in))
-        if H is None:
-            return patch
-        pts = np.column_stack([(edge - e_out[0]) / s, np.ones(len(edge))]) @ H.T
-        if np.any(pts[:, 2] <= 0):
-            return patch
-        e_r = cv2.fitEllipse((pts[:, :2] / pts[:, 2:3]).astype(np.float32))
-        G = np.linalg.inv(Tn) @ np.linalg.inv(H) @ ellipse_affine(e_r)
-        rect = Patch(gray, view, G, R)
-        rect.outer_ellipse = e_out
-        return rect
+        best = patch
+        for _ in range(2):
+            outer = patch.edge(rising=True)
+            inner = patch.edge(rising=False, r_lo=0.4, r_hi=0.95)
+            if outer is None or inner is None:
+                break
+            G = _two_circle_frame(outer, inner)
+            if G is None:
+                break
+            patch = Patch(gray, view, G, R)
+            patch.outer_ellipse = e_out
+            best = patch
+        return best
 
     def _verify(self, gray: np.ndarray, cand: RingCandidate, t: dict) -> Detection | None:
         p = self.params
@@ -229,6 +220,31 @@ class Detector:
             distance_m=distance,
             ray=None if ray is None else tuple(float(v) for v in ray),
         )
+
+
+def _two_circle_frame(outer: np.ndarray, inner: np.ndarray) -> np.ndarray | None:
+    """Unit-circle -> virtual-view homography from edge points of the ring's outer and inner circles."""
+    e_out = cv2.fitEllipse(outer.astype(np.float32))
+    e_in = cv2.fitEllipse(inner.astype(np.float32))
+    if min(e_out[1]) <= 0 or min(e_in[1]) <= 0:
+        return None
+    if not 0.6 < max(e_in[1]) / max(e_out[1]) < 0.95:
+        return None
+    s = max(e_out[1]) / 2  # condition: centre and scale the conics
+    c0 = np.array(e_out[0])
+    Tn = np.array([[1 / s, 0, -c0[0] / s], [0, 1 / s, -c0[1] / s], [0, 0, 1]])
+
+    def norm(e):
+        return (((e[0][0] - c0[0]) / s, (e[0][1] - c0[1]) / s), (e[1][0] / s, e[1][1] / s), e[2])
+
+    H = concentric_rectification(norm(e_out), norm(e_in))
+    if H is None:
+        return None
+    pts = np.column_stack([(outer - c0) / s, np.ones(len(outer))]) @ H.T
+    if np.any(pts[:, 2] <= 0):
+        return None
+    e_r = cv2.fitEllipse((pts[:, :2] / pts[:, 2:3]).astype(np.float32))
+    return np.linalg.inv(Tn) @ np.linalg.inv(H) @ ellipse_affine(e_r)
 
 
 def _group(cands: list[RingCandidate]) -> list[list[RingCandidate]]:

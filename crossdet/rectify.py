@@ -193,21 +193,23 @@ class Patch:
         my = (self.c + self.R * np.outer(np.sin(aa), rr)).astype(np.float32)
         prof = cv2.remap(self.img.astype(np.float32), mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         ok = cv2.remap(self.valid.astype(np.uint8), mx, my, cv2.INTER_NEAREST).all(axis=1)
-        g = np.diff(prof, axis=1)
+        step = rr[1] - rr[0]
+        span = max(1, int(round(1.5 / (self.R * step))))  # difference over ~1.5 patch pixels
+        g = prof[:, span:] - prof[:, :-span]
         if not rising:
             g = -g
+        m = g.shape[1]
         k = np.argmax(g, axis=1)
         peak = g[np.arange(rays), k]
         spread = prof.max(axis=1) - prof.min(axis=1)
-        good = ok & (k > 0) & (k < n_r - 2) & (peak > 0.15 * np.maximum(spread, 1e-6)) & (spread > 10)
+        good = ok & (k > 0) & (k < m - 1) & (peak > 0.3 * np.maximum(spread, 1e-6)) & (spread > 10)
         if good.sum() < 12:
             return None
         k, idx = k[good], np.nonzero(good)[0]
         gm, g0, gp = g[idx, k - 1], g[idx, k], g[idx, k + 1]
         den = gm - 2 * g0 + gp
         off = np.where(np.abs(den) > 1e-9, 0.5 * (gm - gp) / np.where(np.abs(den) > 1e-9, den, 1.0), 0.0)
-        step = rr[1] - rr[0]
-        r_edge = rr[k] + (0.5 + np.clip(off, -0.5, 0.5)) * step
+        r_edge = rr[k] + (0.5 * span + np.clip(off, -1.0, 1.0)) * step
         unit = np.column_stack([np.cos(aa[idx]) * r_edge, np.sin(aa[idx]) * r_edge])
         return self.unit_to_virtual(unit)
 
