@@ -88,12 +88,16 @@ class Detector:
         binaries = {L: threshold(pyr[L], p) for L in levels if 0 < L < len(pyr)}
         fine = []
         if 0 in levels:
-            # whole frame, smoothed (robust to noise); plus the unsmoothed small-block threshold
-            # inside small bright-board regions, where the thinnest rings survive
-            fine.append(((0, 0), threshold(gray, p, prefilter=True)))
+            # small rings sit on small bright boards: threshold at full resolution only there (smoothed
+            # and unsmoothed small-block); the whole frame when the regions do not narrow the search
             rois = board_rois(pyr[1], p, gray.shape) if len(pyr) > 1 else []
-            if sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in rois) <= p.max_roi_fraction * gray.size:
-                fine.extend(((x0, y0), fine_threshold(gray[y0:y1, x0:x1], p)) for x0, y0, x1, y1 in rois)
+            if not rois or sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in rois) > p.max_roi_fraction * gray.size:
+                fine.append(((0, 0), threshold(gray, p, prefilter=True)))
+            else:
+                for x0, y0, x1, y1 in rois:
+                    sub = gray[y0:y1, x0:x1]
+                    fine.append(((x0, y0), threshold(sub, p, prefilter=True)))
+                    fine.append(((x0, y0), fine_threshold(sub, p)))
         t1 = clock()
         t["threshold"] = t1 - t0
         cands: list[RingCandidate] = []

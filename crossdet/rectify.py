@@ -9,10 +9,14 @@ acts on the image directly (real photos from perspective cameras).
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import cv2
 import numpy as np
 
 import fisheye
+
+from ._kernels import patch_map_kb
 
 __all__ = ["ViewGeometry", "Patch", "conic", "concentric_rectification", "ellipse_affine"]
 
@@ -89,6 +93,22 @@ class VirtualView:
         return r / np.linalg.norm(r)
 
 
+@lru_cache(maxsize=32)
+def _radius(n: int, R: int) -> np.ndarray:
+    c = (n - 1) / 2.0
+    yy, xx = np.mgrid[0:n, 0:n]
+    out = np.hypot(xx - c, yy - c) / R
+    out.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=32)
+def _ones(n: int) -> np.ndarray:
+    out = np.ones((n, n), bool)
+    out.setflags(write=False)
+    return out
+
+
 def ellipse_affine(ellipse) -> np.ndarray:
     """3x3 map from the unit circle to ``ellipse`` (cv2 convention: full axes, degrees)."""
     (ecx, ecy), (w, h), ang = ellipse
@@ -158,7 +178,14 @@ class Patch:
         if view.R is None:
             self.img = cv2.warpPerspective(gray, M, (n, n), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                                            borderMode=cv2.BORDER_REPLICATE)
-            self.valid = np.ones((n, n), bool)
+            self.valid = _ones(n)
+        elif isinstance(view.geo.camera, fisheye.KannalaBrandt):
+            cam = view.geo.camera
+            mx = np.empty((n, n), np.float32)
+            my = np.empty((n, n), np.float32)
+            count = patch_map_kb(M, view.R, float(view.f), cam.K, cam.D, float(cam.theta_max), mx, my)
+            self.img = cv2.remap(gray, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            self.valid = _ones(n) if count == n * n else (mx > -9.0)
         else:
             jj, ii = np.meshgrid(np.arange(n, dtype=np.float64), np.arange(n, dtype=np.float64))
             q = np.column_stack([jj.ravel(), ii.ravel(), np.ones(n * n)]) @ M.T
@@ -171,8 +198,7 @@ class Patch:
             my = px[:, 1].reshape(n, n).astype(np.float32)
             self.img = cv2.remap(gray, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
             self.valid = ok.reshape(n, n)
-        yy, xx = np.mgrid[0:n, 0:n]
-        self.radius = np.hypot(xx - self.c, yy - self.c) / self.R  # in ring radii
+        self.radius = _radius(n, self.R)  # in ring radii (cached, read-only)
 
     def unit_to_virtual(self, unit: np.ndarray) -> np.ndarray:
         q = np.column_stack([unit, np.ones(len(unit))]) @ self.G.T

@@ -1,0 +1,49 @@
+"""Compiled helpers (numba) for the detector's hot loops."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["patch_map_kb"]
+
+
+@njit(cache=True, nogil=True)
+def patch_map_kb(M, R, f, K, D, theta_max, mx, my):  # pragma: no cover - compiled
+    """Source pixels of a canonical patch: patch pixel -(M)-> virtual view -(R, f)-> ray -(Kannala-Brandt)-> pixel.
+
+    Writes ``mx, my`` (float32, n x n); -10 where the ray is invalid. Returns the number of valid pixels.
+    """
+    n = mx.shape[0]
+    valid = 0
+    for i in range(n):
+        for j in range(n):
+            q0 = M[0, 0] * j + M[0, 1] * i + M[0, 2]
+            q1 = M[1, 0] * j + M[1, 1] * i + M[1, 2]
+            q2 = M[2, 0] * j + M[2, 1] * i + M[2, 2]
+            if q2 <= 0:
+                mx[i, j] = -10.0
+                my[i, j] = -10.0
+                continue
+            vx = q0 / q2 / f
+            vy = q1 / q2 / f
+            X = R[0, 0] * vx + R[0, 1] * vy + R[0, 2]
+            Y = R[1, 0] * vx + R[1, 1] * vy + R[1, 2]
+            Z = R[2, 0] * vx + R[2, 1] * vy + R[2, 2]
+            r = math.sqrt(X * X + Y * Y)
+            th = math.atan2(r, Z)
+            if th > theta_max:
+                mx[i, j] = -10.0
+                my[i, j] = -10.0
+                continue
+            t2 = th * th
+            rho = th * (1 + t2 * (D[0] + t2 * (D[1] + t2 * (D[2] + t2 * D[3]))))
+            s = rho / r if r > 0 else 0.0
+            x = X * s
+            y = Y * s
+            mx[i, j] = K[0, 0] * x + K[0, 1] * y + K[0, 2]
+            my[i, j] = K[1, 1] * y + K[1, 2]
+            valid += 1
+    return valid
