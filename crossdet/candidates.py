@@ -61,7 +61,7 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     out: list[RingCandidate] = []
     H, W = binary.shape
     # vectorised early filter: outer boundaries (no parent) with a hole, long enough
-    lengths = np.fromiter((len(c) for c in contours), dtype=np.int64, count=len(contours))
+    lengths = np.array(list(map(len, contours)), dtype=np.int64)
     keep = np.nonzero((hier[:, 3] < 0) & (hier[:, 2] >= 0) & (lengths >= params.min_contour_points))[0]
     for i in keep:
         cnt = contours[i]

@@ -118,7 +118,7 @@ def _eval(a) -> int:
     from .evaluate import evaluate, format_table, write_report
 
     variants = a.variants.split(",") if a.variants else None
-    res = evaluate(a.dataset, fmt=a.format, variants=variants, baselines=a.baselines)
+    res = evaluate(a.dataset, fmt=a.format, variants=variants, baselines=a.baselines, use_altitude=a.altitude)
     title = f"{Path(a.dataset).name} ({a.format}{', variants ' + a.variants if a.variants else ''})"
     print(format_table(res, title=title))
     per_variant = None
@@ -172,6 +172,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--report", metavar="DIR")
     e.add_argument("--baselines", action="store_true",
                    help="also run an ellipse-only baseline (no cross check) and OpenCV's ArUco AprilTag detector")
+    e.add_argument("--altitude", action="store_true",
+                   help="pass each frame's true height above the board as altitude_m (rangefinder available)")
     e.add_argument("--each-variant", action="store_true",
                    help="also evaluate each variant forced alone at every size (its working range)")
     e.set_defaults(fn=_eval)

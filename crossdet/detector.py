@@ -173,6 +173,9 @@ class Detector:
         clock = time.perf_counter
         t0 = clock()
         variant = self.choose_variant(cand.minor_px)
+        if not _ring_contrast_ok(gray, cand.ellipse, p.min_contrast):
+            t["verification"] += clock() - t0
+            return None
         try:
             view = self.geometry.virtual(cand.contour, cand.ellipse[0])
         except ValueError:
@@ -224,6 +227,30 @@ class Detector:
             distance_m=distance,
             ray=None if ray is None else tuple(float(v) for v in ray),
         )
+
+
+_SPOKES = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+_COS, _SIN = np.cos(_SPOKES), np.sin(_SPOKES)
+
+
+def _ring_contrast_ok(gray: np.ndarray, ellipse, min_contrast: float) -> bool:
+    """Cheap early test in image pixels: the contour's ellipse has dark pixels on it and brighter ones
+    just outside (24 spokes; the ring's outer edge and the white board around it)."""
+    (cx, cy), (w, h), ang = ellipse
+    t = np.radians(ang)
+    c, s = np.cos(t), np.sin(t)
+    H, W = gray.shape
+
+    def sample(r):
+        x = cx + r * (c * w / 2 * _COS - s * h / 2 * _SIN)
+        y = cy + r * (s * w / 2 * _COS + c * h / 2 * _SIN)
+        xi = np.clip(np.rint(x), 0, W - 1).astype(np.intp)
+        yi = np.clip(np.rint(y), 0, H - 1).astype(np.intp)
+        return gray[yi, xi].astype(np.float32)
+
+    ring = np.minimum(sample(0.92), sample(0.97))  # the contour hugs the ring's outer edge (level-dependent)
+    out = np.maximum(sample(1.12), sample(1.2))
+    return float(np.median(out - ring)) >= 0.5 * min_contrast
 
 
 def _two_circle_frame(outer: np.ndarray, inner: np.ndarray) -> np.ndarray | None:

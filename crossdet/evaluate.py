@@ -96,7 +96,8 @@ class _Baselines:
 
 
 def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, camera: fisheye.CameraModel | None = None,
-             progress: bool = True, limit: int | None = None, baselines: bool = False) -> list[dict]:
+             progress: bool = True, limit: int | None = None, baselines: bool = False,
+             use_altitude: bool = False) -> list[dict]:
     """Run the detector on every frame of a dataset; one result record per frame.
 
     Parameters
@@ -110,6 +111,9 @@ def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, 
         Default: the dataset's ``camera.yaml`` (labels) or none (cmu).
     baselines : bool
         Also run the ellipse-only baseline and ArUco's AprilTag detector on each frame.
+    use_altitude : bool
+        Pass the label's height above the board as ``altitude_m`` (as flight code with a
+        rangefinder would), so only the matching threshold scales are searched.
 
     Returns
     -------
@@ -134,7 +138,8 @@ def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, 
             raise ValueError(f"cannot read image {path}")
         tm: dict = {}
         t0 = time.perf_counter()
-        found = det.detect(img, timings=tm)
+        alt = truth.get("height") if use_altitude else None
+        found = det.detect(img, altitude_m=alt, timings=tm)
         ms = (time.perf_counter() - t0) * 1000
         hit, err, fp = _match([d.center for d in found], truth)
         rec = {"image": str(path), "positive": truth["positive"], "hit": hit, "error_px": err, "false_positives": fp,

@@ -42,9 +42,17 @@ def threshold(gray: np.ndarray, params: DetectorParams, *, prefilter: bool = Fal
 
 
 def fine_threshold(gray: np.ndarray, params: DetectorParams) -> np.ndarray:
-    """Full-resolution threshold with the small block (paper: 5 px) for rings of 8-30 px."""
-    return cv2.adaptiveThreshold(gray, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY_INV,
-                                 params.fine_block_size, params.fine_offset)
+    """Full-resolution threshold with the small block (paper: 5 px) for rings of 8-30 px.
+
+    Unsmoothed, so a 1 px ring survives; isolated noise pixels (fewer than 3 dark
+    pixels in their 3x3 neighbourhood) are removed, since each would be a contour
+    of its own -- a one-pixel-wide ring keeps two neighbours along its curve.
+    """
+    b = cv2.adaptiveThreshold(gray, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY_INV,
+                              params.fine_block_size, params.fine_offset)
+    count = cv2.boxFilter(b // 255, -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
+    b[count < 3] = 0
+    return b
 
 
 def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]) -> list[tuple[int, int, int, int]]:
