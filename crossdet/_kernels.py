@@ -11,10 +11,11 @@ __all__ = ["patch_map_kb"]
 
 
 @njit(cache=True, nogil=True)
-def patch_map_kb(M, R, f, K, D, theta_max, mx, my):  # pragma: no cover - compiled
+def patch_map_kb(M, R, f, K, D, theta_max, W, H, mx, my):  # pragma: no cover - compiled
     """Source pixels of a canonical patch: patch pixel -(M)-> virtual view -(R, f)-> ray -(Kannala-Brandt)-> pixel.
 
-    Writes ``mx, my`` (float32, n x n); -10 where the ray is invalid. Returns the number of valid pixels.
+    Writes ``mx, my`` (float32, n x n); -10 where the ray is invalid or falls outside the W x H frame.
+    Returns the number of valid pixels.
     """
     n = mx.shape[0]
     valid = 0
@@ -43,7 +44,13 @@ def patch_map_kb(M, R, f, K, D, theta_max, mx, my):  # pragma: no cover - compil
             s = rho / r if r > 0 else 0.0
             x = X * s
             y = Y * s
-            mx[i, j] = K[0, 0] * x + K[0, 1] * y + K[0, 2]
-            my[i, j] = K[1, 1] * y + K[1, 2]
+            u = K[0, 0] * x + K[0, 1] * y + K[0, 2]
+            v = K[1, 1] * y + K[1, 2]
+            if u < -0.5 or v < -0.5 or u > W - 0.5 or v > H - 0.5:
+                mx[i, j] = -10.0
+                my[i, j] = -10.0
+                continue
+            mx[i, j] = u
+            my[i, j] = v
             valid += 1
     return valid

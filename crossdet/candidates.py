@@ -21,6 +21,7 @@ class RingCandidate:
     residual: float              #: mean |r - 1| of the boundary in the fit's unit-circle frame
     hole_fraction: float         #: hole area / ellipse area
     level: int
+    partial: bool = False        #: the ring is cut by the frame border (ellipse fitted to the visible arc)
 
     @property
     def minor_px(self) -> float:
@@ -44,13 +45,58 @@ def fit_residual(points: np.ndarray, ellipse) -> float:
     return float(np.mean(np.abs(np.hypot(u, v) - 1.0)))
 
 
+def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams):
+    """Ellipse of a ring cut by the frame border, from the outer arc of its C-shaped outline, or None.
+
+    The outline of a cut ring runs along the outer edge, the border and back along
+    the inner edge: points off the border are split by their radius in a first
+    fit, the outer arc is fitted again and must be an ellipse covering at least
+    half of its circumference, with an inner arc of 0.65-0.92 of its size.
+    """
+    off = (pts[:, 0] > 1) & (pts[:, 1] > 1) & (pts[:, 0] < W - 2) & (pts[:, 1] < H - 2)
+    q = pts[off]
+    if len(q) < 3 * params.min_contour_points:
+        return None
+    e_all = cv2.fitEllipse(q.astype(np.float32))
+    if min(e_all[1]) <= 2:
+        return None
+    (cx, cy), (w, h), ang = e_all
+    t = np.radians(ang)
+    c, s = np.cos(t), np.sin(t)
+    u = (c * (q[:, 0] - cx) + s * (q[:, 1] - cy)) / (w / 2)
+    v = (-s * (q[:, 0] - cx) + c * (q[:, 1] - cy)) / (h / 2)
+    rho = np.hypot(u, v)
+    lo, hi = np.percentile(rho, [20, 80])
+    if hi - lo < 0.08:
+        return None  # one edge only: not a ring
+    outer, inner = q[rho > 0.5 * (lo + hi)], q[rho <= 0.5 * (lo + hi)]
+    if len(outer) < 20 or len(inner) < 12:
+        return None
+    e_out = cv2.fitEllipse(outer.astype(np.float32))
+    e_in = cv2.fitEllipse(inner.astype(np.float32))
+    if min(e_out[1]) <= 2 or min(e_in[1]) <= 1:
+        return None
+    res = fit_residual(outer, e_out)
+    ratio = max(e_in[1]) / max(e_out[1])
+    if res > params.max_fit_residual or not 0.65 <= ratio <= 0.92:
+        return None
+    if np.hypot(e_in[0][0] - e_out[0][0], e_in[0][1] - e_out[0][1]) > 0.25 * max(e_out[1]) / 2:
+        return None
+    ang_out = np.arctan2(outer[:, 1] - e_out[0][1], outer[:, 0] - e_out[0][0])
+    coverage = len(np.unique(np.floor((ang_out + np.pi) / (2 * np.pi) * 36))) / 36
+    if coverage < 0.5:
+        return None
+    return outer, e_out, res
+
+
 def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
-                    offset: tuple[int, int] = (0, 0)) -> list[RingCandidate]:
+                    offset: tuple[int, int] = (0, 0), partial: bool = False) -> list[RingCandidate]:
     """Outer contours of dark components that are ellipses with a hole of the right size.
 
     Cheap filters first (contour length, bounding box), then the ellipse fit,
     its residual, and the hole test from the two-level contour hierarchy.
     ``offset`` (level-0 pixels) places a region-of-interest binary in the frame.
+    ``partial`` (whole-frame binaries only) also returns rings cut by the frame border.
     """
     contours, hier = cv2.findContours(binary, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
     if hier is None:
@@ -62,13 +108,24 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     H, W = binary.shape
     # vectorised early filter: outer boundaries (no parent) with a hole, long enough
     lengths = np.array(list(map(len, contours)), dtype=np.int64)
-    keep = np.nonzero((hier[:, 3] < 0) & (hier[:, 2] >= 0) & (lengths >= params.min_contour_points))[0]
+    outer_long = (hier[:, 3] < 0) & (lengths >= params.min_contour_points)
+    keep = np.nonzero(outer_long & ((hier[:, 2] >= 0) | partial))[0]
     for i in keep:
         cnt = contours[i]
         child = hier[i, 2]
         x, y, w, h = cv2.boundingRect(cnt)
-        if max(w, h) < min_px or x <= 0 or y <= 0 or x + w >= W or y + h >= H:
-            continue  # too small, or cut by the border (partial views are handled elsewhere)
+        if max(w, h) < min_px:
+            continue
+        if x <= 1 or y <= 1 or x + w >= W - 1 or y + h >= H - 1:
+            if partial:
+                got = _partial_ring(cnt[:, 0, :].astype(np.float64), W, H, params)
+                if got is not None:
+                    pts, (cen, ax, an), res = got
+                    e0 = ((cen[0] * scale, cen[1] * scale), (ax[0] * scale, ax[1] * scale), an)
+                    out.append(RingCandidate(pts * scale, e0, res, 0.5, level, partial=True))
+            continue  # cut by the border
+        if child < 0:
+            continue
         pts = cnt[:, 0, :].astype(np.float64)
         ell = cv2.fitEllipse(cnt)
         (ex, ey), (ea, eb), _ = ell

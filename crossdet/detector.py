@@ -19,7 +19,7 @@ from .verify import PATCH_RADIUS, patch_levels, refine_center, verify_closing, v
 
 __all__ = ["Detector", "STAGES"]
 
-STAGES = ("threshold", "candidates", "verification", "refinement", "partial")
+STAGES = ("threshold", "candidates", "verification", "refinement")
 _VERIFY = {"closing": verify_closing, "thinning": verify_thinning, "lines": verify_lines}
 
 
@@ -104,7 +104,7 @@ class Detector:
         for off, b in fine:
             cands.extend(ring_candidates(b, 0, p, offset=off))
         for L, b in binaries.items():
-            cands.extend(ring_candidates(b, L, p))
+            cands.extend(ring_candidates(b, L, p, partial=p.partial and "lines" in p.variants))
         cands = _group(cands)[: p.max_candidates]
         t2 = clock()
         t["candidates"] = t2 - t1
@@ -116,13 +116,6 @@ class Detector:
                     found.append(det)
                     break
         found = _nms(found)
-        if p.partial and "lines" in p.variants and not any(d.ellipse is not None and d.variant == "lines" for d in found):
-            if altitude_m is None or altitude_m < 2.5:
-                t3 = clock()
-                from .partial import detect_partial
-
-                found = _nms(found + detect_partial(gray, pyr, self.geometry, p, exclude=found))
-                t["partial"] = clock() - t3
         found.sort(key=lambda d: -d.score)
         if timings is not None:
             timings.update(t)
@@ -172,8 +165,8 @@ class Detector:
         p = self.params
         clock = time.perf_counter
         t0 = clock()
-        variant = self.choose_variant(cand.minor_px)
-        if not _ring_contrast_ok(gray, cand.ellipse, p.min_contrast):
+        variant = "lines" if cand.partial and "lines" in p.variants else self.choose_variant(cand.minor_px)
+        if not cand.partial and not _ring_contrast_ok(gray, cand.ellipse, p.min_contrast):
             t["verification"] += clock() - t0
             return None
         try:

@@ -48,8 +48,7 @@ class DetectorParams:
     bar_width_range: tuple[float, float] = (0.1, 0.34)  #: lines: bar width in ring radii (nominal 0.2)
     min_score: float = 0.35       #: detections below are dropped
     # --- partial views (no whole ring) ---------------------------------------------------
-    partial: bool = True          #: search for the cross alone when the ring is not whole
-    partial_min_bar_px: float = 6.0  #: thinnest bar for the partial-view search (px)
+    partial: bool = True          #: also take rings cut by the frame border (ellipse from the visible arc)
     # --- geometry --------------------------------------------------------------------------
     ring_diameter_m: float = 1.0  #: outer ring diameter (PATTERN.md)
     lut_bins: int = 1000          #: LUT undistorter table size (paper)

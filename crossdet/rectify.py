@@ -49,7 +49,7 @@ class ViewGeometry:
             return rays
         return self.camera.unproject(pixels)
 
-    def virtual(self, pixels: np.ndarray, center_px) -> "VirtualView":
+    def virtual(self, pixels: np.ndarray | None, center_px) -> "VirtualView":
         return VirtualView(self, np.asarray(center_px, dtype=np.float64))
 
 
@@ -175,15 +175,22 @@ class Patch:
         # canonical pixel -> unit
         S = np.array([[1.0 / self.R, 0, -self.c / self.R], [0, 1.0 / self.R, -self.c / self.R], [0, 0, 1.0]])
         M = G @ S
+        H, W = gray.shape
         if view.R is None:
             self.img = cv2.warpPerspective(gray, M, (n, n), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                                            borderMode=cv2.BORDER_REPLICATE)
-            self.valid = _ones(n)
+            corners = np.array([[0, 0, 1], [n - 1, 0, 1], [0, n - 1, 1], [n - 1, n - 1, 1.0]]) @ M.T
+            cxy = corners[:, :2] / corners[:, 2:3]
+            if (cxy.min(axis=0) >= -0.5).all() and cxy[:, 0].max() <= W - 0.5 and cxy[:, 1].max() <= H - 0.5:
+                self.valid = _ones(n)
+            else:  # the patch runs off the frame (partial view)
+                self.valid = cv2.warpPerspective(np.ones_like(gray), M, (n, n), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
+                                                 borderMode=cv2.BORDER_CONSTANT, borderValue=0) > 0
         elif isinstance(view.geo.camera, fisheye.KannalaBrandt):
             cam = view.geo.camera
             mx = np.empty((n, n), np.float32)
             my = np.empty((n, n), np.float32)
-            count = patch_map_kb(M, view.R, float(view.f), cam.K, cam.D, float(cam.theta_max), mx, my)
+            count = patch_map_kb(M, view.R, float(view.f), cam.K, cam.D, float(cam.theta_max), W, H, mx, my)
             self.img = cv2.remap(gray, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
             self.valid = _ones(n) if count == n * n else (mx > -9.0)
         else:
@@ -193,6 +200,7 @@ class Patch:
                 virt = q[:, :2] / q[:, 2:3]
             px = view.to_pixels(virt)
             ok = np.isfinite(px).all(axis=1) & (q[:, 2] > 0)
+            ok &= (px[:, 0] >= -0.5) & (px[:, 1] >= -0.5) & (px[:, 0] <= W - 0.5) & (px[:, 1] <= H - 0.5)
             px[~ok] = -10
             mx = px[:, 0].reshape(n, n).astype(np.float32)
             my = px[:, 1].reshape(n, n).astype(np.float32)
