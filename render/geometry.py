@@ -6,7 +6,7 @@ import numpy as np
 
 from .params import SceneParams
 
-__all__ = ["rot_z", "drone_rotation", "T_world_camera", "sun_direction", "board_center", "CarBox", "DroneShadow",
+__all__ = ["rot_z", "drone_rotation", "mount_rotation", "T_world_body", "T_world_camera", "R_BODY_CAMERA", "sun_direction", "board_center", "CarBox", "DroneShadow",
            "SUN_DIAMETER_RAD", "CAR_SIZE_M"]
 
 SUN_DIAMETER_RAD = np.radians(0.53)
@@ -39,11 +39,23 @@ def board_center(p: SceneParams) -> np.ndarray:
     return np.array([p.car_x_m, p.car_y_m, p.board_height_m])
 
 
-def T_world_camera(p: SceneParams) -> np.ndarray:
-    """4x4 camera -> world (camera axes as OpenCV)."""
+def mount_rotation(p: SceneParams) -> np.ndarray:
+    """Camera mount error, body frame: yaw (z), then pitch (y), then roll (x)."""
+    return rot_z(np.radians(p.mount_yaw_deg)) @ rot_y(np.radians(p.mount_pitch_deg)) @ rot_x(np.radians(p.mount_roll_deg))
+
+
+def T_world_body(p: SceneParams) -> np.ndarray:
+    """4x4 drone body -> world (x forward, y left, z up; the camera sits at the body origin)."""
     T = np.eye(4)
-    T[:3, :3] = drone_rotation(p) @ R_BODY_CAMERA
+    T[:3, :3] = drone_rotation(p)
     T[:3, 3] = board_center(p) + [p.offset_x_m, p.offset_y_m, p.height_above_board_m]
+    return T
+
+
+def T_world_camera(p: SceneParams) -> np.ndarray:
+    """4x4 camera -> world (camera axes as OpenCV), including the mount error."""
+    T = T_world_body(p)
+    T[:3, :3] = T[:3, :3] @ mount_rotation(p) @ R_BODY_CAMERA
     return T
 
 

@@ -7,7 +7,7 @@ import numpy as np
 
 import fisheye
 
-from .geometry import DroneShadow, T_world_camera, board_center, rot_z, sun_direction
+from .geometry import DroneShadow, T_world_body, T_world_camera, board_center, rot_z, sun_direction
 from .params import SceneParams
 
 __all__ = ["make_label", "project_world"]
@@ -72,6 +72,7 @@ def make_label(p: SceneParams, camera: fisheye.CameraModel, *, exposure: float, 
         "camera_height_m": float(p.camera_height_m),
         "height_above_board_m": float(p.height_above_board_m),
         "T_world_camera": T.tolist(),
+        "T_world_body": T_world_body(p).tolist(),
         "board_center_world": c.tolist(),
         "has_pattern": has,
         "sun_elevation_deg": float(p.sun_elevation_deg),

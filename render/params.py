@@ -29,6 +29,9 @@ class SceneParams:
     yaw_deg: float = 0.0
     roll_deg: float = 0.0
     pitch_deg: float = 0.0
+    mount_roll_deg: float = 0.0    #: camera mount error about the body x axis (camera looks down when 0)
+    mount_pitch_deg: float = 0.0   #: ... about the body y axis
+    mount_yaw_deg: float = 0.0     #: ... about the body z axis
     drone_shadow: bool = True      #: the drone (body and arms) casts a shadow
     drone_span_m: float = 0.55     #: motor-to-motor span of the hexacopter
     # car and board
@@ -69,6 +72,8 @@ class SceneParams:
         _range(self, "roll_deg", -60.0, 60.0)
         _range(self, "pitch_deg", -60.0, 60.0)
         _range(self, "ambient", 0.0, 2.0)
+        for name in ("mount_roll_deg", "mount_pitch_deg", "mount_yaw_deg"):
+            _range(self, name, -30.0, 30.0)
         _range(self, "vignetting", 0.0, 1.0)
         _range(self, "noise", 0.0, 0.5)
         _range(self, "photons", 0.0, 1e7)
