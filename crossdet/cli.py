@@ -98,6 +98,14 @@ def _show(a) -> int:
     return 0
 
 
+def _calibrate(a) -> int:
+    from .calibrate import calibrate, load_flight_log
+
+    cal = calibrate(load_flight_log(a.log))
+    print(json.dumps(cal.to_dict(), indent=2))
+    return 0
+
+
 def _merge(a) -> int:
     from .dataset.export import merge
 
@@ -165,6 +173,9 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--format", choices=("coco", "yolo"), required=True)
     ex.add_argument("--output", help="file (coco) or folder (yolo); default inside DIR")
     ex.set_defaults(fn=_export)
+    c = sub.add_parser("calibrate", help="camera mount angles and time offset from a flight log over a static pattern")
+    c.add_argument("log", help="JSON flight log (crossdet.calibrate.save_flight_log format)")
+    c.set_defaults(fn=_calibrate)
     e = sub.add_parser("eval", help="detection rate and latency on a dataset")
     e.add_argument("dataset")
     e.add_argument("--format", choices=("labels", "cmu"), default="labels")
