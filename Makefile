@@ -13,7 +13,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install -q --upgrade pip
 
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install -q -e '.[render,dev,eval,dask]'
+	$(BIN)/python -m pip install -q -e '.[render,dev,eval,dask,fly]'
 	touch $(STAMP)
 
 venv: $(STAMP)

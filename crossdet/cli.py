@@ -16,6 +16,8 @@ EPILOG = """examples:
   crossdet dataset show datasets/generated/default
   crossdet eval datasets/generated/default --report reports/default
   crossdet eval ../shared/data/cmu-mbzirc-dev --format cmu
+  crossdet fly --seed 3 --detector render --out fly3 --json
+  crossdet calibrate flight_log.json
 """
 
 
@@ -106,6 +108,19 @@ def _calibrate(a) -> int:
     return 0
 
 
+def _fly(a) -> int:
+    from .fly import FlyConfig, fly
+
+    res = fly(FlyConfig(seed=a.seed, detector=a.detector), out=a.out)
+    if a.json:
+        print(json.dumps(res.to_dict()))
+    else:
+        err = "-" if res.error_m is None else f"{res.error_m:.3f} m"
+        print(f"seed {res.seed}: {res.outcome} after {res.time_s:.1f} s, landing error {err} "
+              f"({res.detections} detections in {res.frames} frames)" + (f"; log and plot in {a.out}" if a.out else ""))
+    return 0
+
+
 def _merge(a) -> int:
     from .dataset.export import merge
 
@@ -173,6 +188,13 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--format", choices=("coco", "yolo"), required=True)
     ex.add_argument("--output", help="file (coco) or folder (yolo); default inside DIR")
     ex.set_defaults(fn=_export)
+    f = sub.add_parser("fly", help="closed-loop landing on the moving car in simulation")
+    f.add_argument("--seed", type=int, default=0)
+    f.add_argument("--detector", choices=("truth", "render"), default="truth",
+                   help="truth: labels + noise (fast); render: rendered fisheye frames + the detector")
+    f.add_argument("--out", help="folder for log.jsonl, summary.json and tracks.png")
+    f.add_argument("--json", action="store_true", help="print one summary JSON object")
+    f.set_defaults(fn=_fly)
     c = sub.add_parser("calibrate", help="camera mount angles and time offset from a flight log over a static pattern")
     c.add_argument("log", help="JSON flight log (crossdet.calibrate.save_flight_log format)")
     c.set_defaults(fn=_calibrate)

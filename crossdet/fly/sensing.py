@@ -1,0 +1,76 @@
+"""Sensing: the pattern centre in the image, from a rendered frame + the detector, or from the truth + noise."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import fisheye
+
+from ..detector import Detector
+from ..geometry import R_BODY_CAMERA_DOWN
+
+__all__ = ["T_world_camera", "TruthSensor", "RenderSensor", "drone_rotation"]
+
+BOARD_H = 1.5
+
+
+def drone_rotation(roll_deg: float, pitch_deg: float, yaw_deg: float = 0.0) -> np.ndarray:
+    """Body -> world: yaw (z), pitch (y), roll (x), as the renderer's convention."""
+    r, p, y = np.radians([roll_deg, pitch_deg, yaw_deg])
+    Rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
+    Ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
+    Rx = np.array([[1, 0, 0], [0, np.cos(r), -np.sin(r)], [0, np.sin(r), np.cos(r)]])
+    return Rz @ Ry @ Rx
+
+
+def T_world_camera(position, roll_deg, pitch_deg) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = drone_rotation(roll_deg, pitch_deg) @ R_BODY_CAMERA_DOWN
+    T[:3, 3] = position
+    return T
+
+
+class TruthSensor:
+    """Projects the true board centre, adds pixel noise, drops frames; 'visible' if the ring is >= 10 px."""
+
+    def __init__(self, camera: fisheye.CameraModel, rng: np.random.Generator, *, sigma_px: float = 0.5,
+                 dropout: float = 0.03) -> None:
+        self.camera, self.rng, self.sigma, self.dropout = camera, rng, sigma_px, dropout
+
+    def measure(self, T_wc, car_xy, car_heading, altitude_above_board):
+        c = np.array([car_xy[0], car_xy[1], BOARD_H])
+        Tcw = np.linalg.inv(T_wc)
+        pc = Tcw[:3, :3] @ c + Tcw[:3, 3]
+        px = self.camera.project(pc[None])[0]
+        if not np.all(np.isfinite(px)) or not self.camera.in_image(px[None])[0]:
+            return None
+        if self.camera.fx * 1.0 / np.linalg.norm(pc) < 10 or self.rng.random() < self.dropout:
+            return None
+        return px + self.rng.normal(0, self.sigma, 2)
+
+
+class RenderSensor:
+    """Renders the fisheye frame from the drone pose (one OpenGL context in this process) and runs the detector."""
+
+    def __init__(self, camera: fisheye.CameraModel, seed: int) -> None:
+        import render  # lazy: only this mode needs OpenGL
+
+        self.render = render
+        self.camera = camera
+        self.detector = Detector(camera)
+        self.seed = seed
+        self.frames = 0
+
+    def measure(self, T_wc, car_xy, car_heading, altitude_above_board, *, drone_xyz=None, roll=0.0, pitch=0.0):
+        if altitude_above_board < 0.15:
+            return None
+        p = self.render.SceneParams(
+            height_above_board_m=float(altitude_above_board), offset_x_m=float(drone_xyz[0] - car_xy[0]),
+            offset_y_m=float(drone_xyz[1] - car_xy[1]), roll_deg=float(np.clip(roll, -59, 59)),
+            pitch_deg=float(np.clip(pitch, -59, 59)), car_x_m=float(car_xy[0]), car_y_m=float(car_xy[1]),
+            car_heading_deg=float(np.degrees(car_heading)), seed=self.seed * 100000 + self.frames,
+            face_px=384, side_face_px=256)
+        self.frames += 1
+        img, _ = self.render.render(p, self.camera)
+        found = self.detector.detect(img, altitude_m=float(altitude_above_board))
+        return None if not found else np.array(found[0].center)
