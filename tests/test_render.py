@@ -26,14 +26,17 @@ def _dot_centroid(img, label, win=8):
     return x0 + (w * xx).sum() / w.sum(), y0 + (w * yy).sum() / w.sum()
 
 
-@pytest.mark.parametrize("h, off_deg", [(2.0, 0.0), (1.5, 30.0), (1.0, 45.0), (0.6, 60.0)])
-def test_label_center_matches_rendered_dot(draw, h, off_deg):
+@pytest.mark.parametrize("h, off_deg, pitch", [(2.0, 0.0, 0.0), (1.5, 30.0, 0.0), (1.0, 45.0, 0.0), (0.6, 60.0, 0.0),
+                                                (1.0, 15.0, -60.0), (1.0, 25.0, -60.0)])
+def test_label_center_matches_rendered_dot(draw, h, off_deg, pitch):
+    """Off-axis angles up to 85 deg (offset + camera tilt, so the board is not seen at a grazing angle)."""
     off = h * np.tan(np.radians(off_deg))
-    p = SceneParams(height_above_board_m=h, offset_x_m=off, pattern="dot", noise=0.0, photons=0.0, vignetting=0.0,
-                    lane_lines=False, drone_shadow=False, face_px=1024, side_face_px=1024, supersample=3, board_frame=False)
+    p = SceneParams(height_above_board_m=h, offset_x_m=off, pitch_deg=pitch, pattern="dot", noise=0.0, photons=0.0,
+                    vignetting=0.0, lane_lines=False, drone_shadow=False, face_px=1024, side_face_px=1024, supersample=3,
+                    board_frame=False)
     img, lab = draw(p)
     u, v = _dot_centroid(img, lab)
-    assert abs(lab["off_axis_deg"] - off_deg) < 0.5
+    assert abs(lab["off_axis_deg"] - (off_deg - pitch)) < 0.5
     assert np.hypot(u - lab["center_px"][0], v - lab["center_px"][1]) <= 0.3
 
 

@@ -1,0 +1,90 @@
+"""Detector stages alone, against closed forms."""
+
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from crossdet.candidates import ring_candidates
+from crossdet.params import DetectorParams
+from crossdet.rectify import concentric_rectification, conic, ellipse_affine
+
+
+def _project(H, pts):
+    q = np.column_stack([pts, np.ones(len(pts))]) @ H.T
+    return q[:, :2] / q[:, 2:3]
+
+
+def _ellipse_of(H, r):
+    a = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    return cv2.fitEllipse(_project(H, r * np.column_stack([np.cos(a), np.sin(a)])).astype(np.float32))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_two_circle_rectification_recovers_projected_centre(seed):
+    """Images of two concentric circles under a random homography: the recovered centre is the projected centre."""
+    rng = np.random.default_rng(seed)
+    H = np.array([[1.0, 0.2, 0.0], [-0.1, 0.8, 0.0], [0.0, 0.0, 1.0]]) + rng.normal(0, 0.05, (3, 3))
+    H[2, :2] = rng.uniform(-0.25, 0.25, 2)  # strong perspective
+    H[2, 2] = 1.0
+    outer, inner = _ellipse_of(H, 1.0), _ellipse_of(H, 0.8)
+    centre_img = _project(H, np.zeros((1, 2)))[0]
+    # the ellipse centre is biased under perspective; the pole of the vanishing line is not
+    assert np.hypot(*(np.array(outer[0]) - centre_img)) > 1e-3
+    Hr = concentric_rectification(outer, inner)
+    assert Hr is not None
+    # Hr maps the vanishing line to infinity: the rectified conics are concentric, centred on Hr(c)
+    Ci = np.linalg.inv(Hr).T @ conic(outer) @ np.linalg.inv(Hr)
+    Ci2 = np.linalg.inv(Hr).T @ conic(inner) @ np.linalg.inv(Hr)
+    c1 = -np.linalg.solve(Ci[:2, :2], Ci[:2, 2])
+    c2 = -np.linalg.solve(Ci2[:2, :2], Ci2[:2, 2])
+    np.testing.assert_allclose(c1, c2, atol=1e-3)
+    np.testing.assert_allclose(_project(np.linalg.inv(Hr), c1[None])[0], centre_img, atol=2e-3)
+
+
+def test_conic_of_ellipse():
+    e = ((3.0, -2.0), (8.0, 4.0), 30.0)
+    C = conic(e)
+    a = np.linspace(0, 2 * np.pi, 20)
+    pts = _project(ellipse_affine(e), np.column_stack([np.cos(a), np.sin(a)]))
+    vals = np.einsum("ni,ij,nj->n", np.column_stack([pts, np.ones(20)]), C, np.column_stack([pts, np.ones(20)]))
+    np.testing.assert_allclose(vals, 0.0, atol=1e-9)
+
+
+def test_ring_cut_by_border_is_a_partial_candidate():
+    img = np.full((200, 300), 255, np.uint8)
+    cv2.circle(img, (150, 20), 60, 0, 12)  # a ring whose top runs off the frame
+    b = cv2.adaptiveThreshold(img, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY_INV, 31, 10)
+    p = DetectorParams()
+    assert ring_candidates(b, 0, p) == []
+    cands = ring_candidates(b, 0, p, partial=True)
+    assert len(cands) == 1 and cands[0].partial
+    (cx, cy), (w, h), _ = cands[0].ellipse
+    assert abs(cx - 150) < 1.5 and abs(cy - 20) < 1.5 and abs(max(w, h) / 2 - 66) < 2.0
+
+
+def test_whole_ring_candidate_and_hole_test():
+    img = np.full((200, 300), 255, np.uint8)
+    cv2.circle(img, (150, 100), 40, 0, 8)
+    cv2.circle(img, (60, 60), 20, 0, -1)  # a solid disc: no hole, not a ring
+    b = cv2.adaptiveThreshold(img, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY_INV, 31, 10)
+    cands = ring_candidates(b, 0, DetectorParams())
+    assert len(cands) == 1
+    assert np.hypot(cands[0].ellipse[0][0] - 150, cands[0].ellipse[0][1] - 100) < 1.0
+
+
+def test_import_render_without_opengl_gives_clear_error():
+    code = ("import sys; sys.modules['pyrender'] = None\n"
+            "import render\n"
+            "try:\n    render.render()\nexcept render.RenderUnavailable as e:\n    print('ERR', e)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "ERR" in out.stdout and "libegl1" in out.stdout and "libgl1-mesa-dri" in out.stdout
+
+
+def test_crossdet_never_imports_opengl():
+    code = "import sys, crossdet, crossdet.geometry, crossdet.calibrate; print(any(m.startswith(('OpenGL', 'pyrender', 'render')) for m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.stdout.strip() == "False", out.stderr
