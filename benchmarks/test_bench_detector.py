@@ -1,10 +1,15 @@
-"""Detector latency per size band on fixed rendered frames, with OpenCV's ArUco (AprilTag 36h11) as the reference."""
+"""Detector latency: per variant and per stage on fixed rendered frames, with OpenCV's ArUco
+(AprilTag 36h11) on the same frames as the reference a user would otherwise pick."""
 
 import cv2
+import numpy as np
 import pytest
 
 import crossdet
 import fisheye
+from crossdet.candidates import ring_candidates
+from crossdet.guo_hall import guo_hall
+from crossdet.threshold import pyramid, threshold
 
 render = pytest.importorskip("render")
 
@@ -12,6 +17,8 @@ CAM = fisheye.default_camera()
 FRAMES = {h: render.render(render.SceneParams(height_above_board_m=h, offset_x_m=0.3 * h, seed=1), CAM)[0]
           for h in (1.0, 3.0, 8.0)}
 DET = crossdet.Detector(CAM)
+ARUCO = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11),
+                                cv2.aruco.DetectorParameters())
 
 
 @pytest.mark.parametrize("h", list(FRAMES))
@@ -23,10 +30,51 @@ def test_crossdet(benchmark, h):
 
 @pytest.mark.parametrize("h", list(FRAMES))
 @pytest.mark.benchmark(group="detector-frame")
+def test_crossdet_with_altitude(benchmark, h):
+    found = benchmark(DET.detect, FRAMES[h], altitude_m=h)
+    assert found
+
+
+@pytest.mark.parametrize("h", list(FRAMES))
+@pytest.mark.benchmark(group="detector-frame")
 def test_aruco_apriltag_reference(benchmark, h):
-    aruco = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11),
-                                    cv2.aruco.DetectorParameters())
-    benchmark(aruco.detectMarkers, FRAMES[h])
+    benchmark(ARUCO.detectMarkers, FRAMES[h])
+
+
+@pytest.mark.parametrize("variant", ["closing", "thinning", "lines"])
+@pytest.mark.benchmark(group="detector-variant")
+def test_forced_variant(benchmark, variant):
+    det = crossdet.Detector(CAM, crossdet.DetectorParams(variants=(variant,)))
+    found = benchmark(det.detect, FRAMES[3.0])
+    assert found and found[0].variant == variant
+
+
+@pytest.mark.benchmark(group="detector-stage")
+def test_stage_threshold(benchmark):
+    pyr = pyramid(FRAMES[8.0], 3)
+    benchmark(lambda: [threshold(g, DET.params) for g in pyr[1:]])
+
+
+@pytest.mark.benchmark(group="detector-stage")
+def test_stage_candidates(benchmark):
+    bins = [(L, threshold(g, DET.params)) for L, g in enumerate(pyramid(FRAMES[8.0], 3)) if L]
+    benchmark(lambda: [ring_candidates(b, L, DET.params) for L, b in bins])
+
+
+@pytest.mark.benchmark(group="guo-hall")
+def test_guo_hall_on_patch(benchmark):
+    """What the detector thins: the cross inside one canonical patch."""
+    m = np.zeros((57, 57), bool)
+    cv2.line(m.view(np.uint8), (8, 8), (48, 48), 1, 6)
+    cv2.line(m.view(np.uint8), (8, 48), (48, 8), 1, 6)
+    benchmark(guo_hall, m)
+
+
+@pytest.mark.benchmark(group="guo-hall")
+def test_guo_hall_whole_frame(benchmark):
+    """Why not thin the frame: skimage.morphology.thin on the whole 752 x 480 binary."""
+    b = threshold(FRAMES[3.0], DET.params) > 0
+    benchmark.pedantic(guo_hall, args=(b,), rounds=3, iterations=1)
 
 
 @pytest.mark.benchmark(group="renderer")

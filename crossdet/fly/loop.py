@@ -16,7 +16,7 @@ from .car import Car
 from .drone import Drone, DroneLimits
 from .estimator import CarEstimator
 from .mission import Mission, MissionParams
-from .predictor import predict_track
+from .predictor import predict_on_map, predict_track
 from .sensing import BOARD_H, RenderSensor, TruthSensor, T_world_camera
 from .track import Figure8
 from .tracker import AxisMPC
@@ -32,6 +32,7 @@ class FlyConfig:
     sim_dt: float = 0.01
     horizon: int = 25             #: MPC steps
     mpc_dt: float = 0.2
+    use_map: bool = True          #: bias the prediction with the known track (as the paper did)
     mission: MissionParams = field(default_factory=MissionParams)
     limits: DroneLimits = field(default_factory=DroneLimits)
 
@@ -103,7 +104,8 @@ def fly(config: FlyConfig = FlyConfig(), *, out: str | os.PathLike | None = None
             ref_xy = np.zeros((N, 2))
             ref_v = np.zeros((N, 2))
         else:
-            ref_xy = predict_track(est.ukf.x, N, config.mpc_dt)
+            ref_xy = (predict_on_map(est.ukf.x, N, config.mpc_dt, track) if config.use_map
+                      else predict_track(est.ukf.x, N, config.mpc_dt))
             ref_v = np.gradient(ref_xy, config.mpc_dt, axis=0)
         ref_z = np.full(N, z_ref)
         for k in range(2):
@@ -112,7 +114,9 @@ def fly(config: FlyConfig = FlyConfig(), *, out: str | os.PathLike | None = None
         log.append({"t": round(t, 3), "mode": mission.mode, "drone": drone.p.round(4).tolist(),
                     "drone_v": drone.v.round(4).tolist(), "car": car.position.round(4).tolist(),
                     "car_heading": round(car.heading, 4), "measurement": None if meas is None else meas.round(4).tolist(),
-                    "estimate": None if est_xy is None else est_xy.round(4).tolist()})
+                    "estimate": None if est_xy is None else est_xy.round(4).tolist(),
+                    "estimate_state": None if not est.initialised else est.ukf.x.round(4).tolist(),
+                    "car_speed": round(float(np.linalg.norm(car.velocity)), 4), "jerk": jerk.round(3).tolist()})
         track_xy.append(drone.p.copy())
         car_xy_log.append(car.position)
         # ---- dynamics at sim_dt until the next frame
