@@ -18,18 +18,23 @@ def auto_exposure(L: np.ndarray, valid: np.ndarray) -> float:
     return 0.18 / max(med, 1e-4)
 
 
-def apply_camera(L: np.ndarray, valid: np.ndarray, theta: np.ndarray, p: SceneParams, rng: np.random.Generator):
-    """Linear radiance image -> 8-bit output; returns (image, exposure used)."""
+def apply_camera(L: np.ndarray, valid: np.ndarray, theta: np.ndarray, p: SceneParams, rng: np.random.Generator,
+                 *, blur: tuple[float, float] | None = None):
+    """Linear radiance image -> 8-bit output; returns (image, exposure used).
+
+    ``blur`` = (length px, angle deg) overrides ``p.blur_px`` / ``p.blur_angle_deg``.
+    """
+    blur_px, blur_angle = blur if blur is not None else (p.blur_px, p.blur_angle_deg)
     vign = 1.0 - p.vignetting * np.clip(theta / (np.pi / 2), 0, 1.2) ** 2
     img = L * vign
     gain = auto_exposure(img, valid) if p.exposure is None else float(p.exposure)
     img = img * gain
-    if p.blur_px > 0:
-        n = int(np.ceil(p.blur_px)) | 1
+    if blur_px > 0.05:
+        n = int(np.ceil(blur_px)) | 1
         k = np.zeros((n, n), np.float32)
-        a = np.radians(p.blur_angle_deg)
+        a = np.radians(blur_angle)
         c = (n - 1) / 2
-        for t in np.linspace(-p.blur_px / 2, p.blur_px / 2, 4 * n):
+        for t in np.linspace(-blur_px / 2, blur_px / 2, 4 * n):
             x, y = c + t * np.cos(a), c + t * np.sin(a)
             k[int(round(y)), int(round(x))] += 1
         img = cv2.filter2D(img.astype(np.float32), -1, k / k.sum(), borderType=cv2.BORDER_REPLICATE)

@@ -53,8 +53,11 @@ class SceneParams:
     vignetting: float = 0.3         #: relative fall-off at 90 deg off-axis
     noise: float = 0.01             #: Gaussian read noise (fraction of full scale)
     photons: float = 2000.0         #: full-well photons (Poisson shot noise); 0 disables
-    blur_px: float = 0.0            #: motion blur length in pixels
+    blur_px: float = 0.0            #: motion blur length in pixels (fixed); see exposure_time_s
     blur_angle_deg: float = 0.0
+    exposure_time_s: float = 0.0    #: with blur_px = 0: blur along the board's image motion during the exposure
+    drone_velocity_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: world frame
+    car_velocity_mps: tuple[float, float] = (0.0, 0.0)
     jpeg_quality: int | None = None
     color: bool = False             #: BGR output instead of gray
     # rendering quality
@@ -65,6 +68,12 @@ class SceneParams:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "distractors", tuple(self.distractors))
+        object.__setattr__(self, "drone_velocity_mps", tuple(float(v) for v in self.drone_velocity_mps))
+        object.__setattr__(self, "car_velocity_mps", tuple(float(v) for v in self.car_velocity_mps))
+        if len(self.drone_velocity_mps) != 3 or len(self.car_velocity_mps) != 2 or not all(
+                math.isfinite(v) and abs(v) < 100 for v in self.drone_velocity_mps + self.car_velocity_mps):
+            raise ValueError("drone_velocity_mps must be 3 and car_velocity_mps 2 finite numbers below 100 m/s")
+        _range(self, "exposure_time_s", 0.0, 0.1)
         _range(self, "height_above_board_m", 0.05, 100.0)
         _range(self, "board_height_m", 0.0, 5.0)
         _range(self, "sun_elevation_deg", 1.0, 90.0)
@@ -109,6 +118,8 @@ class SceneParams:
     def to_dict(self) -> dict:
         d = asdict(self)
         d["distractors"] = list(self.distractors)
+        d["drone_velocity_mps"] = list(self.drone_velocity_mps)
+        d["car_velocity_mps"] = list(self.car_velocity_mps)
         return d
 
     def to_json(self) -> str:
@@ -120,7 +131,11 @@ class SceneParams:
         unknown = sorted(set(data) - names)
         if unknown:
             raise ValueError(f"unknown scene parameters: {unknown}; known: {sorted(names)}")
-        return cls(**data)
+        d = dict(data)
+        for k in ("distractors", "drone_velocity_mps", "car_velocity_mps"):
+            if k in d:
+                d[k] = tuple(d[k])
+        return cls(**d)
 
     @classmethod
     def from_json(cls, text: str) -> "SceneParams":

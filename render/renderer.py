@@ -108,12 +108,32 @@ class Renderer:
         valid = valid_s.reshape(Hs // ss, ss, Ws // ss, ss).mean(axis=(1, 3)) > 0.5
         theta = rig.theta.reshape(Hs // ss, ss, Ws // ss, ss).mean(axis=(1, 3))
         rng = np.random.default_rng([p.seed, 11])
-        img, gain = apply_camera(L, valid, theta, p, rng)
+        blur = motion_blur(p, cam)
+        img, gain = apply_camera(L, valid, theta, p, rng, blur=blur)
         if p.color:
             tint = {"sand": (0.85, 0.97, 1.08), "concrete": (1.0, 1.0, 1.0)}.get(p.ground, (1.02, 1.0, 0.98))
             img = np.clip(img[..., None] * np.array(tint)[None, None, :], 0, 255).astype(np.uint8)
         label = make_label(p, cam, exposure=gain, distractors=placed)
+        label["blur_px"], label["blur_angle_deg"] = float(blur[0]), float(blur[1])
         return img, label
+
+
+def motion_blur(p: SceneParams, camera) -> tuple[float, float]:
+    """(length px, angle deg) of the blur: fixed ``blur_px``, or the board centre's image motion while the
+    shutter is open (``exposure_time_s``) given the drone's and the car's velocities."""
+    if p.blur_px > 0 or p.exposure_time_s <= 0:
+        return float(p.blur_px), float(p.blur_angle_deg)
+    from .labels import project_world
+
+    T = T_world_camera(p)
+    c = np.array([p.car_x_m, p.car_y_m, p.board_height_m])
+    rel = np.array([p.car_velocity_mps[0], p.car_velocity_mps[1], 0.0]) - np.array(p.drone_velocity_mps)
+    half = rel * p.exposure_time_s / 2
+    a, b = project_world(camera, T, np.array([c - half, c + half]))
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        return 0.0, 0.0
+    d = b - a
+    return float(np.hypot(*d)), float(np.degrees(np.arctan2(d[1], d[0])))
 
 
 _RENDERER: Renderer | None = None

@@ -108,3 +108,21 @@ def test_pinhole_camera(draw):
     img, lab = draw(SceneParams(height_above_board_m=4.0), cam)
     assert img.shape == (480, 640)
     assert lab["center_px"] == pytest.approx([320, 240], abs=1e-6)
+
+
+def test_motion_blur_follows_image_motion(draw):
+    """Blur from the exposure: length = the board centre's image displacement during the shutter (closed form)."""
+    from render.renderer import motion_blur
+
+    cam = fisheye.default_camera()
+    p = SceneParams(height_above_board_m=5.0, exposure_time_s=0.01, drone_velocity_mps=(4.0, 0.0, 0.0))
+    length, angle = motion_blur(p, cam)
+    # nadir: the board (5 m below, moving -4 m/s relative) shifts 0.04 m -> f * theta_d(atan(0.04 / 5)) px
+    assert length == pytest.approx(cam.fx * cam._distort_radius(np.arctan(0.04 / 5.0)), rel=1e-3)
+    assert abs(abs(angle) - 180.0) < 1e-6 or abs(angle) < 1e-6  # along the image x axis
+    sharp, _ = draw(p.replace(exposure_time_s=0.0, noise=0.0, photons=0.0))
+    blurred, lab = draw(p.replace(exposure_time_s=0.05, noise=0.0, photons=0.0))
+    assert lab["blur_px"] > 3
+    gx = lambda im: np.abs(np.diff(im.astype(float), axis=1)).mean()
+    gy = lambda im: np.abs(np.diff(im.astype(float), axis=0)).mean()
+    assert gx(blurred) / gx(sharp) < 0.8 * gy(blurred) / gy(sharp)  # edges smeared along x, not y

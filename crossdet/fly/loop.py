@@ -80,7 +80,8 @@ def fly(config: FlyConfig = FlyConfig(), *, out: str | os.PathLike | None = None
         alt_board = drone.p[2] - BOARD_H
         frames += 1
         if config.detector == "render":
-            px = sensor.measure(T, car.position, car.heading, alt_board, drone_xyz=drone.p, roll=roll, pitch=pitch)
+            px = sensor.measure(T, car.position, car.heading, alt_board, drone_xyz=drone.p, roll=roll, pitch=pitch,
+                                drone_v=drone.v, car_v=car.velocity)
         else:
             px = sensor.measure(T, car.position, car.heading, alt_board)
         est.predict()

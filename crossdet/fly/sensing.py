@@ -61,7 +61,8 @@ class RenderSensor:
         self.seed = seed
         self.frames = 0
 
-    def measure(self, T_wc, car_xy, car_heading, altitude_above_board, *, drone_xyz=None, roll=0.0, pitch=0.0):
+    def measure(self, T_wc, car_xy, car_heading, altitude_above_board, *, drone_xyz=None, roll=0.0, pitch=0.0,
+                drone_v=(0.0, 0.0, 0.0), car_v=(0.0, 0.0), exposure_s: float = 0.004):
         if altitude_above_board < 0.15:
             return None
         p = self.render.SceneParams(
@@ -69,6 +70,8 @@ class RenderSensor:
             offset_y_m=float(drone_xyz[1] - car_xy[1]), roll_deg=float(np.clip(roll, -59, 59)),
             pitch_deg=float(np.clip(pitch, -59, 59)), car_x_m=float(car_xy[0]), car_y_m=float(car_xy[1]),
             car_heading_deg=float(np.degrees(car_heading)), seed=self.seed * 100000 + self.frames,
+            exposure_time_s=exposure_s, drone_velocity_mps=tuple(float(v) for v in drone_v),
+            car_velocity_mps=tuple(float(v) for v in car_v),
             face_px=384, side_face_px=256)
         self.frames += 1
         img, _ = self.render.render(p, self.camera)
