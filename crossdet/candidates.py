@@ -89,14 +89,44 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams):
     return outer, e_out, res
 
 
+def _hull_ring(cnt: np.ndarray, binary: np.ndarray, params: DetectorParams):
+    """Ellipse of a small, broken or merged ring from the convex hull of its dark component, or None.
+
+    At 8-16 px the ring's contour is often open (a gap of one pixel) or merged with
+    the cross; the component's convex hull is still the ring's outline. The hull
+    must be an ellipse, and 20-75 % of it must be not-dark (the white quadrants).
+    """
+    hull = cv2.convexHull(cnt)
+    if len(hull) < 6:
+        return None
+    ell = cv2.fitEllipse(hull)
+    (ex, ey), (ea, eb), _ = ell
+    if min(ea, eb) < 3 or max(ea, eb) / min(ea, eb) > params.max_axis_ratio:
+        return None
+    hp = hull[:, 0, :].astype(np.float64)
+    res = fit_residual(hp, ell)
+    if res > params.max_fit_residual:
+        return None
+    x, y, w, h = cv2.boundingRect(hull)
+    mask = np.zeros((h, w), np.uint8)
+    cv2.fillConvexPoly(mask, hull[:, 0, :] - [x, y], 1)
+    inside = mask > 0
+    white = float(np.mean(binary[y:y + h, x:x + w][inside] == 0))
+    if not 0.2 <= white <= 0.75:
+        return None
+    return hp, ell, res, white
+
+
 def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
-                    offset: tuple[int, int] = (0, 0), partial: bool = False) -> list[RingCandidate]:
+                    offset: tuple[int, int] = (0, 0), partial: bool = False, hull: bool = False) -> list[RingCandidate]:
     """Outer contours of dark components that are ellipses with a hole of the right size.
 
     Cheap filters first (contour length, bounding box), then the ellipse fit,
     its residual, and the hole test from the two-level contour hierarchy.
     ``offset`` (level-0 pixels) places a region-of-interest binary in the frame.
-    ``partial`` (whole-frame binaries only) also returns rings cut by the frame border.
+    ``partial`` (whole-frame binaries only) also returns rings cut by the frame border;
+    ``hull`` (small-ring regions) also tries the convex hull of components up to 40 px
+    that are not clean hollow ellipses.
     """
     contours, hier = cv2.findContours(binary, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
     if hier is None:
@@ -109,13 +139,21 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     # vectorised early filter: outer boundaries (no parent) with a hole, long enough
     lengths = np.array(list(map(len, contours)), dtype=np.int64)
     outer_long = (hier[:, 3] < 0) & (lengths >= params.min_contour_points)
-    keep = np.nonzero(outer_long & ((hier[:, 2] >= 0) | partial))[0]
+    keep = np.nonzero(outer_long & ((hier[:, 2] >= 0) | partial | hull))[0]
+    ox, oy = offset
     for i in keep:
         cnt = contours[i]
         child = hier[i, 2]
         x, y, w, h = cv2.boundingRect(cnt)
         if max(w, h) < min_px:
             continue
+        if hull and max(w, h) <= 40 and x > 1 and y > 1 and x + w < W - 1 and y + h < H - 1:
+            got = _hull_ring(cnt, binary, params)
+            if got is not None:
+                hp, ell, res, white = got
+                e0 = ((ell[0][0] * scale + ox, ell[0][1] * scale + oy), (ell[1][0] * scale, ell[1][1] * scale), ell[2])
+                out.append(RingCandidate(hp * scale + [ox, oy], e0, res, white, level))
+                continue
         if x <= 1 or y <= 1 or x + w >= W - 1 or y + h >= H - 1:
             if partial:
                 got = _partial_ring(cnt[:, 0, :].astype(np.float64), W, H, params)
@@ -141,7 +179,6 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
         frac = holes / (np.pi * ea * eb / 4)
         if not params.min_hole_fraction <= frac <= params.max_hole_fraction:
             continue
-        ox, oy = offset
         pts_l0 = pts * scale + [ox, oy]
         e0 = ((ex * scale + ox, ey * scale + oy), (ea * scale, eb * scale), ell[2])
         out.append(RingCandidate(pts_l0, e0, res, float(frac), level))

@@ -102,7 +102,7 @@ class Detector:
         t["threshold"] = t1 - t0
         cands: list[RingCandidate] = []
         for off, b in fine:
-            cands.extend(ring_candidates(b, 0, p, offset=off))
+            cands.extend(ring_candidates(b, 0, p, offset=off, hull=off != (0, 0) or b.size < gray.size))
         for L, b in binaries.items():
             cands.extend(ring_candidates(b, L, p, partial=p.partial and "lines" in p.variants))
         cands = _group(cands)[: p.max_candidates]
@@ -243,7 +243,15 @@ def _ring_contrast_ok(gray: np.ndarray, ellipse, min_contrast: float) -> bool:
 
     ring = np.minimum(sample(0.92), sample(0.97))  # the contour hugs the ring's outer edge (level-dependent)
     out = np.maximum(sample(1.12), sample(1.2))
-    return float(np.median(out - ring)) >= 0.5 * min_contrast
+    white = float(np.median(out))
+    if white - float(np.median(ring)) < 0.5 * min_contrast:
+        return False
+    if max(w, h) > 40:
+        return True  # large rings: perspective moves the ellipse centre off the crossing; verified later
+    # the bars cross at the centre: it is dark too (a lone ring, a tyre or a blob of noise mostly is not)
+    xi, yi = int(round(min(max(cx, 1), W - 2))), int(round(min(max(cy, 1), H - 2)))
+    centre = float(gray[yi - 1:yi + 2, xi - 1:xi + 2].min())
+    return white - centre >= 0.5 * min_contrast
 
 
 def _two_circle_frame(outer: np.ndarray, inner: np.ndarray) -> np.ndarray | None:
