@@ -137,6 +137,9 @@ class Detector:
         """Canonical patch of a ring: ellipse moved onto the ring's real outer edge, then (large rings)
         rectified projectively from the outer and inner edges (two concentric circles), twice."""
         patch = Patch(gray, view, ell_v, R)
+        lv0 = patch_levels(patch)
+        if lv0 is None or lv0.contrast < 0.5 * self.params.min_contrast:
+            return patch  # no ring-on-white here: rejected by the caller, skip the refits
         edge = patch.edge(rising=True)
         if edge is None:
             return patch
@@ -223,26 +226,23 @@ class Detector:
 
 
 _SPOKES = np.linspace(0, 2 * np.pi, 24, endpoint=False)
-_COS, _SIN = np.cos(_SPOKES), np.sin(_SPOKES)
+_RADII = np.array([0.92, 0.97, 1.12, 1.2])
+_UC = np.outer(_RADII, np.cos(_SPOKES))  # (4, 24) unit-circle samples at the four radii
+_US = np.outer(_RADII, np.sin(_SPOKES))
 
 
 def _ring_contrast_ok(gray: np.ndarray, ellipse, min_contrast: float) -> bool:
-    """Cheap early test in image pixels: the contour's ellipse has dark pixels on it and brighter ones
-    just outside (24 spokes; the ring's outer edge and the white board around it)."""
+    """Cheap early test in image pixels: dark on the contour's ellipse, brighter just outside (24 spokes),
+    and, for small rings, a dark centre where the bars cross."""
     (cx, cy), (w, h), ang = ellipse
     t = np.radians(ang)
     c, s = np.cos(t), np.sin(t)
     H, W = gray.shape
-
-    def sample(r):
-        x = cx + r * (c * w / 2 * _COS - s * h / 2 * _SIN)
-        y = cy + r * (s * w / 2 * _COS + c * h / 2 * _SIN)
-        xi = np.clip(np.rint(x), 0, W - 1).astype(np.intp)
-        yi = np.clip(np.rint(y), 0, H - 1).astype(np.intp)
-        return gray[yi, xi].astype(np.float32)
-
-    ring = np.minimum(sample(0.92), sample(0.97))  # the contour hugs the ring's outer edge (level-dependent)
-    out = np.maximum(sample(1.12), sample(1.2))
+    x = np.clip(np.rint(cx + c * w / 2 * _UC - s * h / 2 * _US), 0, W - 1).astype(np.intp)
+    y = np.clip(np.rint(cy + s * w / 2 * _UC + c * h / 2 * _US), 0, H - 1).astype(np.intp)
+    v = gray[y, x]
+    ring = np.minimum(v[0], v[1]).astype(np.float32)  # the contour hugs the ring's outer edge (level-dependent)
+    out = np.maximum(v[2], v[3]).astype(np.float32)
     white = float(np.median(out))
     if white - float(np.median(ring)) < 0.5 * min_contrast:
         return False
