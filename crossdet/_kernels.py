@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
 from numba import njit
+
+from fisheye.kernels import kb_project
 
 __all__ = ["patch_map_kb"]
 
@@ -33,20 +32,8 @@ def patch_map_kb(M, R, f, K, D, theta_max, W, H, mx, my):  # pragma: no cover - 
             X = R[0, 0] * vx + R[0, 1] * vy + R[0, 2]
             Y = R[1, 0] * vx + R[1, 1] * vy + R[1, 2]
             Z = R[2, 0] * vx + R[2, 1] * vy + R[2, 2]
-            r = math.sqrt(X * X + Y * Y)
-            th = math.atan2(r, Z)
-            if th > theta_max:
-                mx[i, j] = -10.0
-                my[i, j] = -10.0
-                continue
-            t2 = th * th
-            rho = th * (1 + t2 * (D[0] + t2 * (D[1] + t2 * (D[2] + t2 * D[3]))))
-            s = rho / r if r > 0 else 0.0
-            x = X * s
-            y = Y * s
-            u = K[0, 0] * x + K[0, 1] * y + K[0, 2]
-            v = K[1, 1] * y + K[1, 2]
-            if u < -0.5 or v < -0.5 or u > W - 0.5 or v > H - 0.5:
+            u, v, ok = kb_project(X, Y, Z, K, D, theta_max)
+            if not ok or u < -0.5 or v < -0.5 or u > W - 0.5 or v > H - 0.5:
                 mx[i, j] = -10.0
                 my[i, j] = -10.0
                 continue

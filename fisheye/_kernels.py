@@ -5,7 +5,22 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["lut_undistort", "forward_map_kb"]
+__all__ = ["lut_undistort", "forward_map_kb", "kb_project"]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def kb_project(X, Y, Z, K, D, theta_max):  # pragma: no cover - compiled
+    """One camera-frame point through the Kannala-Brandt model: (u, v, ok); atan2, valid to theta_max."""
+    r = np.sqrt(X * X + Y * Y)
+    th = np.arctan2(r, Z)
+    if th > theta_max or (r == 0.0 and Z <= 0.0):
+        return 0.0, 0.0, False
+    t2 = th * th
+    rho = th * (1 + t2 * (D[0] + t2 * (D[1] + t2 * (D[2] + t2 * D[3]))))
+    s = rho / r if r > 0 else 0.0
+    x = X * s
+    y = Y * s
+    return K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2], True
 
 
 @njit(cache=True, nogil=True, fastmath=False)
@@ -37,16 +52,6 @@ def forward_map_kb(map_x, map_y, kinv, k, d, theta_max):  # pragma: no cover - c
             X = kinv[0, 0] * u + kinv[0, 1] * v + kinv[0, 2]
             Y = kinv[1, 0] * u + kinv[1, 1] * v + kinv[1, 2]
             Z = kinv[2, 0] * u + kinv[2, 1] * v + kinv[2, 2]
-            r = np.sqrt(X * X + Y * Y)
-            th = np.arctan2(r, Z)
-            if th > theta_max:
-                map_x[v, u] = -1.0
-                map_y[v, u] = -1.0
-                continue
-            t2 = th * th
-            rho = th * (1 + t2 * (d[0] + t2 * (d[1] + t2 * (d[2] + t2 * d[3]))))
-            s = rho / r if r > 0 else 0.0
-            x = X * s
-            y = Y * s
-            map_x[v, u] = k[0, 0] * x + k[0, 1] * y + k[0, 2]
-            map_y[v, u] = k[1, 1] * y + k[1, 2]
+            pu, pv, ok = kb_project(X, Y, Z, k, d, theta_max)
+            map_x[v, u] = pu if ok else -1.0
+            map_y[v, u] = pv if ok else -1.0
