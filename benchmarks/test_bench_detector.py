@@ -71,8 +71,19 @@ def test_guo_hall_on_patch(benchmark):
 
 
 @pytest.mark.benchmark(group="guo-hall")
+def test_skimage_thin_on_patch(benchmark):
+    """The reference: skimage.morphology.thin (same skeleton) on the same patch."""
+    from skimage.morphology import thin
+
+    m = np.zeros((57, 57), bool)
+    cv2.line(m.view(np.uint8), (8, 8), (48, 48), 1, 6)
+    cv2.line(m.view(np.uint8), (8, 48), (48, 8), 1, 6)
+    benchmark(thin, m)
+
+
+@pytest.mark.benchmark(group="guo-hall-frame")
 def test_guo_hall_whole_frame(benchmark):
-    """Why not thin the frame: skimage.morphology.thin on the whole 752 x 480 binary."""
+    """Why thin only patches: the whole 752 x 480 binary."""
     b = threshold(FRAMES[3.0], DET.params) > 0
     benchmark.pedantic(guo_hall, args=(b,), rounds=3, iterations=1)
 

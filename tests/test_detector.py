@@ -72,12 +72,47 @@ def test_bad_altitude_and_params():
         crossdet.Detector("camera.yaml")
 
 
-def test_guo_hall_is_skimage_thin():
-    from skimage.morphology import thin
+class TestGuoHall:
+    def test_equals_skimage_thin_on_random_shapes(self):
+        import cv2
+        from skimage.morphology import thin
 
-    from crossdet.guo_hall import guo_hall
+        from crossdet.guo_hall import guo_hall
 
-    m = np.zeros((40, 40), bool)
-    m[5:35, 18:23] = True
-    m[18:23, 5:35] = True
-    np.testing.assert_array_equal(guo_hall(m), thin(m))
+        rng = np.random.default_rng(0)
+        for k in range(150):
+            m = np.zeros((50, 64), np.uint8)
+            for _ in range(int(rng.integers(1, 5))):
+                cv2.line(m, tuple(int(v) for v in rng.integers(0, 64, 2)), tuple(int(v) for v in rng.integers(0, 50, 2)),
+                         1, int(rng.integers(1, 8)))
+            if k % 3 == 0:
+                m |= (rng.random(m.shape) < 0.3).astype(np.uint8)
+            np.testing.assert_array_equal(guo_hall(m.astype(bool)), thin(m.astype(bool)))
+
+    def test_table_generation(self):
+        """Entries checked by hand against the paper's conditions."""
+        from crossdet.guo_hall import guo_hall_tables
+
+        t1, t2 = guo_hall_tables()
+        E, NE, N, NW, W, SW, S, SE = (1 << i for i in range(8))
+        assert t1[0] == 0 and t2[0] == 0            # isolated pixel: N1 = N2 = 0 < 2, kept
+        assert t1[E] == 0 and t1[W] == 0            # end points (one neighbour): kept
+        assert t1[E | W] == 0 and t2[E | W] == 0    # inside a 1-px line: C(p) = 2, kept
+        # north edge pixel of a thick bar (neighbours W, SW, S, SE, E): x1 = 1, x2 = x3 = 0, x8 = 1, so
+        # (x2 or x3 or not x8) and x1 = 0 and the first sub-iteration deletes it; G3' keeps it
+        assert t1[W | SW | S | SE | E] == 1 and t2[W | SW | S | SE | E] == 0
+        # south edge pixel (neighbours W, NW, N, NE, E): kept by G3, deleted by the second sub-iteration
+        assert t1[W | NW | N | NE | E] == 0 and t2[W | NW | N | NE | E] == 1
+        # G1 and G2 are symmetric under a half turn and G3' is G3 turned by 180 deg: t2(code) = t1(rot180(code))
+        rot = [((c << 4) | (c >> 4)) & 0xFF for c in range(256)]
+        np.testing.assert_array_equal(t2, t1[rot])
+
+    def test_input_not_modified_and_bad_dim(self):
+        from crossdet.guo_hall import guo_hall
+
+        m = np.ones((9, 9), bool)
+        keep = m.copy()
+        guo_hall(m)
+        np.testing.assert_array_equal(m, keep)
+        with pytest.raises(ValueError):
+            guo_hall(np.ones((3, 3, 3), bool))
