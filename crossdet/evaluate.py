@@ -129,6 +129,10 @@ def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, 
     det = Detector(camera, params)
     base = _Baselines(det) if baselines else None
     items = list(_load(dataset, fmt))[:limit]
+    if items:  # warm up (compiled kernels load on first use) so the first frame's latency is not an outlier
+        first = cv2.imread(str(items[0][0]), cv2.IMREAD_GRAYSCALE)
+        if first is not None:
+            det.detect(first)
     from tqdm import tqdm
 
     out = []
@@ -273,11 +277,13 @@ def write_report(results: list[dict], report: str | os.PathLike, *, title: str, 
     if any(r.get("height_m") is not None for r in results):
         fig, ax = plt.subplots(1, 2, figsize=(11, 4))
         runs = {"auto (size bands)": results, **(per_variant or {})}
+        top = float(np.percentile([r["ms"] for rs in runs.values() for r in rs], 99.5))
+        bins = np.linspace(0, top, 40)
         for name, rs in runs.items():
             xs, ys = _recall_by_altitude(rs)
             ax[0].plot(xs, ys, marker="o", label=name)
             ms = [r["ms"] for r in rs]
-            ax[1].hist(ms, bins=30, histtype="step", label=name)
+            ax[1].hist(ms, bins=bins, histtype="step", label=name)
         ax[0].set_xlabel("height above board (m)")
         ax[0].set_ylabel("recall %")
         ax[0].legend()
