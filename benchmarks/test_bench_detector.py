@@ -92,3 +92,42 @@ def test_guo_hall_whole_frame(benchmark):
 def test_render_frame(benchmark):
     p = render.SceneParams(height_above_board_m=4.0, seed=2)
     benchmark.pedantic(render.render, args=(p, CAM), rounds=5, iterations=1, warmup_rounds=1)
+
+
+def _best_candidate(img):
+    """The first candidate (largest ring, best fit) that the detector accepts."""
+    from crossdet.detector import _group
+
+    cands = []
+    for L, g in enumerate(pyramid(img, 3)):
+        if L:
+            cands += ring_candidates(threshold(g, DET.params), L, DET.params)
+    t = {"verification": 0.0, "refinement": 0.0}
+    return next(c for grp in _group(cands) for c in grp if DET._verify(img, c, t) is not None)
+
+
+@pytest.mark.benchmark(group="detector-stage")
+def test_stage_verification_and_refinement(benchmark):
+    """One candidate from rectified patch to Detection (verification + sub-pixel refinement)."""
+    img = FRAMES[3.0]
+    cand = _best_candidate(img)
+    t = {"verification": 0.0, "refinement": 0.0}
+    assert DET._verify(img, cand, t) is not None
+    benchmark(DET._verify, img, cand, t)
+
+
+@pytest.mark.benchmark(group="detector-stage")
+def test_stage_refinement(benchmark):
+    from crossdet.rectify import Patch
+    from crossdet.verify import PATCH_RADIUS, patch_levels, refine_center, verify_thinning
+
+    img = FRAMES[3.0]
+    cand = _best_candidate(img)
+    view = DET.geometry.virtual(cand.contour, cand.ellipse[0])
+    pv = view.from_pixels(cand.contour)
+    ell = cv2.fitEllipse(pv[np.isfinite(pv).all(axis=1)].astype(np.float32))
+    patch = DET._rectified_patch(img, view, ell, PATCH_RADIUS["thinning"])
+    lv = patch_levels(patch)
+    ev = verify_thinning(patch, lv, DET.params)
+    assert ev is not None and isinstance(patch, Patch)
+    benchmark(refine_center, patch, lv, ev)

@@ -159,6 +159,10 @@ class Detector:
             G = _two_circle_frame(outer, inner)
             if G is None:
                 break
+            if best is not patch or best.G[2, 0] or best.G[2, 1]:
+                # already rectified: stop when the new frame moves the ring by < 0.2 px
+                if np.max(np.abs(_circle_through(G) - _circle_through(patch.G))) < 0.2:
+                    break
             patch = Patch(gray, view, G, R)
             patch.outer_ellipse = e_out
             best = patch
@@ -252,6 +256,16 @@ def _ring_contrast_ok(gray: np.ndarray, ellipse, min_contrast: float) -> bool:
     xi, yi = int(round(min(max(cx, 1), W - 2))), int(round(min(max(cy, 1), H - 2)))
     centre = float(gray[yi - 1:yi + 2, xi - 1:xi + 2].min())
     return white - centre >= 0.5 * min_contrast
+
+
+_CIRCLE = np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 16, endpoint=False)),
+                           np.sin(np.linspace(0, 2 * np.pi, 16, endpoint=False)), np.ones(16)])
+
+
+def _circle_through(G: np.ndarray) -> np.ndarray:
+    """The unit circle mapped by ``G`` (16 points, virtual-view pixels)."""
+    q = _CIRCLE @ G.T
+    return q[:, :2] / q[:, 2:3]
 
 
 def _two_circle_frame(outer: np.ndarray, inner: np.ndarray) -> np.ndarray | None:

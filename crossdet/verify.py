@@ -186,10 +186,10 @@ def refine_center(p: Patch, lv: PatchLevels, ev: CrossEvidence, *, iterations: i
     (a 0.2-radius bar gives about 0.058).
     """
     c = np.array(ev.center, dtype=np.float64)
-    H, W = p.img.shape
-    yy, xx = np.mgrid[0:H, 0:W]
     base = _disk(p, INNER)
-    wgt = np.clip((lv.white - p.img.astype(np.float64)) / max(lv.contrast, 1.0), 0.0, 1.0)
+    ys, xs = np.nonzero(base)  # only the inner disk takes part
+    xx, yy = xs.astype(np.float64), ys.astype(np.float64)
+    wgt = np.clip((lv.white - p.img[ys, xs].astype(np.float64)) / max(lv.contrast, 1.0), 0.0, 1.0)
     angles = list(ev.angles)
     spreads = [0.0, 0.0]
     for _ in range(iterations):
@@ -200,7 +200,7 @@ def refine_center(p: Patch, lv: PatchLevels, ev: CrossEvidence, *, iterations: i
             rx, ry = xx - c[0], yy - c[1]
             along = rx * d[0] + ry * d[1]
             perp = rx * n[0] + ry * n[1]
-            sel = base & (np.abs(along) > 0.22 * p.R) & (np.abs(perp) < 0.22 * p.R)
+            sel = (np.abs(along) > 0.22 * p.R) & (np.abs(perp) < 0.22 * p.R)
             w = wgt[sel]
             if w.sum() < 0.5 * p.R:
                 return None

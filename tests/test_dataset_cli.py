@@ -223,3 +223,32 @@ def test_dask_local_cluster(tmp_path):
                                   dashboard_address=None) as cluster:
         generate(spec, tmp_path / "dask", count=4, progress=False, executor="dask", scheduler=cluster.scheduler_address)
     assert _snapshot(tmp_path / "dask") == _snapshot(tmp_path / "local")
+
+
+def test_show_counts_and_sheet(tmp_path, capsys):
+    assert _gen(tmp_path / "a") == 0
+    capsys.readouterr()
+    assert main(["dataset", "show", str(tmp_path / "a")]) == 0
+    out = capsys.readouterr().out
+    labels = [json.loads(l) for l in (tmp_path / "a" / "labels.jsonl").read_text().splitlines()]
+    counted = sum(int(line.split()[-1]) for line in out.splitlines() if line.strip() and line.split()[-1].isdigit())
+    assert counted == len(labels)
+    assert (tmp_path / "a" / "contact_sheet.png").exists()
+    assert main(["dataset", "show", str(tmp_path / "nothing")]) == 2
+
+
+@pytest.mark.parametrize("text, path", [
+    ('count = "ten"\n', "count"),
+    ('[params]\nheight_above_board_m = "high"\n', "height_above_board_m"),
+    ('[params]\nground = { choice = [] }\n', "params.ground.choice"),
+    ('[params]\nsun_elevation_deg = { beta = [1, 2] }\n', "params.sun_elevation_deg"),
+    ('[negatives_params]\nbogus = 1\n', "negatives_params.bogus"),
+    ('colour = 1\n', "colour"),
+])
+def test_spec_validation_names_the_key(tmp_path, text, path):
+    from crossdet.dataset.spec import load_spec
+
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    with pytest.raises(ValueError, match=path.replace(".", r"\.")):
+        load_spec(f)

@@ -126,3 +126,26 @@ def test_motion_blur_follows_image_motion(draw):
     gx = lambda im: np.abs(np.diff(im.astype(float), axis=1)).mean()
     gy = lambda im: np.abs(np.diff(im.astype(float), axis=0)).mean()
     assert gx(blurred) / gx(sharp) < 0.8 * gy(blurred) / gy(sharp)  # edges smeared along x, not y
+
+
+def test_jpeg_and_color_output(draw):
+    """JPEG leaves its 8x8 block signature; BGR output has 3 channels and the same scene."""
+    import cv2
+
+    p = SceneParams(height_above_board_m=3.0, noise=0.0, photons=0.0)
+    gray, lab = draw(p)
+    jpg, _ = draw(p.replace(jpeg_quality=30))
+    assert jpg.shape == gray.shape and jpg.dtype == np.uint8
+    assert 0 < np.abs(jpg.astype(int) - gray.astype(int)).mean() < 8
+    ok, buf = cv2.imencode(".jpg", gray, [cv2.IMWRITE_JPEG_QUALITY, 30])
+    np.testing.assert_array_equal(jpg, cv2.imdecode(buf, cv2.IMREAD_UNCHANGED))
+    bgr, lab2 = draw(p.replace(color=True))
+    assert bgr.shape == gray.shape + (3,)
+    assert np.abs(cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY).astype(int) - gray.astype(int)).mean() < 6
+    assert lab2["center_px"] == lab["center_px"]
+
+
+def test_fixed_exposure_saturates(draw):
+    dim, _ = draw(SceneParams(exposure=0.5, noise=0.0, photons=0.0))
+    bright, _ = draw(SceneParams(exposure=8.0, noise=0.0, photons=0.0))
+    assert (bright == 255).mean() > 0.4 and (dim == 255).mean() < 0.01  # ~20% of the frame is outside the lens circle

@@ -81,6 +81,36 @@ def _draw(rng: np.random.Generator, v):
     return v
 
 
+def _type_ok(value, default) -> bool:
+    """Whether a drawn value suits a SceneParams field with this default."""
+    if default is None:
+        return True
+    if isinstance(default, bool):
+        return isinstance(value, bool)
+    if isinstance(default, (int, float)):
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if isinstance(default, str):
+        return isinstance(value, str)
+    if isinstance(default, tuple):
+        return isinstance(value, (list, tuple))
+    return True
+
+
+def _check_types(spec: "Spec", index: int, seed: int | None = None) -> None:
+    from render.params import SceneParams
+
+    defaults = SceneParams()
+    s = spec.seed if seed is None else seed
+    rng = np.random.default_rng([s, index])
+    for section in ("params", "negatives_params"):
+        for k, v in sorted(getattr(spec, section).items()):
+            draws = v["grid"] if _is_grid(v) else [_draw(rng, v)]
+            default = 0.0 if k in DERIVED else getattr(defaults, k)
+            for value in draws:
+                if not _type_ok(value, default):
+                    raise ValueError(f"{section}.{k}: expected a value like {default!r}, got {value!r}")
+
+
 def _is_grid(v) -> bool:
     return isinstance(v, dict) and "grid" in v
 
@@ -132,6 +162,7 @@ def spec_from_dict(data: dict, *, source: str = "<dict>") -> Spec:
                 dict(data.get("params", {})), dict(data.get("negatives_params", {})), source)
     # dry run: every sampled value must make a valid SceneParams (ranges, types) before anything renders
     for i in range(min(spec.count, 20)):
+        _check_types(spec, i)
         try:
             sample_params(spec, i)
         except (TypeError, ValueError) as exc:
