@@ -116,3 +116,37 @@ class TestGuoHall:
         np.testing.assert_array_equal(m, keep)
         with pytest.raises(ValueError):
             guo_hall(np.ones((3, 3, 3), bool))
+
+
+def test_never_raises_on_odd_valid_frames():
+    """Noise, stripes, checkerboards, random ellipses and crosses, ring-and-cross look-alikes cut by the border."""
+    import cv2
+
+    rng = np.random.default_rng(0)
+    dets = [crossdet.Detector(fisheye.default_camera()), crossdet.Detector(None)]
+    for k in range(24):
+        kind = k % 6
+        if kind == 0:
+            img = rng.integers(0, 256, (480, 752), dtype=np.uint8)
+        elif kind == 1:
+            img = ((np.indices((480, 752)).sum(0) // int(rng.integers(1, 40))) % 2 * 255).astype(np.uint8)
+        elif kind == 2:
+            img = np.full((480, 752), 200, np.uint8)
+            for _ in range(30):
+                cv2.ellipse(img, (int(rng.integers(0, 752)), int(rng.integers(0, 480))),
+                            (int(rng.integers(1, 200)), int(rng.integers(1, 200))), float(rng.uniform(0, 180)), 0, 360,
+                            int(rng.integers(0, 256)), int(rng.integers(-1, 20)))
+        elif kind == 3:
+            img = np.full((480, 752), 230, np.uint8)
+            for _ in range(10):
+                c = (int(rng.integers(-100, 852)), int(rng.integers(-100, 580)))
+                r = int(rng.integers(3, 300))
+                cv2.circle(img, c, r, 20, max(1, r // 10))
+                cv2.line(img, (c[0] - r, c[1] - r), (c[0] + r, c[1] + r), 20, max(1, r // 10))
+        elif kind == 4:
+            img = cv2.resize(rng.integers(0, 256, (12, 19), dtype=np.uint8), (752, 480), interpolation=cv2.INTER_NEAREST)
+        else:
+            img = cv2.GaussianBlur(rng.integers(0, 256, (480, 752), dtype=np.uint8), (0, 0), float(rng.uniform(0.5, 20)))
+        for d in dets:
+            for alt in (None, 0.3, 12.0):
+                assert isinstance(d.detect(img, altitude_m=alt), list)
