@@ -51,7 +51,7 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams):
     The outline of a cut ring runs along the outer edge, the border and back along
     the inner edge: points off the border are split by their radius in a first
     fit, the outer arc is fitted again and must be an ellipse covering at least
-    half of its circumference, with an inner arc of 0.65-0.92 of its size.
+    35 % of its circumference, with an inner arc of 0.65-0.92 of its size.
     """
     off = (pts[:, 0] > 1) & (pts[:, 1] > 1) & (pts[:, 0] < W - 2) & (pts[:, 1] < H - 2)
     q = pts[off]
@@ -84,7 +84,7 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams):
         return None
     ang_out = np.arctan2(outer[:, 1] - e_out[0][1], outer[:, 0] - e_out[0][0])
     coverage = len(np.unique(np.floor((ang_out + np.pi) / (2 * np.pi) * 36))) / 36
-    if coverage < 0.5:
+    if coverage < 0.35:
         return None
     return outer, e_out, res
 
