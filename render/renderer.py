@@ -14,9 +14,8 @@ from .labels import make_label
 from .params import SceneParams
 from .rig import FACES, rig_for
 from .scene import CLASS_STEP, build_scene
-from ._kernel import shade_samples
-from .geometry import SUN_DIAMETER_RAD, CarBox, DroneShadow, T_world_camera, sun_direction
-from .shade import SKY_RADIANCE
+from .geometry import T_world_camera
+from .shade import shade_rays
 
 __all__ = ["Renderer", "render", "RenderUnavailable"]
 
@@ -91,16 +90,7 @@ class Renderer:
         cls = np.rint(cls.astype(np.float32) / CLASS_STEP).astype(np.int8)
         zf = cv2.remap(depth, rig.map_x, rig.map_y, cv2.INTER_NEAREST)
         Hs, Ws = albedo.shape
-        L = np.empty(Hs * Ws)
-        shadow = np.empty(Hs * Ws)
-        sun = sun_direction(p)
-        drone = DroneShadow(p)
-        car = CarBox(p)
-        shade_samples(albedo.ravel().astype(np.float64), cls.ravel(), rig.rays.reshape(-1, 3), zf.ravel().astype(np.float64),
-                      rig.axis_cos, T[:3, :3].copy(), T[:3, 3].copy(), float(p.board_height_m), sun, float(p.ambient),
-                      SKY_RADIANCE, 0.5, bool(p.drone_shadow), drone.o, drone.R, drone.motors, drone.body_r, drone.arm_r,
-                      drone.motor_r, float(np.linalg.norm(drone.motors[0]) + drone.motor_r), SUN_DIAMETER_RAD,
-                      car.c, car.R, car.half, float(car.top), L, shadow)
+        L = shade_rays(p, albedo.ravel(), cls.ravel(), rig.rays.reshape(-1, 3), zf.ravel(), rig.axis_cos)
         L = L.reshape(Hs, Ws)
         ss = p.supersample
         valid_s = rig.valid.astype(np.float32)

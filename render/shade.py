@@ -1,48 +1,48 @@
-"""Per-sample lighting: sun (Lambert) + sky ambient, drone and car shadows, in linear light."""
+"""Per-sample lighting: sun (Lambert) + sky ambient, drone and car shadows, in linear light.
+
+The work is done by the compiled kernel :func:`render._kernel.shade_samples`;
+:func:`shade_points` calls it for world points on the ground or the board (used by
+tests to check it against the numpy references :class:`~render.geometry.DroneShadow`
+and :class:`~render.geometry.CarBox`).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .geometry import CarBox, DroneShadow, sun_direction
+from ._kernel import shade_samples
+from .geometry import SUN_DIAMETER_RAD, CarBox, DroneShadow, T_world_camera, sun_direction
 from .params import SceneParams
-from .scene import CLASS_BOARD, CLASS_CAR, CLASS_GROUND, CLASS_SKY
 
-__all__ = ["shade", "SKY_RADIANCE"]
+__all__ = ["SKY_RADIANCE", "CAR_DIRECT", "shade_rays", "shade_points"]
 
 SKY_RADIANCE = 0.9  #: horizon sky, relative to a white surface in full sun
+CAR_DIRECT = 0.5    #: the car's sides and roof edges: share of the direct sun they get (approximate normals)
 
 
-def world_points(rays_w: np.ndarray, origin: np.ndarray, cls: np.ndarray, p: SceneParams, depth_pts: np.ndarray):
-    """Exact hit points: ground (z = 0) and board (z = board height) planes; car body from depth."""
-    P = depth_pts.copy()
-    for c, z in ((CLASS_GROUND, 0.0), (CLASS_BOARD, p.board_height_m)):
-        sel = cls == c
-        dz = rays_w[sel, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (z - origin[2]) / dz
-        ok = t > 0
-        pts = origin + t[:, None] * rays_w[sel]
-        P[sel] = np.where(ok[:, None], pts, P[sel])
-    return P
+def shade_rays(p: SceneParams, albedo: np.ndarray, cls: np.ndarray, rays_c: np.ndarray, depth: np.ndarray,
+               axis_cos: np.ndarray) -> np.ndarray:
+    """Radiance (linear; 1.0 = white in full sun) for samples given as camera rays with class and face depth."""
+    T = T_world_camera(p)
+    drone, car = DroneShadow(p), CarBox(p)
+    n = len(albedo)
+    L = np.empty(n)
+    shadow = np.empty(n)
+    shade_samples(np.ascontiguousarray(albedo, dtype=np.float64), np.ascontiguousarray(cls, dtype=np.int8),
+                  np.ascontiguousarray(rays_c, dtype=np.float64), np.ascontiguousarray(depth, dtype=np.float64),
+                  np.ascontiguousarray(axis_cos, dtype=np.float64), T[:3, :3].copy(), T[:3, 3].copy(),
+                  float(p.board_height_m), sun_direction(p), float(p.ambient), SKY_RADIANCE, CAR_DIRECT,
+                  bool(p.drone_shadow), drone.o, drone.R, drone.motors, drone.body_r, drone.arm_r, drone.motor_r,
+                  float(np.linalg.norm(drone.motors[0]) + drone.motor_r), SUN_DIAMETER_RAD, car.c, car.R, car.half,
+                  float(car.top), L, shadow)
+    return L
 
 
-def shade(albedo: np.ndarray, cls: np.ndarray, P: np.ndarray, p: SceneParams) -> tuple[np.ndarray, np.ndarray]:
-    """Radiance per sample (linear, 1.0 = white in full sun) and the drone-shadow fraction."""
-    s = sun_direction(p)
-    cos_i = max(s[2], 0.0)  # horizontal receivers
-    direct = np.full(len(albedo), cos_i)
-    direct[cls == CLASS_CAR] = 0.5 * cos_i + 0.2
-    drone = np.zeros(len(albedo))
-    if p.drone_shadow:
-        recv = (cls == CLASS_GROUND) | (cls == CLASS_BOARD)
-        drone[recv] = DroneShadow(p).fraction(P[recv], s)
-    car = np.zeros(len(albedo), bool)
-    g = cls == CLASS_GROUND
-    if g.any():
-        car[g] = CarBox(p).blocks(P[g], s)
-    lit = direct * (1.0 - drone) * (~car)
-    E = lit + p.ambient
-    L = albedo * E
-    L[cls == CLASS_SKY] = SKY_RADIANCE * (cos_i + p.ambient)
-    return L, drone
+def shade_points(p: SceneParams, P_world: np.ndarray, cls: np.ndarray) -> np.ndarray:
+    """Radiance of white (albedo 1) ground (cls 0) or board (cls 1) points seen from the camera of ``p``."""
+    T = T_world_camera(p)
+    d = np.asarray(P_world, dtype=np.float64) - T[:3, 3]
+    rays_c = d @ T[:3, :3]
+    rays_c /= np.linalg.norm(rays_c, axis=1, keepdims=True)
+    n = len(rays_c)
+    return shade_rays(p, np.ones(n), np.asarray(cls), rays_c, np.zeros(n), np.ones(n))

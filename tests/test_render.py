@@ -149,3 +149,26 @@ def test_fixed_exposure_saturates(draw):
     dim, _ = draw(SceneParams(exposure=0.5, noise=0.0, photons=0.0))
     bright, _ = draw(SceneParams(exposure=8.0, noise=0.0, photons=0.0))
     assert (bright == 255).mean() > 0.4 and (dim == 255).mean() < 0.01  # ~20% of the frame is outside the lens circle
+
+
+def test_shading_kernel_matches_numpy_references():
+    """The compiled shading kernel's drone and car shadows agree with the numpy geometry they are built from."""
+    from render.geometry import CarBox, DroneShadow, sun_direction
+    from render.shade import shade_points
+
+    rng = np.random.default_rng(3)
+    p = SceneParams(height_above_board_m=2.0, offset_x_m=1.0, sun_elevation_deg=35.0, sun_azimuth_deg=250.0, ambient=0.2,
+                    car_heading_deg=30.0)
+    s = sun_direction(p)
+    ground = np.column_stack([rng.uniform(-6, 6, 4000), rng.uniform(-6, 6, 4000), np.zeros(4000)])
+    L = shade_points(p, ground, np.zeros(4000, np.int8))
+    car = CarBox(p).blocks(ground, s)
+    drone = DroneShadow(p).fraction(ground, s)
+    expected = np.where(car, 0.0, s[2] * (1 - drone)) + p.ambient
+    assert car.mean() > 0.05  # the test really covers the car's shadow
+    np.testing.assert_allclose(L, expected, atol=1e-9)
+    # on the board, under the drone: the drone shadow only
+    board = np.column_stack([rng.uniform(-0.7, 0.7, 2000) + 1.0 + 2.0 * s[0] / s[2] * -1,
+                             rng.uniform(-0.7, 0.7, 2000), np.full(2000, p.board_height_m)])
+    Lb = shade_points(p, board, np.ones(2000, np.int8))
+    np.testing.assert_allclose(Lb, s[2] * (1 - DroneShadow(p).fraction(board, s)) + p.ambient, atol=1e-9)
