@@ -123,7 +123,7 @@ def test_stage_refinement(benchmark):
 
     img = FRAMES[3.0]
     cand = _best_candidate(img)
-    view = DET.geometry.virtual(cand.contour, cand.ellipse[0])
+    view = DET.geometry.virtual(cand.ellipse[0])
     pv = view.from_pixels(cand.contour)
     ell = cv2.fitEllipse(pv[np.isfinite(pv).all(axis=1)].astype(np.float32))
     patch = DET._rectified_patch(img, view, ell, PATCH_RADIUS["thinning"])

@@ -23,7 +23,8 @@ class Detection:
         Confidence in 0..1.
     ellipse : ((cx, cy), (w, h), angle_deg) or None
         The ring's outer ellipse in image pixels (``cv2.fitEllipse`` convention,
-        full axes); None for a partial view found by the cross alone.
+        full axes); for a ring cut by the frame border, the ellipse of its visible arc.
+        None only for a detection without a ring (none of the current variants makes one).
     distance_m : float or None
         Camera-to-pattern distance from the ring's apparent size (camera known).
     ray : (float, float, float) or None

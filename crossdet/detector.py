@@ -177,7 +177,7 @@ class Detector:
             t["verification"] += clock() - t0
             return None
         try:
-            view = self.geometry.virtual(cand.contour, cand.ellipse[0])
+            view = self.geometry.virtual(cand.ellipse[0])
         except ValueError:
             return None
         pts_v = view.from_pixels(cand.contour)

@@ -49,7 +49,8 @@ class ViewGeometry:
             return rays
         return self.camera.unproject(pixels)
 
-    def virtual(self, pixels: np.ndarray | None, center_px) -> "VirtualView":
+    def virtual(self, center_px) -> "VirtualView":
+        """The virtual pinhole view looking along the ray of ``center_px``."""
         return VirtualView(self, np.asarray(center_px, dtype=np.float64))
 
 
