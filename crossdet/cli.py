@@ -214,6 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the ``crossdet`` command line; returns the exit code (2 on bad input)."""
     args = build_parser().parse_args(argv)
     try:
         return args.fn(args)

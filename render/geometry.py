@@ -26,6 +26,7 @@ def rot_y(a):
 
 
 def rot_z(a):
+    """Rotation about z by ``a`` radians."""
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
@@ -36,6 +37,7 @@ def drone_rotation(p: SceneParams) -> np.ndarray:
 
 
 def board_center(p: SceneParams) -> np.ndarray:
+    """World position of the board (pattern) centre."""
     return np.array([p.car_x_m, p.car_y_m, p.board_height_m])
 
 

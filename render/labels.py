@@ -32,6 +32,7 @@ def _ellipse(px: np.ndarray):
 
 
 def make_label(p: SceneParams, camera: fisheye.CameraModel, *, exposure: float, distractors: list) -> dict:
+    """The label of a frame, from the scene geometry and the camera model only (see README: dataset format)."""
     T = T_world_camera(p)
     c = board_center(p)
     Rc = rot_z(np.radians(p.car_heading_deg))

@@ -16,6 +16,8 @@ def speed_profile(t: float) -> float:
 
 
 class Car:
+    """A car on the track: random start and direction, speed from :func:`speed_profile`."""
+
     def __init__(self, track: Figure8, rng: np.random.Generator) -> None:
         self.track = track
         self.s = float(rng.uniform(0, track.length))

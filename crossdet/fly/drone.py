@@ -21,6 +21,8 @@ class DroneLimits:
 
 
 class Drone:
+    """Point-mass multirotor: jerk input, acceleration and velocity clipped to :class:`DroneLimits`."""
+
     def __init__(self, position, limits: DroneLimits = DroneLimits()) -> None:
         self.p = np.asarray(position, dtype=np.float64).copy()
         self.v = np.zeros(3)

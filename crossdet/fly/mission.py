@@ -24,6 +24,8 @@ class MissionParams:
 
 
 class Mission:
+    """The landing automaton; :meth:`update` returns the altitude reference and a descent-speed limit."""
+
     def __init__(self, params: MissionParams = MissionParams()) -> None:
         self.p = params
         self.mode = "search"

@@ -24,6 +24,7 @@ def drone_rotation(roll_deg: float, pitch_deg: float, yaw_deg: float = 0.0) -> n
 
 
 def T_world_camera(position, roll_deg, pitch_deg) -> np.ndarray:
+    """4x4 camera -> world for a drone at ``position`` with this attitude (yaw 0, nominal down-looking mount)."""
     T = np.eye(4)
     T[:3, :3] = drone_rotation(roll_deg, pitch_deg) @ R_BODY_CAMERA_DOWN
     T[:3, 3] = position
