@@ -99,7 +99,7 @@ def guo_hall(mask: np.ndarray) -> np.ndarray:
     Examples
     --------
     >>> m = np.zeros((7, 9), bool); m[2:5, 1:8] = True
-    >>> guo_hall(m).sum() < m.sum()
+    >>> bool(guo_hall(m).sum() < m.sum())
     True
     """
     m = np.asarray(mask)

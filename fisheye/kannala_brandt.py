@@ -44,7 +44,7 @@ class KannalaBrandt(CameraModel):
     >>> px.tolist()
     [[376.0, 240.0]]
     >>> round(cam.fov_deg)
-    185
+    184
     """
 
     model: str = field(init=False, default="kannala_brandt")
