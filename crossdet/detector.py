@@ -136,15 +136,17 @@ class Detector:
     def _rectified_patch(self, gray: np.ndarray, view, ell_v, R: int) -> Patch:
         """Canonical patch of a ring: ellipse moved onto the ring's real outer edge, then (large rings)
         rectified projectively from the outer and inner edges (two concentric circles), twice."""
-        patch = Patch(gray, view, ell_v, R)
+        small = max(ell_v[1]) < self.params.closing_max_px
+        # a small ring's hypothesis (convex hull of a broken ring) can be well inside the ring: search wider
+        patch = Patch(gray, view, ell_v, R, extent=1.75 if small else 1.3)
         lv0 = patch_levels(patch)
         if lv0 is None or lv0.contrast < 0.5 * self.params.min_contrast:
             return patch  # no ring-on-white here: rejected by the caller, skip the refits
-        edge = patch.edge(rising=True)
+        edge = patch.edge(rising=True, r_hi=1.65 if small else 1.27)
         if edge is None:
             return patch
         e_out = cv2.fitEllipse(edge.astype(np.float32))
-        if not (min(e_out[1]) > 0 and 0.7 < max(e_out[1]) / max(ell_v[1]) < 1.3):
+        if not (min(e_out[1]) > 0 and 0.7 < max(e_out[1]) / max(ell_v[1]) < (1.7 if small else 1.3)):
             return patch
         patch = Patch(gray, view, e_out, R)
         patch.outer_ellipse = e_out
