@@ -191,7 +191,7 @@ class Detector:
             return None
         patch = self._rectified_patch(gray, view, ell_v, PATCH_RADIUS[variant])
         lv = patch_levels(patch)
-        ok = lv is not None and lv.contrast >= p.min_contrast and lv.ring_fill >= 0.75
+        ok = lv is not None and lv.contrast >= p.min_contrast and lv.ring_fill >= p.min_ring_fill
         ev = _VERIFY[variant](patch, lv, p) if ok else None
         t1 = clock()
         t["verification"] += t1 - t0

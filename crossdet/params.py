@@ -36,6 +36,7 @@ class DetectorParams:
     min_hole_fraction: float = 0.12  #: hole area / ellipse area (ring must be hollow)
     max_hole_fraction: float = 0.85
     min_contrast: float = 18.0    #: white board vs black ring, gray levels
+    min_ring_fill: float = 0.7    #: share of the ring annulus darker than the board-ring midpoint
     max_candidates: int = 40      #: verified per frame, largest first
     rectify_min_px: float = 40.0  #: rings this large (px) are rectified projectively from both ring edges
     # --- stage 3: cross verification ------------------------------------------------------
