@@ -73,3 +73,19 @@ def test_mpc_respects_limits():
     assert max(vs) <= 2.0 * 1.05 and max(vs) > 1.8  # runs at, not beyond, the speed limit
     with pytest.raises(ValueError):
         fly(FlyConfig(detector="magic"))
+
+
+def test_ukf_recovers_from_a_stale_start_and_a_wrong_heading():
+    """A first sighting long ago (stale) and then the car driving the other way: the filter re-initialises
+    and turns its heading round instead of sticking at zero speed."""
+    rng = np.random.default_rng(1)
+    est = CarEstimator(0.1)
+    est.update(np.array([0.0, 0.0]), np.eye(2) * 0.05**2, 0.0)  # a single early sighting
+    p, v, phi = np.array([-10.0, -10.0]), 4.0, np.pi / 4  # coming back towards the old sighting
+    for k in range(120):
+        t = 30.0 + k * 0.1
+        p = p + v * np.array([np.cos(phi), np.sin(phi)]) * 0.1
+        est.predict()
+        est.update(p + rng.normal(0, 0.05, 2), np.eye(2) * 0.05**2, t)
+    assert est.ukf.x[3] == pytest.approx(v, rel=0.05)
+    assert np.cos(est.ukf.x[2] - phi) > 0.99

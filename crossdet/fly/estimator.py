@@ -28,6 +28,8 @@ class CarEstimator:
         self.initialised = False
         self.n_updates = 0
         self._first: np.ndarray | None = None
+        self._last_t = -np.inf
+        self.reset_after_s = 3.0
         self.dt = dt
 
     def predict(self) -> None:
@@ -36,9 +38,14 @@ class CarEstimator:
             self._clamp()
 
     def update(self, z: np.ndarray, R: np.ndarray, t: float) -> None:
+        if self.initialised and t - self._last_t > self.reset_after_s:
+            self.initialised = False  # the track went cold: start again from fresh measurements
+            self._first = None
+            self.n_updates = 0
+        self._last_t = t
         if not self.initialised:
-            if self._first is None:
-                self._first = np.array([z[0], z[1], t])
+            if self._first is None or t - self._first[2] > 1.0:
+                self._first = np.array([z[0], z[1], t])  # (re)start the two-point initialisation
                 return
             dtm = t - self._first[2]
             if dtm < 0.3:
@@ -54,7 +61,11 @@ class CarEstimator:
 
     def _clamp(self) -> None:
         x = self.ukf.x
-        x[3] = np.clip(x[3], 0.0, V_MAX)
+        if x[3] < 0:  # driving backwards along phi is driving forwards along phi + pi
+            x[2] += np.pi
+            x[3] = -x[3]
+            x[4] = -x[4]
+        x[3] = min(x[3], V_MAX)
         x[4] = np.clip(x[4], -K_MAX, K_MAX)
 
     @property
