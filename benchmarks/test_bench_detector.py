@@ -61,13 +61,17 @@ def test_stage_candidates(benchmark):
     benchmark(lambda: [ring_candidates(b, L, DET.params) for L, b in bins])
 
 
+def _cross_patch() -> np.ndarray:
+    """What the detector thins: the cross inside one canonical patch (57 x 57)."""
+    m = np.zeros((57, 57), np.uint8)
+    cv2.line(m, (8, 8), (48, 48), 1, 6)
+    cv2.line(m, (8, 48), (48, 8), 1, 6)
+    return m.astype(bool)
+
+
 @pytest.mark.benchmark(group="guo-hall")
 def test_guo_hall_on_patch(benchmark):
-    """What the detector thins: the cross inside one canonical patch."""
-    m = np.zeros((57, 57), bool)
-    cv2.line(m.view(np.uint8), (8, 8), (48, 48), 1, 6)
-    cv2.line(m.view(np.uint8), (8, 48), (48, 8), 1, 6)
-    benchmark(guo_hall, m)
+    benchmark(guo_hall, _cross_patch())
 
 
 @pytest.mark.benchmark(group="guo-hall")
@@ -75,10 +79,7 @@ def test_skimage_thin_on_patch(benchmark):
     """The reference: skimage.morphology.thin (same skeleton) on the same patch."""
     from skimage.morphology import thin
 
-    m = np.zeros((57, 57), bool)
-    cv2.line(m.view(np.uint8), (8, 8), (48, 48), 1, 6)
-    cv2.line(m.view(np.uint8), (8, 48), (48, 8), 1, 6)
-    benchmark(thin, m)
+    benchmark(thin, _cross_patch())
 
 
 @pytest.mark.benchmark(group="guo-hall-frame")

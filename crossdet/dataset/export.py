@@ -58,12 +58,17 @@ def merge(parts: list[str | os.PathLike], out: str | os.PathLike) -> dict:
     return manifest
 
 
-def export_coco(dataset: str | os.PathLike, path: str | os.PathLike | None = None) -> Path:
-    """COCO keypoints JSON: one category ``landing_pattern`` with one keypoint ``center``."""
-    dataset = Path(dataset)
+def _labels(dataset: Path) -> dict[int, dict]:
     labels = read_labels(dataset)
     if not labels:
         raise FileNotFoundError(f"no labels.jsonl in {dataset}")
+    return labels
+
+
+def export_coco(dataset: str | os.PathLike, path: str | os.PathLike | None = None) -> Path:
+    """COCO keypoints JSON: one category ``landing_pattern`` with one keypoint ``center``."""
+    dataset = Path(dataset)
+    labels = _labels(dataset)
     images, anns = [], []
     for i in sorted(labels):
         rec = labels[i]
@@ -92,9 +97,7 @@ def export_coco(dataset: str | os.PathLike, path: str | os.PathLike | None = Non
 def export_yolo(dataset: str | os.PathLike, path: str | os.PathLike | None = None) -> Path:
     """YOLO txt per image (``class cx cy w h`` normalised, box = ring ellipse bounds clipped to the image)."""
     dataset = Path(dataset)
-    labels = read_labels(dataset)
-    if not labels:
-        raise FileNotFoundError(f"no labels.jsonl in {dataset}")
+    labels = _labels(dataset)
     import fisheye
 
     cam = fisheye.load_camera(dataset / "camera.yaml")
