@@ -19,7 +19,7 @@ import numpy as np
 
 import fisheye
 
-from .geometry import CameraMount
+from .geometry import R_BODY_CAMERA_DOWN, CameraMount, rotation_zyx
 
 __all__ = ["FlightLog", "Calibration", "calibrate", "load_flight_log", "save_flight_log"]
 
@@ -81,20 +81,8 @@ def _interp_poses(log: FlightLog, t: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def _mount_R(yaw, pitch, roll) -> np.ndarray:
-    """Mount rotations for arrays of angles (deg): (K, 3, 3) = Rz Ry Rx diag(1, -1, -1)."""
-    y, p, r = (np.radians(np.asarray(a, float)) for a in (yaw, pitch, roll))
-    cy, sy, cp, sp, cr, sr = np.cos(y), np.sin(y), np.cos(p), np.sin(p), np.cos(r), np.sin(r)
-    R = np.empty(y.shape + (3, 3))
-    R[..., 0, 0] = cy * cp
-    R[..., 0, 1] = cy * sp * sr - sy * cr
-    R[..., 0, 2] = cy * sp * cr + sy * sr
-    R[..., 1, 0] = sy * cp
-    R[..., 1, 1] = sy * sp * sr + cy * cr
-    R[..., 1, 2] = sy * sp * cr - cy * sr
-    R[..., 2, 0] = -sp
-    R[..., 2, 1] = cp * sr
-    R[..., 2, 2] = cp * cr
-    return R @ np.diag([1.0, -1.0, -1.0])
+    """Mount rotations for arrays of angles (deg): (K, 3, 3), down-looking when all are zero."""
+    return rotation_zyx(yaw, pitch, roll) @ R_BODY_CAMERA_DOWN
 
 
 def _body_vectors(log: FlightLog, tau: float) -> np.ndarray:

@@ -161,7 +161,7 @@ class Detector:
             G = _two_circle_frame(outer, inner)
             if G is None:
                 break
-            if best is not patch or best.G[2, 0] or best.G[2, 1]:
+            if patch.G[2, 0] or patch.G[2, 1]:
                 # already rectified: stop when the new frame moves the ring by < 0.2 px
                 if np.max(np.abs(_circle_through(G) - _circle_through(patch.G))) < 0.2:
                     break

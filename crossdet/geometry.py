@@ -16,7 +16,7 @@ import fisheye
 
 from .detection import Detection
 
-__all__ = ["CameraMount", "Location", "locate", "R_BODY_CAMERA_DOWN"]
+__all__ = ["CameraMount", "Location", "locate", "rotation_zyx", "R_BODY_CAMERA_DOWN"]
 
 #: nominal down-looking camera on a body with z up: camera x = body x, camera y = -body y, camera z = -body z
 R_BODY_CAMERA_DOWN = np.diag([1.0, -1.0, -1.0])
@@ -46,7 +46,7 @@ class CameraMount:
     def from_angles(cls, *, roll_deg: float = 0.0, pitch_deg: float = 0.0, yaw_deg: float = 0.0,
                     translation=(0.0, 0.0, 0.0), time_offset_s: float = 0.0) -> "CameraMount":
         """Down-looking mount rotated by yaw (body z), then pitch (body y), then roll (body x)."""
-        return cls(tuple(translation), _rot_zyx(yaw_deg, pitch_deg, roll_deg) @ R_BODY_CAMERA_DOWN, time_offset_s)
+        return cls(tuple(translation), rotation_zyx(yaw_deg, pitch_deg, roll_deg) @ R_BODY_CAMERA_DOWN, time_offset_s)
 
     @property
     def T_body_camera(self) -> np.ndarray:
@@ -59,12 +59,25 @@ class CameraMount:
         return np.asarray(T_world_body, dtype=np.float64) @ self.T_body_camera
 
 
-def _rot_zyx(yaw_deg, pitch_deg, roll_deg) -> np.ndarray:
-    y, p, r = np.radians([yaw_deg, pitch_deg, roll_deg])
-    Rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
-    Ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
-    Rx = np.array([[1, 0, 0], [0, np.cos(r), -np.sin(r)], [0, np.sin(r), np.cos(r)]])
-    return Rz @ Ry @ Rx
+def rotation_zyx(yaw_deg, pitch_deg, roll_deg) -> np.ndarray:
+    """``Rz(yaw) Ry(pitch) Rx(roll)`` for scalars (3, 3) or arrays of angles (..., 3, 3), degrees.
+
+    The body -> world convention of the renderer and the camera-mount angles.
+    """
+    y, p, r = (np.radians(np.asarray(a, dtype=np.float64)) for a in (yaw_deg, pitch_deg, roll_deg))
+    y, p, r = np.broadcast_arrays(y, p, r)
+    cy, sy, cp, sp, cr, sr = np.cos(y), np.sin(y), np.cos(p), np.sin(p), np.cos(r), np.sin(r)
+    R = np.empty(y.shape + (3, 3))
+    R[..., 0, 0] = cy * cp
+    R[..., 0, 1] = cy * sp * sr - sy * cr
+    R[..., 0, 2] = cy * sp * cr + sy * sr
+    R[..., 1, 0] = sy * cp
+    R[..., 1, 1] = sy * sp * sr + cy * cr
+    R[..., 1, 2] = sy * sp * cr - cy * sr
+    R[..., 2, 0] = -sp
+    R[..., 2, 1] = cp * sr
+    R[..., 2, 2] = cp * cr
+    return R
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ import numpy as np
 import fisheye
 
 from ..detector import Detector
-from ..geometry import R_BODY_CAMERA_DOWN
+from ..geometry import R_BODY_CAMERA_DOWN, rotation_zyx
 
 __all__ = ["T_world_camera", "TruthSensor", "RenderSensor", "drone_rotation"]
 
@@ -16,11 +16,7 @@ BOARD_H = 1.5
 
 def drone_rotation(roll_deg: float, pitch_deg: float, yaw_deg: float = 0.0) -> np.ndarray:
     """Body -> world: yaw (z), pitch (y), roll (x), as the renderer's convention."""
-    r, p, y = np.radians([roll_deg, pitch_deg, yaw_deg])
-    Rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
-    Ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
-    Rx = np.array([[1, 0, 0], [0, np.cos(r), -np.sin(r)], [0, np.sin(r), np.cos(r)]])
-    return Rz @ Ry @ Rx
+    return rotation_zyx(yaw_deg, pitch_deg, roll_deg)
 
 
 def T_world_camera(position, roll_deg, pitch_deg) -> np.ndarray:
