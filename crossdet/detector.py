@@ -15,7 +15,7 @@ from .image import as_gray
 from .params import VARIANTS, DetectorParams
 from .rectify import Patch, ViewGeometry, concentric_rectification, ellipse_affine
 from .threshold import board_rois, fine_threshold, levels_for_altitude, pyramid, threshold
-from .verify import PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_lines, verify_thinning
+from .verify import PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint, verify_lines, verify_thinning
 
 __all__ = ["Detector", "STAGES"]
 
@@ -175,7 +175,9 @@ class Detector:
         clock = time.perf_counter
         t0 = clock()
         variant = "lines" if cand.partial and "lines" in p.variants else self.choose_variant(cand.minor_px)
-        if not cand.partial and not _ring_contrast_ok(gray, cand.ellipse, p.min_contrast):
+        small = variant == "closing"
+        need = p.faint_min_contrast if small else 0.5 * p.min_contrast
+        if not cand.partial and not _ring_contrast_ok(gray, cand.ellipse, need):
             t["verification"] += clock() - t0
             return None
         try:
@@ -193,6 +195,8 @@ class Detector:
         lv = patch_levels(patch)
         ok = lv is not None and lv.contrast >= p.min_contrast and lv.ring_fill >= p.min_ring_fill
         ev = _VERIFY[variant](patch, lv, p) if ok else None
+        if ev is None and small and lv is not None and lv.contrast >= p.faint_min_contrast:
+            ev = verify_faint(patch, lv, p, scale=2 * patch.R / max(cand.major_px, 1.0))  # faint or blurred small ring: the angular-profile test
         t1 = clock()
         t["verification"] += t1 - t0
         if ev is None:
@@ -237,7 +241,7 @@ _UC = np.outer(_RADII, np.cos(_SPOKES))  # (4, 24) unit-circle samples at the fo
 _US = np.outer(_RADII, np.sin(_SPOKES))
 
 
-def _ring_contrast_ok(gray: np.ndarray, ellipse, min_contrast: float) -> bool:
+def _ring_contrast_ok(gray: np.ndarray, ellipse, need: float) -> bool:
     """Cheap early test in image pixels: dark on the contour's ellipse, brighter just outside (24 spokes),
     and, for small rings, a dark centre where the bars cross."""
     (cx, cy), (w, h), ang = ellipse
@@ -250,14 +254,14 @@ def _ring_contrast_ok(gray: np.ndarray, ellipse, min_contrast: float) -> bool:
     ring = np.minimum(v[0], v[1]).astype(np.float32)  # the contour hugs the ring's outer edge (level-dependent)
     out = np.maximum(v[2], v[3]).astype(np.float32)
     white = float(np.median(out))
-    if white - float(np.median(ring)) < 0.5 * min_contrast:
+    if white - float(np.median(ring)) < need:
         return False
     if max(w, h) > 40:
         return True  # large rings: perspective moves the ellipse centre off the crossing; verified later
     # the bars cross at the centre: it is dark too (a lone ring, a tyre or a blob of noise mostly is not)
     xi, yi = int(round(min(max(cx, 1), W - 2))), int(round(min(max(cy, 1), H - 2)))
     centre = float(gray[yi - 1:yi + 2, xi - 1:xi + 2].min())
-    return white - centre >= 0.5 * min_contrast
+    return white - centre >= need
 
 
 _CIRCLE = np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 16, endpoint=False)),

@@ -43,6 +43,8 @@ class DetectorParams:
     closing_max_px: float = 30.0  #: paper: axis < 30 px -> closing + four areas
     thinning_max_px: float = 150.0  #: paper: 30-150 px -> Guo-Hall thinning
     variants: tuple[str, ...] = VARIANTS  #: allowed variants; force one to test its working range
+    faint_z: float = 4.0          #: closing fallback for faint small rings: ring and arms this many noise sigmas deep
+    faint_min_contrast: float = 6.0  #: ... and at least this ring-board contrast (gray levels)
     max_area_ratio: float = 3.0   #: closing: largest / smallest of the four areas
     max_center_offset: float = 0.2  #: crossing point to ellipse centre, in ring radii
     min_line_length: float = 0.9  #: thinning: skeleton support of each bar, in ring radii

@@ -7,6 +7,7 @@ an evidence score in 0..1) or None when there is no cross.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -15,7 +16,7 @@ from .guo_hall import guo_hall
 from .params import DetectorParams
 from .rectify import Patch
 
-__all__ = ["CrossEvidence", "PatchLevels", "patch_levels", "verify_closing", "verify_thinning", "verify_lines",
+__all__ = ["CrossEvidence", "PatchLevels", "patch_levels", "verify_closing", "verify_faint", "verify_thinning", "verify_lines",
            "refine_center", "PATCH_RADIUS"]
 
 #: canonical ring radius (px) per variant
@@ -89,6 +90,91 @@ def verify_closing(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEv
     center = (float(xs.mean()), float(ys.mean()))
     evidence = float(1.0 - (areas.max() - areas.min()) / areas.max())
     return CrossEvidence((a1, a2), center, 0.5 + 0.5 * evidence)
+
+
+@lru_cache(maxsize=8)
+def _grid(n: int):
+    yy, xx = np.mgrid[0:n, 0:n]
+    return xx.ravel().astype(np.float32), yy.ravel().astype(np.float32)
+
+
+def _ang_dist(a: np.ndarray, b: float) -> np.ndarray:
+    return np.abs((a - b + np.pi) % (2 * np.pi) - np.pi)
+
+
+#: centre shifts tried by the faint test (ring radii): a small ring's ellipse is often a pixel off
+_SHIFTS = [(0.0, 0.0)] + [(0.1 * np.cos(t), 0.1 * np.sin(t)) for t in np.linspace(0, 2 * np.pi, 8, endpoint=False)]
+
+
+def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: float = 1.0) -> CrossEvidence | None:
+    """Four-armed cross test for small, faint rings (blurred, noisy or next to a saturated board).
+
+    Where the closing's binary areas break up, the angular profile of the inner
+    disk (0.25-0.68 ring radii) still shows the X: its fourth harmonic gives the
+    bar directions, and each of the four arms must be darker than the quadrants
+    between them by ``faint_z`` standard errors (the board's own noise over the
+    image pixels averaged), with a darkness comparable to the ring's (both are
+    the same black ink, 0.1 m wide), a dark crossing point and white quadrants.
+    A ring alone, a cross alone, a line or a T fails one of these. The centre
+    is searched within 0.1 ring radii (the strongest fourth harmonic).
+    ``scale`` is patch pixels per image pixel (for the standard errors).
+    """
+    if not p.valid.all():
+        return None
+    xs, ys = _grid(p.n)
+    img = p.img.ravel().astype(np.float32)
+    r0 = p.radius.ravel()
+    out = img[(r0 > 1.06) & (r0 < 1.22)]
+    ring_sel = (r0 > 0.84) & (r0 < 0.96)
+    white = float(np.median(out))
+    sigma = max(1.4826 * float(np.median(np.abs(out - white))), 1.0)
+    px_area = scale * scale  # patch pixels per image pixel
+
+    def se(count: int) -> float:
+        return sigma / np.sqrt(max(count / px_area, 1.0))
+
+    ring_depth = white - float(img[ring_sel].mean())
+    if ring_depth < max(params.faint_z * se(int(ring_sel.sum())), sigma):
+        return None
+    best = None
+    for dx, dy in _SHIFTS:
+        cx, cy = p.c + dx * p.R, p.c + dy * p.R
+        r = np.hypot(xs - cx, ys - cy) / p.R
+        sel = (r > 0.25) & (r < 0.68)
+        ai = np.arctan2(ys[sel] - cy, xs[sel] - cx)
+        vi = img[sel]
+        dv = vi - vi.mean()  # the pixel grid's own fourth harmonic would pull the bars to 45 deg
+        amp = complex(np.sum(dv * np.cos(4 * ai)), np.sum(dv * np.sin(4 * ai)))
+        if best is None or abs(amp) > abs(best[0]):
+            best = (amp, cx, cy, r, ai, vi)
+    amp, cx, cy, r, ai, vi = best
+    psi = float(np.angle(amp))
+    arms = psi / 4 + np.pi / 4 + np.arange(4) * np.pi / 2  # profile minima
+    quad = arms + np.pi / 4
+    arm_m = [_ang_dist(ai, b) < np.radians(12) for b in arms]
+    quad_m = [_ang_dist(ai, b) < np.radians(20) for b in quad]
+    if min(int(m.sum()) for m in arm_m + quad_m) < 4:
+        return None
+    arm_v = np.array([vi[m].mean() for m in arm_m])
+    quad_v = np.array([vi[m].mean() for m in quad_m])
+    depth = quad_v.mean() - arm_v
+    mean_depth = float(depth.mean())
+    n_arm = int(min(m.sum() for m in arm_m))
+    if mean_depth < params.faint_z * se(4 * n_arm) or depth.min() < max(0.3 * mean_depth, se(n_arm)):
+        return None
+    q_all = np.concatenate([vi[m] for m in quad_m])
+    q_sigma = 1.4826 * float(np.median(np.abs(q_all - np.median(q_all))))
+    if mean_depth < max(params.faint_min_contrast, 1.5 * q_sigma, sigma):
+        return None  # arms no deeper than the quadrants' own scatter: noise, not a cross
+    if not 0.3 <= mean_depth / ring_depth <= 3.0:
+        return None
+    if quad_v.min() < white - 0.6 * max(ring_depth, mean_depth):
+        return None  # the quadrants are board-white, not a dark blob
+    centre = img[r < 0.18]
+    if centre.size < 4 or quad_v.mean() - float(centre.mean()) < 0.6 * mean_depth:
+        return None
+    evidence = min(1.0, mean_depth / (2 * params.faint_z * se(4 * n_arm)))
+    return CrossEvidence((float(arms[0]), float(arms[1])), (float(cx), float(cy)), 0.5 + 0.3 * evidence)
 
 
 def _hough_pairs(lines: np.ndarray, min_sep_deg: float = 55.0):

@@ -88,3 +88,54 @@ def test_crossdet_never_imports_opengl():
     code = "import sys, crossdet, crossdet.geometry, crossdet.calibrate; print(any(m.startswith(('OpenGL', 'pyrender', 'render')) for m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.stdout.strip() == "False", out.stderr
+
+
+def _small_pattern(*, ring=True, bars=2, contrast=30.0, noise=3.0, seed=0, angle=30.0):
+    """A 10 px pattern drawn at 16x and area-averaged: board 230, the darkest pixel ``contrast`` below it."""
+    S, n = 16, 40
+    big = np.full((n * S, n * S), 1.0, np.float32)
+    c = (n * S) // 2
+    R = 5.0 * S
+    if ring:
+        cv2.circle(big, (c, c), int(0.9 * R), 0.0, int(0.2 * R))
+    for k in range(bars):
+        a = np.radians(angle + 90 * k)
+        d = 0.76 * R * np.array([np.cos(a), np.sin(a)])
+        cv2.line(big, (int(c - d[0]), int(c - d[1])), (int(c + d[0]), int(c + d[1])), 0.0, int(0.2 * R))
+    small = cv2.resize(big, (n, n), interpolation=cv2.INTER_AREA)
+    ink = small.min()
+    img = 230.0 - contrast * (1.0 - small) / (1.0 - ink)
+    img += np.random.default_rng(seed).normal(0, noise, img.shape)
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8), ((n / 2 - 0.5, n / 2 - 0.5), (10.0, 10.0), 0.0)
+
+
+def _faint(img, ell):
+    from crossdet.rectify import Patch, ViewGeometry
+    from crossdet.verify import PatchLevels, verify_faint
+
+    view = ViewGeometry(None, None).virtual(ell[0])
+    patch = Patch(img, view, ell, 16, extent=1.3)
+    return verify_faint(patch, PatchLevels(0, 0, 0, 0, 0), DetectorParams(), scale=16 / 5.0), patch
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_faint_cross_is_found_with_its_bar_directions(seed):
+    """A 10 px ring with the X, 30 gray levels at the darkest pixel, in noise of 3."""
+    img, ell = _small_pattern(seed=seed)
+    ev, patch = _faint(img, ell)
+    assert ev is not None
+    # bars at 30 and 120 deg (image y down = patch y down)
+    got = sorted(np.degrees(a) % 90 for a in ev.angles)
+    assert all(min(abs(g - 30), 90 - abs(g - 30)) < 8 for g in got)
+    assert np.hypot(ev.center[0] - patch.c, ev.center[1] - patch.c) < 0.15 * patch.R
+
+
+@pytest.mark.parametrize("kind", ["ring only", "one bar", "cross only", "noise"])
+def test_faint_test_rejects_what_is_not_the_pattern(kind):
+    ring, bars, contrast = {"ring only": (True, 0, 30.0), "one bar": (True, 1, 30.0),
+                            "cross only": (False, 2, 30.0), "noise": (False, 0, 0.0)}[kind]
+    hits = 0
+    for seed in range(6):
+        img, ell = _small_pattern(ring=ring, bars=bars, contrast=contrast, seed=seed)
+        hits += _faint(img, ell)[0] is not None
+    assert hits == 0
