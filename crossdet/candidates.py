@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ._kernels import ellipse_residual
 from .params import DetectorParams
 
 __all__ = ["RingCandidate", "ring_candidates", "fit_residual"]
@@ -37,12 +38,8 @@ def fit_residual(points: np.ndarray, ellipse) -> float:
     (cx, cy), (w, h), ang = ellipse
     if w <= 0 or h <= 0:
         return np.inf
-    t = np.radians(ang)
-    c, s = np.cos(t), np.sin(t)
-    dx, dy = points[:, 0] - cx, points[:, 1] - cy
-    u = (c * dx + s * dy) / (w / 2)
-    v = (-s * dx + c * dy) / (h / 2)
-    return float(np.mean(np.abs(np.hypot(u, v) - 1.0)))
+    pts = np.asarray(points).reshape(-1, 2)
+    return float(ellipse_residual(pts, float(cx), float(cy), float(w), float(h), float(ang)))
 
 
 def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams):
@@ -109,12 +106,38 @@ def _hull_ring(cnt: np.ndarray, binary: np.ndarray, params: DetectorParams):
         return None
     x, y, w, h = cv2.boundingRect(hull)
     mask = np.zeros((h, w), np.uint8)
-    cv2.fillConvexPoly(mask, hull[:, 0, :] - [x, y], 1)
-    inside = mask > 0
-    white = float(np.mean(binary[y:y + h, x:x + w][inside] == 0))
+    cv2.fillConvexPoly(mask, hull[:, 0, :] - [x, y], 255)
+    area = cv2.countNonZero(mask)
+    dark = cv2.countNonZero(cv2.bitwise_and(binary[y:y + h, x:x + w], mask))
+    white = 1.0 - dark / max(area, 1)
     if not 0.2 <= white <= 0.75:
         return None
     return hp, ell, res, white
+
+
+def _hollow_ring(cnt, contours, hier, child: int, params: DetectorParams):
+    """Ellipse of a clean ring: the outer contour is an ellipse with holes of 12-85 % of its area, or None."""
+    holes = 0.0
+    k = child
+    while k >= 0:
+        holes += cv2.contourArea(contours[k])
+        k = hier[k, 0]
+    area = cv2.contourArea(cnt)
+    # cheap test first: the polygon's own area stands in for the ellipse's (within 30 %)
+    if area <= 0 or not 0.7 * params.min_hole_fraction <= holes / area <= 1.3 * params.max_hole_fraction:
+        return None
+    ell = cv2.fitEllipse(cnt)
+    (ex, ey), (ea, eb), _ = ell
+    if min(ea, eb) <= 2 or max(ea, eb) / max(min(ea, eb), 1e-6) > params.max_axis_ratio:
+        return None
+    frac = holes / (np.pi * ea * eb / 4)
+    if not params.min_hole_fraction <= frac <= params.max_hole_fraction:
+        return None
+    pts = cnt[:, 0, :].astype(np.float64)
+    res = fit_residual(pts, ell)
+    if res > params.max_fit_residual:
+        return None
+    return pts, ell, res, float(frac)
 
 
 def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
@@ -147,14 +170,8 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
         x, y, w, h = cv2.boundingRect(cnt)
         if max(w, h) < min_px:
             continue
-        if hull and max(w, h) <= 40 and x > 1 and y > 1 and x + w < W - 1 and y + h < H - 1:
-            got = _hull_ring(cnt, binary, params)
-            if got is not None:
-                hp, ell, res, white = got
-                e0 = ((ell[0][0] * scale + ox, ell[0][1] * scale + oy), (ell[1][0] * scale, ell[1][1] * scale), ell[2])
-                out.append(RingCandidate(hp * scale + [ox, oy], e0, res, white, level))
-                continue
-        if x <= 1 or y <= 1 or x + w >= W - 1 or y + h >= H - 1:
+        inside = x > 1 and y > 1 and x + w < W - 1 and y + h < H - 1
+        if not inside:
             if partial:
                 got = _partial_ring(cnt[:, 0, :].astype(np.float64), W, H, params)
                 if got is not None:
@@ -162,24 +179,17 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
                     e0 = ((cen[0] * scale, cen[1] * scale), (ax[0] * scale, ax[1] * scale), an)
                     out.append(RingCandidate(pts * scale, e0, res, 0.5, level, partial=True))
             continue  # cut by the border
-        if child < 0:
-            continue
-        pts = cnt[:, 0, :].astype(np.float64)
-        ell = cv2.fitEllipse(cnt)
-        (ex, ey), (ea, eb), _ = ell
-        if min(ea, eb) <= 2 or max(ea, eb) / max(min(ea, eb), 1e-6) > params.max_axis_ratio:
-            continue
-        res = fit_residual(pts, ell)
-        if res > params.max_fit_residual:
-            continue
-        holes = 0.0
-        while child >= 0:
-            holes += cv2.contourArea(contours[child])
-            child = hier[child, 0]
-        frac = holes / (np.pi * ea * eb / 4)
-        if not params.min_hole_fraction <= frac <= params.max_hole_fraction:
-            continue
-        pts_l0 = pts * scale + [ox, oy]
-        e0 = ((ex * scale + ox, ey * scale + oy), (ea * scale, eb * scale), ell[2])
-        out.append(RingCandidate(pts_l0, e0, res, float(frac), level))
+        if child >= 0:
+            cand = _hollow_ring(cnt, contours, hier, child, params)
+            if cand is not None:
+                pts, ell, res, frac = cand
+                e0 = ((ell[0][0] * scale + ox, ell[0][1] * scale + oy), (ell[1][0] * scale, ell[1][1] * scale), ell[2])
+                out.append(RingCandidate(pts * scale + [ox, oy], e0, res, frac, level))
+                continue
+        if hull and max(w, h) <= 40:
+            got = _hull_ring(cnt, binary, params)
+            if got is not None:
+                hp, ell, res, white = got
+                e0 = ((ell[0][0] * scale + ox, ell[0][1] * scale + oy), (ell[1][0] * scale, ell[1][1] * scale), ell[2])
+                out.append(RingCandidate(hp * scale + [ox, oy], e0, res, white, level))
     return out

@@ -9,6 +9,7 @@ import numpy as np
 
 import fisheye
 
+from ._kernels import ring_contrast
 from .candidates import RingCandidate, ring_candidates
 from .detection import Detection
 from .image import as_gray
@@ -85,43 +86,59 @@ class Detector:
         focal = None if self.camera is None else self.camera.fx
         levels = levels_for_altitude(altitude_m, focal, p)
         pyr = pyramid(gray, max(max(levels) + 1, 2))
-        binaries = {L: threshold(pyr[L], p) for L in levels if 0 < L < len(pyr)}
-        fine = []
-        if 0 in levels:
-            # small rings sit on small bright boards: threshold at full resolution only there (smoothed
-            # and unsmoothed small-block); the whole frame when the regions do not narrow the search
-            rois = board_rois(pyr[1], p, gray.shape) if len(pyr) > 1 else []
-            if not rois or sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in rois) > p.max_roi_fraction * gray.size:
-                fine.append(((0, 0), threshold(gray, p, prefilter=True)))
-            else:
-                for x0, y0, x1, y1 in rois:
-                    sub = gray[y0:y1, x0:x1]
-                    fine.append(((x0, y0), threshold(sub, p, prefilter=True)))
-                    fine.append(((x0, y0), fine_threshold(sub, p)))
-        t1 = clock()
-        t["threshold"] = t1 - t0
-        cands: list[RingCandidate] = []
-        for off, b in fine:
-            cands.extend(ring_candidates(b, 0, p, offset=off, hull=off != (0, 0) or b.size < gray.size))
-        for L, b in binaries.items():
-            cands.extend(ring_candidates(b, L, p, partial=p.partial and "lines" in p.variants))
-        cands = _group(cands)[: p.max_candidates]
-        t2 = clock()
-        t["candidates"] = t2 - t1
+        t["threshold"] += clock() - t0
+        # stages, cheapest way to the most likely pattern first: the full-resolution search on small
+        # bright boards (most frames from above 6 m), then the coarser levels (larger rings). With
+        # ``max_detections`` the search stops once that many patterns are verified.
+        stages = ([0] if 0 in levels else []) + [L for L in sorted(levels, reverse=True) if 0 < L < len(pyr)]
         found: list[Detection] = []
-        for group in cands:
-            for cand in group:  # the same ring from several thresholds: best fit first, stop at the first that verifies
-                det = self._verify(gray, cand, t)
-                if det is not None:
-                    found.append(det)
-                    break
+        n_cands = 0
+        for L in stages:
+            t1 = clock()
+            if L == 0:
+                binaries = self._fine_binaries(gray, pyr)
+            else:
+                binaries = [((0, 0), threshold(pyr[L], p))]
+            t2 = clock()
+            t["threshold"] += t2 - t1
+            cands: list[RingCandidate] = []
+            for off, b in binaries:
+                if L == 0:
+                    cands.extend(ring_candidates(b, 0, p, offset=off, hull=off != (0, 0) or b.size < gray.size))
+                else:
+                    cands.extend(ring_candidates(b, L, p, partial=p.partial and "lines" in p.variants))
+            groups = [g for g in _group(cands) if not _covered(g[0], found)][: p.max_candidates]
+            n_cands += len(groups)
+            t["candidates"] += clock() - t2
+            for group in groups:
+                for cand in group:  # the same ring from several thresholds: best fit first, stop at the first that verifies
+                    det = self._verify(gray, cand, t)
+                    if det is not None:
+                        found.append(det)
+                        break
+            if p.max_detections and len(_nms(found)) >= p.max_detections:
+                break
         found = _nms(found)
         found.sort(key=lambda d: -d.score)
         if timings is not None:
             timings.update(t)
             timings["total"] = clock() - t0
-            timings["candidates_n"] = len(cands)
-        return found
+            timings["candidates_n"] = n_cands
+        return found[: p.max_detections] if p.max_detections else found
+
+    def _fine_binaries(self, gray: np.ndarray, pyr: list[np.ndarray]) -> list[tuple[tuple[int, int], np.ndarray]]:
+        """Full-resolution binaries: small rings sit on small bright boards, so threshold only there
+        (smoothed and unsmoothed small-block); the whole frame when the regions do not narrow the search."""
+        p = self.params
+        rois = board_rois(pyr[1], p, gray.shape) if len(pyr) > 1 else []
+        if not rois or sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in rois) > p.max_roi_fraction * gray.size:
+            return [((0, 0), threshold(gray, p, prefilter=True))]
+        out = []
+        for x0, y0, x1, y1 in rois:
+            sub = gray[y0:y1, x0:x1]
+            out.append(((x0, y0), threshold(sub, p, prefilter=True)))
+            out.append(((x0, y0), fine_threshold(sub, p)))
+        return out
 
     # ------------------------------------------------------------------------------------
     def choose_variant(self, minor_px: float) -> str:
@@ -245,23 +262,13 @@ def _ring_contrast_ok(gray: np.ndarray, ellipse, need: float) -> bool:
     """Cheap early test in image pixels: dark on the contour's ellipse, brighter just outside (24 spokes),
     and, for small rings, a dark centre where the bars cross."""
     (cx, cy), (w, h), ang = ellipse
-    t = np.radians(ang)
-    c, s = np.cos(t), np.sin(t)
-    H, W = gray.shape
-    x = np.clip(np.rint(cx + c * w / 2 * _UC - s * h / 2 * _US), 0, W - 1).astype(np.intp)
-    y = np.clip(np.rint(cy + s * w / 2 * _UC + c * h / 2 * _US), 0, H - 1).astype(np.intp)
-    v = gray[y, x]
-    ring = np.minimum(v[0], v[1]).astype(np.float32)  # the contour hugs the ring's outer edge (level-dependent)
-    out = np.maximum(v[2], v[3]).astype(np.float32)
-    white = float(np.median(out))
-    if white - float(np.median(ring)) < need:
+    ring_c, centre_c = ring_contrast(gray, float(cx), float(cy), float(w), float(h), float(ang), _UC, _US)
+    if ring_c < need:
         return False
     if max(w, h) > 40:
         return True  # large rings: perspective moves the ellipse centre off the crossing; verified later
     # the bars cross at the centre: it is dark too (a lone ring, a tyre or a blob of noise mostly is not)
-    xi, yi = int(round(min(max(cx, 1), W - 2))), int(round(min(max(cy, 1), H - 2)))
-    centre = float(gray[yi - 1:yi + 2, xi - 1:xi + 2].min())
-    return white - centre >= need
+    return centre_c >= need
 
 
 _CIRCLE = np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 16, endpoint=False)),
@@ -315,6 +322,16 @@ def _group(cands: list[RingCandidate]) -> list[list[RingCandidate]]:
         else:
             groups.append([c])
     return sorted(groups, key=lambda g: -g[0].major_px)
+
+
+def _covered(cand: RingCandidate, found: list[Detection]) -> bool:
+    """The candidate's ring is one already verified (centre inside it, similar size)."""
+    (x, y), d = cand.ellipse[0], cand.major_px
+    for k in found:
+        kd = k.diameter_px or 0.0
+        if np.hypot(x - k.center[0], y - k.center[1]) < 0.3 * max(kd, d) and 0.6 < d / max(kd, 1e-6) < 1.6:
+            return True
+    return False
 
 
 def _nms(dets: list[Detection]) -> list[Detection]:

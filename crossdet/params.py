@@ -37,7 +37,8 @@ class DetectorParams:
     max_hole_fraction: float = 0.85
     min_contrast: float = 18.0    #: white board vs black ring, gray levels
     min_ring_fill: float = 0.7    #: share of the ring annulus darker than the board-ring midpoint
-    max_candidates: int = 40      #: verified per frame, largest first
+    max_candidates: int = 40      #: verified per search stage, largest first
+    max_detections: int = 1       #: stop once this many patterns are verified (the arena has one); 0: search everything
     rectify_min_px: float = 40.0  #: rings this large (px) are rectified projectively from both ring edges
     # --- stage 3: cross verification ------------------------------------------------------
     closing_max_px: float = 30.0  #: paper: axis < 30 px -> closing + four areas
@@ -61,6 +62,8 @@ class DetectorParams:
             raise ValueError(f"fine_block_size must be an odd integer >= 3, got {self.fine_block_size}")
         if self.block_size < 3 or self.block_size % 2 == 0:
             raise ValueError(f"block_size must be an odd integer >= 3, got {self.block_size}")
+        if not isinstance(self.max_detections, int) or self.max_detections < 0:
+            raise ValueError(f"max_detections must be an integer >= 0 (0: no limit), got {self.max_detections!r}")
         if not 1 <= self.pyramid_levels <= 5:
             raise ValueError(f"pyramid_levels must be in 1..5, got {self.pyramid_levels}")
         v = tuple(self.variants)

@@ -103,6 +103,60 @@ def _radius(n: int, R: int) -> np.ndarray:
     return out
 
 
+_MAP_STEP = 4  #: the fisheye map of a patch is computed every 4 patch pixels and interpolated
+
+
+@lru_cache(maxsize=16)
+def _interp_matrix(n: int, step: int) -> np.ndarray:
+    """(n, m) linear-interpolation weights from nodes 0, step, 2 step, ... (the last at or beyond n - 1)."""
+    m = -(-(n - 1) // step) + 1
+    A = np.zeros((n, m), np.float64)
+    for i in range(n):
+        k = min(i // step, m - 2)
+        t = (i - k * step) / step
+        A[i, k] = 1.0 - t
+        A[i, k + 1] = t
+    A.setflags(write=False)
+    return A
+
+
+def _kb_map(M: np.ndarray, view, cam, n: int, W: int, H: int, *, tol: float = 0.02):
+    """Source-pixel maps of an n x n patch for a Kannala-Brandt camera, and the count of valid pixels.
+
+    The map is smooth over a patch: it is evaluated exactly on a grid every ``_MAP_STEP``
+    pixels (2 for coarse patches or when 4 is not accurate enough) and interpolated bilinearly, after checking it at the grid cells' centres (where
+    bilinear interpolation errs most) against ``tol`` image pixels; otherwise, or where part
+    of the grid is invalid (patch running off the frame or the lens), every pixel is evaluated.
+    """
+    args = (view.R, float(view.f), cam.K, cam.D, float(cam.theta_max), W, H)
+    px = float(np.sqrt(abs(np.linalg.det(M[:2, :2]))))  # virtual-view pixels per patch pixel
+    for step in (_MAP_STEP, _MAP_STEP // 2):
+        if n <= 3 * step or (step == _MAP_STEP and px > 1.2):
+            continue  # coarse patches: the finer grid first (the error grows with the squared spacing)
+        A = _interp_matrix(n, step)
+        m = A.shape[1]
+        S = np.diag([float(step), float(step), 1.0])
+        cx = np.empty((m, m), np.float32)
+        cy = np.empty((m, m), np.float32)
+        if patch_map_kb(M @ S, *args, cx, cy) != m * m:
+            break
+        half = np.array([[1.0, 0, step / 2], [0, 1.0, step / 2], [0, 0, 1.0]])
+        hx = np.empty((m - 1, m - 1), np.float32)
+        hy = np.empty((m - 1, m - 1), np.float32)
+        if patch_map_kb(M @ half @ S, *args, hx, hy) != (m - 1) ** 2:
+            break
+        ix = 0.25 * (cx[:-1, :-1] + cx[1:, :-1] + cx[:-1, 1:] + cx[1:, 1:])
+        iy = 0.25 * (cy[:-1, :-1] + cy[1:, :-1] + cy[:-1, 1:] + cy[1:, 1:])
+        if float(np.max(np.abs(ix - hx) + np.abs(iy - hy))) <= tol:
+            mx = (A @ cx.astype(np.float64) @ A.T).astype(np.float32)
+            my = (A @ cy.astype(np.float64) @ A.T).astype(np.float32)
+            return mx, my, n * n
+    mx = np.empty((n, n), np.float32)
+    my = np.empty((n, n), np.float32)
+    count = patch_map_kb(M, *args, mx, my)
+    return mx, my, count
+
+
 @lru_cache(maxsize=32)
 def _ones(n: int) -> np.ndarray:
     out = np.ones((n, n), bool)
@@ -189,9 +243,7 @@ class Patch:
                                                  borderMode=cv2.BORDER_CONSTANT, borderValue=0) > 0
         elif isinstance(view.geo.camera, fisheye.KannalaBrandt):
             cam = view.geo.camera
-            mx = np.empty((n, n), np.float32)
-            my = np.empty((n, n), np.float32)
-            count = patch_map_kb(M, view.R, float(view.f), cam.K, cam.D, float(cam.theta_max), W, H, mx, my)
+            mx, my, count = _kb_map(M, view, cam, n, W, H)
             self.img = cv2.remap(gray, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
             self.valid = _ones(n) if count == n * n else (mx > -9.0)
         else:

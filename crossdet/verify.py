@@ -12,6 +12,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
+from ._kernels import annulus_levels
 from .guo_hall import guo_hall
 from .params import DetectorParams
 from .rectify import Patch
@@ -43,16 +44,12 @@ class CrossEvidence:
 
 def patch_levels(p: Patch) -> PatchLevels | None:
     """Black ring vs white board levels in the patch; None if there is no ring-on-white."""
-    r, img, ok = p.radius, p.img, p.valid
-    ring = img[(r > 0.84) & (r < 0.96) & ok]
-    outside = img[(r > 1.06) & (r < 1.22) & ok]
-    inner = img[(r < INNER) & ok]
-    if ring.size < 8 or outside.size < 8 or inner.size < 8:
+    n_ring, n_out, n_in, dark, white_out, white_in, ring = annulus_levels(p.img, p.radius, p.valid, INNER)
+    if n_ring < 8 or n_out < 8 or n_in < 8:
         return None
-    dark = float(np.median(ring))
-    white = float(min(np.median(outside), np.percentile(inner, 85)))
+    white = float(min(white_out, white_in))
     thr = 0.5 * (dark + white)
-    return PatchLevels(dark, white, thr, white - dark, float(np.mean(ring < thr)))
+    return PatchLevels(float(dark), white, thr, white - float(dark), float(np.mean(ring < thr)))
 
 
 def _disk(p: Patch, rmax: float) -> np.ndarray:

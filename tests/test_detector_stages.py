@@ -139,3 +139,55 @@ def test_faint_test_rejects_what_is_not_the_pattern(kind):
         img, ell = _small_pattern(ring=ring, bars=bars, contrast=contrast, seed=seed)
         hits += _faint(img, ell)[0] is not None
     assert hits == 0
+
+
+def _draw_pattern(img, c, diameter):
+    """Board, black ring (outer diameter ``diameter``, width 0.1 of it) and X bars, drawn at 8x and shrunk."""
+    S = 8
+    big = cv2.resize(img, None, fx=S, fy=S, interpolation=cv2.INTER_NEAREST)
+    cx, cy, R = int(c[0] * S), int(c[1] * S), diameter * S / 2
+    cv2.rectangle(big, (int(cx - 1.5 * R), int(cy - 1.5 * R)), (int(cx + 1.5 * R), int(cy + 1.5 * R)), 235, -1)
+    cv2.circle(big, (cx, cy), int(0.9 * R), 20, int(0.2 * R))
+    for a in (45, 135):
+        d = 0.76 * R * np.array([np.cos(np.radians(a)), np.sin(np.radians(a))])
+        cv2.line(big, (int(cx - d[0]), int(cy - d[1])), (int(cx + d[0]), int(cy + d[1])), 20, int(0.2 * R))
+    return cv2.resize(big, (img.shape[1], img.shape[0]), interpolation=cv2.INTER_AREA)
+
+
+def test_max_detections_limits_the_search_but_zero_finds_every_pattern():
+    import crossdet
+
+    img = np.full((300, 500), 90, np.uint8)
+    img = _draw_pattern(img, (130, 150), 80)
+    img = _draw_pattern(img, (370, 150), 60)
+    truth = [(130, 150), (370, 150)]
+    one = crossdet.Detector(None).detect(img)
+    every = crossdet.Detector(None, DetectorParams(max_detections=0)).detect(img)
+    assert len(one) == 1 and len(every) == 2
+    for d in every:
+        assert min(np.hypot(d.center[0] - x, d.center[1] - y) for x, y in truth) < 1.0
+    with pytest.raises(ValueError, match="max_detections"):
+        DetectorParams(max_detections=-1)
+
+
+@pytest.mark.parametrize("centre", [(376.0, 240.0), (120.0, 240.0), (40.0, 240.0), (650.0, 420.0)])
+def test_interpolated_patch_map_matches_the_exact_map(centre):
+    """The fisheye patch map is evaluated on a coarse grid and interpolated: within 0.03 px of every pixel's exact value."""
+    import fisheye
+    from crossdet._kernels import patch_map_kb
+    from crossdet.rectify import Patch, ViewGeometry, _kb_map
+
+    cam = fisheye.default_camera()
+    view = ViewGeometry(cam, fisheye.LutUndistorter(cam)).virtual(np.array(centre))
+    gray = np.zeros((480, 752), np.uint8)
+    for R, ext in [(16, 1.75), (28, 1.3), (40, 1.3)]:
+        for ell in [((0.0, 0.0), (60.0, 50.0), 20.0), ((5.0, -3.0), (12.0, 8.0), 70.0), ((0.0, 0.0), (200.0, 120.0), 0.0)]:
+            p = Patch(gray, view, ell, R, extent=ext)
+            M = p.G @ np.array([[1.0 / p.R, 0, -p.c / p.R], [0, 1.0 / p.R, -p.c / p.R], [0, 0, 1.0]])
+            mx, my, count = _kb_map(M, view, cam, p.n, 752, 480)
+            ex, ey = np.empty_like(mx), np.empty_like(my)
+            exact = patch_map_kb(M, view.R, float(view.f), cam.K, cam.D, float(cam.theta_max), 752, 480, ex, ey)
+            assert count == exact
+            ok = ex > -9
+            np.testing.assert_array_equal(mx > -9, ok)
+            assert np.max(np.hypot(mx - ex, my - ey)[ok], initial=0.0) < 0.03
