@@ -7,7 +7,7 @@ from numba import njit
 
 from fisheye.kernels import kb_project
 
-__all__ = ["patch_map_kb", "ring_contrast", "annulus_levels", "ellipse_residual"]
+__all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "ring_contrast", "annulus_levels", "ellipse_residual"]
 
 
 @njit(cache=True, nogil=True)
@@ -42,6 +42,66 @@ def patch_map_kb(M, R, f, K, D, theta_max, W, H, mx, my):  # pragma: no cover - 
             my[i, j] = v
             valid += 1
     return valid
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _map_point(M, x, y, R, f, K, D, theta_max, W, H):  # pragma: no cover - compiled
+    q2 = M[2, 0] * x + M[2, 1] * y + M[2, 2]
+    if q2 <= 0:
+        return 0.0, 0.0, False
+    vx = (M[0, 0] * x + M[0, 1] * y + M[0, 2]) / q2 / f
+    vy = (M[1, 0] * x + M[1, 1] * y + M[1, 2]) / q2 / f
+    X = R[0, 0] * vx + R[0, 1] * vy + R[0, 2]
+    Y = R[1, 0] * vx + R[1, 1] * vy + R[1, 2]
+    Z = R[2, 0] * vx + R[2, 1] * vy + R[2, 2]
+    u, v, ok = kb_project(X, Y, Z, K, D, theta_max)
+    if not ok or u < -0.5 or v < -0.5 or u > W - 0.5 or v > H - 0.5:
+        return 0.0, 0.0, False
+    return u, v, True
+
+
+@njit(cache=True, nogil=True)
+def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # pragma: no cover - compiled
+    """``patch_map_kb`` evaluated every ``step`` pixels and interpolated bilinearly.
+
+    The interpolation is checked at every grid cell's centre (where bilinear
+    interpolation errs most): returns -1 (maps unusable) if any node or centre is
+    invalid or a centre is off by more than ``tol`` pixels, else n * n.
+    """
+    n = mx.shape[0]
+    m = (n - 1 + step - 1) // step + 1
+    cx = np.empty((m, m), np.float64)
+    cy = np.empty((m, m), np.float64)
+    for i in range(m):
+        for j in range(m):
+            u, v, ok = _map_point(M, float(j * step), float(i * step), R, f, K, D, theta_max, W, H)
+            if not ok:
+                return -1
+            cx[i, j] = u
+            cy[i, j] = v
+    h = 0.5 * step
+    for i in range(m - 1):
+        for j in range(m - 1):
+            u, v, ok = _map_point(M, j * step + h, i * step + h, R, f, K, D, theta_max, W, H)
+            if not ok:
+                return -1
+            iu = 0.25 * (cx[i, j] + cx[i + 1, j] + cx[i, j + 1] + cx[i + 1, j + 1])
+            iv = 0.25 * (cy[i, j] + cy[i + 1, j] + cy[i, j + 1] + cy[i + 1, j + 1])
+            if abs(iu - u) + abs(iv - v) > tol:
+                return -1
+    for i in range(n):
+        a = min(i // step, m - 2)
+        s = (i - a * step) / step
+        for j in range(n):
+            b = min(j // step, m - 2)
+            t = (j - b * step) / step
+            w00 = (1 - s) * (1 - t)
+            w01 = (1 - s) * t
+            w10 = s * (1 - t)
+            w11 = s * t
+            mx[i, j] = w00 * cx[a, b] + w01 * cx[a, b + 1] + w10 * cx[a + 1, b] + w11 * cx[a + 1, b + 1]
+            my[i, j] = w00 * cy[a, b] + w01 * cy[a, b + 1] + w10 * cy[a + 1, b] + w11 * cy[a + 1, b + 1]
+    return n * n
 
 
 @njit(cache=True, nogil=True)
@@ -122,3 +182,66 @@ def ellipse_residual(pts, cx, cy, w, h, ang_deg):  # pragma: no cover - compiled
         v = (-s * dx + c * dy) / (h / 2)
         acc += abs(np.sqrt(u * u + v * v) - 1.0)
     return acc / max(n, 1)
+
+
+@njit(cache=True, nogil=True)
+def radial_edges(img, valid, c, R, r_lo, r_hi, rays, n_r, rising):  # pragma: no cover - compiled
+    """Strongest radial step per spoke of a canonical patch (see ``Patch.edge``).
+
+    Samples ``n_r`` radii in [r_lo, r_hi] (ring radii) along ``rays`` spokes (bilinear,
+    border replicated); a spoke counts if it stays on valid pixels, its step exceeds
+    0.3 of its range and the range exceeds 10 gray levels. Returns (angles, radii)
+    of the sub-pixel step positions (parabolic peak of the difference over ~1.5 px).
+    """
+    n = img.shape[0]
+    step = (r_hi - r_lo) / (n_r - 1)
+    span = max(1, int(np.rint(1.5 / (R * step))))
+    m = n_r - span
+    out_a = np.empty(rays, np.float64)
+    out_r = np.empty(rays, np.float64)
+    cnt = 0
+    prof = np.empty(n_r, np.float64)
+    g = np.empty(m, np.float64)
+    for a in range(rays):
+        ang = 2 * np.pi * a / rays
+        ca, sa = np.cos(ang), np.sin(ang)
+        ok = True
+        lo, hi = 1e18, -1e18
+        for k in range(n_r):
+            r = r_lo + k * step
+            x = c + R * ca * r
+            y = c + R * sa * r
+            xn = min(max(int(np.rint(x)), 0), n - 1)
+            yn = min(max(int(np.rint(y)), 0), n - 1)
+            if not valid[yn, xn]:
+                ok = False
+                break
+            x = min(max(x, 0.0), n - 1.0)
+            y = min(max(y, 0.0), n - 1.0)
+            x0 = min(int(x), n - 2)
+            y0 = min(int(y), n - 2)
+            fx, fy = x - x0, y - y0
+            v = ((1 - fx) * (1 - fy) * img[y0, x0] + fx * (1 - fy) * img[y0, x0 + 1]
+                 + (1 - fx) * fy * img[y0 + 1, x0] + fx * fy * img[y0 + 1, x0 + 1])
+            prof[k] = v
+            lo = min(lo, v)
+            hi = max(hi, v)
+        if not ok:
+            continue
+        best, kb = -1e18, 0
+        for k in range(m):
+            d = prof[k + span] - prof[k]
+            g[k] = d if rising else -d
+            if g[k] > best:
+                best, kb = g[k], k
+        spread = hi - lo
+        if not (0 < kb < m - 1 and best > 0.3 * max(spread, 1e-6) and spread > 10):
+            continue
+        gm, g0, gp = g[kb - 1], g[kb], g[kb + 1]
+        den = gm - 2 * g0 + gp
+        off = 0.5 * (gm - gp) / den if abs(den) > 1e-9 else 0.0
+        off = min(max(off, -1.0), 1.0)
+        out_a[cnt] = ang
+        out_r[cnt] = r_lo + kb * step + (0.5 * span + off) * step
+        cnt += 1
+    return out_a[:cnt], out_r[:cnt]

@@ -96,7 +96,7 @@ def _hull_ring(cnt: np.ndarray, binary: np.ndarray, params: DetectorParams):
     hull = cv2.convexHull(cnt)
     if len(hull) < 6:
         return None
-    ell = cv2.fitEllipse(hull)
+    ell = cv2.fitEllipseDirect(hull)
     (ex, ey), (ea, eb), _ = ell
     if min(ea, eb) < 3 or max(ea, eb) / min(ea, eb) > params.max_axis_ratio:
         return None
@@ -126,7 +126,7 @@ def _hollow_ring(cnt, contours, hier, child: int, params: DetectorParams):
     # cheap test first: the polygon's own area stands in for the ellipse's (within 30 %)
     if area <= 0 or not 0.7 * params.min_hole_fraction <= holes / area <= 1.3 * params.max_hole_fraction:
         return None
-    ell = cv2.fitEllipse(cnt)
+    ell = cv2.fitEllipseDirect(cnt)
     (ex, ey), (ea, eb), _ = ell
     if min(ea, eb) <= 2 or max(ea, eb) / max(min(ea, eb), 1e-6) > params.max_axis_ratio:
         return None

@@ -16,19 +16,21 @@ import numpy as np
 
 import fisheye
 
-from ._kernels import patch_map_kb
+from ._kernels import patch_map_kb, patch_map_kb_coarse, radial_edges
 
 __all__ = ["ViewGeometry", "Patch", "conic", "concentric_rectification", "ellipse_affine"]
 
 
 def _rotation_to(ray: np.ndarray) -> np.ndarray:
     """Rotation R (virtual -> camera) whose third column is ``ray``."""
-    z = ray / np.linalg.norm(ray)
-    a = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = a - z * (a @ z)
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    return np.column_stack([x, y, z])
+    z0, z1, z2 = np.asarray(ray, dtype=np.float64) / float(np.sqrt(ray @ ray))
+    a = (1.0, 0.0, 0.0) if abs(z0) < 0.9 else (0.0, 1.0, 0.0)
+    d = a[0] * z0 + a[1] * z1
+    x0, x1, x2 = a[0] - z0 * d, a[1] - z1 * d, -z2 * d
+    nx = float(np.sqrt(x0 * x0 + x1 * x1 + x2 * x2))
+    x0, x1, x2 = x0 / nx, x1 / nx, x2 / nx
+    y0, y1, y2 = z1 * x2 - z2 * x1, z2 * x0 - z0 * x2, z0 * x1 - z1 * x0  # z x x
+    return np.array([[x0, y0, z0], [x1, y1, z1], [x2, y2, z2]])
 
 
 class ViewGeometry:
@@ -106,55 +108,25 @@ def _radius(n: int, R: int) -> np.ndarray:
 _MAP_STEP = 4  #: the fisheye map of a patch is computed every 4 patch pixels and interpolated
 
 
-@lru_cache(maxsize=16)
-def _interp_matrix(n: int, step: int) -> np.ndarray:
-    """(n, m) linear-interpolation weights from nodes 0, step, 2 step, ... (the last at or beyond n - 1)."""
-    m = -(-(n - 1) // step) + 1
-    A = np.zeros((n, m), np.float64)
-    for i in range(n):
-        k = min(i // step, m - 2)
-        t = (i - k * step) / step
-        A[i, k] = 1.0 - t
-        A[i, k + 1] = t
-    A.setflags(write=False)
-    return A
-
-
 def _kb_map(M: np.ndarray, view, cam, n: int, W: int, H: int, *, tol: float = 0.02):
     """Source-pixel maps of an n x n patch for a Kannala-Brandt camera, and the count of valid pixels.
 
     The map is smooth over a patch: it is evaluated exactly on a grid every ``_MAP_STEP``
-    pixels (2 for coarse patches or when 4 is not accurate enough) and interpolated bilinearly, after checking it at the grid cells' centres (where
-    bilinear interpolation errs most) against ``tol`` image pixels; otherwise, or where part
-    of the grid is invalid (patch running off the frame or the lens), every pixel is evaluated.
+    pixels (2 for coarse patches or when 4 is not accurate enough) and interpolated bilinearly,
+    after checking it at the grid cells' centres (where bilinear interpolation errs most)
+    against ``tol`` image pixels; otherwise, or where part of the grid is invalid (patch
+    running off the frame or the lens), every pixel is evaluated.
     """
     args = (view.R, float(view.f), cam.K, cam.D, float(cam.theta_max), W, H)
-    px = float(np.sqrt(abs(np.linalg.det(M[:2, :2]))))  # virtual-view pixels per patch pixel
+    mx = np.empty((n, n), np.float32)
+    my = np.empty((n, n), np.float32)
+    px = float(np.sqrt(abs(M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0])))  # virtual-view pixels per patch pixel
     for step in (_MAP_STEP, _MAP_STEP // 2):
         if n <= 3 * step or (step == _MAP_STEP and px > 1.2):
             continue  # coarse patches: the finer grid first (the error grows with the squared spacing)
-        A = _interp_matrix(n, step)
-        m = A.shape[1]
-        S = np.diag([float(step), float(step), 1.0])
-        cx = np.empty((m, m), np.float32)
-        cy = np.empty((m, m), np.float32)
-        if patch_map_kb(M @ S, *args, cx, cy) != m * m:
-            break
-        half = np.array([[1.0, 0, step / 2], [0, 1.0, step / 2], [0, 0, 1.0]])
-        hx = np.empty((m - 1, m - 1), np.float32)
-        hy = np.empty((m - 1, m - 1), np.float32)
-        if patch_map_kb(M @ half @ S, *args, hx, hy) != (m - 1) ** 2:
-            break
-        ix = 0.25 * (cx[:-1, :-1] + cx[1:, :-1] + cx[:-1, 1:] + cx[1:, 1:])
-        iy = 0.25 * (cy[:-1, :-1] + cy[1:, :-1] + cy[:-1, 1:] + cy[1:, 1:])
-        if float(np.max(np.abs(ix - hx) + np.abs(iy - hy))) <= tol:
-            mx = (A @ cx.astype(np.float64) @ A.T).astype(np.float32)
-            my = (A @ cy.astype(np.float64) @ A.T).astype(np.float32)
+        if patch_map_kb_coarse(M, step, tol, *args, mx, my) == n * n:
             return mx, my, n * n
-    mx = np.empty((n, n), np.float32)
-    my = np.empty((n, n), np.float32)
-    count = patch_map_kb(M, *args, mx, my)
-    return mx, my, count
+    return mx, my, patch_map_kb(M, *args, mx, my)
 
 
 @lru_cache(maxsize=32)
@@ -273,31 +245,11 @@ class Patch:
         ``r_lo`` and ``r_hi`` ring radii is located (parabolic peak of the gradient).
         Spokes without a clear step are skipped; None if fewer than 12 remain.
         """
-        n_r = 48
-        rr = np.linspace(r_lo, r_hi, n_r)
-        aa = np.linspace(0, 2 * np.pi, rays, endpoint=False)
-        mx = (self.c + self.R * np.outer(np.cos(aa), rr)).astype(np.float32)
-        my = (self.c + self.R * np.outer(np.sin(aa), rr)).astype(np.float32)
-        prof = cv2.remap(self.img.astype(np.float32), mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        ok = cv2.remap(self.valid.astype(np.uint8), mx, my, cv2.INTER_NEAREST).all(axis=1)
-        step = rr[1] - rr[0]
-        span = max(1, int(round(1.5 / (self.R * step))))  # difference over ~1.5 patch pixels
-        g = prof[:, span:] - prof[:, :-span]
-        if not rising:
-            g = -g
-        m = g.shape[1]
-        k = np.argmax(g, axis=1)
-        peak = g[np.arange(rays), k]
-        spread = prof.max(axis=1) - prof.min(axis=1)
-        good = ok & (k > 0) & (k < m - 1) & (peak > 0.3 * np.maximum(spread, 1e-6)) & (spread > 10)
-        if good.sum() < 12:
+        ang, r_edge = radial_edges(self.img, self.valid, float(self.c), float(self.R), float(r_lo), float(r_hi),
+                                   int(rays), 48, bool(rising))
+        if len(ang) < 12:
             return None
-        k, idx = k[good], np.nonzero(good)[0]
-        gm, g0, gp = g[idx, k - 1], g[idx, k], g[idx, k + 1]
-        den = gm - 2 * g0 + gp
-        off = np.where(np.abs(den) > 1e-9, 0.5 * (gm - gp) / np.where(np.abs(den) > 1e-9, den, 1.0), 0.0)
-        r_edge = rr[k] + (0.5 * span + np.clip(off, -1.0, 1.0)) * step
-        unit = np.column_stack([np.cos(aa[idx]) * r_edge, np.sin(aa[idx]) * r_edge])
+        unit = np.column_stack([np.cos(ang) * r_edge, np.sin(ang) * r_edge])
         return self.unit_to_virtual(unit)
 
     def to_unit(self, pts: np.ndarray) -> np.ndarray:
