@@ -42,7 +42,7 @@ def fit_residual(points: np.ndarray, ellipse) -> float:
     return float(ellipse_residual(pts, float(cx), float(cy), float(w), float(h), float(ang)))
 
 
-def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams):
+def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_res: float):
     """Ellipse of a ring cut by the frame border, from the outer arc of its C-shaped outline, or None.
 
     The outline of a cut ring runs along the outer edge, the border and back along
@@ -75,7 +75,7 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams):
         return None
     res = fit_residual(outer, e_out)
     ratio = max(e_in[1]) / max(e_out[1])
-    if res > params.max_fit_residual or not 0.65 <= ratio <= 0.92:
+    if res > max_res or not 0.65 <= ratio <= 0.92:
         return None
     if np.hypot(e_in[0][0] - e_out[0][0], e_in[0][1] - e_out[0][1]) > 0.25 * max(e_out[1]) / 2:
         return None
@@ -86,7 +86,7 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams):
     return outer, e_out, res
 
 
-def _hull_ring(cnt: np.ndarray, binary: np.ndarray, params: DetectorParams):
+def _hull_ring(cnt: np.ndarray, binary: np.ndarray, params: DetectorParams, max_res: float):
     """Ellipse of a small, broken or merged ring from the convex hull of its dark component, or None.
 
     At 8-16 px the ring's contour is often open (a gap of one pixel) or merged with
@@ -102,7 +102,7 @@ def _hull_ring(cnt: np.ndarray, binary: np.ndarray, params: DetectorParams):
         return None
     hp = hull[:, 0, :].astype(np.float64)
     res = fit_residual(hp, ell)
-    if res > params.max_fit_residual:
+    if res > max_res:
         return None
     x, y, w, h = cv2.boundingRect(hull)
     mask = np.zeros((h, w), np.uint8)
@@ -115,7 +115,7 @@ def _hull_ring(cnt: np.ndarray, binary: np.ndarray, params: DetectorParams):
     return hp, ell, res, white
 
 
-def _hollow_ring(cnt, contours, hier, child: int, params: DetectorParams):
+def _hollow_ring(cnt, contours, hier, child: int, params: DetectorParams, max_res: float):
     """Ellipse of a clean ring: the outer contour is an ellipse with holes of 12-85 % of its area, or None."""
     holes = 0.0
     k = child
@@ -135,13 +135,14 @@ def _hollow_ring(cnt, contours, hier, child: int, params: DetectorParams):
         return None
     pts = cnt[:, 0, :].astype(np.float64)
     res = fit_residual(pts, ell)
-    if res > params.max_fit_residual:
+    if res > max_res:
         return None
     return pts, ell, res, float(frac)
 
 
 def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
-                    offset: tuple[int, int] = (0, 0), partial: bool = False, hull: bool = False) -> list[RingCandidate]:
+                    offset: tuple[int, int] = (0, 0), partial: bool = False, hull: bool = False,
+                    max_residual: float | None = None) -> list[RingCandidate]:
     """Outer contours of dark components that are ellipses with a hole of the right size.
 
     Cheap filters first (contour length, bounding box), then the ellipse fit,
@@ -149,8 +150,11 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     ``offset`` (level-0 pixels) places a region-of-interest binary in the frame.
     ``partial`` (whole-frame binaries only) also returns rings cut by the frame border;
     ``hull`` (small-ring regions) also tries the convex hull of components up to 40 px
-    that are not clean hollow ellipses.
+    that are not clean hollow ellipses. ``max_residual`` (default ``params.max_fit_residual``)
+    loosens the ellipse test in the image for rings of 40 px and more, for lenses that bend a ring's image away from an
+    ellipse: the detector then tests the fit again in the undistorted view.
     """
+    max_res = params.max_fit_residual if max_residual is None else float(max_residual)
     contours, hier = cv2.findContours(binary, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
     if hier is None:
         return []
@@ -171,23 +175,24 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
         if max(w, h) < min_px:
             continue
         inside = x > 1 and y > 1 and x + w < W - 1 and y + h < H - 1
+        res_lim = max_res if max(w, h) * scale >= 40 else params.max_fit_residual  # bent: large rings only
         if not inside:
             if partial:
-                got = _partial_ring(cnt[:, 0, :].astype(np.float64), W, H, params)
+                got = _partial_ring(cnt[:, 0, :].astype(np.float64), W, H, params, res_lim)
                 if got is not None:
                     pts, (cen, ax, an), res = got
                     e0 = ((cen[0] * scale, cen[1] * scale), (ax[0] * scale, ax[1] * scale), an)
                     out.append(RingCandidate(pts * scale, e0, res, 0.5, level, partial=True))
             continue  # cut by the border
         if child >= 0:
-            cand = _hollow_ring(cnt, contours, hier, child, params)
+            cand = _hollow_ring(cnt, contours, hier, child, params, res_lim)
             if cand is not None:
                 pts, ell, res, frac = cand
                 e0 = ((ell[0][0] * scale + ox, ell[0][1] * scale + oy), (ell[1][0] * scale, ell[1][1] * scale), ell[2])
                 out.append(RingCandidate(pts * scale + [ox, oy], e0, res, frac, level))
                 continue
         if hull and max(w, h) <= 40:
-            got = _hull_ring(cnt, binary, params)
+            got = _hull_ring(cnt, binary, params, res_lim)
             if got is not None:
                 hp, ell, res, white = got
                 e0 = ((ell[0][0] * scale + ox, ell[0][1] * scale + oy), (ell[1][0] * scale, ell[1][1] * scale), ell[2])

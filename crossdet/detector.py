@@ -10,7 +10,7 @@ import numpy as np
 import fisheye
 
 from ._kernels import ring_contrast
-from .candidates import RingCandidate, ring_candidates
+from .candidates import RingCandidate, fit_residual, ring_candidates
 from .detection import Detection
 from .image import as_gray
 from .params import VARIANTS, DetectorParams
@@ -102,11 +102,15 @@ class Detector:
             t2 = clock()
             t["threshold"] += t2 - t1
             cands: list[RingCandidate] = []
+            # with a lens model, a ring bent by the distortion is tested as an ellipse in the undistorted view
+            loose = None if self.camera is None else max(p.max_fit_residual_image, p.max_fit_residual)
             for off, b in binaries:
                 if L == 0:
-                    cands.extend(ring_candidates(b, 0, p, offset=off, hull=off != (0, 0) or b.size < gray.size))
+                    cands.extend(ring_candidates(b, 0, p, offset=off, hull=off != (0, 0) or b.size < gray.size,
+                                                 max_residual=loose))
                 else:
-                    cands.extend(ring_candidates(b, L, p, partial=p.partial and "lines" in p.variants))
+                    cands.extend(ring_candidates(b, L, p, partial=p.partial and "lines" in p.variants,
+                                                 max_residual=loose))
             groups = [g for g in _group(cands) if not _covered(g[0], found)][: p.max_candidates]
             n_cands += len(groups)
             t["candidates"] += clock() - t2
@@ -194,7 +198,8 @@ class Detector:
         variant = "lines" if cand.partial and "lines" in p.variants else self.choose_variant(cand.minor_px)
         small = variant == "closing"
         need = p.faint_min_contrast if small else 0.5 * p.min_contrast
-        if not cand.partial and not _ring_contrast_ok(gray, cand.ellipse, need):
+        bent = cand.residual > p.max_fit_residual  # not an ellipse in the image: the precheck's samples would miss it
+        if not cand.partial and not bent and not _ring_contrast_ok(gray, cand.ellipse, need):
             t["verification"] += clock() - t0
             return None
         try:
@@ -207,6 +212,9 @@ class Detector:
             return None
         ell_v = cv2.fitEllipse(pts_v.astype(np.float32))
         if min(ell_v[1]) <= 0:
+            return None
+        residual = fit_residual(pts_v, ell_v) if bent else cand.residual
+        if residual > (1.5 if bent else 1.0) * p.max_fit_residual:
             return None
         patch = self._rectified_patch(gray, view, ell_v, PATCH_RADIUS[variant])
         lv = patch_levels(patch)
@@ -230,7 +238,7 @@ class Detector:
         center = patch.to_pixels(c_patch[None, :])[0]
         if not np.all(np.isfinite(center)):
             return None
-        fit_q = max(0.0, 1.0 - cand.residual / p.max_fit_residual)
+        fit_q = max(0.0, 1.0 - residual / p.max_fit_residual)
         contrast_q = min(1.0, lv.contrast / 80.0)
         score = float(np.clip(0.25 * fit_q + 0.25 * contrast_q + 0.5 * ev.evidence, 0.0, 1.0))
         if score < p.min_score:

@@ -32,6 +32,7 @@ class DetectorParams:
     min_ring_px: float = 7.0      #: smallest ring (outer diameter, px) considered
     min_contour_points: int = 14  #: early filter: contours shorter than this are skipped
     max_fit_residual: float = 0.09  #: mean |r - 1| of contour points in the unit-circle frame of the fit
+    max_fit_residual_image: float = 0.2  #: with a lens model: image-space limit, retested in the undistorted view
     max_axis_ratio: float = 6.0   #: most oblique ring accepted (major / minor axis)
     min_hole_fraction: float = 0.12  #: hole area / ellipse area (ring must be hollow)
     max_hole_fraction: float = 0.85
