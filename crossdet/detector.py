@@ -154,9 +154,26 @@ class Detector:
         order = {v: i for i, v in enumerate(VARIANTS)}
         return min(p.variants, key=lambda v: abs(order[v] - order[band]))
 
-    def _rectified_patch(self, gray: np.ndarray, view, ell_v, R: int) -> Patch:
+    def _rectified_patch(self, gray: np.ndarray, view, ell_v, R: int, *, partial: bool = False) -> Patch:
         """Canonical patch of a ring: ellipse moved onto the ring's real outer edge, then (large rings)
-        rectified projectively from the outer and inner edges (two concentric circles), twice."""
+        rectified projectively from the outer and inner edges (two concentric circles), twice.
+
+        A ring cut by the frame border (``partial``) starts from an ellipse fitted to a short arc,
+        often off by a good part of the radius: its outer edge is searched wider, up to three times.
+        """
+        if partial:
+            for _ in range(3):
+                patch = Patch(gray, view, ell_v, R, extent=1.6)
+                edge = patch.edge(rising=True, r_lo=0.55, r_hi=1.5)
+                if edge is None:
+                    break
+                e_new = cv2.fitEllipse(edge.astype(np.float32))
+                if not (min(e_new[1]) > 0 and 0.5 < max(e_new[1]) / max(ell_v[1]) < 2.0):
+                    break
+                moved = np.hypot(e_new[0][0] - ell_v[0][0], e_new[0][1] - ell_v[0][1]) / (max(ell_v[1]) / 2)
+                ell_v = e_new
+                if moved < 0.03:
+                    break
         small = max(ell_v[1]) < self.params.closing_max_px
         # a small ring's hypothesis (convex hull of a broken ring) can be well inside the ring: search wider
         patch = Patch(gray, view, ell_v, R, extent=1.75 if small else 1.3)
@@ -216,41 +233,57 @@ class Detector:
         residual = fit_residual(pts_v, ell_v) if bent else cand.residual
         if residual > (1.5 if bent else 1.0) * p.max_fit_residual:
             return None
-        patch = self._rectified_patch(gray, view, ell_v, PATCH_RADIUS[variant])
+        patch, det = self._verify_view(gray, view, ell_v, variant, residual, cand.ellipse, cand.major_px,
+                                       partial=cand.partial, t=t, t0=t0)
+        if det is None and cand.partial and p.nested_search:
+            det = self._nested(gray, view, patch, t)
+        return det
+
+    def _verify_view(self, gray, view, ell_v, variant: str, residual: float, ellipse_px, major_px: float, *,
+                     partial: bool, t: dict, t0: float):
+        """Patch, levels, cross variant and centre of a ring hypothesis (ellipse in the virtual view).
+
+        Returns ``(patch, detection or None)``.
+        """
+        p = self.params
+        clock = time.perf_counter
+        small = variant == "closing"
+        patch = self._rectified_patch(gray, view, ell_v, PATCH_RADIUS[variant], partial=partial)
         lv = patch_levels(patch)
         ok = lv is not None and lv.contrast >= p.min_contrast and lv.ring_fill >= p.min_ring_fill
         ev = _VERIFY[variant](patch, lv, p) if ok else None
         if ev is None and small and lv is not None and lv.contrast >= p.faint_min_contrast:
-            ev = verify_faint(patch, lv, p, scale=2 * patch.R / max(cand.major_px, 1.0))  # faint or blurred small ring: the angular-profile test
+            ev = verify_faint(patch, lv, p, scale=2 * patch.R / max(major_px, 1.0))  # faint or blurred small ring
         t1 = clock()
         t["verification"] += t1 - t0
         if ev is None:
-            return None
+            return patch, None
         ref = refine_center(patch, lv, ev)
         t["refinement"] += clock() - t1
         if ref is None:
-            return None
+            return patch, None
         c_patch, spreads = ref
         if np.hypot(c_patch[0] - patch.c, c_patch[1] - patch.c) > p.max_center_offset * patch.R:
-            return None
+            return patch, None
         if max(spreads) > 0.13:
-            return None  # the "bars" are not bar-like
+            return patch, None  # the "bars" are not bar-like
         center = patch.to_pixels(c_patch[None, :])[0]
-        if not np.all(np.isfinite(center)):
-            return None
+        H, W = gray.shape
+        if not (np.all(np.isfinite(center)) and -0.5 <= center[0] <= W - 0.5 and -0.5 <= center[1] <= H - 0.5):
+            return patch, None  # the crossing is off the frame: nothing to report in image pixels
         fit_q = max(0.0, 1.0 - residual / p.max_fit_residual)
         contrast_q = min(1.0, lv.contrast / 80.0)
         score = float(np.clip(0.25 * fit_q + 0.25 * contrast_q + 0.5 * ev.evidence, 0.0, 1.0))
         if score < p.min_score:
-            return None
+            return patch, None
         distance = None
         ray = patch.ray(c_patch)
         if self.camera is not None:
             # the major semi-axis in the virtual pinhole view is the least foreshortened
             outer = getattr(patch, "outer_ellipse", ell_v)
             distance = float(view.f * (p.ring_diameter_m / 2) / (max(outer[1]) / 2))
-        (ex, ey), (ew, eh), ea = cand.ellipse
-        return Detection(
+        (ex, ey), (ew, eh), ea = ellipse_px
+        return patch, Detection(
             center=(float(center[0]), float(center[1])),
             variant=variant,
             score=score,
@@ -258,6 +291,48 @@ class Detector:
             distance_m=distance,
             ray=None if ray is None else tuple(float(v) for v in ray),
         )
+
+    def _nested(self, gray: np.ndarray, view, patch: Patch, t: dict) -> Detection | None:
+        """Search a failed border-cut hypothesis' undistorted patch for a smaller ring inside it.
+
+        Near the frame border a fisheye bends and squeezes the pattern; the outline found there is
+        often the board's or the car's, cut by the border, with the ring inside. In the patch (a
+        perspective view) that ring is an ordinary ellipse: the patch is thresholded and searched
+        like a frame (border-cut rings included), and each ring found is verified from the start.
+        """
+        p = self.params
+        t0 = time.perf_counter()
+        img = patch.img.copy()
+        if not patch.valid.any():
+            return None
+        white = float(np.percentile(img[patch.valid], 90))
+        img[~patch.valid] = int(white)  # off the frame: board-white, so it adds no dark edges
+        block = max(11, 2 * (patch.n // 16) + 1)
+        b = cv2.adaptiveThreshold(img, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY_INV, block, p.offset)
+        b[~patch.valid] = 0
+        sub = ring_candidates(b, 0, p, partial=True)
+        t["verification"] += time.perf_counter() - t0
+        for c in sorted(sub, key=lambda c: -c.major_px):
+            if c.major_px > 0.85 * patch.n or c.major_px < 0.15 * patch.n:
+                continue
+            t0 = time.perf_counter()
+            pts_v = patch.to_virtual(c.contour)
+            ell_v = cv2.fitEllipse(pts_v.astype(np.float32))
+            if min(ell_v[1]) <= 0:
+                continue
+            px = view.to_pixels(pts_v)
+            px = px[np.isfinite(px).all(axis=1)]
+            if len(px) < 8:
+                continue
+            ell_px = cv2.fitEllipse(px.astype(np.float32))
+            variant = self.choose_variant(min(ell_px[1])) if not c.partial else "lines"
+            if variant not in self.params.variants:
+                variant = self.params.variants[-1]
+            _, det = self._verify_view(gray, view, ell_v, variant, c.residual, ell_px, max(ell_px[1]),
+                                       partial=c.partial, t=t, t0=t0)
+            if det is not None:
+                return det
+        return None
 
 
 _SPOKES = np.linspace(0, 2 * np.pi, 24, endpoint=False)

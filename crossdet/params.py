@@ -51,9 +51,11 @@ class DetectorParams:
     max_center_offset: float = 0.2  #: crossing point to ellipse centre, in ring radii
     min_line_length: float = 0.9  #: thinning: skeleton support of each bar, in ring radii
     bar_width_range: tuple[float, float] = (0.1, 0.34)  #: lines: bar width in ring radii (nominal 0.2)
+    lines_min_angle_deg: float = 40.0  #: lines: least angle between the two bars (90 when rectified; less when cut)
     min_score: float = 0.35       #: detections below are dropped
     # --- partial views (no whole ring) ---------------------------------------------------
     partial: bool = True          #: also take rings cut by the frame border (ellipse from the visible arc)
+    nested_search: bool = True    #: a failed border-cut outline: search its undistorted patch for the ring inside
     # --- geometry --------------------------------------------------------------------------
     ring_diameter_m: float = 1.0  #: outer ring diameter (PATTERN.md)
     lut_bins: int = 1000          #: LUT undistorter table size (paper)

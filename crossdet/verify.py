@@ -252,7 +252,7 @@ def verify_lines(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvid
     for b in bars[1:]:
         d = abs(np.degrees(b[1] - first[1])) % 180
         d = min(d, 180 - d)
-        if d >= 55:
+        if d >= params.lines_min_angle_deg:
             x = _intersect(first[:2], b[:2])
             if x is None or np.hypot(x[0] - p.c, x[1] - p.c) > params.max_center_offset * p.R:
                 continue
