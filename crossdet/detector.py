@@ -252,7 +252,7 @@ class Detector:
         lv = patch_levels(patch)
         ok = lv is not None and lv.contrast >= p.min_contrast and lv.ring_fill >= p.min_ring_fill
         ev = _VERIFY[variant](patch, lv, p) if ok else None
-        if ev is None and small and lv is not None and lv.contrast >= p.faint_min_contrast:
+        if ev is None and small and major_px < p.closing_max_px and lv is not None and lv.contrast >= p.faint_min_contrast:
             ev = verify_faint(patch, lv, p, scale=2 * patch.R / max(major_px, 1.0))  # faint or blurred small ring
         t1 = clock()
         t["verification"] += t1 - t0

@@ -110,7 +110,7 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     disk (0.25-0.68 ring radii) still shows the X: its fourth harmonic gives the
     bar directions, and each of the four arms must be darker than the quadrants
     between them by ``faint_z`` standard errors (the board's own noise over the
-    image pixels averaged), with a darkness comparable to the ring's (both are
+    image pixels averaged; one arm may fade if the other three are clear), with a darkness comparable to the ring's (both are
     the same black ink, 0.1 m wide), a dark crossing point and white quadrants.
     A ring alone, a cross alone, a line or a T fails one of these. The centre
     is searched within 0.1 ring radii (the strongest fourth harmonic).
@@ -155,9 +155,16 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     arm_v = np.array([vi[m].mean() for m in arm_m])
     quad_v = np.array([vi[m].mean() for m in quad_m])
     depth = quad_v.mean() - arm_v
-    mean_depth = float(depth.mean())
     n_arm = int(min(m.sum() for m in arm_m))
-    if mean_depth < params.faint_z * se(4 * n_arm) or depth.min() < max(0.3 * mean_depth, se(n_arm)):
+    # four arms; one may fade (a saturated board bleeds over a 1 px bar) if the other three are clear
+    weak = int(np.argmin(depth))
+    strong = np.delete(depth, weak)
+    mean_depth = float(depth.mean())
+    if depth[weak] < max(0.3 * mean_depth, se(n_arm)):
+        mean_depth = float(strong.mean())
+        if strong.min() < max(0.5 * mean_depth, 2 * se(n_arm)):
+            return None
+    if mean_depth < params.faint_z * se(4 * n_arm):
         return None
     q_all = np.concatenate([vi[m] for m in quad_m])
     q_sigma = 1.4826 * float(np.median(np.abs(q_all - np.median(q_all))))
