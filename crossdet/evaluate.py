@@ -15,10 +15,30 @@ import fisheye
 from .detector import Detector
 from .params import DetectorParams
 
-__all__ = ["evaluate", "format_table", "ALT_BANDS", "write_report"]
+__all__ = ["evaluate", "format_table", "ALT_BANDS", "RING_BANDS", "board_clipped", "write_report"]
 
 ALT_BANDS = ((0.0, 1.5), (1.5, 4.0), (4.0, 8.0), (8.0, 15.5))
 SUN_BANDS = ((0.0, 30.0), (30.0, 60.0), (60.0, 90.0))
+RING_BANDS = ((0.0, 8.0), (8.0, 12.0), (12.0, 16.0), (16.0, 20.0), (20.0, 30.0), (30.0, 1e9))
+
+
+def board_clipped(gray: np.ndarray, outer_ellipse: dict, *, level: int = 255) -> float:
+    """Share of saturated pixels on the board just outside the ring (1.1-1.4 ring radii).
+
+    Auto exposure over dark ground (fresh asphalt) clips the white board; light from the
+    clipped board then bleeds over a 1-2 px ring in the optics, which is where small
+    rings become invisible. Reported so recall can be read with and without such frames.
+    """
+    (cx, cy), (w, h), ang = outer_ellipse["center"], outer_ellipse["axes"], outer_ellipse["angle_deg"]
+    t = np.radians(ang)
+    a = np.linspace(0, 2 * np.pi, 48, endpoint=False)
+    vals = []
+    for k in (1.1, 1.25, 1.4):
+        u, v = k * w / 2 * np.cos(a), k * h / 2 * np.sin(a)
+        x = np.clip(np.rint(cx + np.cos(t) * u - np.sin(t) * v), 0, gray.shape[1] - 1).astype(int)
+        y = np.clip(np.rint(cy + np.sin(t) * u + np.cos(t) * v), 0, gray.shape[0] - 1).astype(int)
+        vals.append(gray[y, x])
+    return float(np.mean(np.concatenate(vals) >= level))
 
 
 def _load(dataset: Path, fmt: str):
@@ -42,10 +62,14 @@ def _load(dataset: Path, fmt: str):
         band = next((f"{lo:g}-{hi:g} m" for lo, hi in ALT_BANDS if lo <= h < hi), ">15 m")
         el = rec["sun_elevation_deg"]
         sun = next(f"sun {lo:g}-{hi:g}" for lo, hi in SUN_BANDS if lo <= el <= hi)
+        ring = next((f"ring {lo:g}-{hi:g} px" if hi < 1e9 else f"ring >= {lo:g} px" for lo, hi in RING_BANDS if lo <= d < hi), None)
         groups = {"altitude": band, "sun": sun, "shadow": "shadow on pattern" if rec.get("shadow_on_pattern", 0) > 0.01 else "no shadow",
                   "ground": rec.get("ground", "?"), "view": rec.get("in_view")}
+        if pos and ring is not None:
+            groups["ring"] = ring
         yield dataset / rec["image"], {"center": c if pos else None, "tol": max(3.0, 0.15 * d) if pos else None,
-                                        "positive": pos, "groups": groups, "diameter": d, "height": h}
+                                        "positive": pos, "groups": groups, "diameter": d, "height": h,
+                                        "outer_ellipse": rec.get("ring_outer_ellipse") if pos else None}
 
 
 def _match(found_centers, truth) -> tuple[bool, float | None, int]:
@@ -146,9 +170,12 @@ def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, 
         found = det.detect(img, altitude_m=alt, timings=tm)
         ms = (time.perf_counter() - t0) * 1000
         hit, err, fp = _match([d.center for d in found], truth)
+        groups = dict(truth["groups"])
+        if truth.get("outer_ellipse"):
+            groups["board"] = "board clipped" if board_clipped(img, truth["outer_ellipse"]) >= 0.5 else "board not clipped"
         rec = {"image": str(path), "positive": truth["positive"], "hit": hit, "error_px": err, "false_positives": fp,
                "ms": ms, "stages_ms": {k: v * 1000 for k, v in tm.items() if k != "candidates_n"},
-               "variant": found[0].variant if found else None, "groups": truth["groups"], "truth": truth["center"],
+               "variant": found[0].variant if found else None, "groups": groups, "truth": truth["center"],
                "diameter_px": truth.get("diameter"), "height_m": truth.get("height"),
                "detections": [d.to_dict() for d in found]}
         if base is not None:
@@ -172,6 +199,13 @@ def _row(name: str, rs: list[dict]) -> str:
             f"{np.median(ms):5.2f} / {np.percentile(ms, 95):5.2f} |")
 
 
+def _natural(value) -> tuple:
+    """Sort key that orders "ring 8-12 px" before "ring 12-16 px"."""
+    import re
+
+    return tuple(int(t) if t.isdigit() else t for t in re.split(r"(\d+)", str(value)))
+
+
 def format_table(results: list[dict], *, title: str = "", groups=None) -> str:
     """Markdown table: overall, then each grouping key (``groups`` limits which), each variant, baselines."""
     head = ("| group                  |  pos |  neg | recall | prec.  | FP/1000 neg | err px med / p95 | ms med / p95 |\n"
@@ -179,7 +213,7 @@ def format_table(results: list[dict], *, title: str = "", groups=None) -> str:
     lines = [f"### {title}" if title else "", head, _row("all", results)]
     keys = sorted({k for r in results for k in r["groups"]} if groups is None else groups)
     for k in keys:
-        for v in sorted({r["groups"].get(k) for r in results if k in r["groups"]}, key=str):
+        for v in sorted({r["groups"].get(k) for r in results if k in r["groups"]}, key=_natural):
             lines.append(_row(f"{k}: {v}", [r for r in results if r["groups"].get(k) == v]))
     for v in ("closing", "thinning", "lines"):
         sel = [r for r in results if r["variant"] == v]

@@ -191,3 +191,16 @@ def test_interpolated_patch_map_matches_the_exact_map(centre):
             ok = ex > -9
             np.testing.assert_array_equal(mx > -9, ok)
             assert np.max(np.hypot(mx - ex, my - ey)[ok], initial=0.0) < 0.03
+
+
+def test_board_clipped_share():
+    """Share of saturated board pixels around the ring: a closed form on a drawn board."""
+    from crossdet.evaluate import board_clipped
+
+    img = np.full((200, 200), 200, np.uint8)
+    ell = {"center": [100.0, 100.0], "axes": [40.0, 30.0], "angle_deg": 20.0}
+    assert board_clipped(img, ell) == 0.0
+    img[:, 100:] = 255  # the right half of the board saturates
+    assert board_clipped(img, ell) == pytest.approx(0.5, abs=0.05)
+    img[:] = 255
+    assert board_clipped(img, ell) == 1.0
