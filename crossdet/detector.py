@@ -90,13 +90,18 @@ class Detector:
         # stages, cheapest way to the most likely pattern first: the full-resolution search on small
         # bright boards (most frames from above 6 m), then the coarser levels (larger rings). With
         # ``max_detections`` the search stops once that many patterns are verified.
-        stages = ([0] if 0 in levels else []) + [L for L in sorted(levels, reverse=True) if 0 < L < len(pyr)]
+        stages: list = []  # (level, ROI box or None); the board regions one by one, most likely first
+        if 0 in levels:
+            t1 = clock()
+            stages += [(0, box) for box in self._fine_regions(gray, pyr)]
+            t["threshold"] += clock() - t1
+        stages += [(L, None) for L in sorted(levels, reverse=True) if 0 < L < len(pyr)]
         found: list[Detection] = []
         n_cands = 0
-        for L in stages:
+        for L, box in stages:
             t1 = clock()
             if L == 0:
-                binaries = self._fine_binaries(gray, pyr)
+                binaries = self._fine_binaries(gray, box)
             else:
                 binaries = [((0, 0), threshold(pyr[L], p))]
             t2 = clock()
@@ -106,8 +111,7 @@ class Detector:
             loose = None if self.camera is None else max(p.max_fit_residual_image, p.max_fit_residual)
             for off, b in binaries:
                 if L == 0:
-                    cands.extend(ring_candidates(b, 0, p, offset=off, hull=off != (0, 0) or b.size < gray.size,
-                                                 max_residual=loose))
+                    cands.extend(ring_candidates(b, 0, p, offset=off, hull=box is not None, max_residual=loose))
                 else:
                     cands.extend(ring_candidates(b, L, p, partial=p.partial and "lines" in p.variants,
                                                  max_residual=loose))
@@ -130,19 +134,23 @@ class Detector:
             timings["candidates_n"] = n_cands
         return found[: p.max_detections] if p.max_detections else found
 
-    def _fine_binaries(self, gray: np.ndarray, pyr: list[np.ndarray]) -> list[tuple[tuple[int, int], np.ndarray]]:
-        """Full-resolution binaries: small rings sit on small bright boards, so threshold only there
-        (smoothed and unsmoothed small-block); the whole frame when the regions do not narrow the search."""
+    def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray]) -> list:
+        """Where to search at full resolution: small rings sit on small bright boards (most likely
+        first), or the whole frame (None) when the regions do not narrow the search."""
         p = self.params
         rois = board_rois(pyr[1], p, gray.shape) if len(pyr) > 1 else []
         if not rois or sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in rois) > p.max_roi_fraction * gray.size:
+            return [None]
+        return rois
+
+    def _fine_binaries(self, gray: np.ndarray, box) -> list[tuple[tuple[int, int], np.ndarray]]:
+        """Full-resolution binaries of one region (smoothed and unsmoothed small-block), or the frame."""
+        p = self.params
+        if box is None:
             return [((0, 0), threshold(gray, p, prefilter=True))]
-        out = []
-        for x0, y0, x1, y1 in rois:
-            sub = gray[y0:y1, x0:x1]
-            out.append(((x0, y0), threshold(sub, p, prefilter=True)))
-            out.append(((x0, y0), fine_threshold(sub, p)))
-        return out
+        x0, y0, x1, y1 = box
+        sub = gray[y0:y1, x0:x1]
+        return [((x0, y0), threshold(sub, p, prefilter=True)), ((x0, y0), fine_threshold(sub, p))]
 
     # ------------------------------------------------------------------------------------
     def choose_variant(self, minor_px: float) -> str:

@@ -56,48 +56,65 @@ def fine_threshold(gray: np.ndarray, params: DetectorParams) -> np.ndarray:
 
 
 def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]) -> list[tuple[int, int, int, int]]:
-    """Regions (x0, y0, x1, y1 in full-resolution pixels) around small bright boards.
+    """Regions (x0, y0, x1, y1 in full-resolution pixels) around small bright boards, most likely first.
 
     A small pattern sits on a white board that is brighter than its surroundings:
     bright blobs of the half-resolution image (brighter than their 31 px block
     mean by ``board_offset``), compact and of board size, give the regions where
     the full-resolution, small-block threshold runs. This keeps the noisy
-    full-resolution contour search off the rest of the frame.
+    full-resolution contour search off the rest of the frame. Blobs with a hole
+    (the dark ring and cross inside a white board) come first, then larger ones:
+    the detector verifies region by region and can stop at the first pattern.
     """
     bright = cv2.adaptiveThreshold(half, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY,
                                    params.board_block_size, -params.board_offset)
-    contours, _ = cv2.findContours(bright, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    contours, hier = cv2.findContours(bright, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
+    if hier is None:
+        return []
+    hier = hier[0]
     H, W = shape0
     lo, hi = params.board_min_px / 2, params.board_max_px / 2
     rois = []
-    for c in contours:
-        if len(c) < 3:
+    for i, c in enumerate(contours):
+        if hier[i, 3] >= 0 or len(c) < 3:
             continue
         x, y, w, h = cv2.boundingRect(c)
         if not (lo <= max(w, h) <= hi) or max(w, h) > 4 * min(w, h):
             continue
+        holed = False
+        k = hier[i, 2]
+        while k >= 0 and not holed:
+            holed = cv2.contourArea(contours[k]) > 0.5
+            k = hier[k, 0]
         m = max(w, h) // 5 + 2
-        rois.append((max(0, 2 * (x - m)), max(0, 2 * (y - m)), min(W, 2 * (x + w + m)), min(H, 2 * (y + h + m))))
+        box = (max(0, 2 * (x - m)), max(0, 2 * (y - m)), min(W, 2 * (x + w + m)), min(H, 2 * (y + h + m)))
+        rois.append((box, (holed, w * h)))
     return _merge(rois)
 
 
 def _merge(rois):
-    """Union of overlapping boxes, repeated until no two overlap (few boxes: quadratic is fine)."""
-    boxes = [list(r) for r in rois]
+    """Union of overlapping boxes (each with a priority), repeated until no two overlap; sorted by priority.
+
+    A merged box keeps the higher priority. Few boxes: quadratic is fine.
+    """
+    boxes = [[list(b), k] for b, k in rois]
     merged = True
     while merged:
         merged = False
-        out: list[list[int]] = []
-        for r in boxes:
+        out: list = []
+        for r, k in boxes:
             for o in out:
-                if r[0] < o[2] and o[0] < r[2] and r[1] < o[3] and o[1] < r[3]:
-                    o[0], o[1], o[2], o[3] = min(o[0], r[0]), min(o[1], r[1]), max(o[2], r[2]), max(o[3], r[3])
+                b = o[0]
+                if r[0] < b[2] and b[0] < r[2] and r[1] < b[3] and b[1] < r[3]:
+                    b[0], b[1], b[2], b[3] = min(b[0], r[0]), min(b[1], r[1]), max(b[2], r[2]), max(b[3], r[3])
+                    o[1] = max(o[1], k)
                     merged = True
                     break
             else:
-                out.append(r)
+                out.append([r, k])
         boxes = out
-    return [tuple(o) for o in boxes]
+    boxes.sort(key=lambda bk: bk[1], reverse=True)
+    return [tuple(b) for b, _ in boxes]
 
 
 def levels_for_altitude(altitude_m: float | None, focal_px: float | None, params: DetectorParams) -> list[int]:
