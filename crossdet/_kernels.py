@@ -7,7 +7,7 @@ from numba import njit
 
 from fisheye.kernels import kb_project
 
-__all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "ring_contrast", "annulus_levels", "ellipse_residual"]
+__all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "bar_crossing", "ring_contrast", "annulus_levels", "ellipse_residual"]
 
 
 @njit(cache=True, nogil=True)
@@ -245,3 +245,80 @@ def radial_edges(img, valid, c, R, r_lo, r_hi, rays, n_r, rising):  # pragma: no
         out_r[cnt] = r_lo + kb * step + (0.5 * span + off) * step
         cnt += 1
     return out_a[:cnt], out_r[:cnt]
+
+
+@njit(cache=True, nogil=True)
+def bar_crossing(img, radius, valid, inner, cx, cy, a1, a2, white, contrast, R, iterations):  # pragma: no cover
+    """Intersection of the two bar centre lines fitted to dark-pixel weights (see ``verify.refine_center``).
+
+    Returns (ok, x, y, spread1, spread2); spreads are the bars' weighted perpendicular
+    standard deviations in ring radii.
+    """
+    n = img.shape[0]
+    angles = np.array([a1, a2])
+    spreads = np.zeros(2)
+    mx = np.zeros(2)
+    my = np.zeros(2)
+    dx = np.zeros(2)
+    dy = np.zeros(2)
+    scale = 1.0 / max(contrast, 1.0)
+    for _ in range(iterations):
+        for k in range(2):
+            ca, sa = np.cos(angles[k]), np.sin(angles[k])
+            sw = sx = sy = 0.0
+            for i in range(n):
+                for j in range(n):
+                    if not valid[i, j] or radius[i, j] >= inner:
+                        continue
+                    rx, ry = j - cx, i - cy
+                    along = rx * ca + ry * sa
+                    perp = -rx * sa + ry * ca
+                    if abs(along) <= 0.22 * R or abs(perp) >= 0.22 * R:
+                        continue
+                    w = min(max((white - img[i, j]) * scale, 0.0), 1.0)
+                    sw += w
+                    sx += w * j
+                    sy += w * i
+            if sw < 0.5 * R:
+                return False, 0.0, 0.0, 0.0, 0.0
+            m0, m1 = sx / sw, sy / sw
+            cxx = cxy = cyy = 0.0
+            for i in range(n):
+                for j in range(n):
+                    if not valid[i, j] or radius[i, j] >= inner:
+                        continue
+                    rx, ry = j - cx, i - cy
+                    along = rx * ca + ry * sa
+                    perp = -rx * sa + ry * ca
+                    if abs(along) <= 0.22 * R or abs(perp) >= 0.22 * R:
+                        continue
+                    w = min(max((white - img[i, j]) * scale, 0.0), 1.0)
+                    qx, qy = j - m0, i - m1
+                    cxx += w * qx * qx
+                    cxy += w * qx * qy
+                    cyy += w * qy * qy
+            cxx /= sw
+            cxy /= sw
+            cyy /= sw
+            half = 0.5 * (cxx - cyy)
+            root = np.sqrt(half * half + cxy * cxy)
+            lam1 = 0.5 * (cxx + cyy) + root
+            lam2 = 0.5 * (cxx + cyy) - root
+            if abs(cxy) > 1e-12:
+                ex, ey = lam1 - cyy, cxy
+            elif cxx >= cyy:
+                ex, ey = 1.0, 0.0
+            else:
+                ex, ey = 0.0, 1.0
+            nrm = np.sqrt(ex * ex + ey * ey)
+            ex, ey = ex / nrm, ey / nrm
+            angles[k] = np.arctan2(ey, ex)
+            spreads[k] = np.sqrt(max(lam2, 0.0)) / R
+            mx[k], my[k], dx[k], dy[k] = m0, m1, ex, ey
+        det = dx[0] * (-dy[1]) - (-dx[1]) * dy[0]
+        if abs(det) < 1e-3:
+            return False, 0.0, 0.0, 0.0, 0.0
+        bx, by = mx[1] - mx[0], my[1] - my[0]
+        t = (bx * (-dy[1]) - (-dx[1]) * by) / det
+        cx, cy = mx[0] + t * dx[0], my[0] + t * dy[0]
+    return True, cx, cy, spreads[0], spreads[1]

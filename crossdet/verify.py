@@ -12,7 +12,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from ._kernels import annulus_levels
+from ._kernels import annulus_levels, bar_crossing
 from .guo_hall import guo_hall
 from .params import DetectorParams
 from .rectify import Patch
@@ -275,38 +275,9 @@ def refine_center(p: Patch, lv: PatchLevels, ev: CrossEvidence, *, iterations: i
     ``bar_spread`` is each bar's weighted perpendicular standard deviation in ring radii
     (a 0.2-radius bar gives about 0.058).
     """
-    c = np.array(ev.center, dtype=np.float64)
-    base = _disk(p, INNER)
-    ys, xs = np.nonzero(base)  # only the inner disk takes part
-    xx, yy = xs.astype(np.float64), ys.astype(np.float64)
-    wgt = np.clip((lv.white - p.img[ys, xs].astype(np.float64)) / max(lv.contrast, 1.0), 0.0, 1.0)
-    angles = list(ev.angles)
-    spreads = [0.0, 0.0]
-    for _ in range(iterations):
-        fits = []
-        for k, a in enumerate(angles):
-            d = np.array([np.cos(a), np.sin(a)])
-            n = np.array([-d[1], d[0]])
-            rx, ry = xx - c[0], yy - c[1]
-            along = rx * d[0] + ry * d[1]
-            perp = rx * n[0] + ry * n[1]
-            sel = (np.abs(along) > 0.22 * p.R) & (np.abs(perp) < 0.22 * p.R)
-            w = wgt[sel]
-            if w.sum() < 0.5 * p.R:
-                return None
-            px = np.column_stack([xx[sel], yy[sel]]).astype(np.float64)
-            m = (px * w[:, None]).sum(0) / w.sum()
-            q = px - m
-            cov = (q * w[:, None]).T @ q / w.sum()
-            evals, evecs = np.linalg.eigh(cov)
-            direction = evecs[:, 1]
-            angles[k] = float(np.arctan2(direction[1], direction[0]))
-            spreads[k] = float(np.sqrt(max(evals[0], 0.0)) / p.R)
-            fits.append((m, direction))
-        (m1, d1), (m2, d2) = fits
-        A = np.column_stack([d1, -d2])
-        if abs(np.linalg.det(A)) < 1e-3:
-            return None
-        t = np.linalg.solve(A, m2 - m1)
-        c = m1 + t[0] * d1
-    return c, tuple(spreads)
+    ok, x, y, s1, s2 = bar_crossing(p.img, p.radius, p.valid, INNER, float(ev.center[0]), float(ev.center[1]),
+                                    float(ev.angles[0]), float(ev.angles[1]), float(lv.white), float(lv.contrast),
+                                    float(p.R), int(iterations))
+    if not ok:
+        return None
+    return np.array([x, y]), (float(s1), float(s2))

@@ -204,3 +204,58 @@ def test_board_clipped_share():
     assert board_clipped(img, ell) == pytest.approx(0.5, abs=0.05)
     img[:] = 255
     assert board_clipped(img, ell) == 1.0
+
+
+def _refine_reference(img, valid, radius, R, inner, center, angles, white, contrast, iterations=3):
+    """Straight numpy version of the bar-crossing fit (weighted bar centre lines, 2x2 eigen-decomposition)."""
+    ys, xs = np.nonzero((radius < inner) & valid)
+    xx, yy = xs.astype(np.float64), ys.astype(np.float64)
+    wgt = np.clip((white - img[ys, xs].astype(np.float64)) / max(contrast, 1.0), 0.0, 1.0)
+    c = np.array(center, dtype=np.float64)
+    angles = list(angles)
+    spreads = [0.0, 0.0]
+    for _ in range(iterations):
+        fits = []
+        for k, a in enumerate(angles):
+            d = np.array([np.cos(a), np.sin(a)])
+            along = (xx - c[0]) * d[0] + (yy - c[1]) * d[1]
+            perp = -(xx - c[0]) * d[1] + (yy - c[1]) * d[0]
+            sel = (np.abs(along) > 0.22 * R) & (np.abs(perp) < 0.22 * R)
+            w = wgt[sel]
+            if w.sum() < 0.5 * R:
+                return None
+            px = np.column_stack([xx[sel], yy[sel]])
+            m = (px * w[:, None]).sum(0) / w.sum()
+            q = px - m
+            evals, evecs = np.linalg.eigh((q * w[:, None]).T @ q / w.sum())
+            angles[k] = float(np.arctan2(evecs[1, 1], evecs[0, 1]))
+            spreads[k] = float(np.sqrt(max(evals[0], 0.0)) / R)
+            fits.append((m, evecs[:, 1]))
+        (m1, d1), (m2, d2) = fits
+        A = np.column_stack([d1, -d2])
+        if abs(np.linalg.det(A)) < 1e-3:
+            return None
+        c = m1 + np.linalg.solve(A, m2 - m1)[0] * d1
+    return c, spreads
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_compiled_bar_crossing_matches_the_numpy_reference(seed):
+    from crossdet.rectify import Patch, ViewGeometry
+    from crossdet.verify import INNER, CrossEvidence, PatchLevels, refine_center
+
+    rng = np.random.default_rng(seed)
+    c = rng.uniform(90, 110, 2)
+    img = _draw_pattern(np.full((200, 200), 90, np.uint8), tuple(c), rng.uniform(30, 80))
+    img = np.clip(img + rng.normal(0, 4, img.shape), 0, 255).astype(np.uint8)
+    ell = (tuple(c + rng.normal(0, 1, 2)), (60.0, 55.0), float(rng.uniform(0, 180)))
+    p = Patch(img, ViewGeometry(None, None).virtual(np.array(ell[0])), ell, int(rng.choice([16, 28, 40])))
+    lv = PatchLevels(20.0, 230.0, 125.0, 210.0, 1.0)
+    a = rng.uniform(0, np.pi / 2)
+    ev = CrossEvidence((a, a + np.pi / 2), (p.c + rng.normal(0, 1), p.c + rng.normal(0, 1)), 0.9)
+    got = refine_center(p, lv, ev)
+    ref = _refine_reference(p.img, p.valid, p.radius, p.R, INNER, ev.center, ev.angles, lv.white, lv.contrast)
+    assert (got is None) == (ref is None)
+    if ref is not None:
+        np.testing.assert_allclose(got[0], ref[0], atol=1e-6)
+        np.testing.assert_allclose(got[1], ref[1], atol=1e-6)
