@@ -87,15 +87,19 @@ class Detector:
         levels = levels_for_altitude(altitude_m, focal, p)
         pyr = pyramid(gray, max(max(levels) + 1, 2))
         t["threshold"] += clock() - t0
-        # stages, cheapest way to the most likely pattern first: the full-resolution search on small
-        # bright boards (most frames from above 6 m), then the coarser levels (larger rings). With
-        # ``max_detections`` the search stops once that many patterns are verified.
-        stages: list = []  # (level, ROI box or None); the board regions one by one, most likely first
+        # cheapest way to the most likely pattern first; with ``max_detections`` the search stops once
+        # that many patterns are verified.
+        # stages: (level, ROI box or None). Small board regions one by one (most likely first), the coarser
+        # levels, then large regions (a board merged with a bright roof) and the whole frame, the costliest.
+        small: list = []
+        large: list = []
         if 0 in levels:
             t1 = clock()
-            stages += [(0, box) for box in self._fine_regions(gray, pyr)]
+            for box in self._fine_regions(gray, pyr):
+                area = gray.size if box is None else (box[2] - box[0]) * (box[3] - box[1])
+                (small if area <= p.small_roi_px else large).append((0, box))
             t["threshold"] += clock() - t1
-        stages += [(L, None) for L in sorted(levels, reverse=True) if 0 < L < len(pyr)]
+        stages = small + [(L, None) for L in sorted(levels, reverse=True) if 0 < L < len(pyr)] + large
         found: list[Detection] = []
         n_cands = 0
         for L, box in stages:

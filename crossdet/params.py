@@ -26,6 +26,7 @@ class DetectorParams:
     board_offset: float = 8.0     #: a board is this much brighter than its surroundings (gray levels)
     board_min_px: float = 8.0     #: board size range at full resolution (px) searched at full resolution
     board_max_px: float = 160.0  #: large: a saturated car roof merges with the board
+    small_roi_px: int = 20000     #: board regions up to this area (px) are searched before the coarse levels
     max_roi_fraction: float = 0.3  #: above this share of the frame, skip the region search
     pyramid_levels: int = 3       #: levels searched when the altitude is unknown (x1, x1/2, x1/4)
     # --- stage 2: ring candidates -----------------------------------------------------

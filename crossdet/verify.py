@@ -263,9 +263,23 @@ def verify_lines(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvid
             x = _intersect(first[:2], b[:2])
             if x is None or np.hypot(x[0] - p.c, x[1] - p.c) > params.max_center_offset * p.R:
                 continue
+            if _quadrants_white(p, lv, (first[:2], b[:2])) < 0.6:
+                continue  # dark between the "bars": edges of some dark area, not a cross on a white board
             angles = (first[1] + np.pi / 2, b[1] + np.pi / 2)
             return CrossEvidence(angles, (float(x[0]), float(x[1])), 0.9)
     return None
+
+
+def _quadrants_white(p: Patch, lv: PatchLevels, bars) -> float:
+    """Share of the inner disk's valid pixels away from both bar lines (``(rho, theta)``) brighter than the
+    ring/board midpoint: the white quadrants of the cross (about 0.9 on a real pattern)."""
+    yy, xx = np.nonzero(_disk(p, INNER))
+    far = np.ones(len(xx), bool)
+    for rho, th in bars:
+        far &= np.abs(xx * np.cos(th) + yy * np.sin(th) - rho) > 0.2 * p.R
+    if far.sum() < 8:
+        return 0.0
+    return float(np.mean(p.img[yy[far], xx[far]] > lv.threshold))
 
 
 def refine_center(p: Patch, lv: PatchLevels, ev: CrossEvidence, *, iterations: int = 3):

@@ -259,3 +259,19 @@ def test_compiled_bar_crossing_matches_the_numpy_reference(seed):
     if ref is not None:
         np.testing.assert_allclose(got[0], ref[0], atol=1e-6)
         np.testing.assert_allclose(got[1], ref[1], atol=1e-6)
+
+
+def test_lines_needs_white_quadrants():
+    """The lines variant's quadrant test: about all white on a real cross, about none on a dark area."""
+    from crossdet.rectify import Patch, ViewGeometry
+    from crossdet.verify import PatchLevels, _quadrants_white
+
+    img = _draw_pattern(np.full((200, 200), 90, np.uint8), (100, 100), 120)
+    view = ViewGeometry(None, None).virtual(np.array([100.0, 100.0]))
+    p = Patch(img, view, ((100.0, 100.0), (120.0, 120.0), 0.0), 40)
+    lv = PatchLevels(20.0, 235.0, 127.0, 215.0, 1.0)
+    # bar centre lines through the patch centre at 45 and 135 deg, as (rho, theta) of their normals
+    bars = [(p.c * (np.cos(t) + np.sin(t)), t) for t in (np.radians(135), np.radians(45))]
+    assert _quadrants_white(p, lv, bars) > 0.85
+    dark = Patch(np.full((200, 200), 30, np.uint8), view, ((100.0, 100.0), (120.0, 120.0), 0.0), 40)
+    assert _quadrants_white(dark, lv, bars) == 0.0
