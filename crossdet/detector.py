@@ -148,13 +148,14 @@ class Detector:
         return rois
 
     def _fine_binaries(self, gray: np.ndarray, box) -> list[tuple[tuple[int, int], np.ndarray]]:
-        """Full-resolution binaries of one region (smoothed and unsmoothed small-block), or the frame."""
+        """Full-resolution binary of one region (the paper's 5 px block, denoised), or of the whole frame
+        (smoothed first: there sensor noise would leave thousands of contours)."""
         p = self.params
         if box is None:
             return [((0, 0), threshold(gray, p, prefilter=True))]
         x0, y0, x1, y1 = box
         sub = gray[y0:y1, x0:x1]
-        return [((x0, y0), threshold(sub, p, prefilter=True)), ((x0, y0), fine_threshold(sub, p))]
+        return [((x0, y0), fine_threshold(sub, p))]
 
     # ------------------------------------------------------------------------------------
     def choose_variant(self, minor_px: float) -> str:
