@@ -62,46 +62,67 @@ def _map_point(M, x, y, R, f, K, D, theta_max, W, H):  # pragma: no cover - comp
 
 @njit(cache=True, nogil=True)
 def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # pragma: no cover - compiled
-    """``patch_map_kb`` evaluated every ``step`` pixels and interpolated bilinearly.
+    """``patch_map_kb`` evaluated on a grid every ``step`` pixels and interpolated bilinearly cell by cell.
 
-    The interpolation is checked at every grid cell's centre (where bilinear
-    interpolation errs most): returns -1 (maps unusable) if any node or centre is
-    invalid or a centre is off by more than ``tol`` pixels, else n * n.
+    A cell is interpolated when its four nodes are valid and the interpolated map
+    is within ``tol`` pixels of the exact one at its centre and edge midpoints
+    (where bilinear interpolation errs most); any other cell (the lens' or the frame's edge
+    runs through it, or the map bends too much) is evaluated pixel by pixel.
+    Same output and return value (the number of valid pixels) as ``patch_map_kb``.
     """
     n = mx.shape[0]
     m = (n - 1 + step - 1) // step + 1
     cx = np.empty((m, m), np.float64)
     cy = np.empty((m, m), np.float64)
+    ok_n = np.empty((m, m), np.bool_)
     for i in range(m):
         for j in range(m):
             u, v, ok = _map_point(M, float(j * step), float(i * step), R, f, K, D, theta_max, W, H)
-            if not ok:
-                return -1
             cx[i, j] = u
             cy[i, j] = v
-    h = 0.5 * step
-    for i in range(m - 1):
-        for j in range(m - 1):
-            u, v, ok = _map_point(M, j * step + h, i * step + h, R, f, K, D, theta_max, W, H)
-            if not ok:
-                return -1
-            iu = 0.25 * (cx[i, j] + cx[i + 1, j] + cx[i, j + 1] + cx[i + 1, j + 1])
-            iv = 0.25 * (cy[i, j] + cy[i + 1, j] + cy[i, j + 1] + cy[i + 1, j + 1])
-            if abs(iu - u) + abs(iv - v) > tol:
-                return -1
-    for i in range(n):
-        a = min(i // step, m - 2)
-        s = (i - a * step) / step
-        for j in range(n):
-            b = min(j // step, m - 2)
-            t = (j - b * step) / step
-            w00 = (1 - s) * (1 - t)
-            w01 = (1 - s) * t
-            w10 = s * (1 - t)
-            w11 = s * t
-            mx[i, j] = w00 * cx[a, b] + w01 * cx[a, b + 1] + w10 * cx[a + 1, b] + w11 * cx[a + 1, b + 1]
-            my[i, j] = w00 * cy[a, b] + w01 * cy[a, b + 1] + w10 * cy[a + 1, b] + w11 * cy[a + 1, b + 1]
-    return n * n
+            ok_n[i, j] = ok
+    valid = 0
+    for a in range(m - 1):
+        i0 = a * step
+        i1 = n if a == m - 2 else (a + 1) * step
+        for b in range(m - 1):
+            j0 = b * step
+            j1 = n if b == m - 2 else (b + 1) * step
+            smooth = ok_n[a, b] and ok_n[a + 1, b] and ok_n[a, b + 1] and ok_n[a + 1, b + 1]
+            # check the centre and the four edge midpoints (a saddle-shaped error cancels at the centre)
+            for q in range(5):
+                if not smooth:
+                    break
+                s0 = (0.5, 0.0, 0.5, 1.0, 0.5)[q]
+                t0 = (0.5, 0.5, 0.0, 0.5, 1.0)[q]
+                u, v, ok = _map_point(M, j0 + t0 * step, i0 + s0 * step, R, f, K, D, theta_max, W, H)
+                iu = ((1 - s0) * (1 - t0) * cx[a, b] + (1 - s0) * t0 * cx[a, b + 1]
+                      + s0 * (1 - t0) * cx[a + 1, b] + s0 * t0 * cx[a + 1, b + 1])
+                iv = ((1 - s0) * (1 - t0) * cy[a, b] + (1 - s0) * t0 * cy[a, b + 1]
+                      + s0 * (1 - t0) * cy[a + 1, b] + s0 * t0 * cy[a + 1, b + 1])
+                smooth = ok and abs(iu - u) + abs(iv - v) <= tol
+            for i in range(i0, min(i1, n)):
+                s = (i - i0) / step
+                for j in range(j0, min(j1, n)):
+                    if smooth:
+                        t = (j - j0) / step
+                        w00 = (1 - s) * (1 - t)
+                        w01 = (1 - s) * t
+                        w10 = s * (1 - t)
+                        w11 = s * t
+                        mx[i, j] = w00 * cx[a, b] + w01 * cx[a, b + 1] + w10 * cx[a + 1, b] + w11 * cx[a + 1, b + 1]
+                        my[i, j] = w00 * cy[a, b] + w01 * cy[a, b + 1] + w10 * cy[a + 1, b] + w11 * cy[a + 1, b + 1]
+                        valid += 1
+                    else:
+                        u, v, ok = _map_point(M, float(j), float(i), R, f, K, D, theta_max, W, H)
+                        if ok:
+                            mx[i, j] = u
+                            my[i, j] = v
+                            valid += 1
+                        else:
+                            mx[i, j] = -10.0
+                            my[i, j] = -10.0
+    return valid
 
 
 @njit(cache=True, nogil=True)

@@ -111,22 +111,17 @@ _MAP_STEP = 4  #: the fisheye map of a patch is computed every 4 patch pixels an
 def _kb_map(M: np.ndarray, view, cam, n: int, W: int, H: int, *, tol: float = 0.02):
     """Source-pixel maps of an n x n patch for a Kannala-Brandt camera, and the count of valid pixels.
 
-    The map is smooth over a patch: it is evaluated exactly on a grid every ``_MAP_STEP``
-    pixels (2 for coarse patches or when 4 is not accurate enough) and interpolated bilinearly,
-    after checking it at the grid cells' centres (where bilinear interpolation errs most)
-    against ``tol`` image pixels; otherwise, or where part of the grid is invalid (patch
-    running off the frame or the lens), every pixel is evaluated.
+    The map is smooth over most of a patch: it is evaluated exactly on a grid every
+    ``_MAP_STEP`` pixels and interpolated bilinearly in each grid cell that agrees with the
+    exact map to ``tol`` image pixels at its centre and edge midpoints; cells where the map
+    bends more, or where the lens' or the frame's edge runs through, are evaluated pixel by pixel.
     """
     args = (view.R, float(view.f), cam.K, cam.D, float(cam.theta_max), W, H)
     mx = np.empty((n, n), np.float32)
     my = np.empty((n, n), np.float32)
-    px = float(np.sqrt(abs(M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0])))  # virtual-view pixels per patch pixel
-    for step in (_MAP_STEP, _MAP_STEP // 2):
-        if n <= 3 * step or (step == _MAP_STEP and px > 1.2):
-            continue  # coarse patches: the finer grid first (the error grows with the squared spacing)
-        if patch_map_kb_coarse(M, step, tol, *args, mx, my) == n * n:
-            return mx, my, n * n
-    return mx, my, patch_map_kb(M, *args, mx, my)
+    if n <= 3 * _MAP_STEP:
+        return mx, my, patch_map_kb(M, *args, mx, my)
+    return mx, my, patch_map_kb_coarse(M, _MAP_STEP, tol, *args, mx, my)
 
 
 @lru_cache(maxsize=32)
