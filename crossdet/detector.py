@@ -122,13 +122,17 @@ class Detector:
             groups = [g for g in _group(cands) if not _covered(g[0], found)][: p.max_candidates]
             n_cands += len(groups)
             t["candidates"] += clock() - t2
+            done = False
             for group in groups:
                 for cand in group:  # the same ring from several thresholds: best fit first, stop at the first that verifies
                     det = self._verify(gray, cand, t)
                     if det is not None:
                         found.append(det)
                         break
-            if p.max_detections and len(_nms(found)) >= p.max_detections:
+                if det is not None and p.max_detections and len(_nms(found)) >= p.max_detections:
+                    done = True
+                    break
+            if done:
                 break
         found = _nms(found)
         found.sort(key=lambda d: -d.score)
