@@ -407,9 +407,10 @@ def _two_circle_frame(outer: np.ndarray, inner: np.ndarray) -> np.ndarray | None
 
 
 def _group(cands: list[RingCandidate]) -> list[list[RingCandidate]]:
-    """Group candidates of the same ring (centre within 0.2 radii, size within 15 %); largest rings first.
+    """Group candidates of the same ring (centre within 0.2 radii, size within 15 %).
 
-    Within a group, the best ellipse fit comes first.
+    Best ellipse fit first, within a group and among groups (the verification order: a clean
+    ring is the likeliest pattern and the search stops at the first that verifies).
     """
     groups: list[list[RingCandidate]] = []
     for c in sorted(cands, key=lambda c: c.residual):
@@ -421,7 +422,7 @@ def _group(cands: list[RingCandidate]) -> list[list[RingCandidate]]:
                 break
         else:
             groups.append([c])
-    return sorted(groups, key=lambda g: -g[0].major_px)
+    return sorted(groups, key=lambda g: g[0].residual)
 
 
 def _covered(cand: RingCandidate, found: list[Detection]) -> bool:

@@ -39,7 +39,7 @@ class DetectorParams:
     max_hole_fraction: float = 0.85
     min_contrast: float = 18.0    #: white board vs black ring, gray levels
     min_ring_fill: float = 0.7    #: share of the ring annulus darker than the board-ring midpoint
-    max_candidates: int = 40      #: verified per search stage, largest first
+    max_candidates: int = 40      #: verified per search stage, best ellipse fit first
     max_detections: int = 1       #: stop once this many patterns are verified (the arena has one); 0: search everything
     rectify_min_px: float = 40.0  #: rings this large (px) are rectified projectively from both ring edges
     # --- stage 3: cross verification ------------------------------------------------------
