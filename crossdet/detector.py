@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -257,9 +258,12 @@ class Detector:
         return det
 
     def _verify_view(self, gray, view, ell_v, variant: str, residual: float, ellipse_px, major_px: float, *,
-                     partial: bool, t: dict, t0: float):
+                     partial: bool, t: dict, t0: float, recentre: bool = True):
         """Patch, levels, cross variant and centre of a ring hypothesis (ellipse in the virtual view).
 
+        A border-cut ring's ellipse comes from a short arc and can sit a good part of the radius
+        off: there the bars may cross up to twice as far from the patch centre, and the
+        hypothesis is moved onto the crossing and verified once more from the start.
         Returns ``(patch, detection or None)``.
         """
         p = self.params
@@ -269,6 +273,14 @@ class Detector:
         lv = patch_levels(patch)
         ok = lv is not None and lv.contrast >= p.min_contrast and lv.ring_fill >= p.min_ring_fill
         ev = _VERIFY[variant](patch, lv, p) if ok else None
+        if ev is None and ok and partial and recentre and variant == "lines":
+            far = _VERIFY[variant](patch, lv, replace(p, max_center_offset=2 * p.max_center_offset))
+            if far is not None:
+                (cx, cy), axes, ang = ell_v
+                c_v = patch.to_virtual(np.array([far.center]))[0]
+                t["verification"] += clock() - t0
+                return self._verify_view(gray, view, ((float(c_v[0]), float(c_v[1])), axes, ang), variant, residual,
+                                         ellipse_px, major_px, partial=True, t=t, t0=clock(), recentre=False)
         if ev is None and small and major_px < p.closing_max_px and lv is not None and lv.contrast >= p.faint_min_contrast:
             ev = verify_faint(patch, lv, p, scale=2 * patch.R / max(major_px, 1.0))  # faint or blurred small ring
         t1 = clock()

@@ -152,7 +152,7 @@ def test_never_raises_on_odd_valid_frames():
                 assert isinstance(d.detect(img, altitude_m=alt), list)
 
 
-@pytest.mark.parametrize("case", ["close, cut at the top", "grazing, at the top border"])
+@pytest.mark.parametrize("case", ["close, cut at the top", "grazing, at the top border", "cut at the bottom, arc fit off"])
 def test_ring_cut_by_the_border_is_found_inside_its_undistorted_patch(case):
     """Rendered close-range views with the ring cut by the frame border (from the low-altitude and
     partial sets): the outline found there is the board's or the car's; the ring is searched for
@@ -160,7 +160,12 @@ def test_ring_cut_by_the_border_is_found_inside_its_undistorted_patch(case):
     kw = {"close, cut at the top": dict(height_above_board_m=0.35, offset_x_m=0.41, offset_y_m=-0.03, yaw_deg=48.2,
                                         pitch_deg=14.0, roll_deg=-11.2, car_heading_deg=177.9, seed=1447230689),
           "grazing, at the top border": dict(height_above_board_m=1.07, offset_y_m=3.02, yaw_deg=180.0, roll_deg=-3.44,
-                                             car_heading_deg=143.4, seed=121190256)}[case]
+                                             car_heading_deg=143.4, seed=121190256),
+          # from the partial set, where the visible arc's ellipse sat ~0.3 radii off (patch recentred on the crossing)
+          "cut at the bottom, arc fit off": dict(height_above_board_m=0.69, offset_x_m=-0.366, offset_y_m=-2.074,
+                                                 yaw_deg=180.0, pitch_deg=6.26, roll_deg=5.21, car_heading_deg=326.0,
+                                                 ground="concrete", sun_elevation_deg=62.1, sun_azimuth_deg=46.0,
+                                                 drone_shadow=True, seed=1920875364)}[case]
     img, lab = render.render(SceneParams(**kw))
     assert lab["in_view"] == "partial"
     found = crossdet.Detector(fisheye.default_camera()).detect(img)
