@@ -96,7 +96,7 @@ class Detector:
         large: list = []
         if 0 in levels:
             t1 = clock()
-            for box in self._fine_regions(gray, pyr):
+            for box in self._fine_regions(gray, pyr, altitude_m):
                 area = gray.size if box is None else (box[2] - box[0]) * (box[3] - box[1])
                 (small if area <= p.small_roi_px else large).append((0, box))
             t["threshold"] += clock() - t1
@@ -143,11 +143,17 @@ class Detector:
             timings["candidates_n"] = n_cands
         return found[: p.max_detections] if p.max_detections else found
 
-    def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray]) -> list:
+    def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray], altitude_m: float | None = None) -> list:
         """Where to search at full resolution: small rings sit on small bright boards (most likely
-        first), or the whole frame (None) when the regions do not narrow the search."""
+        first), or the whole frame (None) when the regions do not narrow the search. With the
+        altitude, only blobs from 0.15 to 3.5 times the board's size at nadir (off-axis and tilted
+        boards look smaller, a board merged with a bright roof larger)."""
         p = self.params
-        rois = board_rois(pyr[1], p, gray.shape) if len(pyr) > 1 else []
+        size = None
+        if altitude_m is not None and self.camera is not None:
+            board = 1.5 * self.camera.fx * p.ring_diameter_m / altitude_m
+            size = (max(p.board_min_px, 0.15 * board), min(p.board_max_px, 3.5 * board))
+        rois = board_rois(pyr[1], p, gray.shape, size_px=size) if len(pyr) > 1 and (size is None or size[0] < size[1]) else []
         if not rois or sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in rois) > p.max_roi_fraction * gray.size:
             return [None]
         return rois

@@ -55,7 +55,8 @@ def fine_threshold(gray: np.ndarray, params: DetectorParams) -> np.ndarray:
     return b
 
 
-def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]) -> list[tuple[int, int, int, int]]:
+def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int], *,
+               size_px: tuple[float, float] | None = None) -> list[tuple[int, int, int, int]]:
     """Regions (x0, y0, x1, y1 in full-resolution pixels) around small bright boards, most likely first.
 
     A small pattern sits on a white board that is brighter than its surroundings:
@@ -65,6 +66,7 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     full-resolution contour search off the rest of the frame. Blobs with a hole
     (the dark ring and cross inside a white board) come first, then larger ones:
     the detector verifies region by region and can stop at the first pattern.
+    ``size_px`` narrows the board sizes (full-resolution px) when the altitude is known.
     """
     bright = cv2.adaptiveThreshold(half, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY,
                                    params.board_block_size, -params.board_offset)
@@ -73,7 +75,8 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
         return []
     hier = hier[0]
     H, W = shape0
-    lo, hi = params.board_min_px / 2, params.board_max_px / 2
+    lo, hi = (params.board_min_px, params.board_max_px) if size_px is None else size_px
+    lo, hi = lo / 2, hi / 2
     rois = []
     for i, c in enumerate(contours):
         if hier[i, 3] >= 0 or len(c) < 3:
@@ -118,16 +121,19 @@ def _merge(rois):
 
 
 def levels_for_altitude(altitude_m: float | None, focal_px: float | None, params: DetectorParams) -> list[int]:
-    """Pyramid levels to search: all when the altitude is unknown, else the one or two that fit.
+    """Pyramid levels to search: all when the altitude is unknown, else the range that fits.
 
     The ring's width (0.1 of its diameter) should be 1-4 px at the chosen level
-    for a block of 11 px.
+    for a block of 11 px; the estimate is for a ring at nadir, so the two finer levels are
+    searched too (rings far off-axis look several times smaller).
     """
     if altitude_m is None or focal_px is None:
         return list(range(params.pyramid_levels))
     diam_px = focal_px * params.ring_diameter_m / max(altitude_m, 1e-3)
     width_px = 0.1 * diam_px
     best = math.log2(max(width_px, 1e-6) / 2.5)
-    lo = int(np.clip(math.floor(best), 0, params.pyramid_levels - 1))
+    # down to two levels finer than the nadir estimate: far off-axis a fisheye shows the ring
+    # several times smaller (farther along the ray, foreshortened, radially compressed)
+    lo = int(np.clip(math.floor(best) - 2, 0, params.pyramid_levels - 1))
     hi = int(np.clip(math.ceil(best), 0, params.pyramid_levels - 1))
-    return sorted({lo, hi})
+    return list(range(lo, hi + 1))

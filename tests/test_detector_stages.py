@@ -275,3 +275,32 @@ def test_lines_needs_white_quadrants():
     assert _quadrants_white(p, lv, bars) > 0.85
     dark = Patch(np.full((200, 200), 30, np.uint8), view, ((100.0, 100.0), (120.0, 120.0), 0.0), 40)
     assert _quadrants_white(dark, lv, bars) == 0.0
+
+
+def test_levels_for_altitude_cover_a_range_down_to_off_axis_sizes():
+    from crossdet.threshold import levels_for_altitude
+
+    p = DetectorParams()
+    assert levels_for_altitude(None, 180.0, p) == [0, 1, 2]
+    assert levels_for_altitude(15.0, 180.0, p) == [0]          # 12 px ring at nadir
+    for h in (0.3, 0.8, 2.3, 3.5, 6.0):
+        lv = levels_for_altitude(h, 180.0, p)
+        assert lv == list(range(lv[0], lv[-1] + 1))              # contiguous, no level skipped
+        assert lv[0] == 0 or h < 1.0                             # finer levels for rings seen off-axis
+
+
+def test_altitude_keeps_a_ring_far_off_axis():
+    """About 1 m above the board the nadir ring is ~170 px, but near the top border (~70 deg off-axis) it is
+    a fraction of that: passing the altitude must not drop the levels that see it."""
+    render = pytest.importorskip("render")
+    import crossdet
+    import fisheye
+
+    cam = fisheye.default_camera()
+    h = 1.07
+    img, lab = render.render(render.SceneParams(height_above_board_m=h, offset_y_m=3.02, yaw_deg=180.0, roll_deg=-3.44,
+                                                car_heading_deg=143.4, seed=121190256), cam)
+    assert lab["ring_diameter_px"] < 0.5 * cam.fx / h  # less than half its size at nadir
+    found = crossdet.Detector(cam).detect(img, altitude_m=h)
+    assert found
+    assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 2.0
