@@ -286,7 +286,7 @@ def bar_crossing(img, radius, valid, inner, cx, cy, a1, a2, white, contrast, R, 
     for _ in range(iterations):
         for k in range(2):
             ca, sa = np.cos(angles[k]), np.sin(angles[k])
-            sw = sx = sy = 0.0
+            sw = sx = sy = sxx = sxy = syy = 0.0  # one pass: weighted moments of the bar's pixels
             for i in range(n):
                 for j in range(n):
                     if not valid[i, j] or radius[i, j] >= inner:
@@ -300,27 +300,15 @@ def bar_crossing(img, radius, valid, inner, cx, cy, a1, a2, white, contrast, R, 
                     sw += w
                     sx += w * j
                     sy += w * i
+                    sxx += w * j * j
+                    sxy += w * j * i
+                    syy += w * i * i
             if sw < 0.5 * R:
                 return False, 0.0, 0.0, 0.0, 0.0
             m0, m1 = sx / sw, sy / sw
-            cxx = cxy = cyy = 0.0
-            for i in range(n):
-                for j in range(n):
-                    if not valid[i, j] or radius[i, j] >= inner:
-                        continue
-                    rx, ry = j - cx, i - cy
-                    along = rx * ca + ry * sa
-                    perp = -rx * sa + ry * ca
-                    if abs(along) <= 0.22 * R or abs(perp) >= 0.22 * R:
-                        continue
-                    w = min(max((white - img[i, j]) * scale, 0.0), 1.0)
-                    qx, qy = j - m0, i - m1
-                    cxx += w * qx * qx
-                    cxy += w * qx * qy
-                    cyy += w * qy * qy
-            cxx /= sw
-            cxy /= sw
-            cyy /= sw
+            cxx = sxx / sw - m0 * m0
+            cxy = sxy / sw - m0 * m1
+            cyy = syy / sw - m1 * m1
             half = 0.5 * (cxx - cyy)
             root = np.sqrt(half * half + cxy * cxy)
             lam1 = 0.5 * (cxx + cyy) + root
