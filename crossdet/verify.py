@@ -110,10 +110,11 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     disk (0.25-0.68 ring radii) still shows the X: its fourth harmonic gives the
     bar directions, and each of the four arms must be darker than the quadrants
     between them by ``faint_z`` standard errors (the board's own noise over the
-    image pixels averaged; one arm may fade if the other three are clear), with a darkness comparable to the ring's (both are
-    the same black ink, 0.1 m wide), a dark crossing point and white quadrants.
-    A ring alone, a cross alone, a line or a T fails one of these. The centre
-    is searched within 0.1 ring radii (the strongest fourth harmonic).
+    image pixels averaged; one arm may fade if the other three are clear), with
+    a darkness comparable to the ring's (both are the same black ink, 0.1 m
+    wide), a dark crossing point and white quadrants. A ring alone, a cross
+    alone or a ring with one line fails one of these. The centre is searched
+    within 0.1 ring radii (the strongest fourth harmonic).
     ``scale`` is patch pixels per image pixel (for the standard errors).
     """
     if not p.valid.all():
