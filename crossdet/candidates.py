@@ -140,6 +140,12 @@ def _hollow_ring(cnt, contours, hier, child: int, params: DetectorParams, max_re
     return pts, ell, res, float(frac)
 
 
+def _to_level0(ell, scale: float, ox: float, oy: float):
+    """A level-L ellipse of a region binary at ``(ox, oy)`` in level-0 frame pixels."""
+    (cx, cy), (w, h), ang = ell
+    return ((cx * scale + ox, cy * scale + oy), (w * scale, h * scale), ang)
+
+
 def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
                     offset: tuple[int, int] = (0, 0), partial: bool = False, hull: bool = False,
                     max_residual: float | None = None) -> list[RingCandidate]:
@@ -180,21 +186,19 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
             if partial:
                 got = _partial_ring(cnt[:, 0, :].astype(np.float64), W, H, params, res_lim)
                 if got is not None:
-                    pts, (cen, ax, an), res = got
-                    e0 = ((cen[0] * scale, cen[1] * scale), (ax[0] * scale, ax[1] * scale), an)
-                    out.append(RingCandidate(pts * scale, e0, res, 0.5, level, partial=True))
+                    pts, ell, res = got
+                    out.append(RingCandidate(pts * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res, 0.5, level,
+                                             partial=True))
             continue  # cut by the border
         if child >= 0:
             cand = _hollow_ring(cnt, contours, hier, child, params, res_lim)
             if cand is not None:
                 pts, ell, res, frac = cand
-                e0 = ((ell[0][0] * scale + ox, ell[0][1] * scale + oy), (ell[1][0] * scale, ell[1][1] * scale), ell[2])
-                out.append(RingCandidate(pts * scale + [ox, oy], e0, res, frac, level))
+                out.append(RingCandidate(pts * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res, frac, level))
                 continue
         if hull and max(w, h) <= 40:
             got = _hull_ring(cnt, binary, params, res_lim)
             if got is not None:
                 hp, ell, res, white = got
-                e0 = ((ell[0][0] * scale + ox, ell[0][1] * scale + oy), (ell[1][0] * scale, ell[1][1] * scale), ell[2])
-                out.append(RingCandidate(hp * scale + [ox, oy], e0, res, white, level))
+                out.append(RingCandidate(hp * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res, white, level))
     return out

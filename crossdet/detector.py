@@ -101,6 +101,8 @@ class Detector:
                 (small if area <= p.small_roi_px else large).append((0, box))
             t["threshold"] += clock() - t1
         stages = small + [(L, None) for L in sorted(levels, reverse=True) if 0 < L < len(pyr)] + large
+        # with a lens model, a ring bent by the distortion is tested as an ellipse in the undistorted view
+        loose = None if self.camera is None else max(p.max_fit_residual_image, p.max_fit_residual)
         found: list[Detection] = []
         n_cands = 0
         for L, box in stages:
@@ -112,8 +114,6 @@ class Detector:
             t2 = clock()
             t["threshold"] += t2 - t1
             cands: list[RingCandidate] = []
-            # with a lens model, a ring bent by the distortion is tested as an ellipse in the undistorted view
-            loose = None if self.camera is None else max(p.max_fit_residual_image, p.max_fit_residual)
             for off, b in binaries:
                 if L == 0:
                     cands.extend(ring_candidates(b, 0, p, offset=off, hull=box is not None, max_residual=loose))
@@ -169,6 +169,10 @@ class Detector:
         return [((x0, y0), fine_threshold(sub, p))]
 
     # ------------------------------------------------------------------------------------
+    def _candidate_variant(self, minor_px: float, partial: bool) -> str:
+        """A ring cut by the border goes to ``lines`` (when allowed), any other by its size."""
+        return "lines" if partial and "lines" in self.params.variants else self.choose_variant(minor_px)
+
     def choose_variant(self, minor_px: float) -> str:
         """The paper's size bands (axis < 30 px closing, 30-150 thinning, else lines), within ``params.variants``."""
         p = self.params
@@ -236,7 +240,7 @@ class Detector:
         p = self.params
         clock = time.perf_counter
         t0 = clock()
-        variant = "lines" if cand.partial and "lines" in p.variants else self.choose_variant(cand.minor_px)
+        variant = self._candidate_variant(cand.minor_px, cand.partial)
         small = variant == "closing"
         need = p.faint_min_contrast if small else 0.5 * p.min_contrast
         bent = cand.residual > p.max_fit_residual  # not an ellipse in the image: the precheck's samples would miss it
@@ -282,7 +286,7 @@ class Detector:
         if ev is None and ok and partial and recentre and variant == "lines":
             far = _VERIFY[variant](patch, lv, replace(p, max_center_offset=2 * p.max_center_offset))
             if far is not None:
-                (cx, cy), axes, ang = ell_v
+                _, axes, ang = ell_v
                 c_v = patch.to_virtual(np.array([far.center]))[0]
                 t["verification"] += clock() - t0
                 return self._verify_view(gray, view, ((float(c_v[0]), float(c_v[1])), axes, ang), variant, residual,
@@ -360,9 +364,7 @@ class Detector:
             if len(px) < 8:
                 continue
             ell_px = cv2.fitEllipse(px.astype(np.float32))
-            variant = self.choose_variant(min(ell_px[1])) if not c.partial else "lines"
-            if variant not in self.params.variants:
-                variant = self.params.variants[-1]
+            variant = self._candidate_variant(min(ell_px[1]), c.partial)
             _, det = self._verify_view(gray, view, ell_v, variant, c.residual, ell_px, max(ell_px[1]),
                                        partial=c.partial, t=t, t0=t0)
             if det is not None:
@@ -440,7 +442,7 @@ def _group(cands: list[RingCandidate]) -> list[list[RingCandidate]]:
                 break
         else:
             groups.append([c])
-    return sorted(groups, key=lambda g: g[0].residual)
+    return groups  # built in residual order: each group's first member, and the groups, best fit first
 
 
 def _covered(cand: RingCandidate, found: list[Detection]) -> bool:
