@@ -26,6 +26,19 @@ def _map_point(M, x, y, R, f, K, D, theta_max, W, H):  # pragma: no cover - comp
     return u, v, True
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _map_pixel(M, i, j, R, f, K, D, theta_max, W, H, mx, my):  # pragma: no cover - compiled
+    """Exact map of patch pixel (i, j) into ``mx, my`` (-10 where invalid); 1 if valid, else 0."""
+    u, v, ok = _map_point(M, float(j), float(i), R, f, K, D, theta_max, W, H)
+    if ok:
+        mx[i, j] = u
+        my[i, j] = v
+        return 1
+    mx[i, j] = -10.0
+    my[i, j] = -10.0
+    return 0
+
+
 @njit(cache=True, nogil=True)
 def patch_map_kb(M, R, f, K, D, theta_max, W, H, mx, my):  # pragma: no cover - compiled
     """Source pixels of a canonical patch: patch pixel -(M)-> virtual view -(R, f)-> ray -(Kannala-Brandt)-> pixel.
@@ -37,14 +50,7 @@ def patch_map_kb(M, R, f, K, D, theta_max, W, H, mx, my):  # pragma: no cover - 
     valid = 0
     for i in range(n):
         for j in range(n):
-            u, v, ok = _map_point(M, float(j), float(i), R, f, K, D, theta_max, W, H)
-            if ok:
-                mx[i, j] = u
-                my[i, j] = v
-                valid += 1
-            else:
-                mx[i, j] = -10.0
-                my[i, j] = -10.0
+            valid += _map_pixel(M, i, j, R, f, K, D, theta_max, W, H, mx, my)
     return valid
 
 
@@ -102,14 +108,7 @@ def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # p
                         my[i, j] = w00 * cy[a, b] + w01 * cy[a, b + 1] + w10 * cy[a + 1, b] + w11 * cy[a + 1, b + 1]
                         valid += 1
                     else:
-                        u, v, ok = _map_point(M, float(j), float(i), R, f, K, D, theta_max, W, H)
-                        if ok:
-                            mx[i, j] = u
-                            my[i, j] = v
-                            valid += 1
-                        else:
-                            mx[i, j] = -10.0
-                            my[i, j] = -10.0
+                        valid += _map_pixel(M, i, j, R, f, K, D, theta_max, W, H, mx, my)
     return valid
 
 
