@@ -11,7 +11,8 @@ __all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "bar_crossing"
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _map_point(M, x, y, R, f, K, D, theta_max, W, H):  # pragma: no cover - compiled
+def _project_point(M, x, y, R, f, K, D, theta_max):  # pragma: no cover - compiled
+    """Patch point (x, y) -(M)-> virtual view -(R, f)-> ray -(Kannala-Brandt)-> (u, v, ok); not bounded by the frame."""
     q2 = M[2, 0] * x + M[2, 1] * y + M[2, 2]
     if q2 <= 0:
         return 0.0, 0.0, False
@@ -20,8 +21,18 @@ def _map_point(M, x, y, R, f, K, D, theta_max, W, H):  # pragma: no cover - comp
     X = R[0, 0] * vx + R[0, 1] * vy + R[0, 2]
     Y = R[1, 0] * vx + R[1, 1] * vy + R[1, 2]
     Z = R[2, 0] * vx + R[2, 1] * vy + R[2, 2]
-    u, v, ok = kb_project(X, Y, Z, K, D, theta_max)
-    if not ok or u < -0.5 or v < -0.5 or u > W - 0.5 or v > H - 0.5:
+    return kb_project(X, Y, Z, K, D, theta_max)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _in_frame(u, v, W, H):  # pragma: no cover - compiled
+    return -0.5 <= u <= W - 0.5 and -0.5 <= v <= H - 0.5
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _map_point(M, x, y, R, f, K, D, theta_max, W, H):  # pragma: no cover - compiled
+    u, v, ok = _project_point(M, x, y, R, f, K, D, theta_max)
+    if not ok or not _in_frame(u, v, W, H):
         return 0.0, 0.0, False
     return u, v, True
 
@@ -55,60 +66,96 @@ def patch_map_kb(M, R, f, K, D, theta_max, W, H, mx, my):  # pragma: no cover - 
 
 
 @njit(cache=True, nogil=True)
+def _node_bends(cx, cy, ok_n, bj, bi):  # pragma: no cover - compiled
+    """|second difference| (u plus v) of the node map at each node along j (``bj``) and i (``bi``);
+    -1 where a neighbour is missing (grid border, invalid node)."""
+    m = cx.shape[0]
+    for i in range(m):
+        for j in range(m):
+            bj[i, j] = -1.0
+            bi[i, j] = -1.0
+            if not ok_n[i, j]:
+                continue
+            if 0 < j < m - 1 and ok_n[i, j - 1] and ok_n[i, j + 1]:
+                bj[i, j] = abs(cx[i, j - 1] - 2.0 * cx[i, j] + cx[i, j + 1]) + abs(cy[i, j - 1] - 2.0 * cy[i, j] + cy[i, j + 1])
+            if 0 < i < m - 1 and ok_n[i - 1, j] and ok_n[i + 1, j]:
+                bi[i, j] = abs(cx[i - 1, j] - 2.0 * cx[i, j] + cx[i + 1, j]) + abs(cy[i - 1, j] - 2.0 * cy[i, j] + cy[i + 1, j])
+
+
+@njit(cache=True, nogil=True)
 def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # pragma: no cover - compiled
     """``patch_map_kb`` evaluated on a grid every ``step`` pixels and interpolated bilinearly cell by cell.
 
-    A cell is interpolated when its four nodes are valid and the interpolated map
-    is within ``tol`` pixels of the exact one at its centre and edge midpoints
-    (where bilinear interpolation errs most); any other cell (the lens' or the frame's edge
-    runs through it, or the map bends too much) is evaluated pixel by pixel.
-    Same output and return value (the number of valid pixels) as ``patch_map_kb``.
+    Bilinear interpolation reproduces a map's constant, linear and ``x*y`` terms; its error
+    comes from the bend along the grid lines, at most an eighth of the second difference
+    of the nodes. A cell is interpolated when its four nodes fall in the frame (so does the
+    whole cell: the frame is convex) and that bound, taken from the second differences of
+    the exact nodes along its four edges, is within ``tol`` image pixels, or ``tol`` patch
+    pixels where a patch pixel spans more than one image pixel (large rings: the patch
+    samples the image coarser than that). Any other cell (the lens' or the frame's edge runs
+    through it, or the map bends too much) is evaluated pixel by pixel, so the valid pixels
+    are exactly the exact map's. Same output and return value (the number of valid pixels)
+    as ``patch_map_kb``.
     """
     n = mx.shape[0]
     m = (n - 1 + step - 1) // step + 1
     cx = np.empty((m, m), np.float64)
     cy = np.empty((m, m), np.float64)
     ok_n = np.empty((m, m), np.bool_)
+    inside = np.empty((m, m), np.bool_)
     for i in range(m):
         for j in range(m):
-            u, v, ok = _map_point(M, float(j * step), float(i * step), R, f, K, D, theta_max, W, H)
+            u, v, ok = _project_point(M, float(j * step), float(i * step), R, f, K, D, theta_max)
             cx[i, j] = u
             cy[i, j] = v
             ok_n[i, j] = ok
+            inside[i, j] = ok and _in_frame(u, v, W, H)
+    bj = np.empty((m, m), np.float64)
+    bi = np.empty((m, m), np.float64)
+    _node_bends(cx, cy, ok_n, bj, bi)
+    lim = 8.0 * tol
     valid = 0
+    inv = 1.0 / step
     for a in range(m - 1):
         i0 = a * step
-        i1 = n if a == m - 2 else (a + 1) * step
+        i1 = min(n if a == m - 2 else (a + 1) * step, n)
         for b in range(m - 1):
             j0 = b * step
-            j1 = n if b == m - 2 else (b + 1) * step
-            smooth = ok_n[a, b] and ok_n[a + 1, b] and ok_n[a, b + 1] and ok_n[a + 1, b + 1]
-            # check the centre and the four edge midpoints (a saddle-shaped error cancels at the centre)
-            for q in range(5):
-                if not smooth:
-                    break
-                s0 = (0.5, 0.0, 0.5, 1.0, 0.5)[q]
-                t0 = (0.5, 0.5, 0.0, 0.5, 1.0)[q]
-                u, v, ok = _map_point(M, j0 + t0 * step, i0 + s0 * step, R, f, K, D, theta_max, W, H)
-                iu = ((1 - s0) * (1 - t0) * cx[a, b] + (1 - s0) * t0 * cx[a, b + 1]
-                      + s0 * (1 - t0) * cx[a + 1, b] + s0 * t0 * cx[a + 1, b + 1])
-                iv = ((1 - s0) * (1 - t0) * cy[a, b] + (1 - s0) * t0 * cy[a, b + 1]
-                      + s0 * (1 - t0) * cy[a + 1, b] + s0 * t0 * cy[a + 1, b + 1])
-                smooth = ok and abs(iu - u) + abs(iv - v) <= tol
-            for i in range(i0, min(i1, n)):
-                s = (i - i0) / step
-                for j in range(j0, min(j1, n)):
-                    if smooth:
-                        t = (j - j0) / step
-                        w00 = (1 - s) * (1 - t)
-                        w01 = (1 - s) * t
-                        w10 = s * (1 - t)
-                        w11 = s * t
-                        mx[i, j] = w00 * cx[a, b] + w01 * cx[a, b + 1] + w10 * cx[a + 1, b] + w11 * cx[a + 1, b + 1]
-                        my[i, j] = w00 * cy[a, b] + w01 * cy[a, b + 1] + w10 * cy[a + 1, b] + w11 * cy[a + 1, b + 1]
-                        valid += 1
-                    else:
+            j1 = min(n if b == m - 2 else (b + 1) * step, n)
+            smooth = inside[a, b] and inside[a + 1, b] and inside[a, b + 1] and inside[a + 1, b + 1]
+            if smooth:
+                # each of the four edges by the larger bend at its two end nodes (one may be missing)
+                e0 = max(bj[a, b], bj[a, b + 1])
+                e1 = max(bj[a + 1, b], bj[a + 1, b + 1])
+                e2 = max(bi[a, b], bi[a + 1, b])
+                e3 = max(bi[a, b + 1], bi[a + 1, b + 1])
+                # tolerance in image pixels, or in patch pixels where a patch pixel spans more than one
+                sc = (abs(cx[a, b + 1] - cx[a, b]) + abs(cy[a, b + 1] - cy[a, b])
+                      + abs(cx[a + 1, b] - cx[a, b]) + abs(cy[a + 1, b] - cy[a, b])) * inv * 0.5
+                lc = lim * max(1.0, sc)
+                smooth = (e0 >= 0.0 and e1 >= 0.0 and e2 >= 0.0 and e3 >= 0.0
+                          and e0 <= lc and e1 <= lc and e2 <= lc and e3 <= lc)
+            if not smooth:
+                for i in range(i0, i1):
+                    for j in range(j0, j1):
                         valid += _map_pixel(M, i, j, R, f, K, D, theta_max, W, H, mx, my)
+                continue
+            # bilinear: the left and right edge values at row i, then linear along the row
+            du0 = (cx[a + 1, b] - cx[a, b]) * inv
+            dv0 = (cy[a + 1, b] - cy[a, b]) * inv
+            du1 = (cx[a + 1, b + 1] - cx[a, b + 1]) * inv
+            dv1 = (cy[a + 1, b + 1] - cy[a, b + 1]) * inv
+            for i in range(i0, i1):
+                k = i - i0
+                ul = cx[a, b] + k * du0
+                vl = cy[a, b] + k * dv0
+                sx = (cx[a, b + 1] + k * du1 - ul) * inv
+                sy = (cy[a, b + 1] + k * dv1 - vl) * inv
+                for j in range(j0, j1):
+                    t = j - j0
+                    mx[i, j] = ul + t * sx
+                    my[i, j] = vl + t * sy
+            valid += (i1 - i0) * (j1 - j0)
     return valid
 
 
