@@ -148,7 +148,7 @@ def _to_level0(ell, scale: float, ox: float, oy: float):
 
 def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
                     offset: tuple[int, int] = (0, 0), partial: bool = False, hull: bool = False,
-                    max_residual: float | None = None) -> list[RingCandidate]:
+                    hollow: bool = True, max_residual: float | None = None) -> list[RingCandidate]:
     """Outer contours of dark components that are ellipses with a hole of the right size.
 
     Cheap filters first (contour length, bounding box), then the ellipse fit,
@@ -156,7 +156,8 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     ``offset`` (level-0 pixels) places a region-of-interest binary in the frame.
     ``partial`` (whole-frame binaries only) also returns rings cut by the frame border;
     ``hull`` (small-ring regions) also tries the convex hull of components up to 40 px
-    that are not clean hollow ellipses. ``max_residual`` (default ``params.max_fit_residual``)
+    that are not clean hollow ellipses; ``hollow=False`` returns those hull candidates only (a second,
+    costlier pass after the clean rings of the same binary failed). ``max_residual`` (default ``params.max_fit_residual``)
     loosens the ellipse test in the image for rings of 40 px and more, for lenses that bend a ring's image away from an
     ellipse: the detector then tests the fit again in the undistorted view.
     """
@@ -173,6 +174,8 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     lengths = np.array(list(map(len, contours)), dtype=np.int64)
     outer_long = (hier[:, 3] < 0) & (lengths >= params.min_contour_points)
     keep = np.nonzero(outer_long & ((hier[:, 2] >= 0) | partial | hull))[0]
+    if not hollow and not hull and not partial:
+        return out
     ox, oy = offset
     for i in keep:
         cnt = contours[i]
@@ -193,8 +196,9 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
         if child >= 0:
             cand = _hollow_ring(cnt, contours, hier, child, params, res_lim)
             if cand is not None:
-                pts, ell, res, frac = cand
-                out.append(RingCandidate(pts * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res, frac, level))
+                if hollow:
+                    pts, ell, res, frac = cand
+                    out.append(RingCandidate(pts * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res, frac, level))
                 continue
         if hull and max(w, h) <= 40:
             got = _hull_ring(cnt, binary, params, res_lim)

@@ -90,48 +90,52 @@ class Detector:
         t["threshold"] += clock() - t0
         # cheapest way to the most likely pattern first; with ``max_detections`` the search stops once
         # that many patterns are verified.
-        # stages: (level, ROI box or None). Small board regions one by one (most likely first), the coarser
-        # levels, then large regions (a board merged with a bright roof) and the whole frame, the costliest.
+        # stages: (level, ROI box or None). Board regions with a hole (the ring and cross inside a white
+        # board, most likely first, whatever their size: a board merged with a bright roof is large), then
+        # small regions without, the coarser levels, then large regions and the whole frame, the costliest.
+        holed: list = []
         small: list = []
         large: list = []
         if 0 in levels:
             t1 = clock()
-            for box in self._fine_regions(gray, pyr, altitude_m):
+            for box, has_hole in self._fine_regions(gray, pyr, altitude_m):
                 area = gray.size if box is None else (box[2] - box[0]) * (box[3] - box[1])
-                (small if area <= p.small_roi_px else large).append((0, box))
+                (holed if has_hole else small if area <= p.small_roi_px else large).append((0, box))
             t["threshold"] += clock() - t1
-        stages = small + [(L, None) for L in sorted(levels, reverse=True) if 0 < L < len(pyr)] + large
+        stages = holed + small + [(L, None) for L in sorted(levels, reverse=True) if 0 < L < len(pyr)] + large
         # with a lens model, a ring bent by the distortion is tested as an ellipse in the undistorted view
         loose = None if self.camera is None else max(p.max_fit_residual_image, p.max_fit_residual)
         found: list[Detection] = []
         n_cands = 0
+        done = False
         for L, box in stages:
             t1 = clock()
             if L == 0:
                 binaries = self._fine_binaries(gray, box)
             else:
                 binaries = [((0, 0), threshold(pyr[L], p))]
-            t2 = clock()
-            t["threshold"] += t2 - t1
-            cands: list[RingCandidate] = []
-            for off, b in binaries:
-                if L == 0:
-                    cands.extend(ring_candidates(b, 0, p, offset=off, hull=box is not None, max_residual=loose))
-                else:
-                    cands.extend(ring_candidates(b, L, p, partial=p.partial and "lines" in p.variants,
-                                                 max_residual=loose))
-            groups = [g for g in _group(cands) if not _covered(g[0], found)][: p.max_candidates]
-            n_cands += len(groups)
-            t["candidates"] += clock() - t2
-            done = False
-            for group in groups:
-                for cand in group:  # the same ring from several thresholds: best fit first, stop at the first that verifies
-                    det = self._verify(gray, cand, t)
-                    if det is not None:
-                        found.append(det)
+            t["threshold"] += clock() - t1
+            # a board region: its clean rings first, then (costlier, many from noise) hulls of broken ones
+            passes = ({"hull": False}, {"hull": True, "hollow": False}) if L == 0 and box is not None else \
+                ({"partial": L > 0 and p.partial and "lines" in p.variants},)
+            for kw in passes:
+                t2 = clock()
+                cands: list[RingCandidate] = []
+                for off, b in binaries:
+                    cands.extend(ring_candidates(b, L, p, offset=off, max_residual=loose, **kw))
+                groups = [g for g in _group(cands) if not _covered(g[0], found)][: p.max_candidates]
+                n_cands += len(groups)
+                t["candidates"] += clock() - t2
+                for group in groups:
+                    for cand in group:  # the same ring from several thresholds: best fit first, stop at the first that verifies
+                        det = self._verify(gray, cand, t)
+                        if det is not None:
+                            found.append(det)
+                            break
+                    if det is not None and p.max_detections and len(_nms(found)) >= p.max_detections:
+                        done = True
                         break
-                if det is not None and p.max_detections and len(_nms(found)) >= p.max_detections:
-                    done = True
+                if done:
                     break
             if done:
                 break
@@ -144,8 +148,8 @@ class Detector:
         return found[: p.max_detections] if p.max_detections else found
 
     def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray], altitude_m: float | None = None) -> list:
-        """Where to search at full resolution: small rings sit on small bright boards (most likely
-        first), or the whole frame (None) when the regions do not narrow the search. With the
+        """Where to search at full resolution, as ``(box, holed)`` pairs: small rings sit on small bright
+        boards (most likely first), or the whole frame (``(None, False)``) when the regions do not narrow the search. With the
         altitude, only blobs from 0.15 to 3.5 times the board's size at nadir (off-axis and tilted
         boards look smaller, a board merged with a bright roof larger)."""
         p = self.params
@@ -154,8 +158,8 @@ class Detector:
             board = 1.5 * self.camera.fx * p.ring_diameter_m / altitude_m
             size = (max(p.board_min_px, 0.15 * board), min(p.board_max_px, 3.5 * board))
         rois = board_rois(pyr[1], p, gray.shape, size_px=size) if len(pyr) > 1 and (size is None or size[0] < size[1]) else []
-        if not rois or sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in rois) > p.max_roi_fraction * gray.size:
-            return [None]
+        if not rois or sum((x1 - x0) * (y1 - y0) for (x0, y0, x1, y1), _ in rois) > p.max_roi_fraction * gray.size:
+            return [(None, False)]
         return rois
 
     def _fine_binaries(self, gray: np.ndarray, box) -> list[tuple[tuple[int, int], np.ndarray]]:

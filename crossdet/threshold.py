@@ -56,8 +56,10 @@ def fine_threshold(gray: np.ndarray, params: DetectorParams) -> np.ndarray:
 
 
 def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int], *,
-               size_px: tuple[float, float] | None = None) -> list[tuple[int, int, int, int]]:
-    """Regions (x0, y0, x1, y1 in full-resolution pixels) around small bright boards, most likely first.
+               size_px: tuple[float, float] | None = None) -> list[tuple[tuple[int, int, int, int], bool]]:
+    """Regions around small bright boards, most likely first: ``((x0, y0, x1, y1), holed)`` pairs.
+
+    Boxes are in full-resolution pixels; ``holed`` says the bright blob has a hole.
 
     A small pattern sits on a white board that is brighter than its surroundings:
     bright blobs of the half-resolution image (brighter than their 31 px block
@@ -96,7 +98,8 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
 
 
 def _merge(rois):
-    """Union of overlapping boxes (each with a priority), repeated until no two overlap; sorted by priority.
+    """Union of overlapping boxes (each with a ``(holed, area)`` priority), repeated until no two
+    overlap; sorted by priority, as ``(box, holed)`` pairs.
 
     A merged box keeps the higher priority. Few boxes: quadratic is fine.
     """
@@ -117,7 +120,7 @@ def _merge(rois):
                 out.append([r, k])
         boxes = out
     boxes.sort(key=lambda bk: bk[1], reverse=True)
-    return [tuple(b) for b, _ in boxes]
+    return [(tuple(b), bool(k[0])) for b, k in boxes]
 
 
 def levels_for_altitude(altitude_m: float | None, focal_px: float | None, params: DetectorParams) -> list[int]:
