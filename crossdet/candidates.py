@@ -10,7 +10,7 @@ import numpy as np
 from ._kernels import ellipse_residual
 from .params import DetectorParams
 
-__all__ = ["RingCandidate", "ring_candidates", "fit_residual"]
+__all__ = ["RingCandidate", "ring_candidates", "find_contours", "fit_residual"]
 
 
 @dataclass(frozen=True)
@@ -140,6 +140,11 @@ def _hollow_ring(cnt, contours, hier, child: int, params: DetectorParams, max_re
     return pts, ell, res, float(frac)
 
 
+def find_contours(binary: np.ndarray):
+    """``(contours, hierarchy)`` of a binary's dark components and their holes (two-level, every point)."""
+    return cv2.findContours(binary, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+
+
 def _to_level0(ell, scale: float, ox: float, oy: float):
     """A level-L ellipse of a region binary at ``(ox, oy)`` in level-0 frame pixels."""
     (cx, cy), (w, h), ang = ell
@@ -148,7 +153,7 @@ def _to_level0(ell, scale: float, ox: float, oy: float):
 
 def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
                     offset: tuple[int, int] = (0, 0), partial: bool = False, hull: bool = False,
-                    hollow: bool = True, max_residual: float | None = None) -> list[RingCandidate]:
+                    hollow: bool = True, max_residual: float | None = None, contours=None) -> list[RingCandidate]:
     """Outer contours of dark components that are ellipses with a hole of the right size.
 
     Cheap filters first (contour length, bounding box), then the ellipse fit,
@@ -159,10 +164,11 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     that are not clean hollow ellipses; ``hollow=False`` returns those hull candidates only (a second,
     costlier pass after the clean rings of the same binary failed). ``max_residual`` (default ``params.max_fit_residual``)
     loosens the ellipse test in the image for rings of 40 px and more, for lenses that bend a ring's image away from an
-    ellipse: the detector then tests the fit again in the undistorted view.
+    ellipse: the detector then tests the fit again in the undistorted view. ``contours`` reuses
+    ``find_contours(binary)`` from an earlier pass over the same binary.
     """
     max_res = params.max_fit_residual if max_residual is None else float(max_residual)
-    contours, hier = cv2.findContours(binary, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    contours, hier = find_contours(binary) if contours is None else contours
     if hier is None:
         return []
     hier = hier[0]

@@ -11,7 +11,7 @@ import numpy as np
 import fisheye
 
 from ._kernels import ring_contrast
-from .candidates import RingCandidate, fit_residual, ring_candidates
+from .candidates import RingCandidate, find_contours, fit_residual, ring_candidates
 from .detection import Detection
 from .image import as_gray
 from .params import VARIANTS, DetectorParams
@@ -118,11 +118,14 @@ class Detector:
             # a board region: its clean rings first, then (costlier, many from noise) hulls of broken ones
             passes = ({"hull": False}, {"hull": True, "hollow": False}) if L == 0 and box is not None else \
                 ({"partial": L > 0 and p.partial and "lines" in p.variants},)
+            traced: dict = {}
             for kw in passes:
                 t2 = clock()
                 cands: list[RingCandidate] = []
-                for off, b in binaries:
-                    cands.extend(ring_candidates(b, L, p, offset=off, max_residual=loose, **kw))
+                for k, (off, b) in enumerate(binaries):
+                    if k not in traced:
+                        traced[k] = find_contours(b)
+                    cands.extend(ring_candidates(b, L, p, offset=off, max_residual=loose, contours=traced[k], **kw))
                 groups = [g for g in _group(cands) if not _covered(g[0], found)][: p.max_candidates]
                 n_cands += len(groups)
                 t["candidates"] += clock() - t2
