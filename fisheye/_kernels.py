@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["lut_undistort", "forward_map_kb", "kb_project"]
+__all__ = ["lut_undistort", "forward_map_kb", "kb_project", "kb_unproject"]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -21,6 +21,49 @@ def kb_project(X, Y, Z, K, D, theta_max):  # pragma: no cover - compiled
     x = X * s
     y = Y * s
     return K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2], True
+
+
+@njit(cache=True, nogil=True)
+def kb_unproject(pts, out, K, D, theta_max, rho_max, iters, tol):  # pragma: no cover - compiled
+    """Pixels (N, 2) -> unit rays ``out`` (N, 3): Newton inverse of the Kannala-Brandt radius, per point.
+
+    The same iteration, stopping rule and validity test as ``KannalaBrandt._solve_theta``
+    (start at min(rho, theta_max), steps clipped to [0, theta_max], converged when a step is
+    below ``tol``, valid when the residual is below 1e-9 and rho within ``rho_max``); NaN rows
+    where invalid.
+    """
+    k1, k2, k3, k4 = D[0], D[1], D[2], D[3]
+    for i in range(pts.shape[0]):
+        y = (pts[i, 1] - K[1, 2]) / K[1, 1]
+        x = (pts[i, 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
+        rho = np.sqrt(x * x + y * y)
+        th = min(rho, theta_max)
+        done = False
+        for _ in range(iters):
+            t2 = th * th
+            f = th * (1 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4)))) - rho
+            df = 1 + t2 * (3 * k1 + t2 * (5 * k2 + t2 * (7 * k3 + t2 * 9 * k4)))
+            step = f / df if df != 0.0 else (np.inf if f > 0 else (-np.inf if f < 0 else np.nan))
+            t = th - step
+            if t < 0.0:
+                t = 0.0
+            elif t > theta_max:
+                t = theta_max
+            th = t
+            if abs(step) < tol:
+                done = True
+                break
+        t2 = th * th
+        resid = abs(th * (1 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4)))) - rho)
+        if done and resid < 1e-9 and rho <= rho_max * (1 + 1e-12):
+            s = np.sin(th) / rho if rho > 0 else 1.0
+            out[i, 0] = x * s
+            out[i, 1] = y * s
+            out[i, 2] = np.cos(th)
+        else:
+            out[i, 0] = np.nan
+            out[i, 1] = np.nan
+            out[i, 2] = np.nan
 
 
 @njit(cache=True, nogil=True, fastmath=False)

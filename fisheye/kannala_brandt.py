@@ -14,6 +14,7 @@ from functools import cached_property
 import numpy as np
 
 from ._base import CameraModel
+from ._kernels import kb_unproject
 from ._validate import as_points, restore_shape
 
 __all__ = ["KannalaBrandt"]
@@ -120,13 +121,12 @@ class KannalaBrandt(CameraModel):
         return np.where(ok, theta, np.nan)
 
     def unproject(self, pixels) -> np.ndarray:
-        """Pixels (N, 2) -> unit rays (N, 3) in the camera frame; NaN rows where invalid."""
+        """Pixels (N, 2) -> unit rays (N, 3) in the camera frame; NaN rows where invalid.
+
+        Per point in compiled code; the same Newton iteration as :meth:`_solve_theta`.
+        """
         pts, lead = as_points(pixels, 2, name="pixels")
-        x, y = self._normalize(pts)
-        rho = np.hypot(x, y)
-        theta = self._solve_theta(rho)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            s = np.where(rho > 0, np.sin(theta) / np.where(rho > 0, rho, 1.0), 1.0)
-        rays = np.column_stack([x * s, y * s, np.cos(theta)])
-        rays[~np.isfinite(theta)] = np.nan
+        rays = np.empty((len(pts), 3))
+        kb_unproject(pts, rays, self.K, np.asarray(self.D, dtype=np.float64), float(self.theta_max), float(self.rho_max),
+                     _NEWTON_ITERS, _NEWTON_TOL)
         return restore_shape(rays, lead)

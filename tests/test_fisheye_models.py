@@ -97,6 +97,26 @@ class TestKannalaBrandtBeyondOpenCV:
         proj = c.project(np.array([[np.sin(c.theta_max + 0.05), 0, np.cos(c.theta_max + 0.05)]]))
         assert np.isnan(proj).all()
 
+    def test_compiled_unproject_matches_the_numpy_newton_inverse(self, rng):
+        """unproject runs per point in compiled code: same rays and the same invalid rows as the
+        vectorised Newton inverse (_solve_theta), inside and beyond theta_max."""
+        c = fisheye.KannalaBrandt(np.array([[100.0, 0, 50], [0, 100, 50], [0, 0, 1]]), [0.1, -0.2, 0, 0], (100, 100))
+        invalid = 0
+        for cam in (fisheye.default_camera(), c):
+            px = np.column_stack([rng.uniform(-3, 4, 4000), rng.uniform(-3, 4, 4000)]) * cam.size[0] / 2
+            px = np.vstack([px, [[cam.cx, cam.cy]]])
+            x, y = cam._normalize(px)
+            rho = np.hypot(x, y)
+            theta = cam._solve_theta(rho)
+            s = np.sin(theta) / np.where(rho > 0, rho, 1.0)
+            s[rho == 0] = 1.0
+            ref = np.column_stack([x * s, y * s, np.cos(theta)])
+            got = cam.unproject(px)
+            invalid += np.isnan(got[:, 0]).sum()
+            np.testing.assert_array_equal(np.isnan(got), np.isnan(ref))
+            np.testing.assert_allclose(got, ref, atol=1e-14, rtol=0)
+        assert invalid > 100  # rows beyond theta_max are exercised too
+
     def test_undistort_nan_beyond_90(self):
         cam = fisheye.default_camera()
         out, mask = cam.undistort_points([[0.0, 240.0], [376.0, 240.0]], return_mask=True)
