@@ -240,22 +240,21 @@ def verify_lines(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvid
         return None
     lines = lines[:40, 0]
     wlo, whi = params.bar_width_range
-    bars = []  # (mid rho, theta, votes-rank)
-    for i in range(len(lines)):
-        for j in range(i + 1, len(lines)):
-            r1, t1 = lines[i]
-            r2, t2 = lines[j]
-            if abs(t1 - t2) > np.pi / 2:  # same line direction across the theta wrap
-                t2 -= np.pi if t2 > t1 else -np.pi
-                r2 = -r2
-            if abs(t1 - t2) > np.radians(4):
-                continue
-            sep = abs(r1 - r2)
-            if wlo * p.R <= sep <= whi * p.R:
-                bars.append(((r1 + r2) / 2, (t1 + t2) / 2, i + j))
+    # every pair (i < j, in vote order) of nearly parallel lines at a bar width apart
+    i, j = np.triu_indices(len(lines), 1)
+    r1, t1 = lines[i, 0], lines[i, 1]
+    r2, t2 = lines[j, 0].copy(), lines[j, 1].copy()
+    wrap = np.abs(t1 - t2) > np.pi / 2  # same line direction across the theta wrap
+    t2[wrap] -= np.where(t2[wrap] > t1[wrap], np.pi, -np.pi)
+    r2[wrap] = -r2[wrap]
+    sep = np.abs(r1 - r2)
+    ok = (np.abs(t1 - t2) <= np.radians(4)) & (sep >= wlo * p.R) & (sep <= whi * p.R)
+    rank = (i + j)[ok]
+    order = np.argsort(rank, kind="stable")  # strongest lines first; ties in pair order
+    mid_r, mid_t = ((r1 + r2) / 2)[ok][order], ((t1 + t2) / 2)[ok][order]
+    bars = [(float(a), float(b), int(c)) for a, b, c in zip(mid_r, mid_t, rank[order])]  # (mid rho, theta, rank)
     if len(bars) < 2:
         return None
-    bars.sort(key=lambda b: b[2])
     first = bars[0]
     for b in bars[1:]:
         d = abs(np.degrees(b[1] - first[1])) % 180
