@@ -82,6 +82,27 @@ def _node_bends(cx, cy, ok_n, bj, bi):  # pragma: no cover - compiled
                 bi[i, j] = abs(cx[i - 1, j] - 2.0 * cx[i, j] + cx[i + 1, j]) + abs(cy[i - 1, j] - 2.0 * cy[i, j] + cy[i + 1, j])
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _beyond_edge(cx, cy, ok_n, bj, bi, a, b, W, H):  # pragma: no cover - compiled
+    """The four nodes of cell (a, b) lie beyond one and the same frame edge, farther than the map can
+    bend between them: by more than one pixel plus the largest second difference along the cell's edges
+    (eight times the bilinear error bound)."""
+    if not (ok_n[a, b] and ok_n[a + 1, b] and ok_n[a, b + 1] and ok_n[a + 1, b + 1]):
+        return False
+    bend = max(max(bj[a, b], bj[a, b + 1]), max(bj[a + 1, b], bj[a + 1, b + 1]),
+               max(bi[a, b], bi[a + 1, b]), max(bi[a, b + 1], bi[a + 1, b + 1]))
+    if min(max(bj[a, b], bj[a, b + 1]), max(bj[a + 1, b], bj[a + 1, b + 1]),
+           max(bi[a, b], bi[a + 1, b]), max(bi[a, b + 1], bi[a + 1, b + 1])) < 0.0:
+        return False  # a bend unknown (grid border next to a missing node)
+    margin = 1.0 + bend
+    u0, u1, u2, u3 = cx[a, b], cx[a + 1, b], cx[a, b + 1], cx[a + 1, b + 1]
+    v0, v1, v2, v3 = cy[a, b], cy[a + 1, b], cy[a, b + 1], cy[a + 1, b + 1]
+    lo_u, hi_u = -0.5 - margin, W - 0.5 + margin
+    lo_v, hi_v = -0.5 - margin, H - 0.5 + margin
+    return ((u0 < lo_u and u1 < lo_u and u2 < lo_u and u3 < lo_u) or (u0 > hi_u and u1 > hi_u and u2 > hi_u and u3 > hi_u)
+            or (v0 < lo_v and v1 < lo_v and v2 < lo_v and v3 < lo_v) or (v0 > hi_v and v1 > hi_v and v2 > hi_v and v3 > hi_v))
+
+
 @njit(cache=True, nogil=True)
 def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # pragma: no cover - compiled
     """``patch_map_kb`` evaluated on a grid every ``step`` pixels and interpolated bilinearly cell by cell.
@@ -92,10 +113,11 @@ def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # p
     whole cell: the frame is convex) and that bound, taken from the second differences of
     the exact nodes along its four edges, is within ``tol`` image pixels, or ``tol`` patch
     pixels where a patch pixel spans more than one image pixel (large rings: the patch
-    samples the image coarser than that). Any other cell (the lens' or the frame's edge runs
-    through it, or the map bends too much) is evaluated pixel by pixel, so the valid pixels
-    are exactly the exact map's. Same output and return value (the number of valid pixels)
-    as ``patch_map_kb``.
+    samples the image coarser than that). A cell whose four nodes lie beyond the same frame edge,
+    farther than the map bends there, is off the frame. Any other cell (the lens' or the
+    frame's edge runs through it, or the map bends too much) is evaluated pixel by pixel, so
+    the valid pixels are exactly the exact map's. Same output and return value (the number
+    of valid pixels) as ``patch_map_kb``.
     """
     n = mx.shape[0]
     m = (n - 1 + step - 1) // step + 1
@@ -122,6 +144,13 @@ def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # p
         for b in range(m - 1):
             j0 = b * step
             j1 = min(n if b == m - 2 else (b + 1) * step, n)
+            if _beyond_edge(cx, cy, ok_n, bj, bi, a, b, W, H):
+                # all four nodes well beyond the same frame edge: the whole cell is off the frame
+                for i in range(i0, i1):
+                    for j in range(j0, j1):
+                        mx[i, j] = -10.0
+                        my[i, j] = -10.0
+                continue
             smooth = inside[a, b] and inside[a + 1, b] and inside[a, b + 1] and inside[a + 1, b + 1]
             if smooth:
                 # each of the four edges by the larger bend at its two end nodes (one may be missing)
