@@ -103,6 +103,22 @@ def _beyond_edge(cx, cy, ok_n, bj, bi, a, b, W, H):  # pragma: no cover - compil
             or (v0 < lo_v and v1 < lo_v and v2 < lo_v and v3 < lo_v) or (v0 > hi_v and v1 > hi_v and v2 > hi_v and v3 > hi_v))
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _fill(mx, my, r0, r1, c0, c1, h, u00, v00, u01, v01, u10, v10, u11, v11):  # pragma: no cover - compiled
+    """Bilinear fill of rows r0..r1-1, columns c0..c1-1 from the map at (r0, c0), (r0, c0 + h), (r0 + h, c0), (r0 + h, c0 + h)."""
+    inv = 1.0 / h
+    for i in range(r0, r1):
+        k = (i - r0) * inv
+        ul = u00 + k * (u10 - u00)
+        vl = v00 + k * (v10 - v00)
+        sx = (u01 + k * (u11 - u01) - ul) * inv
+        sy = (v01 + k * (v11 - v01) - vl) * inv
+        for j in range(c0, c1):
+            t = j - c0
+            mx[i, j] = ul + t * sx
+            my[i, j] = vl + t * sy
+
+
 @njit(cache=True, nogil=True)
 def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # pragma: no cover - compiled
     """``patch_map_kb`` evaluated on a grid every ``step`` pixels and interpolated bilinearly cell by cell.
@@ -136,6 +152,7 @@ def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # p
     bi = np.empty((m, m), np.float64)
     _node_bends(cx, cy, ok_n, bj, bi)
     lim = 8.0 * tol
+    split = step % 2 == 0
     valid = 0
     inv = 1.0 / step
     for a in range(m - 1):
@@ -152,6 +169,8 @@ def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # p
                         my[i, j] = -10.0
                 continue
             smooth = inside[a, b] and inside[a + 1, b] and inside[a, b + 1] and inside[a + 1, b + 1]
+            lc = 0.0
+            e0 = e1 = e2 = e3 = 0.0
             if smooth:
                 # each of the four edges by the larger bend at its two end nodes (one may be missing)
                 e0 = max(bj[a, b], bj[a, b + 1])
@@ -164,6 +183,26 @@ def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # p
                 lc = lim * max(1.0, sc)
                 smooth = (e0 >= 0.0 and e1 >= 0.0 and e2 >= 0.0 and e3 >= 0.0
                           and e0 <= lc and e1 <= lc and e2 <= lc and e3 <= lc)
+            if not smooth and split and lc > 0.0 and max(e0, e1, e2, e3) <= 4.0 * lc:
+                # bent, but within the tolerance at half the node spacing (second differences fall
+                # with its square): five more exact nodes, four half-size cells
+                h = step // 2
+                u01, v01, k01 = _map_point(M, float(j0 + h), float(i0), R, f, K, D, theta_max, W, H)
+                u10, v10, k10 = _map_point(M, float(j0), float(i0 + h), R, f, K, D, theta_max, W, H)
+                u11, v11, k11 = _map_point(M, float(j0 + h), float(i0 + h), R, f, K, D, theta_max, W, H)
+                u12, v12, k12 = _map_point(M, float(j0 + step), float(i0 + h), R, f, K, D, theta_max, W, H)
+                u21, v21, k21 = _map_point(M, float(j0 + h), float(i0 + step), R, f, K, D, theta_max, W, H)
+                if k01 and k10 and k11 and k12 and k21:
+                    u00, v00 = cx[a, b], cy[a, b]
+                    u02, v02 = cx[a, b + 1], cy[a, b + 1]
+                    u20, v20 = cx[a + 1, b], cy[a + 1, b]
+                    u22, v22 = cx[a + 1, b + 1], cy[a + 1, b + 1]
+                    _fill(mx, my, i0, i0 + h, j0, j0 + h, h, u00, v00, u01, v01, u10, v10, u11, v11)
+                    _fill(mx, my, i0, i0 + h, j0 + h, j1, h, u01, v01, u02, v02, u11, v11, u12, v12)
+                    _fill(mx, my, i0 + h, i1, j0, j0 + h, h, u10, v10, u11, v11, u20, v20, u21, v21)
+                    _fill(mx, my, i0 + h, i1, j0 + h, j1, h, u11, v11, u12, v12, u21, v21, u22, v22)
+                    valid += (i1 - i0) * (j1 - j0)
+                    continue
             if not smooth:
                 for i in range(i0, i1):
                     for j in range(j0, j1):
