@@ -140,9 +140,19 @@ def ellipse_affine(ellipse) -> np.ndarray:
 
 
 def conic(ellipse) -> np.ndarray:
-    """Symmetric 3x3 conic matrix ``C`` with ``x^T C x = 0`` on the ellipse."""
-    Ai = np.linalg.inv(ellipse_affine(ellipse))
-    return Ai.T @ np.diag([1.0, 1.0, -1.0]) @ Ai
+    """Symmetric 3x3 conic matrix ``C`` with ``x^T C x = 0`` on the ellipse (``|A^-1 x|^2 - 1`` for
+    ``A = ellipse_affine(ellipse)``), in closed form."""
+    (cx, cy), (w, h), ang = ellipse
+    t = np.radians(ang)
+    c, s = float(np.cos(t)), float(np.sin(t))
+    ia, ib = 4.0 / (w * w), 4.0 / (h * h)  # 1 / semi-axis^2
+    a = c * c * ia + s * s * ib
+    b = c * s * (ia - ib)  # half the xy coefficient
+    d = s * s * ia + c * c * ib
+    e = -(a * cx + b * cy)
+    f = -(b * cx + d * cy)
+    g = a * cx * cx + 2 * b * cx * cy + d * cy * cy - 1.0
+    return np.array([[a, b, e], [b, d, f], [e, f, g]])
 
 
 def concentric_rectification(outer, inner) -> np.ndarray | None:
