@@ -79,18 +79,27 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     H, W = shape0
     lo, hi = (params.board_min_px, params.board_max_px) if size_px is None else size_px
     lo, hi = lo / 2, hi / 2
+    # outer boundaries of board size and not too elongated, filtered on all contours at once
+    lengths = np.fromiter(map(len, contours), np.int64, len(contours))
+    outer = np.nonzero((hier[:, 3] < 0) & (lengths >= 3))[0]
+    if len(outer) == 0:
+        return []
+    pts = np.concatenate([contours[i] for i in outer]).reshape(-1, 2)
+    starts = np.zeros(len(outer), np.int64)
+    np.cumsum(lengths[outer][:-1], out=starts[1:])
+    x0, y0 = np.minimum.reduceat(pts, starts, axis=0).T
+    x1, y1 = np.maximum.reduceat(pts, starts, axis=0).T
+    bw, bh = x1 - x0 + 1, y1 - y0 + 1  # cv2.boundingRect
+    big, small = np.maximum(bw, bh), np.minimum(bw, bh)
     rois = []
-    for i, c in enumerate(contours):
-        if hier[i, 3] >= 0 or len(c) < 3:
-            continue
-        x, y, w, h = cv2.boundingRect(c)
-        if not (lo <= max(w, h) <= hi) or max(w, h) > 4 * min(w, h):
-            continue
+    for k in np.nonzero((big >= lo) & (big <= hi) & (big <= 4 * small))[0]:
+        i = outer[k]
+        x, y, w, h = int(x0[k]), int(y0[k]), int(bw[k]), int(bh[k])
         holed = False
-        k = hier[i, 2]
-        while k >= 0 and not holed:
-            holed = cv2.contourArea(contours[k]) > 0.5
-            k = hier[k, 0]
+        c = hier[i, 2]
+        while c >= 0 and not holed:
+            holed = cv2.contourArea(contours[c]) > 0.5
+            c = hier[c, 0]
         m = max(w, h) // 5 + 2
         box = (max(0, 2 * (x - m)), max(0, 2 * (y - m)), min(W, 2 * (x + w + m)), min(H, 2 * (y + h + m)))
         rois.append((box, (holed, w * h)))
