@@ -15,7 +15,7 @@ import numpy as np
 from ._kernels import annulus_levels, bar_crossing
 from .guo_hall import guo_hall
 from .params import DetectorParams
-from .rectify import Patch
+from .rectify import Patch, _radius
 
 __all__ = ["CrossEvidence", "PatchLevels", "patch_levels", "verify_closing", "verify_faint", "verify_thinning", "verify_lines",
            "refine_center", "PATCH_RADIUS"]
@@ -52,15 +52,27 @@ def patch_levels(p: Patch) -> PatchLevels | None:
     return PatchLevels(float(dark), white, thr, white - float(dark), float(np.mean(ring < thr)))
 
 
+@lru_cache(maxsize=64)
+def _unit_disk(n: int, R: int, rmax: float) -> np.ndarray:
+    out = _radius(n, R) < rmax
+    out.setflags(write=False)
+    return out
+
+
 def _disk(p: Patch, rmax: float) -> np.ndarray:
-    return (p.radius < rmax) & p.valid
+    """Valid patch pixels within ``rmax`` ring radii of the centre."""
+    d = _unit_disk(p.n, p.R, float(rmax))
+    return d if p.valid.all() else d & p.valid
+
+
+_CLOSE = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
 
 
 def verify_closing(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvidence | None:
     """Four closed white areas of similar size between the bars (paper, circle axis < 30 px)."""
     # small rings are blurred to grey: count anything clearly below the white board as ink
     dark = (p.img < lv.white - 0.3 * lv.contrast).astype(np.uint8)
-    dark = cv2.morphologyEx(dark, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3)))
+    dark = cv2.morphologyEx(dark, cv2.MORPH_CLOSE, _CLOSE)
     white = ((dark == 0) & _disk(p, INNER + 0.02)).astype(np.uint8)
     n, _, stats, cents = cv2.connectedComponentsWithStats(white, connectivity=4)
     disk_area = np.pi * (INNER * p.R) ** 2
