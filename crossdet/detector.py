@@ -410,8 +410,8 @@ def _circle_through(G: np.ndarray) -> np.ndarray:
 
 def _two_circle_frame(outer: np.ndarray, inner: np.ndarray) -> np.ndarray | None:
     """Unit-circle -> virtual-view homography from edge points of the ring's outer and inner circles."""
-    e_out = cv2.fitEllipse(outer.astype(np.float32))
-    e_in = cv2.fitEllipse(inner.astype(np.float32))
+    e_out = cv2.fitEllipseDirect(outer.astype(np.float32))
+    e_in = cv2.fitEllipseDirect(inner.astype(np.float32))
     if min(e_out[1]) <= 0 or min(e_in[1]) <= 0:
         return None
     if not 0.6 < max(e_in[1]) / max(e_out[1]) < 0.95:
@@ -429,7 +429,7 @@ def _two_circle_frame(outer: np.ndarray, inner: np.ndarray) -> np.ndarray | None
     pts = np.column_stack([(outer - c0) / s, np.ones(len(outer))]) @ H.T
     if np.any(pts[:, 2] <= 0):
         return None
-    e_r = cv2.fitEllipse((pts[:, :2] / pts[:, 2:3]).astype(np.float32))
+    e_r = cv2.fitEllipseDirect((pts[:, :2] / pts[:, 2:3]).astype(np.float32))
     return np.linalg.inv(Tn) @ np.linalg.inv(H) @ ellipse_affine(e_r)
 
 
