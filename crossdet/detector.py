@@ -210,17 +210,20 @@ class Detector:
                 if moved < 0.03:
                     break
         small = max(ell_v[1]) < self.params.closing_max_px
-        # a small ring's hypothesis (convex hull of a broken ring) can be well inside the ring: search wider
-        patch = Patch(gray, view, ell_v, R, extent=1.75 if small else 1.3)
+        # a small ring's hypothesis (convex hull of a broken ring) can be well inside the ring: search wider.
+        # A larger ring's first look (contrast, outer edge) needs only half the patch resolution: the
+        # edges are measured again, at full resolution, in the patches that follow.
+        extent = 1.75 if small else 1.3
+        patch = Patch(gray, view, ell_v, R if small else R // 2, extent=extent)
         lv0 = patch_levels(patch)
         if lv0 is None or lv0.contrast < 0.5 * self.params.min_contrast:
             return patch  # no ring-on-white here: rejected by the caller, skip the refits
         edge = patch.edge(rising=True, r_hi=1.65 if small else 1.27)
         if edge is None:
-            return patch
+            return patch if small else Patch(gray, view, ell_v, R, extent=extent)
         e_out = cv2.fitEllipse(edge.astype(np.float32))
         if not (min(e_out[1]) > 0 and 0.7 < max(e_out[1]) / max(ell_v[1]) < (1.7 if small else 1.3)):
-            return patch
+            return patch if small else Patch(gray, view, ell_v, R, extent=extent)
         patch = Patch(gray, view, e_out, R)
         patch.outer_ellipse = e_out
         if max(e_out[1]) < self.params.rectify_min_px:
