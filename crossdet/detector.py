@@ -16,7 +16,7 @@ from .detection import Detection
 from .image import as_gray
 from .params import VARIANTS, DetectorParams
 from .rectify import Patch, ViewGeometry, concentric_rectification, ellipse_affine
-from .threshold import board_rois, fine_threshold, levels_for_altitude, pyramid, threshold
+from .threshold import board_rois, fine_threshold, levels_for_altitude, nadir_level, pyramid, threshold
 from .verify import PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint, verify_lines, verify_thinning
 
 __all__ = ["Detector", "STAGES"]
@@ -102,7 +102,16 @@ class Detector:
                 area = gray.size if box is None else (box[2] - box[0]) * (box[3] - box[1])
                 (holed if has_hole else small if area <= p.small_roi_px else large).append((0, box))
             t["threshold"] += clock() - t1
-        stages = holed + small + [(L, None) for L in sorted(levels, reverse=True) if 0 < L < len(pyr)] + large
+        coarse = [(L, None) for L in sorted(levels, reverse=True) if 0 < L < len(pyr)]
+        best = nadir_level(altitude_m, focal, p)
+        if best is None:
+            stages = holed + small + coarse + large
+        else:
+            # with the altitude, the level that fits a ring at nadir first, then the finer ones (off-axis
+            # rings look smaller); the full-resolution regions count as level 0
+            groups = [(L, [(L, None)]) for L, _ in coarse] + ([(0, holed + small + large)] if 0 in levels else [])
+            groups.sort(key=lambda g: (abs(g[0] - best), -g[0]))
+            stages = [s for _, grp in groups for s in grp]
         # with a lens model, a ring bent by the distortion is tested as an ellipse in the undistorted view
         loose = None if self.camera is None else max(p.max_fit_residual_image, p.max_fit_residual)
         found: list[Detection] = []
@@ -211,19 +220,20 @@ class Detector:
                     break
         small = max(ell_v[1]) < self.params.closing_max_px
         # a small ring's hypothesis (convex hull of a broken ring) can be well inside the ring: search wider.
-        # A larger ring's first look (contrast, outer edge) needs only half the patch resolution: the
-        # edges are measured again, at full resolution, in the patches that follow.
+        # A larger whole ring's first look (contrast, outer edge) needs only half the patch resolution:
+        # the edges are measured again, at full resolution, in the patches that follow.
         extent = 1.75 if small else 1.3
-        patch = Patch(gray, view, ell_v, R if small else R // 2, extent=extent)
+        half = not small and not partial
+        patch = Patch(gray, view, ell_v, R // 2 if half else R, extent=extent)
         lv0 = patch_levels(patch)
         if lv0 is None or lv0.contrast < 0.5 * self.params.min_contrast:
             return patch  # no ring-on-white here: rejected by the caller, skip the refits
         edge = patch.edge(rising=True, r_hi=1.65 if small else 1.27)
         if edge is None:
-            return patch if small else Patch(gray, view, ell_v, R, extent=extent)
+            return Patch(gray, view, ell_v, R, extent=extent) if half else patch
         e_out = cv2.fitEllipse(edge.astype(np.float32))
         if not (min(e_out[1]) > 0 and 0.7 < max(e_out[1]) / max(ell_v[1]) < (1.7 if small else 1.3)):
-            return patch if small else Patch(gray, view, ell_v, R, extent=extent)
+            return Patch(gray, view, ell_v, R, extent=extent) if half else patch
         patch = Patch(gray, view, e_out, R)
         patch.outer_ellipse = e_out
         if max(e_out[1]) < self.params.rectify_min_px:

@@ -9,7 +9,7 @@ import numpy as np
 
 from .params import DetectorParams
 
-__all__ = ["pyramid", "threshold", "fine_threshold", "board_rois", "levels_for_altitude"]
+__all__ = ["pyramid", "threshold", "fine_threshold", "board_rois", "levels_for_altitude", "nadir_level"]
 
 
 def pyramid(gray: np.ndarray, levels: int) -> list[np.ndarray]:
@@ -132,6 +132,14 @@ def _merge(rois):
     return [(tuple(b), bool(k[0])) for b, k in boxes]
 
 
+def nadir_level(altitude_m: float | None, focal_px: float | None, params: DetectorParams) -> float | None:
+    """Pyramid level (fractional) at which a ring seen at nadir from ``altitude_m`` is ~2.5 px wide; None if unknown."""
+    if altitude_m is None or focal_px is None:
+        return None
+    diam_px = focal_px * params.ring_diameter_m / max(altitude_m, 1e-3)
+    return math.log2(max(0.1 * diam_px, 1e-6) / 2.5)
+
+
 def levels_for_altitude(altitude_m: float | None, focal_px: float | None, params: DetectorParams) -> list[int]:
     """Pyramid levels to search: all when the altitude is unknown, else the range that fits.
 
@@ -139,11 +147,9 @@ def levels_for_altitude(altitude_m: float | None, focal_px: float | None, params
     for a block of 11 px; the estimate is for a ring at nadir, so the two finer levels are
     searched too (rings far off-axis look several times smaller).
     """
-    if altitude_m is None or focal_px is None:
+    best = nadir_level(altitude_m, focal_px, params)
+    if best is None:
         return list(range(params.pyramid_levels))
-    diam_px = focal_px * params.ring_diameter_m / max(altitude_m, 1e-3)
-    width_px = 0.1 * diam_px
-    best = math.log2(max(width_px, 1e-6) / 2.5)
     # down to two levels finer than the nadir estimate: far off-axis a fisheye shows the ring
     # several times smaller (farther along the ray, foreshortened, radially compressed)
     lo = int(np.clip(math.floor(best) - 2, 0, params.pyramid_levels - 1))

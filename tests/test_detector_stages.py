@@ -293,6 +293,38 @@ def test_levels_for_altitude_cover_a_range_down_to_off_axis_sizes():
         assert lv[0] == 0 or h < 1.0                             # finer levels for rings seen off-axis
 
 
+def test_nadir_level_closed_form_and_search_order():
+    """The level where a nadir ring is 2.5 px wide: log2(0.1 f D / h / 2.5); with the altitude the detector
+    searches that level first, then the finer ones."""
+    import crossdet
+    import crossdet.detector
+    import fisheye
+    from crossdet.threshold import nadir_level
+
+    p = DetectorParams()
+    assert nadir_level(None, 180.0, p) is None and nadir_level(3.0, None, p) is None
+    assert nadir_level(3.6, 180.0, p) == pytest.approx(1.0)   # 50 px ring, 5 px wide: 2.5 px at level 1
+    assert nadir_level(0.45, 180.0, p) == pytest.approx(4.0)
+    det = crossdet.Detector(fisheye.default_camera())
+    order = []
+    orig = crossdet.detector.ring_candidates
+
+    def spy(binary, level, params, **kw):
+        order.append(level)
+        return orig(binary, level, params, **kw)
+
+    img = np.full((480, 752), 128, np.uint8)
+    try:
+        crossdet.detector.ring_candidates = spy
+        det.detect(img, altitude_m=3.6)      # levels 0..1, best 1.0: level 1 first, then 0 (the whole frame)
+        assert order and order[0] == 1 and set(order) == {0, 1}
+        order.clear()
+        det.detect(img)                      # no altitude: coarse levels before the whole frame, level 2 first
+        assert order[0] == 2 and order[-1] == 0
+    finally:
+        crossdet.detector.ring_candidates = orig
+
+
 def test_altitude_keeps_a_ring_far_off_axis():
     """About 1 m above the board the nadir ring is ~170 px, but near the top border (~70 deg off-axis) it is
     a fraction of that: passing the altitude must not drop the levels that see it."""
