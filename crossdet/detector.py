@@ -90,7 +90,7 @@ class Detector:
         t["threshold"] += clock() - t0
         # cheapest way to the most likely pattern first; with ``max_detections`` the search stops once
         # that many patterns are verified.
-        # stages: (level, ROI box or None). Board regions with a hole (the ring and cross inside a white
+        # stages: (level, ROI box or None, pass). Board regions with a hole (the ring and cross inside a white
         # board, most likely first, whatever their size: a board merged with a bright roof is large), then
         # small regions without, the coarser levels, then large regions and the whole frame, the costliest.
         holed: list = []
@@ -100,54 +100,56 @@ class Detector:
             t1 = clock()
             for box, has_hole in self._fine_regions(gray, pyr, altitude_m):
                 area = gray.size if box is None else (box[2] - box[0]) * (box[3] - box[1])
-                (holed if has_hole else small if area <= p.small_roi_px else large).append((0, box))
+                (holed if has_hole else small if area <= p.small_roi_px else large).append(box)
             t["threshold"] += clock() - t1
-        coarse = [(L, None) for L in sorted(levels, reverse=True) if 0 < L < len(pyr)]
+        # a board region is searched in two passes: its clean rings, then (costlier, many from noise) the
+        # hulls of broken ones
+        def regions(boxes):
+            return [(0, box, kind) for box in boxes for kind in (("clean", "hulls") if box is not None else ("frame",))]
+
+        coarse = [(L, None, "frame") for L in sorted(levels, reverse=True) if 0 < L < len(pyr)]
         best = nadir_level(altitude_m, focal, p)
         if best is None:
-            stages = holed + small + coarse + large
+            stages = regions(holed + small) + coarse + regions(large)
         else:
             # with the altitude, the level that fits a ring at nadir first, then the finer ones (off-axis
             # rings look smaller); the full-resolution regions count as level 0
-            groups = [(L, [(L, None)]) for L, _ in coarse] + ([(0, holed + small + large)] if 0 in levels else [])
+            groups = [(st[0], [st]) for st in coarse] + ([(0, regions(holed + small + large))] if 0 in levels else [])
             groups.sort(key=lambda g: (abs(g[0] - best), -g[0]))
             stages = [s for _, grp in groups for s in grp]
+        cut = p.partial and "lines" in p.variants
+        passes = {"clean": {"hull": False}, "hulls": {"hull": True, "hollow": False}}
         # with a lens model, a ring bent by the distortion is tested as an ellipse in the undistorted view
         loose = None if self.camera is None else max(p.max_fit_residual_image, p.max_fit_residual)
         found: list[Detection] = []
         n_cands = 0
-        done = False
-        for L, box in stages:
+        traced: dict = {}  # (level, box) -> (binary, offset, contours), shared by a region's two passes
+        for L, box, kind in stages:
             t1 = clock()
-            if L == 0:
-                binaries = self._fine_binaries(gray, box)
-            else:
-                binaries = [((0, 0), threshold(pyr[L], p))]
-            t["threshold"] += clock() - t1
-            # a board region: its clean rings first, then (costlier, many from noise) hulls of broken ones
-            passes = ({"hull": False}, {"hull": True, "hollow": False}) if L == 0 and box is not None else \
-                ({"partial": L > 0 and p.partial and "lines" in p.variants},)
-            traced: dict = {}
-            for kw in passes:
+            if (L, box) not in traced:
+                if L == 0:
+                    off, b = self._fine_binary(gray, box)
+                else:
+                    off, b = (0, 0), threshold(pyr[L], p)
                 t2 = clock()
-                cands: list[RingCandidate] = []
-                for k, (off, b) in enumerate(binaries):
-                    if k not in traced:
-                        traced[k] = find_contours(b)
-                    cands.extend(ring_candidates(b, L, p, offset=off, max_residual=loose, contours=traced[k], **kw))
-                groups = [g for g in _group(cands) if not _covered(g[0], found)][: p.max_candidates]
-                n_cands += len(groups)
-                t["candidates"] += clock() - t2
-                for group in groups:
-                    for cand in group:  # the same ring from several thresholds: best fit first, stop at the first that verifies
-                        det = self._verify(gray, cand, t)
-                        if det is not None:
-                            found.append(det)
-                            break
-                    if det is not None and p.max_detections and len(_nms(found)) >= p.max_detections:
-                        done = True
+                t["threshold"] += t2 - t1
+                traced[(L, box)] = (off, b, find_contours(b))
+                t1 = t2
+            off, b, contours = traced[(L, box)]
+            kw = passes.get(kind, {"partial": L > 0 and cut})
+            cands = ring_candidates(b, L, p, offset=off, max_residual=loose, contours=contours, **kw)
+            groups = [g for g in _group(cands) if not _covered(g[0], found)][: p.max_candidates]
+            n_cands += len(groups)
+            t["candidates"] += clock() - t1
+            done = False
+            for group in groups:
+                for cand in group:  # the same ring from several thresholds: best fit first, stop at the first that verifies
+                    det = self._verify(gray, cand, t)
+                    if det is not None:
+                        found.append(det)
                         break
-                if done:
+                if det is not None and p.max_detections and len(_nms(found)) >= p.max_detections:
+                    done = True
                     break
             if done:
                 break
@@ -174,15 +176,14 @@ class Detector:
             return [(None, False)]
         return rois
 
-    def _fine_binaries(self, gray: np.ndarray, box) -> list[tuple[tuple[int, int], np.ndarray]]:
-        """Full-resolution binary of one region (the paper's 5 px block, denoised), or of the whole frame
-        (smoothed first: there sensor noise would leave thousands of contours)."""
+    def _fine_binary(self, gray: np.ndarray, box) -> tuple[tuple[int, int], np.ndarray]:
+        """``(offset, binary)`` at full resolution of one region (the paper's 5 px block, denoised), or of
+        the whole frame (smoothed first: there sensor noise would leave thousands of contours)."""
         p = self.params
         if box is None:
-            return [((0, 0), threshold(gray, p, prefilter=True))]
+            return (0, 0), threshold(gray, p, prefilter=True)
         x0, y0, x1, y1 = box
-        sub = gray[y0:y1, x0:x1]
-        return [((x0, y0), fine_threshold(sub, p))]
+        return (x0, y0), fine_threshold(gray[y0:y1, x0:x1], p)
 
     # ------------------------------------------------------------------------------------
     def _candidate_variant(self, minor_px: float, partial: bool) -> str:
