@@ -16,7 +16,7 @@ from .detection import Detection
 from .image import as_gray
 from .params import VARIANTS, DetectorParams
 from .rectify import Patch, ViewGeometry, concentric_rectification, ellipse_affine
-from .threshold import board_rois, fine_threshold, levels_for_altitude, nadir_level, pyramid, threshold
+from .threshold import BoardRegion, board_mask, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level, pyramid, threshold
 from .verify import PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint, verify_lines, verify_thinning
 
 __all__ = ["Detector", "STAGES"]
@@ -98,14 +98,15 @@ class Detector:
         large: list = []
         if 0 in levels:
             t1 = clock()
-            for box, has_hole in self._fine_regions(gray, pyr, altitude_m):
-                area = gray.size if box is None else (box[2] - box[0]) * (box[3] - box[1])
-                (holed if has_hole else small if area <= p.small_roi_px else large).append(box)
+            regions_found, bright = self._fine_regions(gray, pyr, altitude_m)
+            for reg in regions_found:
+                area = gray.size if reg is None else (reg.box[2] - reg.box[0]) * (reg.box[3] - reg.box[1])
+                (holed if reg is not None and reg.holed else small if area <= p.small_roi_px else large).append(reg)
             t["threshold"] += clock() - t1
         # a board region is searched in two passes: its clean rings, then (costlier, many from noise) the
         # hulls of broken ones
-        def regions(boxes):
-            return [(0, box, kind) for box in boxes for kind in (("clean", "hulls") if box is not None else ("frame",))]
+        def regions(regs):
+            return [(0, reg, kind) for reg in regs for kind in (("clean", "hulls") if reg is not None else ("frame",))]
 
         coarse = [(L, None, "frame") for L in sorted(levels, reverse=True) if 0 < L < len(pyr)]
         best = nadir_level(altitude_m, focal, p)
@@ -124,11 +125,12 @@ class Detector:
         found: list[Detection] = []
         n_cands = 0
         traced: dict = {}  # (level, box) -> (binary, offset, contours), shared by a region's two passes
-        for L, box, kind in stages:
+        for L, reg, kind in stages:
             t1 = clock()
+            box = None if reg is None else reg.box
             if (L, box) not in traced:
                 if L == 0:
-                    off, b = self._fine_binary(gray, box)
+                    off, b = self._fine_binary(gray, reg, bright)
                 else:
                     off, b = (0, 0), threshold(pyr[L], p)
                 t2 = clock()
@@ -162,8 +164,9 @@ class Detector:
         return found[: p.max_detections] if p.max_detections else found
 
     def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray], altitude_m: float | None = None) -> list:
-        """Where to search at full resolution, as ``(box, holed)`` pairs: small rings sit on small bright
-        boards (most likely first), or the whole frame (``(None, False)``) when the regions do not narrow the search. With the
+        """Where to search at full resolution, and the half-resolution bright binary: regions
+        (``BoardRegion``) where small rings sit on small bright boards (most likely first), or the
+        whole frame (``[None]``) when the regions do not narrow the search. With the
         altitude, only blobs from 0.15 to 3.5 times the board's size at nadir (off-axis and tilted
         boards look smaller, a board merged with a bright roof larger)."""
         p = self.params
@@ -171,19 +174,28 @@ class Detector:
         if altitude_m is not None and self.camera is not None:
             board = 1.5 * self.camera.fx * p.ring_diameter_m / altitude_m
             size = (max(p.board_min_px, 0.15 * board), min(p.board_max_px, 3.5 * board))
-        rois = board_rois(pyr[1], p, gray.shape, size_px=size) if len(pyr) > 1 and (size is None or size[0] < size[1]) else []
-        if not rois or sum((x1 - x0) * (y1 - y0) for (x0, y0, x1, y1), _ in rois) > p.max_roi_fraction * gray.size:
-            return [(None, False)]
-        return rois
+        if len(pyr) < 2 or (size is not None and size[0] >= size[1]):
+            return [None], None
+        bright = bright_binary(pyr[1], p)
+        rois = board_rois(pyr[1], p, gray.shape, size_px=size, bright=bright)
+        if not rois or sum((r.box[2] - r.box[0]) * (r.box[3] - r.box[1]) for r in rois) > p.max_roi_fraction * gray.size:
+            return [None], bright
+        return rois, bright
 
-    def _fine_binary(self, gray: np.ndarray, box) -> tuple[tuple[int, int], np.ndarray]:
+    def _fine_binary(self, gray: np.ndarray, reg: BoardRegion | None, bright: np.ndarray | None) -> tuple[tuple[int, int], np.ndarray]:
         """``(offset, binary)`` at full resolution of one region (the paper's 5 px block, denoised), or of
-        the whole frame (smoothed first: there sensor noise would leave thousands of contours)."""
+        the whole frame (smoothed first: there sensor noise would leave thousands of contours). In a large
+        region only what is near bright pixels (``bright``, the half-resolution board binary, grown a
+        little) is kept: the ground around a board merged with a bright roof would add hundreds of noise
+        contours."""
         p = self.params
-        if box is None:
+        if reg is None:
             return (0, 0), threshold(gray, p, prefilter=True)
-        x0, y0, x1, y1 = box
-        return (x0, y0), fine_threshold(gray[y0:y1, x0:x1], p)
+        x0, y0, x1, y1 = reg.box
+        b = fine_threshold(gray[y0:y1, x0:x1], p)
+        if b.size > p.small_roi_px and bright is not None:
+            cv2.bitwise_and(b, board_mask(bright, reg.box), dst=b)
+        return (x0, y0), b
 
     # ------------------------------------------------------------------------------------
     def _candidate_variant(self, minor_px: float, partial: bool) -> str:

@@ -7,9 +7,12 @@ import math
 import cv2
 import numpy as np
 
+from typing import NamedTuple
+
 from .params import DetectorParams
 
-__all__ = ["pyramid", "threshold", "fine_threshold", "board_rois", "levels_for_altitude", "nadir_level"]
+__all__ = ["pyramid", "threshold", "fine_threshold", "bright_binary", "board_rois", "BoardRegion", "board_mask",
+           "levels_for_altitude", "nadir_level"]
 
 
 def pyramid(gray: np.ndarray, levels: int) -> list[np.ndarray]:
@@ -55,11 +58,22 @@ def fine_threshold(gray: np.ndarray, params: DetectorParams) -> np.ndarray:
     return b
 
 
-def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int], *,
-               size_px: tuple[float, float] | None = None) -> list[tuple[tuple[int, int, int, int], bool]]:
-    """Regions around small bright boards, most likely first: ``((x0, y0, x1, y1), holed)`` pairs.
+class BoardRegion(NamedTuple):
+    """A region around bright board blobs (``board_rois``)."""
 
-    Boxes are in full-resolution pixels; ``holed`` says the bright blob has a hole.
+    box: tuple[int, int, int, int]  #: (x0, y0, x1, y1), full-resolution pixels
+    holed: bool                     #: a blob has a hole (the dark ring and cross inside a white board)
+
+
+def bright_binary(half: np.ndarray, params: DetectorParams) -> np.ndarray:
+    """Half-resolution pixels brighter than their ``board_block_size`` block mean by ``board_offset`` (255)."""
+    return cv2.adaptiveThreshold(half, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY,
+                                 params.board_block_size, -params.board_offset)
+
+
+def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int], *,
+               size_px: tuple[float, float] | None = None, bright: np.ndarray | None = None) -> list[BoardRegion]:
+    """Regions around small bright boards, most likely first (``BoardRegion``).
 
     A small pattern sits on a white board that is brighter than its surroundings:
     bright blobs of the half-resolution image (brighter than their 31 px block
@@ -68,10 +82,11 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     full-resolution contour search off the rest of the frame. Blobs with a hole
     (the dark ring and cross inside a white board) come first, then larger ones:
     the detector verifies region by region and can stop at the first pattern.
-    ``size_px`` narrows the board sizes (full-resolution px) when the altitude is known.
+    ``size_px`` narrows the board sizes (full-resolution px) when the altitude is known;
+    ``bright`` reuses ``bright_binary(half, params)``.
     """
-    bright = cv2.adaptiveThreshold(half, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY,
-                                   params.board_block_size, -params.board_offset)
+    if bright is None:
+        bright = bright_binary(half, params)
     contours, hier = cv2.findContours(bright, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
     if hier is None:
         return []
@@ -106,9 +121,9 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     return _merge(rois)
 
 
-def _merge(rois):
+def _merge(rois) -> list[BoardRegion]:
     """Union of overlapping boxes (each with a ``(holed, area)`` priority), repeated until no two
-    overlap; sorted by priority, as ``(box, holed)`` pairs.
+    overlap; sorted by priority.
 
     A merged box keeps the higher priority. Few boxes: quadratic is fine.
     """
@@ -129,7 +144,21 @@ def _merge(rois):
                 out.append([r, k])
         boxes = out
     boxes.sort(key=lambda bk: bk[1], reverse=True)
-    return [(tuple(b), bool(k[0])) for b, k in boxes]
+    return [BoardRegion(tuple(b), bool(k[0])) for b, k in boxes]
+
+
+def board_mask(bright: np.ndarray, box: tuple[int, int, int, int], *, margin: int = 3) -> np.ndarray:
+    """uint8 mask (255 inside) over ``box`` (full resolution) of the bright pixels of ``bright_binary``
+    grown by ``margin`` half-resolution pixels: a board and the dark ring and cross on it, wherever the
+    board shows (even in fragments too small to be a region of their own)."""
+    x0, y0, x1, y1 = box
+    w, h = x1 - x0, y1 - y0
+    hx0, hy0 = x0 // 2, y0 // 2
+    sub = bright[max(0, hy0 - margin):hy0 + (h + 1) // 2 + margin, max(0, hx0 - margin):hx0 + (w + 1) // 2 + margin]
+    k = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * margin + 1, 2 * margin + 1))
+    m = cv2.dilate(sub, k)
+    m = m[hy0 - max(0, hy0 - margin):, hx0 - max(0, hx0 - margin):][:(h + 1) // 2, :(w + 1) // 2]
+    return cv2.resize(m, (2 * m.shape[1], 2 * m.shape[0]), interpolation=cv2.INTER_NEAREST)[:h, :w]
 
 
 def nadir_level(altitude_m: float | None, focal_px: float | None, params: DetectorParams) -> float | None:

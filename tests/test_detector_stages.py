@@ -293,6 +293,22 @@ def test_levels_for_altitude_cover_a_range_down_to_off_axis_sizes():
         assert lv[0] == 0 or h < 1.0                             # finer levels for rings seen off-axis
 
 
+def test_board_mask_covers_bright_pixels_grown_by_the_margin():
+    """A bright half-resolution pixel keeps a (2 * (2m + 1))-px square of the full-resolution region around it."""
+    from crossdet.threshold import board_mask
+
+    bright = np.zeros((60, 80), np.uint8)
+    bright[20, 10] = 255
+    bright[0, 79] = 255                                   # at the binary's corner: clipped, no wrap-around
+    for m in (0, 3):
+        mask = board_mask(bright, (4, 10, 60, 100), margin=m)
+        assert mask.shape == (90, 56)
+        ys, xs = np.nonzero(mask)
+        assert (xs.min() + 4, xs.max() + 4, ys.min() + 10, ys.max() + 10) == (20 - 2 * m, 21 + 2 * m, 40 - 2 * m, 41 + 2 * m)
+        assert len(xs) == (2 * (2 * m + 1)) ** 2
+    assert board_mask(bright, (140, 0, 160, 8)).any()    # the region at the top-right corner sees its pixel
+
+
 def test_nadir_level_closed_form_and_search_order():
     """The level where a nadir ring is 2.5 px wide: log2(0.1 f D / h / 2.5); with the altitude the detector
     searches that level first, then the finer ones."""
