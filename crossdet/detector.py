@@ -184,16 +184,16 @@ class Detector:
 
     def _fine_binary(self, gray: np.ndarray, reg: BoardRegion | None, bright: np.ndarray | None) -> tuple[tuple[int, int], np.ndarray]:
         """``(offset, binary)`` at full resolution of one region (the paper's 5 px block, denoised), or of
-        the whole frame (smoothed first: there sensor noise would leave thousands of contours). In a large
-        region only what is near bright pixels (``bright``, the half-resolution board binary, grown a
-        little) is kept: the ground around a board merged with a bright roof would add hundreds of noise
-        contours."""
+        the whole frame (smoothed first: there sensor noise would leave thousands of contours). In a region
+        only what is near bright pixels (``bright``, the half-resolution board binary, grown a little) is
+        kept: the ground around a board (merged with a bright roof: a large region) would add hundreds of
+        noise contours."""
         p = self.params
         if reg is None:
             return (0, 0), threshold(gray, p, prefilter=True)
         x0, y0, x1, y1 = reg.box
         b = fine_threshold(gray[y0:y1, x0:x1], p)
-        if b.size > p.small_roi_px and bright is not None:
+        if bright is not None:
             cv2.bitwise_and(b, board_mask(bright, reg.box), dst=b)
         return (x0, y0), b
 
