@@ -16,7 +16,8 @@ from .detection import Detection
 from .image import as_gray
 from .params import VARIANTS, DetectorParams
 from .rectify import Patch, ViewGeometry, concentric_rectification, ellipse_affine
-from .threshold import BoardRegion, board_mask, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level, pyramid, threshold
+from .threshold import (BoardRegion, board_mask, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level,
+                        pyramid, threshold)
 from .verify import PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint, verify_lines, verify_thinning
 
 __all__ = ["Detector", "STAGES"]
@@ -90,7 +91,7 @@ class Detector:
         t["threshold"] += clock() - t0
         # cheapest way to the most likely pattern first; with ``max_detections`` the search stops once
         # that many patterns are verified.
-        # stages: (level, ROI box or None, pass). Board regions with a hole (the ring and cross inside a white
+        # stages: (level, board region or None, pass). Board regions with a hole (the ring and cross inside a white
         # board, most likely first, whatever their size: a board merged with a bright roof is large), then
         # small regions without, the coarser levels, then large regions and the whole frame, the costliest.
         holed: list = []
@@ -124,7 +125,7 @@ class Detector:
         loose = None if self.camera is None else max(p.max_fit_residual_image, p.max_fit_residual)
         found: list[Detection] = []
         n_cands = 0
-        traced: dict = {}  # (level, box) -> (binary, offset, contours), shared by a region's two passes
+        traced: dict = {}  # (level, box) -> (offset, binary, contours), shared by a region's two passes
         for L, reg, kind in stages:
             t1 = clock()
             box = None if reg is None else reg.box
@@ -163,7 +164,8 @@ class Detector:
             timings["candidates_n"] = n_cands
         return found[: p.max_detections] if p.max_detections else found
 
-    def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray], altitude_m: float | None = None) -> list:
+    def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray],
+                      altitude_m: float | None = None) -> tuple[list, np.ndarray | None]:
         """Where to search at full resolution, and the half-resolution bright binary: regions
         (``BoardRegion``) where small rings sit on small bright boards (most likely first), or the
         whole frame (``[None]``) when the regions do not narrow the search. With the
@@ -182,7 +184,8 @@ class Detector:
             return [None], bright
         return rois, bright
 
-    def _fine_binary(self, gray: np.ndarray, reg: BoardRegion | None, bright: np.ndarray | None) -> tuple[tuple[int, int], np.ndarray]:
+    def _fine_binary(self, gray: np.ndarray, reg: BoardRegion | None,
+                     bright: np.ndarray | None) -> tuple[tuple[int, int], np.ndarray]:
         """``(offset, binary)`` at full resolution of one region (the paper's 5 px block, denoised), or of
         the whole frame (smoothed first: there sensor noise would leave thousands of contours). In a region
         only what is near bright pixels (``bright``, the half-resolution board binary, grown a little) is

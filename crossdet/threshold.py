@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import cv2
 import numpy as np
-
-from typing import NamedTuple
 
 from .params import DetectorParams
 
