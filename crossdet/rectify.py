@@ -236,6 +236,9 @@ class Patch:
             my = px[:, 1].reshape(n, n).astype(np.float32)
             self.img = cv2.remap(gray, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
             self.valid = ok.reshape(n, n)
+        # read-only like the cached all-valid mask: one array type for the compiled kernels (a writable
+        # mask would compile, or load, a second specialisation of each mid-flight)
+        self.valid.setflags(write=False)
         self.radius = _radius(n, self.R)  # in ring radii (cached, read-only)
 
     def unit_to_virtual(self, unit: np.ndarray) -> np.ndarray:

@@ -293,6 +293,24 @@ def test_levels_for_altitude_cover_a_range_down_to_off_axis_sizes():
         assert lv[0] == 0 or h < 1.0                             # finer levels for rings seen off-axis
 
 
+@pytest.mark.parametrize("camera", ["fisheye", "none"])
+def test_patch_validity_mask_is_read_only_whether_or_not_the_patch_leaves_the_frame(camera):
+    """The compiled kernels see one array type for the mask (a writable one would compile, or load, a second
+    specialisation of each in mid-flight, ~20 ms on the first border-cut ring)."""
+    import fisheye
+    from crossdet.rectify import Patch, ViewGeometry
+
+    cam = fisheye.default_camera() if camera == "fisheye" else None
+    geo = ViewGeometry(cam, None if cam is None else fisheye.LutUndistorter(cam))
+    gray = np.zeros((480, 752), np.uint8)
+    for centre, inside in [((376.0, 240.0), True), ((745.0, 475.0), False)]:
+        view = geo.virtual(np.array(centre))
+        ell = ((0.0, 0.0), (40.0, 30.0), 10.0) if cam is not None else (centre, (40.0, 30.0), 10.0)
+        p = Patch(gray, view, ell, 16)
+        assert p.valid.all() == inside
+        assert not p.valid.flags.writeable
+
+
 def test_board_mask_covers_bright_pixels_grown_by_the_margin():
     """A bright half-resolution pixel keeps a (2 * (2m + 1))-px square of the full-resolution region around it."""
     from crossdet.threshold import board_mask
