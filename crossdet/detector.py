@@ -164,6 +164,26 @@ class Detector:
             timings["candidates_n"] = n_cands
         return found[: p.max_detections] if p.max_detections else found
 
+    def warmup(self) -> None:
+        """Load (or compile) the detector's compiled kernels now instead of on the first frames.
+
+        A fresh process spends a few hundred milliseconds on the first frame and a few more on the
+        first ring cut by the border; call this once at start-up so that flight frames run at their
+        usual speed. Runs the detector on drawn patterns (whole, and cut by the border).
+        """
+        W, H = (752, 480) if self.camera is None else self.camera.size
+        if self.camera is not None:
+            self.geometry.rays(np.array([[0.0, 0.0], [W / 2, H / 2]]))  # a corner: beyond the LUT, exact unprojection
+        for cx, cy, r in ((W / 2, H / 2, 20), (W / 2, H / 2, 60), (W / 2, H - 10, 80)):
+            img = np.full((H, W), 90, np.uint8)
+            c = (int(cx), int(cy))
+            cv2.rectangle(img, (c[0] - int(1.5 * r), c[1] - int(1.5 * r)), (c[0] + int(1.5 * r), c[1] + int(1.5 * r)), 230, -1)
+            cv2.circle(img, c, r, 20, max(1, r // 8))
+            d = int(0.75 * r / np.sqrt(2))
+            for s in (1, -1):
+                cv2.line(img, (c[0] - d, c[1] - s * d), (c[0] + d, c[1] + s * d), 20, max(1, r // 8))
+            self.detect(img)
+
     def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray],
                       altitude_m: float | None = None) -> tuple[list, np.ndarray | None]:
         """Where to search at full resolution, and the half-resolution bright binary: regions

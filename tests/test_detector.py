@@ -172,3 +172,35 @@ def test_ring_cut_by_the_border_is_found_inside_its_undistorted_patch(case):
     assert found
     err = np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1])
     assert err < max(3.0, 0.05 * lab["ring_diameter_px"])
+
+
+def test_warmup_leaves_nothing_to_compile_for_flight_frames(tmp_path):
+    """After Detector.warmup() a fresh process detects a whole and a border-cut rendered pattern without
+    loading or compiling any further kernel specialisation (each would cost milliseconds in flight)."""
+    import subprocess
+    import sys
+
+    whole, _ = render.render(SceneParams(height_above_board_m=4.0, offset_x_m=1.0, seed=3))
+    cut, lab = render.render(SceneParams(height_above_board_m=0.69, offset_x_m=-0.366, offset_y_m=-2.074, yaw_deg=180.0,
+                                         pitch_deg=6.26, roll_deg=5.21, car_heading_deg=326.0, ground="concrete",
+                                         seed=1920875364))
+    assert lab["in_view"] == "partial"
+    np.save(tmp_path / "whole.npy", whole)
+    np.save(tmp_path / "cut.npy", cut)
+    script = f"""
+import numpy as np, numba, crossdet, fisheye
+import crossdet._kernels as K, fisheye._kernels as FK, crossdet.guo_hall as GH
+def sigs():
+    return {{(m.__name__, n): len(getattr(m, n).signatures) for m in (K, FK, GH) for n in dir(m)
+             if isinstance(getattr(m, n), numba.core.registry.CPUDispatcher)}}
+det = crossdet.Detector(fisheye.default_camera())
+det.warmup()
+before = sigs()
+found = [det.detect(np.load(r"{tmp_path}/" + f)) for f in ("whole.npy", "cut.npy")]
+after = sigs()
+assert all(found), "warm-up frames or test frames not detected"
+print({{k: (before[k], after[k]) for k in after if after[k] != before[k]}})
+"""
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "{}", f"specialisations added after warmup: {out.stdout}"
