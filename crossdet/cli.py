@@ -30,6 +30,7 @@ def _detect(a) -> int:
 
     cam = fisheye.load_camera(a.camera) if a.camera else None
     det = Detector(cam)
+    det.warmup()  # so that each image's "ms" is the detector's, not the compiled kernels' loading
     if a.draw:
         Path(a.draw).mkdir(parents=True, exist_ok=True)
     for path in a.images:

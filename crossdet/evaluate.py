@@ -153,7 +153,8 @@ def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, 
     det = Detector(camera, params)
     base = _Baselines(det) if baselines else None
     items = list(_load(dataset, fmt))[:limit]
-    if items:  # warm up (compiled kernels load on first use) so the first frame's latency is not an outlier
+    if items:  # compiled kernels load on first use: warm up so the first frames' latency is not an outlier
+        det.warmup()
         first = cv2.imread(str(items[0][0]), cv2.IMREAD_GRAYSCALE)
         if first is not None:
             det.detect(first)
