@@ -28,6 +28,7 @@ class DetectorParams:
     board_max_px: float = 160.0  #: large: a saturated car roof merges with the board
     small_roi_px: int = 20000     #: board regions up to this area (px) are searched before the coarse levels
     max_roi_fraction: float = 0.3  #: above this share of the frame, skip the region search
+    roi_merge_gap_px: int = 6     #: board regions closer than this (full-resolution px) are searched as one
     pyramid_levels: int = 3       #: levels searched when the altitude is unknown (x1, x1/2, x1/4)
     # --- stage 2: ring candidates -----------------------------------------------------
     min_ring_px: float = 7.0      #: smallest ring (outer diameter, px) considered
@@ -82,6 +83,8 @@ class DetectorParams:
             raise ValueError(f"bar_width_range must be (lo, hi) with 0 < lo < hi, got {self.bar_width_range}")
         if self.ring_diameter_m <= 0:
             raise ValueError(f"ring_diameter_m must be positive, got {self.ring_diameter_m}")
+        if not isinstance(self.roi_merge_gap_px, int) or self.roi_merge_gap_px < 0:
+            raise ValueError(f"roi_merge_gap_px must be an integer >= 0, got {self.roi_merge_gap_px!r}")
 
     def to_dict(self) -> dict:
         return asdict(self)

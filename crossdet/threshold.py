@@ -117,14 +117,15 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
         m = max(w, h) // 5 + 2
         box = (max(0, 2 * (x - m)), max(0, 2 * (y - m)), min(W, 2 * (x + w + m)), min(H, 2 * (y + h + m)))
         rois.append((box, (holed, w * h)))
-    return _merge(rois)
+    return _merge(rois, gap=params.roi_merge_gap_px)
 
 
-def _merge(rois) -> list[BoardRegion]:
-    """Union of overlapping boxes (each with a ``(holed, area)`` priority), repeated until no two
-    overlap; sorted by priority.
+def _merge(rois, *, gap: int = 0) -> list[BoardRegion]:
+    """Union of boxes (each with a ``(holed, area)`` priority) that overlap or lie less than ``gap`` px
+    apart, repeated until no two do; sorted by priority.
 
-    A merged box keeps the higher priority. Few boxes: quadratic is fine.
+    A merged box keeps the higher priority. The gap joins the pieces of a board that its dark ring
+    splits into separate bright blobs (small or grazing views). Few boxes: quadratic is fine.
     """
     boxes = [[list(b), k] for b, k in rois]
     merged = True
@@ -134,7 +135,7 @@ def _merge(rois) -> list[BoardRegion]:
         for r, k in boxes:
             for o in out:
                 b = o[0]
-                if r[0] < b[2] and b[0] < r[2] and r[1] < b[3] and b[1] < r[3]:
+                if r[0] < b[2] + gap and b[0] < r[2] + gap and r[1] < b[3] + gap and b[1] < r[3] + gap:
                     b[0], b[1], b[2], b[3] = min(b[0], r[0]), min(b[1], r[1]), max(b[2], r[2]), max(b[3], r[3])
                     o[1] = max(o[1], k)
                     merged = True

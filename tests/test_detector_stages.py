@@ -311,6 +311,24 @@ def test_patch_validity_mask_is_read_only_whether_or_not_the_patch_leaves_the_fr
         assert not p.valid.flags.writeable
 
 
+def test_board_regions_closer_than_the_gap_are_merged():
+    """The regions of two bright blobs (the halves of a board split by its ring) whose boxes (blob plus a
+    margin of a fifth of its size + 2 half-res px) lie 4 px apart are one with the default gap, two
+    without; a blob far away stays apart."""
+    from crossdet.threshold import board_rois
+
+    half = np.full((240, 376), 60, np.uint8)
+    half[100:112, 100:110] = 220            # left half of a board: box x 192..228 (full res)
+    half[100:112, 120:130] = 220            # right half: box x 232..268, 4 px further
+    half[100:112, 200:210] = 220            # another board, far away
+    merged = board_rois(half, DetectorParams(), (480, 752))
+    apart = board_rois(half, DetectorParams(roi_merge_gap_px=0), (480, 752))
+    assert len(merged) == 2 and len(apart) == 3
+    assert any(r.box[0] <= 200 and r.box[2] >= 260 for r in merged)   # one box spans both halves
+    with pytest.raises(ValueError, match="roi_merge_gap_px"):
+        DetectorParams(roi_merge_gap_px=-1)
+
+
 def test_board_mask_covers_bright_pixels_grown_by_the_margin():
     """A bright half-resolution pixel keeps a (2 * (2m + 1))-px square of the full-resolution region around it."""
     from crossdet.threshold import board_mask
