@@ -83,18 +83,23 @@ def _node_bends(cx, cy, ok_n, bj, bi):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _beyond_edge(cx, cy, ok_n, bj, bi, a, b, W, H):  # pragma: no cover - compiled
+def _cell_bends(bj, bi, a, b):  # pragma: no cover - compiled
+    """Bend of each edge of cell (a, b) (top, bottom, left, right): the larger second difference at its
+    two end nodes; negative where neither end has one."""
+    return (max(bj[a, b], bj[a, b + 1]), max(bj[a + 1, b], bj[a + 1, b + 1]),
+            max(bi[a, b], bi[a + 1, b]), max(bi[a, b + 1], bi[a + 1, b + 1]))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _beyond_edge(cx, cy, ok_n, e0, e1, e2, e3, a, b, W, H):  # pragma: no cover - compiled
     """The four nodes of cell (a, b) lie beyond one and the same frame edge, farther than the map can
-    bend between them: by more than one pixel plus the largest second difference along the cell's edges
-    (eight times the bilinear error bound)."""
+    bend between them: by more than one pixel plus the largest bend of the cell's edges (``e0..e3``,
+    eight times the bilinear error bound)."""
     if not (ok_n[a, b] and ok_n[a + 1, b] and ok_n[a, b + 1] and ok_n[a + 1, b + 1]):
         return False
-    bend = max(max(bj[a, b], bj[a, b + 1]), max(bj[a + 1, b], bj[a + 1, b + 1]),
-               max(bi[a, b], bi[a + 1, b]), max(bi[a, b + 1], bi[a + 1, b + 1]))
-    if min(max(bj[a, b], bj[a, b + 1]), max(bj[a + 1, b], bj[a + 1, b + 1]),
-           max(bi[a, b], bi[a + 1, b]), max(bi[a, b + 1], bi[a + 1, b + 1])) < 0.0:
+    if min(e0, e1, e2, e3) < 0.0:
         return False  # a bend unknown (grid border next to a missing node)
-    margin = 1.0 + bend
+    margin = 1.0 + max(e0, e1, e2, e3)
     u0, u1, u2, u3 = cx[a, b], cx[a + 1, b], cx[a, b + 1], cx[a + 1, b + 1]
     v0, v1, v2, v3 = cy[a, b], cy[a + 1, b], cy[a, b + 1], cy[a + 1, b + 1]
     lo_u, hi_u = -0.5 - margin, W - 0.5 + margin
@@ -161,7 +166,8 @@ def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # p
         for b in range(m - 1):
             j0 = b * step
             j1 = min(n if b == m - 2 else (b + 1) * step, n)
-            if _beyond_edge(cx, cy, ok_n, bj, bi, a, b, W, H):
+            e0, e1, e2, e3 = _cell_bends(bj, bi, a, b)
+            if _beyond_edge(cx, cy, ok_n, e0, e1, e2, e3, a, b, W, H):
                 # all four nodes well beyond the same frame edge: the whole cell is off the frame
                 for i in range(i0, i1):
                     for j in range(j0, j1):
@@ -170,13 +176,7 @@ def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # p
                 continue
             smooth = inside[a, b] and inside[a + 1, b] and inside[a, b + 1] and inside[a + 1, b + 1]
             lc = 0.0
-            e0 = e1 = e2 = e3 = 0.0
             if smooth:
-                # each of the four edges by the larger bend at its two end nodes (one may be missing)
-                e0 = max(bj[a, b], bj[a, b + 1])
-                e1 = max(bj[a + 1, b], bj[a + 1, b + 1])
-                e2 = max(bi[a, b], bi[a + 1, b])
-                e3 = max(bi[a, b + 1], bi[a + 1, b + 1])
                 # tolerance in image pixels, or in patch pixels where a patch pixel spans more than one
                 sc = (abs(cx[a, b + 1] - cx[a, b]) + abs(cy[a, b + 1] - cy[a, b])
                       + abs(cx[a + 1, b] - cx[a, b]) + abs(cy[a + 1, b] - cy[a, b])) * inv * 0.5
@@ -208,21 +208,8 @@ def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # p
                     for j in range(j0, j1):
                         valid += _map_pixel(M, i, j, R, f, K, D, theta_max, W, H, mx, my)
                 continue
-            # bilinear: the left and right edge values at row i, then linear along the row
-            du0 = (cx[a + 1, b] - cx[a, b]) * inv
-            dv0 = (cy[a + 1, b] - cy[a, b]) * inv
-            du1 = (cx[a + 1, b + 1] - cx[a, b + 1]) * inv
-            dv1 = (cy[a + 1, b + 1] - cy[a, b + 1]) * inv
-            for i in range(i0, i1):
-                k = i - i0
-                ul = cx[a, b] + k * du0
-                vl = cy[a, b] + k * dv0
-                sx = (cx[a, b + 1] + k * du1 - ul) * inv
-                sy = (cy[a, b + 1] + k * dv1 - vl) * inv
-                for j in range(j0, j1):
-                    t = j - j0
-                    mx[i, j] = ul + t * sx
-                    my[i, j] = vl + t * sy
+            _fill(mx, my, i0, i1, j0, j1, step, cx[a, b], cy[a, b], cx[a, b + 1], cy[a, b + 1],
+                  cx[a + 1, b], cy[a + 1, b], cx[a + 1, b + 1], cy[a + 1, b + 1])
             valid += (i1 - i0) * (j1 - j0)
     return valid
 
