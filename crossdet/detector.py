@@ -24,6 +24,8 @@ __all__ = ["Detector", "STAGES"]
 
 STAGES = ("threshold", "candidates", "verification", "refinement")
 _VERIFY = {"closing": verify_closing, "thinning": verify_thinning, "lines": verify_lines}
+#: a board region's two candidate passes: its clean rings, then the hulls of broken ones
+_PASSES = {"clean": {"hull": False}, "hulls": {"hull": True, "hollow": False}}
 
 
 class Detector:
@@ -120,7 +122,6 @@ class Detector:
             groups.sort(key=lambda g: (abs(g[0] - best), -g[0]))
             stages = [s for _, grp in groups for s in grp]
         cut = p.partial and "lines" in p.variants
-        passes = {"clean": {"hull": False}, "hulls": {"hull": True, "hollow": False}}
         # with a lens model, a ring bent by the distortion is tested as an ellipse in the undistorted view
         loose = None if self.camera is None else max(p.max_fit_residual_image, p.max_fit_residual)
         found: list[Detection] = []
@@ -139,7 +140,7 @@ class Detector:
                 traced[(L, box)] = (off, b, find_contours(b))
                 t1 = t2
             off, b, contours = traced[(L, box)]
-            kw = passes.get(kind, {"partial": L > 0 and cut})
+            kw = _PASSES.get(kind) or {"partial": L > 0 and cut}
             cands = ring_candidates(b, L, p, offset=off, max_residual=loose, contours=contours, **kw)
             groups = [g for g in _group(cands) if not _covered(g[0], found)][: p.max_candidates]
             n_cands += len(groups)

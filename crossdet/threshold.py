@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import NamedTuple
 
 import cv2
@@ -147,6 +148,11 @@ def _merge(rois, *, gap: int = 0) -> list[BoardRegion]:
     return [BoardRegion(tuple(b), bool(k[0])) for b, k in boxes]
 
 
+@lru_cache(maxsize=8)
+def _square(margin: int) -> np.ndarray:
+    return cv2.getStructuringElement(cv2.MORPH_RECT, (2 * margin + 1, 2 * margin + 1))
+
+
 def board_mask(bright: np.ndarray, box: tuple[int, int, int, int], *, margin: int = 3) -> np.ndarray:
     """uint8 mask (255 inside) over ``box`` (full resolution) of the bright pixels of ``bright_binary``
     grown by ``margin`` half-resolution pixels: a board and the dark ring and cross on it, wherever the
@@ -155,8 +161,7 @@ def board_mask(bright: np.ndarray, box: tuple[int, int, int, int], *, margin: in
     w, h = x1 - x0, y1 - y0
     hx0, hy0 = x0 // 2, y0 // 2
     sub = bright[max(0, hy0 - margin):hy0 + (h + 1) // 2 + margin, max(0, hx0 - margin):hx0 + (w + 1) // 2 + margin]
-    k = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * margin + 1, 2 * margin + 1))
-    m = cv2.dilate(sub, k)
+    m = cv2.dilate(sub, _square(margin))
     m = m[hy0 - max(0, hy0 - margin):, hx0 - max(0, hx0 - margin):][:(h + 1) // 2, :(w + 1) // 2]
     return cv2.resize(m, (2 * m.shape[1], 2 * m.shape[0]), interpolation=cv2.INTER_NEAREST)[:h, :w]
 
