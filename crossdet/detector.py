@@ -17,7 +17,7 @@ from .image import as_gray
 from .params import VARIANTS, DetectorParams
 from .rectify import Patch, ViewGeometry, concentric_rectification, ellipse_affine
 from .threshold import (BoardRegion, board_mask, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level,
-                        pyramid, threshold)
+                        pyramid, ring_level, threshold)
 from .verify import PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint, verify_lines, verify_thinning
 
 __all__ = ["Detector", "STAGES"]
@@ -99,10 +99,17 @@ class Detector:
         holed: list = []
         small: list = []
         large: list = []
+        # a board whose hole (the ring) is large: its region at the ring's own pyramid level first (a quarter or
+        # a sixteenth of the pixels and noise contours), then at full resolution with the other holed regions
+        early: list = []
         if 0 in levels:
             t1 = clock()
             regions_found, bright = self._fine_regions(gray, pyr, altitude_m)
             for reg in regions_found:
+                if reg is not None and reg.holed:
+                    L = ring_level(reg.hole_px, p)
+                    if 0 < L < len(pyr) and L in levels:
+                        early.append((L, reg, "clean"))
                 area = gray.size if reg is None else (reg.box[2] - reg.box[0]) * (reg.box[3] - reg.box[1])
                 (holed if reg is not None and reg.holed else small if area <= p.small_roi_px else large).append(reg)
             t["threshold"] += clock() - t1
@@ -114,13 +121,13 @@ class Detector:
         coarse = [(L, None, "frame") for L in sorted(levels, reverse=True) if 0 < L < len(pyr)]
         best = nadir_level(altitude_m, focal, p)
         if best is None:
-            stages = regions(holed + small) + coarse + regions(large)
+            stages = early + regions(holed + small) + coarse + regions(large)
         else:
             # with the altitude, the level that fits a ring at nadir first, then the finer ones (off-axis
             # rings look smaller); the full-resolution regions count as level 0
             groups = [(st[0], [st]) for st in coarse] + ([(0, regions(holed + small + large))] if 0 in levels else [])
             groups.sort(key=lambda g: (abs(g[0] - best), -g[0]))
-            stages = [s for _, grp in groups for s in grp]
+            stages = early + [s for _, grp in groups for s in grp]
         cut = p.partial and "lines" in p.variants
         # with a lens model, a ring bent by the distortion is tested as an ellipse in the undistorted view
         loose = None if self.camera is None else max(p.max_fit_residual_image, p.max_fit_residual)
@@ -133,8 +140,10 @@ class Detector:
             if (L, box) not in traced:
                 if L == 0:
                     off, b = self._fine_binary(gray, reg, bright)
-                else:
+                elif reg is None:
                     off, b = (0, 0), threshold(pyr[L], p)
+                else:
+                    off, b = _level_binary(pyr[L], L, reg.box, p)
                 t2 = clock()
                 t["threshold"] += t2 - t1
                 traced[(L, box)] = (off, b, find_contours(b))
@@ -427,6 +436,18 @@ class Detector:
             if det is not None:
                 return det
         return None
+
+
+def _level_binary(img: np.ndarray, level: int, box: tuple[int, int, int, int],
+                  params: DetectorParams) -> tuple[tuple[int, int], np.ndarray]:
+    """``(offset, binary)``: the coarse threshold of pyramid level ``level`` (``img``) over a full-resolution box."""
+    s = 2**level
+    x0, y0 = box[0] // s, box[1] // s
+    x1, y1 = -(-box[2] // s), -(-box[3] // s)
+    crop = img[y0:y1, x0:x1]
+    if min(crop.shape) < 3:
+        return (0, 0), np.zeros((1, 1), np.uint8)
+    return (x0 * s, y0 * s), threshold(crop, params)
 
 
 _SPOKES = np.linspace(0, 2 * np.pi, 24, endpoint=False)

@@ -12,7 +12,7 @@ import numpy as np
 from .params import DetectorParams
 
 __all__ = ["pyramid", "threshold", "fine_threshold", "bright_binary", "board_rois", "BoardRegion", "board_mask",
-           "levels_for_altitude", "nadir_level"]
+           "levels_for_altitude", "nadir_level", "ring_level"]
 
 
 def pyramid(gray: np.ndarray, levels: int) -> list[np.ndarray]:
@@ -63,6 +63,7 @@ class BoardRegion(NamedTuple):
 
     box: tuple[int, int, int, int]  #: (x0, y0, x1, y1), full-resolution pixels
     holed: bool                     #: a blob has a hole (the dark ring and cross inside a white board)
+    hole_px: float = 0.0            #: the largest hole's bounding-box side (full-resolution px): the ring's size
 
 
 def bright_binary(half: np.ndarray, params: DetectorParams) -> np.ndarray:
@@ -80,7 +81,7 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     mean by ``board_offset``), compact and of board size, give the regions where
     the full-resolution, small-block threshold runs. This keeps the noisy
     full-resolution contour search off the rest of the frame. Blobs with a hole
-    (the dark ring and cross inside a white board) come first, then larger ones:
+    (the dark ring and cross inside a white board: the hole's size is the ring's) come first, then larger ones:
     the detector verifies region by region and can stop at the first pattern.
     ``size_px`` narrows the board sizes (full-resolution px) when the altitude is known;
     ``bright`` reuses ``bright_binary(half, params)``.
@@ -111,41 +112,46 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
         i = outer[k]
         x, y, w, h = int(x0[k]), int(y0[k]), int(bw[k]), int(bh[k])
         holed = False
+        hole = 0
         c = hier[i, 2]
-        while c >= 0 and not holed:
-            holed = cv2.contourArea(contours[c]) > 0.5
+        while c >= 0:
+            if cv2.contourArea(contours[c]) > 0.5:
+                holed = True
+                _, _, hw, hh = cv2.boundingRect(contours[c])
+                hole = max(hole, hw, hh)
             c = hier[c, 0]
         m = max(w, h) // 5 + 2
         box = (max(0, 2 * (x - m)), max(0, 2 * (y - m)), min(W, 2 * (x + w + m)), min(H, 2 * (y + h + m)))
-        rois.append((box, (holed, w * h)))
+        rois.append((box, (holed, w * h), 2.0 * hole))
     return _merge(rois, gap=params.roi_merge_gap_px)
 
 
 def _merge(rois, *, gap: int = 0) -> list[BoardRegion]:
-    """Union of boxes (each with a ``(holed, area)`` priority) that overlap or lie less than ``gap`` px
-    apart, repeated until no two do; sorted by priority.
+    """Union of boxes (each with a ``(holed, area)`` priority and a hole size) that overlap or lie less than
+    ``gap`` px apart, repeated until no two do; sorted by priority.
 
-    A merged box keeps the higher priority. The gap joins the pieces of a board that its dark ring
+    A merged box keeps the higher priority and the larger hole. The gap joins the pieces of a board that its dark ring
     splits into separate bright blobs (small or grazing views). Few boxes: quadratic is fine.
     """
-    boxes = [[list(b), k] for b, k in rois]
+    boxes = [[list(b), k, hole] for b, k, hole in rois]
     merged = True
     while merged:
         merged = False
         out: list = []
-        for r, k in boxes:
+        for r, k, hole in boxes:
             for o in out:
                 b = o[0]
                 if r[0] < b[2] + gap and b[0] < r[2] + gap and r[1] < b[3] + gap and b[1] < r[3] + gap:
                     b[0], b[1], b[2], b[3] = min(b[0], r[0]), min(b[1], r[1]), max(b[2], r[2]), max(b[3], r[3])
                     o[1] = max(o[1], k)
+                    o[2] = max(o[2], hole)
                     merged = True
                     break
             else:
-                out.append([r, k])
+                out.append([r, k, hole])
         boxes = out
     boxes.sort(key=lambda bk: bk[1], reverse=True)
-    return [BoardRegion(tuple(b), bool(k[0])) for b, k in boxes]
+    return [BoardRegion(tuple(b), bool(k[0]), float(hole)) for b, k, hole in boxes]
 
 
 @lru_cache(maxsize=8)
@@ -164,6 +170,13 @@ def board_mask(bright: np.ndarray, box: tuple[int, int, int, int], *, margin: in
     m = cv2.dilate(sub, _square(margin))
     m = m[hy0 - max(0, hy0 - margin):, hx0 - max(0, hx0 - margin):][:(h + 1) // 2, :(w + 1) // 2]
     return cv2.resize(m, (2 * m.shape[1], 2 * m.shape[0]), interpolation=cv2.INTER_NEAREST)[:h, :w]
+
+
+def ring_level(diameter_px: float, params: DetectorParams) -> int:
+    """Pyramid level (``0 .. pyramid_levels - 1``) at which a ring ``diameter_px`` across (full resolution)
+    is about 2.5 px wide: the coarse threshold's block then segments it cleanly."""
+    level = round(math.log2(max(0.1 * diameter_px, 1e-6) / 2.5))
+    return int(min(max(level, 0), params.pyramid_levels - 1))
 
 
 def nadir_level(altitude_m: float | None, focal_px: float | None, params: DetectorParams) -> float | None:

@@ -392,3 +392,44 @@ def test_altitude_keeps_a_ring_far_off_axis():
     found = crossdet.Detector(cam).detect(img, altitude_m=h)
     assert found
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 2.0
+
+
+def test_a_board_with_a_large_ring_is_searched_first_at_the_ring_level():
+    """The hole of a board's bright blob is the ring: its size (to the half-resolution pixel) picks the
+    pyramid level where the ring is ~2.5 px wide, and the board's region is searched there first, on a
+    crop of that level, before any full-resolution search; the ring is found in that first stage."""
+    import crossdet
+    import crossdet.detector
+    from crossdet.threshold import board_rois, bright_binary, ring_level
+
+    p = DetectorParams()
+    assert [ring_level(d, p) for d in (10, 30, 40, 60, 100, 400)] == [0, 0, 1, 1, 2, 2]  # round(log2(0.1 d / 2.5))
+    img = np.full((480, 752), 90, np.uint8)
+    c, r = (300, 260), 24                                   # outer radius 24 + half the 5 px stroke: 53 px across
+    cv2.rectangle(img, (c[0] - 50, c[1] - 50), (c[0] + 50, c[1] + 50), 230, -1)
+    cv2.circle(img, c, r, 20, 5)
+    d = int(0.75 * r / np.sqrt(2))
+    for s in (1, -1):
+        cv2.line(img, (c[0] - d, c[1] - s * d), (c[0] + d, c[1] + s * d), 20, 5)
+    half = cv2.pyrDown(img)
+    regs = board_rois(half, p, img.shape, bright=bright_binary(half, p))
+    assert len(regs) == 1 and regs[0].holed
+    assert 53 <= regs[0].hole_px <= 63                      # the ring's outer diameter, widened by pyrDown's blur
+    seen = []
+    orig = crossdet.detector.ring_candidates
+
+    def spy(binary, level, params, **kw):
+        seen.append((level, binary.shape, kw.get("offset")))
+        return orig(binary, level, params, **kw)
+
+    try:
+        crossdet.detector.ring_candidates = spy
+        found = crossdet.Detector(None).detect(img)
+    finally:
+        crossdet.detector.ring_candidates = orig
+    level, shape, off = seen[0]
+    box = regs[0].box
+    assert level == 1 and off == (box[0] // 2 * 2, box[1] // 2 * 2)
+    assert shape == (-(-box[3] // 2) - box[1] // 2, -(-box[2] // 2) - box[0] // 2)   # the region's crop of level 1
+    assert len(seen) == 1                                   # found there: no other stage searched
+    assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
