@@ -7,7 +7,8 @@ from numba import njit
 
 from fisheye.kernels import kb_project
 
-__all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "bar_crossing", "ring_contrast", "annulus_levels", "ellipse_residual"]
+__all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "bar_crossing", "ring_contrast", "annulus_levels", "ellipse_residual",
+           "conic_of", "vanishing_line", "send_line_to_infinity"]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -420,3 +421,124 @@ def bar_crossing(img, radius, valid, inner, cx, cy, a1, a2, white, contrast, R, 
         t = (bx * (-dy[1]) - (-dx[1]) * by) / det
         cx, cy = mx[0] + t * dx[0], my[0] + t * dy[0]
     return True, cx, cy, spreads[0], spreads[1]
+
+
+@njit(cache=True, nogil=True)
+def conic_of(cx, cy, w, h, ang_deg, C):  # pragma: no cover - compiled
+    """Symmetric conic matrix (into ``C``, 3x3) of the ellipse ((cx, cy), (w, h), ang) (see ``rectify.conic``)."""
+    t = np.radians(ang_deg)
+    c, s = np.cos(t), np.sin(t)
+    ia, ib = 4.0 / (w * w), 4.0 / (h * h)
+    a = c * c * ia + s * s * ib
+    b = c * s * (ia - ib)
+    d = s * s * ia + c * c * ib
+    e = -(a * cx + b * cy)
+    f = -(b * cx + d * cy)
+    g = a * cx * cx + 2 * b * cx * cy + d * cy * cy - 1.0
+    C[0, 0], C[0, 1], C[0, 2] = a, b, e
+    C[1, 0], C[1, 1], C[1, 2] = b, d, f
+    C[2, 0], C[2, 1], C[2, 2] = e, f, g
+
+
+@njit(cache=True, nogil=True)
+def _cubic_roots(a, b, c):  # pragma: no cover - compiled
+    """Roots of x^3 + a x^2 + b x + c (Cardano): (re0, re1, re2, im) with ``im`` the imaginary part of the
+    pair re1 +- i im (0 when all three are real)."""
+    p = b - a * a / 3.0
+    q = 2.0 * a * a * a / 27.0 - a * b / 3.0 + c
+    sh = -a / 3.0
+    disc = 0.25 * q * q + p * p * p / 27.0
+    if disc > 0.0:
+        sq = np.sqrt(disc)
+        u = np.cbrt(-0.5 * q + sq)
+        v = np.cbrt(-0.5 * q - sq)
+        return u + v + sh, -0.5 * (u + v) + sh, -0.5 * (u + v) + sh, 0.5 * np.sqrt(3.0) * abs(u - v)
+    if p >= 0.0:  # p = q = 0: a triple root
+        return sh, sh, sh, 0.0
+    m = 2.0 * np.sqrt(-p / 3.0)
+    arg = min(max(3.0 * q / (p * m), -1.0), 1.0)
+    phi = np.arccos(arg) / 3.0
+    return (m * np.cos(phi) + sh, m * np.cos(phi - 2.0 * np.pi / 3.0) + sh, m * np.cos(phi - 4.0 * np.pi / 3.0) + sh, 0.0)
+
+
+@njit(cache=True, nogil=True)
+def vanishing_line(C1, C2, out):  # pragma: no cover - compiled
+    """Polar of the common centre of two concentric circles' images (conics ``C1`` outer, ``C2`` inner) into
+    ``out`` (3,), scaled so that it is 1 at the centre; False where there is none.
+
+    The centre is the eigenvector of ``C2^-1 C1`` with the distinct eigenvalue (the other two are
+    equal for exact circles); eigenvalues from the characteristic cubic in closed form, rejected when
+    two are complex beyond 1e-6 of the largest (the conics are not images of concentric circles).
+    """
+    # adjugate of C2 (symmetric): C2^-1 = adj / det
+    a, b, e = C2[0, 0], C2[0, 1], C2[0, 2]
+    d, f, g = C2[1, 1], C2[1, 2], C2[2, 2]
+    j00 = d * g - f * f
+    j01 = e * f - b * g
+    j02 = b * f - d * e
+    j11 = a * g - e * e
+    j12 = b * e - a * f
+    j22 = a * d - b * b
+    det = a * j00 + b * j01 + e * j02
+    scale = max(abs(a), abs(b), abs(d), abs(e), abs(f), abs(g))
+    if abs(det) <= 1e-15 * scale * scale * scale:
+        return False
+    inv = np.empty((3, 3))
+    inv[0, 0], inv[0, 1], inv[0, 2] = j00 / det, j01 / det, j02 / det
+    inv[1, 0], inv[1, 1], inv[1, 2] = j01 / det, j11 / det, j12 / det
+    inv[2, 0], inv[2, 1], inv[2, 2] = j02 / det, j12 / det, j22 / det
+    A = inv @ C1
+    tr = A[0, 0] + A[1, 1] + A[2, 2]
+    minors = (A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0] + A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0]
+              + A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1])
+    detA = (A[0, 0] * (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]) - A[0, 1] * (A[1, 0] * A[2, 2] - A[1, 2] * A[2, 0])
+            + A[0, 2] * (A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]))
+    r0, r1, r2, im = _cubic_roots(-tr, minors, -detA)
+    big = max(abs(r0), np.sqrt(r1 * r1 + im * im), np.sqrt(r2 * r2 + im * im))
+    if im > 1e-6 * big:
+        return False
+    # the distinct root: the largest gap to its nearest neighbour
+    g0 = min(abs(r0 - r1), abs(r0 - r2))
+    g1 = min(abs(r1 - r0), abs(r1 - r2))
+    g2 = min(abs(r2 - r0), abs(r2 - r1))
+    lam = r0 if g0 >= g1 and g0 >= g2 else (r1 if g1 >= g2 else r2)
+    # eigenvector: null vector of A - lam I, the largest cross product of two of its rows
+    M = A.copy()
+    for k in range(3):
+        M[k, k] -= lam
+    best = -1.0
+    v0 = v1 = v2 = 0.0
+    for r, s in ((0, 1), (0, 2), (1, 2)):
+        x = M[r, 1] * M[s, 2] - M[r, 2] * M[s, 1]
+        y = M[r, 2] * M[s, 0] - M[r, 0] * M[s, 2]
+        z = M[r, 0] * M[s, 1] - M[r, 1] * M[s, 0]
+        nrm = x * x + y * y + z * z
+        if nrm > best:
+            best, v0, v1, v2 = nrm, x, y, z
+    nrm = np.sqrt(best)
+    if nrm == 0.0 or abs(v2) / nrm < 1e-12:
+        return False
+    c0, c1 = v0 / v2, v1 / v2
+    l0 = C1[0, 0] * c0 + C1[0, 1] * c1 + C1[0, 2]
+    l1 = C1[1, 0] * c0 + C1[1, 1] * c1 + C1[1, 2]
+    l2 = C1[2, 0] * c0 + C1[2, 1] * c1 + C1[2, 2]
+    sc = l0 * c0 + l1 * c1 + l2
+    if abs(sc) < 1e-12:
+        return False
+    out[0], out[1], out[2] = l0 / sc, l1 / sc, l2 / sc
+    return True
+
+
+@njit(cache=True, nogil=True)
+def send_line_to_infinity(pts, c0x, c0y, s, line, out):  # pragma: no cover - compiled
+    """Points (N, 2) normalised (``(p - c0) / s``) and mapped by the homography ``[[1,0,0],[0,1,0],line]``
+    into ``out`` (N, 2 float32); False if any lands on or behind the line (not in front of the plane)."""
+    for k in range(pts.shape[0]):
+        x = (pts[k, 0] - c0x) / s
+        y = (pts[k, 1] - c0y) / s
+        w = line[0] * x + line[1] * y + line[2]
+        if w <= 0.0:
+            return False
+        out[k, 0] = x / w
+        out[k, 1] = y / w
+    return True

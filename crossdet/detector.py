@@ -10,7 +10,7 @@ import numpy as np
 
 import fisheye
 
-from ._kernels import ring_contrast
+from ._kernels import ring_contrast, send_line_to_infinity
 from .candidates import RingCandidate, find_contours, fit_residual, ring_candidates
 from .detection import Detection
 from .image import as_gray
@@ -488,20 +488,24 @@ def _two_circle_frame(outer: np.ndarray, inner: np.ndarray) -> np.ndarray | None
     if not 0.6 < max(e_in[1]) / max(e_out[1]) < 0.95:
         return None
     s = max(e_out[1]) / 2  # condition: centre and scale the conics
-    c0 = np.array(e_out[0])
-    Tn = np.array([[1 / s, 0, -c0[0] / s], [0, 1 / s, -c0[1] / s], [0, 0, 1]])
+    c0x, c0y = e_out[0]
 
     def norm(e):
-        return (((e[0][0] - c0[0]) / s, (e[0][1] - c0[1]) / s), (e[1][0] / s, e[1][1] / s), e[2])
+        return (((e[0][0] - c0x) / s, (e[0][1] - c0y) / s), (e[1][0] / s, e[1][1] / s), e[2])
 
     H = concentric_rectification(norm(e_out), norm(e_in))
     if H is None:
         return None
-    pts = np.column_stack([(outer - c0) / s, np.ones(len(outer))]) @ H.T
-    if np.any(pts[:, 2] <= 0):
+    line = H[2]
+    pts = np.empty((len(outer), 2), np.float32)
+    if not send_line_to_infinity(outer, float(c0x), float(c0y), float(s), line, pts):
         return None
-    e_r = cv2.fitEllipseDirect((pts[:, :2] / pts[:, 2:3]).astype(np.float32))
-    return np.linalg.inv(Tn) @ np.linalg.inv(H) @ ellipse_affine(e_r)
+    e_r = cv2.fitEllipseDirect(pts)
+    # Tn^-1 H^-1 A(e_r), Tn^-1 = [[s, 0, c0x], [0, s, c0y], [0, 0, 1]] (undo the conditioning),
+    # H^-1 = [[1, 0, 0], [0, 1, 0], [a, b, c]] with (a, b, c) = (-l0, -l1, 1) / l2
+    a, b, c = -line[0] / line[2], -line[1] / line[2], 1.0 / line[2]
+    back = np.array([[s + c0x * a, c0x * b, c0x * c], [c0y * a, s + c0y * b, c0y * c], [a, b, c]])
+    return back @ ellipse_affine(e_r)
 
 
 def _group(cands: list[RingCandidate]) -> list[list[RingCandidate]]:

@@ -16,7 +16,7 @@ import numpy as np
 
 import fisheye
 
-from ._kernels import patch_map_kb, patch_map_kb_coarse, radial_edges
+from ._kernels import conic_of, patch_map_kb, patch_map_kb_coarse, radial_edges, vanishing_line
 
 __all__ = ["ViewGeometry", "Patch", "conic", "concentric_rectification", "ellipse_affine"]
 
@@ -162,27 +162,15 @@ def concentric_rectification(outer, inner) -> np.ndarray | None:
     generalised eigenvector of ``(C_outer, C_inner)`` with the distinct eigenvalue and
     the vanishing line is ``C_outer c``. After ``H`` the two conics are concentric
     ellipses related by an affinity, so an affine normalisation rectifies the
-    plane up to a similarity: straight bars, unbiased centre.
+    plane up to a similarity: straight bars, unbiased centre. None when the conics have no such
+    centre (two complex eigenvalues). Compiled, in closed form (``_kernels.vanishing_line``).
     """
-    C1, C2 = conic(outer), conic(inner)
-    try:
-        w, V = np.linalg.eig(np.linalg.solve(C2, C1))
-    except np.linalg.LinAlgError:
+    C1, C2, line = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
+    for e, C in ((outer, C1), (inner, C2)):
+        (cx, cy), (w, h), ang = e
+        conic_of(float(cx), float(cy), float(w), float(h), float(ang), C)
+    if not vanishing_line(C1, C2, line):
         return None
-    if np.max(np.abs(w.imag)) > 1e-6 * np.max(np.abs(w)):
-        return None
-    w = w.real
-    gaps = [min(abs(w[i] - w[j]) for j in range(3) if j != i) for i in range(3)]
-    k = int(np.argmax(gaps))
-    c = V[:, k].real
-    if abs(c[2]) < 1e-12:
-        return None
-    c = c / c[2]
-    line = C1 @ c
-    scale = line @ c
-    if abs(scale) < 1e-12:
-        return None
-    line = line / scale  # w(c) = 1
     H = np.eye(3)
     H[2] = line
     return H

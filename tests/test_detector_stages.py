@@ -44,6 +44,39 @@ def test_two_circle_rectification_recovers_projected_centre(seed):
     np.testing.assert_allclose(_project(np.linalg.inv(Hr), c1[None])[0], centre_img, atol=2e-3)
 
 
+def _vanishing_line_by_eig(outer, inner):
+    """Reference: LAPACK eigen-decomposition of C_inner^-1 C_outer (the detector's earlier numpy code)."""
+    C1, C2 = conic(outer), conic(inner)
+    w, V = np.linalg.eig(np.linalg.solve(C2, C1))
+    if np.max(np.abs(w.imag)) > 1e-6 * np.max(np.abs(w)):
+        return None
+    w = w.real
+    k = int(np.argmax([min(abs(w[i] - w[j]) for j in range(3) if j != i) for i in range(3)]))
+    c = V[:, k].real
+    c = c / c[2]
+    line = C1 @ c
+    return line / (line @ c)
+
+
+def test_closed_form_vanishing_line_matches_lapack_on_random_conic_pairs():
+    """The compiled closed form (Cardano) decides like LAPACK's eigenvalues on random ellipse pairs (some
+    with complex eigenvalues: not concentric circles' images, rejected) and gives the same line."""
+    rng = np.random.default_rng(1)
+    rejected = 0
+    for _ in range(2000):
+        outer = ((rng.normal(0, 0.05), rng.normal(0, 0.05)), tuple(2 * rng.uniform(0.8, 1.2, 2)), rng.uniform(0, 180))
+        inner = ((rng.normal(0, 0.1), rng.normal(0, 0.1)), tuple(2 * rng.uniform(0.5, 1.0, 2)), rng.uniform(0, 180))
+        ref = _vanishing_line_by_eig(outer, inner)
+        H = concentric_rectification(outer, inner)
+        assert (H is None) == (ref is None)
+        if ref is None:
+            rejected += 1
+            continue
+        np.testing.assert_allclose(H[2], ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
+        np.testing.assert_array_equal(H[:2], np.eye(3)[:2])
+    assert 200 < rejected < 1800   # both outcomes exercised
+
+
 def test_conic_of_ellipse():
     e = ((3.0, -2.0), (8.0, 4.0), 30.0)
     C = conic(e)
