@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from fisheye.kernels import kb_project
+from fisheye.kernels import kb_project, lut_point
 
 __all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "bar_crossing", "ring_contrast", "annulus_levels", "ellipse_residual",
-           "conic_of", "vanishing_line", "send_line_to_infinity"]
+           "conic_of", "vanishing_line", "send_line_to_infinity", "virtual_from_lut"]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -542,3 +542,29 @@ def send_line_to_infinity(pts, c0x, c0y, s, line, out):  # pragma: no cover - co
         out[k, 0] = x / w
         out[k, 1] = y / w
     return True
+
+
+@njit(cache=True, nogil=True)
+def virtual_from_lut(pts, R, f, out, miss, table, inv_step, fx_inv, fy_inv, cx, cy, skew):  # pragma: no cover
+    """Image pixels (N, 2) -> virtual-view coordinates ``out`` (N, 2): lookup-table ray ``(x, y, 1)``, rotated
+    by ``R^T`` (camera -> virtual), ``f * (X, Y) / Z``; NaN where the ray points backwards (Z <= 1e-6).
+    Pixels outside the table are flagged in ``miss`` (for the exact inverse) and left NaN; returns their count."""
+    n_miss = 0
+    for i in range(pts.shape[0]):
+        x, y, ok = lut_point(pts[i, 0], pts[i, 1], table, inv_step, fx_inv, fy_inv, cx, cy, skew)
+        miss[i] = not ok
+        if not ok:
+            n_miss += 1
+            out[i, 0] = np.nan
+            out[i, 1] = np.nan
+            continue
+        X = x * R[0, 0] + y * R[1, 0] + R[2, 0]
+        Y = x * R[0, 1] + y * R[1, 1] + R[2, 1]
+        Z = x * R[0, 2] + y * R[1, 2] + R[2, 2]
+        if Z > 1e-6:
+            out[i, 0] = f * X / Z
+            out[i, 1] = f * Y / Z
+        else:
+            out[i, 0] = np.nan
+            out[i, 1] = np.nan
+    return n_miss

@@ -16,7 +16,7 @@ import numpy as np
 
 import fisheye
 
-from ._kernels import conic_of, patch_map_kb, patch_map_kb_coarse, radial_edges, vanishing_line
+from ._kernels import conic_of, patch_map_kb, patch_map_kb_coarse, radial_edges, vanishing_line, virtual_from_lut
 
 __all__ = ["ViewGeometry", "Patch", "conic", "concentric_rectification", "ellipse_affine"]
 
@@ -76,7 +76,18 @@ class VirtualView:
         """Image pixels -> virtual view coordinates (pixels at focal ``f``); NaN where invalid."""
         if self.R is None:
             return np.asarray(pixels, dtype=np.float64)
-        rays = self.geo.rays(pixels) @ self.R  # camera -> virtual: R^T r, as rows
+        lut = self.geo.lut
+        if lut is not None:  # compiled; the exact inverse only for pixels beyond the table
+            pts = np.ascontiguousarray(pixels, dtype=np.float64).reshape(-1, 2)
+            out = np.empty_like(pts)
+            miss = np.empty(len(pts), np.bool_)
+            if virtual_from_lut(pts, self.R, float(self.f), out, miss, *lut.kernel_args):
+                out[miss] = self._from_rays(self.geo.camera.unproject(pts[miss]))
+            return out
+        return self._from_rays(self.geo.rays(pixels))
+
+    def _from_rays(self, rays: np.ndarray) -> np.ndarray:
+        rays = rays @ self.R  # camera -> virtual: R^T r, as rows
         with np.errstate(invalid="ignore", divide="ignore"):
             out = self.f * rays[:, :2] / rays[:, 2:3]
         out[~(rays[:, 2] > 1e-6)] = np.nan

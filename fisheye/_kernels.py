@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["lut_undistort", "forward_map_kb", "kb_project", "kb_unproject"]
+__all__ = ["lut_undistort", "lut_point", "forward_map_kb", "kb_project", "kb_unproject"]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -66,21 +66,28 @@ def kb_unproject(pts, out, K, D, theta_max, rho_max, iters, tol):  # pragma: no 
             out[i, 2] = np.nan
 
 
+@njit(cache=True, nogil=True, inline="always")
+def lut_point(u, v, table, inv_step, fx_inv, fy_inv, cx, cy, skew):  # pragma: no cover - compiled
+    """One pixel through the lookup table: normalised ``(x, y, ok)``, ``ok`` False outside the table."""
+    wy = (v - cy) * fy_inv
+    wx = (u - cx - skew * wy) * fx_inv
+    t = (wx * wx + wy * wy) * inv_step
+    if t < table.shape[0] - 1:
+        k = int(t)
+        f = t - k
+        s = table[k] + f * (table[k + 1] - table[k])
+        return wx * s, wy * s, True
+    return 0.0, 0.0, False
+
+
 @njit(cache=True, nogil=True, fastmath=False)
 def lut_undistort(pts, out, table, inv_step, fx_inv, fy_inv, cx, cy, skew):  # pragma: no cover - compiled
     """``out[i] = w_i * scale(|w_i|^2)`` with ``w = K^-1 p``; NaN outside the table."""
-    n = pts.shape[0]
-    last = table.shape[0] - 1
-    for i in range(n):
-        wy = (pts[i, 1] - cy) * fy_inv
-        wx = (pts[i, 0] - cx - skew * wy) * fx_inv
-        t = (wx * wx + wy * wy) * inv_step
-        if t < last:
-            k = int(t)
-            f = t - k
-            s = table[k] + f * (table[k + 1] - table[k])
-            out[i, 0] = wx * s
-            out[i, 1] = wy * s
+    for i in range(pts.shape[0]):
+        x, y, ok = lut_point(pts[i, 0], pts[i, 1], table, inv_step, fx_inv, fy_inv, cx, cy, skew)
+        if ok:
+            out[i, 0] = x
+            out[i, 1] = y
         else:
             out[i, 0] = np.nan
             out[i, 1] = np.nan

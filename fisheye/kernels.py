@@ -1,10 +1,12 @@
 """Compiled (numba) per-point camera functions for other packages' compiled loops.
 
 ``kb_project(X, Y, Z, K, D, theta_max) -> (u, v, ok)`` projects one camera-frame point
-through the Kannala-Brandt model (atan2, valid up to ``theta_max``); call it from
+through the Kannala-Brandt model (atan2, valid up to ``theta_max``);
+``lut_point(u, v, *LutUndistorter.kernel_args) -> (x, y, ok)`` undistorts one pixel through a
+lookup table (normalised coordinates, ``ok`` False outside the table). Call them from
 ``@numba.njit`` code.
 """
 
-from ._kernels import kb_project
+from ._kernels import kb_project, lut_point
 
-__all__ = ["kb_project"]
+__all__ = ["kb_project", "lut_point"]

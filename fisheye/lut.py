@@ -98,6 +98,12 @@ class LutUndistorter:
             raise ValueError("the camera's inverse did not converge over the table's range")
         return scale
 
+    @property
+    def kernel_args(self) -> tuple:
+        """``(table, inv_step, fx_inv, fy_inv, cx, cy, skew)``: the arguments after ``(u, v)`` of the compiled
+        ``fisheye.kernels.lut_point``, for callers that undistort inside their own compiled loops."""
+        return (self.table, *self._args)
+
     def __call__(self, pixels) -> np.ndarray:
         """Pixels (N, 2) or (N, 1, 2) -> normalised coordinates (N, 2); NaN outside the table."""
         pts, lead = as_points(pixels, 2, name="pixels")

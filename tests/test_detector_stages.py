@@ -466,3 +466,29 @@ def test_a_board_with_a_large_ring_is_searched_first_at_the_ring_level():
     assert shape == (-(-box[3] // 2) - box[1] // 2, -(-box[2] // 2) - box[0] // 2)   # the region's crop of level 1
     assert len(seen) == 1                                   # found there: no other stage searched
     assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
+
+
+def test_virtual_view_from_pixels_compiled_matches_rays_and_exact_inverse_beyond_the_table():
+    """The compiled lookup-table path of ``VirtualView.from_pixels`` gives what rotating the undistorted
+    rays gives, with the exact inverse at pixels beyond the table (the frame corners, beyond 89.5 deg and
+    even 90 deg off-axis) and NaN where a ray points away from the view."""
+    import fisheye
+    from crossdet.rectify import ViewGeometry
+
+    cam = fisheye.default_camera()
+    lut = fisheye.LutUndistorter(cam)
+    geo = ViewGeometry(cam, lut)
+    rng = np.random.default_rng(0)
+    corners = np.array([[0.0, 0.0], [751.0, 479.0], [0.0, 479.0], [751.0, 0.0]])
+    assert np.isnan(lut(corners)).all()                    # beyond the table
+    for centre in ([376.0, 240.0], [20.0, 30.0], [700.0, 400.0]):
+        view = geo.virtual(np.array(centre))
+        pts = np.vstack([corners, np.column_stack([rng.uniform(0, 751, 300), rng.uniform(0, 479, 300)])])
+        got = view.from_pixels(pts)
+        rays = cam.unproject(pts) @ view.R                 # exact rays, camera -> virtual
+        ok = rays[:, 2] > 1e-6
+        np.testing.assert_array_equal(np.isnan(got).any(axis=1), ~ok)
+        ref = cam.fx * rays[ok, :2] / rays[ok, 2:3]
+        np.testing.assert_allclose(got[ok], ref, rtol=2e-4, atol=1e-6)  # the table's own accuracy (1e-4)
+        if centre[0] < 100:
+            assert np.isfinite(got[0]).all()               # the corner next to it: served by the exact inverse
