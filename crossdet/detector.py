@@ -364,6 +364,10 @@ class Detector:
         if ev is None:
             return patch, None
         ref = refine_center(patch, lv, ev)
+        if ref is None and ev.bars == 1:
+            # one bar seen (the other faded on a clipped board): the ring's centre, on a small ring whose
+            # canonical frame was fitted to its outer edge
+            ref = np.array([patch.c, patch.c]), (0.0, 0.0)
         t["refinement"] += clock() - t1
         if ref is None:
             return patch, None

@@ -40,6 +40,7 @@ class CrossEvidence:
     angles: tuple[float, float]  #: bar directions (rad) in patch coordinates
     center: tuple[float, float]  #: first centre estimate, patch pixels (x, y)
     evidence: float
+    bars: int = 2                #: bars seen (1: the other faded on a clipped board, ``verify_faint``)
 
 
 def patch_levels(p: Patch) -> PatchLevels | None:
@@ -124,8 +125,10 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     between them by ``faint_z`` standard errors (the board's own noise over the
     image pixels averaged; one arm may fade if the other three are clear), with
     a darkness comparable to the ring's (both are the same black ink, 0.1 m
-    wide), a dark crossing point and white quadrants. A ring alone, a cross
-    alone or a ring with one line fails one of these. The centre is searched
+    wide), a dark crossing point and white quadrants. On a clipped (saturated)
+    board a whole bar may fade: one bar, two opposite arms, is enough there if it
+    stops inside the ring (``_one_bar``; the centre is then the ring's). A ring
+    alone, a cross alone or a ring with a line across the board fails one of these. The centre is searched
     within 0.1 ring radii (the strongest fourth harmonic).
     ``scale`` is patch pixels per image pixel (for the standard errors).
     """
@@ -173,10 +176,16 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     weak = int(np.argmin(depth))
     strong = np.delete(depth, weak)
     mean_depth = float(depth.mean())
+    one_bar = False
     if depth[weak] < max(0.3 * mean_depth, se(n_arm)):
         mean_depth = float(strong.mean())
         if strong.min() < max(0.5 * mean_depth, 2 * se(n_arm)):
-            return None
+            # on a clipped board a whole bar may fade (blurred across its width); the other bar, two opposite
+            # arms, must stop inside the ring, as a bar does and a line across the board does not
+            if not _one_bar(depth, white, se(n_arm), params.faint_z * se(2 * n_arm), xs, ys, img, r0, p, arms):
+                return None
+            one_bar = True
+            mean_depth = float(np.sort(depth)[-2:].mean())
     if mean_depth < params.faint_z * se(4 * n_arm):
         return None
     q_all = np.concatenate([vi[m] for m in quad_m])
@@ -191,7 +200,32 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     if centre.size < 4 or quad_v.mean() - float(centre.mean()) < 0.6 * mean_depth:
         return None
     evidence = min(1.0, mean_depth / (2 * params.faint_z * se(4 * n_arm)))
+    if one_bar:
+        return CrossEvidence((float(arms[0]), float(arms[1])), (float(cx), float(cy)), 0.5 + 0.15 * evidence, bars=1)
     return CrossEvidence((float(arms[0]), float(arms[1])), (float(cx), float(cy)), 0.5 + 0.3 * evidence)
+
+
+#: a board is clipped (saturated) from this gray level on: there a whole bar may fade
+CLIPPED_WHITE = 240.0
+
+
+def _one_bar(depth: np.ndarray, white: float, se_arm: float, need: float, xs, ys, img, r0, p: Patch, arms) -> bool:
+    """A cross with one bar faded: the board is clipped, the two deepest arms are opposite (one bar) and
+    ``need`` deep, the other two faint, and the bar does not go on beyond the ring (1.08-1.4 ring radii along
+    it are as white as the board around the ring)."""
+    if white < CLIPPED_WHITE:
+        return False
+    order = np.argsort(depth)[::-1]
+    a, b = int(order[0]), int(order[1])
+    if (a - b) % 4 != 2 or min(depth[a], depth[b]) < need:
+        return False
+    if max(depth[order[2]], depth[order[3]]) > 0.3 * min(depth[a], depth[b]):
+        return False
+    ang = np.arctan2(ys - p.c, xs - p.c)
+    beyond = (r0 > 1.08) & (r0 < 1.4) & ((_ang_dist(ang, arms[a]) < np.radians(12)) | (_ang_dist(ang, arms[b]) < np.radians(12)))
+    if beyond.sum() < 8:
+        return False
+    return white - float(img[beyond].mean()) < max(0.25 * min(depth[a], depth[b]), 2 * se_arm)
 
 
 def _hough_pairs(lines: np.ndarray, min_sep_deg: float = 55.0):

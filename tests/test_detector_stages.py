@@ -492,3 +492,46 @@ def test_virtual_view_from_pixels_compiled_matches_rays_and_exact_inverse_beyond
         np.testing.assert_allclose(got[ok], ref, rtol=2e-4, atol=1e-6)  # the table's own accuracy (1e-4)
         if centre[0] < 100:
             assert np.isfinite(got[0]).all()               # the corner next to it: served by the exact inverse
+
+
+def _small_pattern(*, bars: int = 2, exposure: float = 1.0, line: bool = False, seed: int = 0):
+    """An 18 px pattern on a 36 px board, drawn at 8x and area-averaged, gray 90 ground; the board's white
+    is ``90 + 165 * exposure`` before clipping at 255 (overexposed above 1). Returns image and true centre."""
+    S, diam = 8, 18.0
+    big = np.full((120 * S, 188 * S), 90, np.uint8)
+    cx, cy = 94 * S, 60 * S
+    side = int(2 * diam * S)
+    cv2.rectangle(big, (cx - side // 2, cy - side // 2), (cx + side // 2, cy + side // 2), 255, -1)
+    w = int(0.1 * diam * S)
+    cv2.circle(big, (cx, cy), int(diam / 2 * S - w / 2), 0, w)
+    d = 0.38 * diam * S / np.sqrt(2)
+    for s in (1, -1)[:bars]:
+        cv2.line(big, (int(cx - d), int(cy - s * d)), (int(cx + d), int(cy + s * d)), 0, w)
+    if line:  # a dark line across the whole board, through the centre, along the drawn bar
+        L = 3 * diam * S
+        cv2.line(big, (int(cx - L), int(cy + L)), (int(cx + L), int(cy - L)), 0, w)
+    small = cv2.resize(big, (188, 120), interpolation=cv2.INTER_AREA).astype(np.float64)
+    img = np.full((480, 752), 90.0)
+    img[180:300, 282:470] = 90 + (small - 90) * exposure
+    img += np.random.default_rng(seed).normal(0, 2.0, img.shape)
+    # pixel (i, j) of the 8x drawing covers small pixel (i + 0.5) / 8 - 0.5
+    return np.clip(img, 0, 255).astype(np.uint8), (282 + (cx + 0.5) / S - 0.5, 180 + (cy + 0.5) / S - 0.5)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_one_bar_faded_on_a_clipped_board_is_still_the_pattern_but_a_line_across_is_not(seed):
+    """On an overexposed (clipped) board one bar of a small pattern can fade out (blurred across its width):
+    a ring with one bar that stops inside it is the pattern there, centred on the ring. A ring crossed by a
+    line that goes on over the board, a ring with one bar on a board that is not clipped, and a ring alone
+    are not."""
+    import crossdet
+
+    det = crossdet.Detector(None)
+    for bars, exposure in ((2, 1.0), (2, 2.5), (1, 2.5)):
+        img, c = _small_pattern(bars=bars, exposure=exposure, seed=seed)
+        found = det.detect(img)
+        assert found, (bars, exposure)
+        assert np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 0.5
+    for kw in (dict(bars=1, exposure=2.5, line=True), dict(bars=1, exposure=0.7), dict(bars=0, exposure=2.5)):
+        img, _ = _small_pattern(seed=seed, **kw)
+        assert det.detect(img) == [], kw
