@@ -494,7 +494,7 @@ def test_virtual_view_from_pixels_compiled_matches_rays_and_exact_inverse_beyond
             assert np.isfinite(got[0]).all()               # the corner next to it: served by the exact inverse
 
 
-def _small_pattern(*, bars: int = 2, exposure: float = 1.0, line: bool = False, seed: int = 0):
+def _board_pattern(*, bars: int = 2, exposure: float = 1.0, line: bool = False, seed: int = 0):
     """An 18 px pattern on a 36 px board, drawn at 8x and area-averaged, gray 90 ground; the board's white
     is ``90 + 165 * exposure`` before clipping at 255 (overexposed above 1). Returns image and true centre."""
     S, diam = 8, 18.0
@@ -528,10 +528,10 @@ def test_one_bar_faded_on_a_clipped_board_is_still_the_pattern_but_a_line_across
 
     det = crossdet.Detector(None)
     for bars, exposure in ((2, 1.0), (2, 2.5), (1, 2.5)):
-        img, c = _small_pattern(bars=bars, exposure=exposure, seed=seed)
+        img, c = _board_pattern(bars=bars, exposure=exposure, seed=seed)
         found = det.detect(img)
         assert found, (bars, exposure)
         assert np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 0.5
     for kw in (dict(bars=1, exposure=2.5, line=True), dict(bars=1, exposure=0.7), dict(bars=0, exposure=2.5)):
-        img, _ = _small_pattern(seed=seed, **kw)
+        img, _ = _board_pattern(seed=seed, **kw)
         assert det.detect(img) == [], kw
