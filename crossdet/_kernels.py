@@ -161,6 +161,13 @@ def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # p
     split = step % 2 == 0
     valid = 0
     inv = 1.0 / step
+    # split cells' edge midpoints, each shared by two cells: projected once (NaN: not yet)
+    hu = np.full((m, m), np.nan)  # midpoint of the grid edge from node (a, b) to (a, b + 1)
+    hv = np.empty((m, m))
+    hk = np.zeros((m, m), np.bool_)
+    vu = np.full((m, m), np.nan)  # midpoint of the grid edge from node (a, b) to (a + 1, b)
+    vv = np.empty((m, m))
+    vk = np.zeros((m, m), np.bool_)
     for a in range(m - 1):
         i0 = a * step
         i1 = min(n if a == m - 2 else (a + 1) * step, n)
@@ -188,11 +195,19 @@ def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # p
                 # bent, but within the tolerance at half the node spacing (second differences fall
                 # with its square): five more exact nodes, four half-size cells
                 h = step // 2
-                u01, v01, k01 = _map_point(M, float(j0 + h), float(i0), R, f, K, D, theta_max, W, H)
-                u10, v10, k10 = _map_point(M, float(j0), float(i0 + h), R, f, K, D, theta_max, W, H)
+                for aa, bb in ((a, b), (a + 1, b)):
+                    if np.isnan(hu[aa, bb]):
+                        hu[aa, bb], hv[aa, bb], hk[aa, bb] = _map_point(M, float(j0 + h), float(aa * step), R, f, K, D,
+                                                                        theta_max, W, H)
+                for aa, bb in ((a, b), (a, b + 1)):
+                    if np.isnan(vu[aa, bb]):
+                        vu[aa, bb], vv[aa, bb], vk[aa, bb] = _map_point(M, float(bb * step), float(i0 + h), R, f, K, D,
+                                                                        theta_max, W, H)
+                u01, v01, k01 = hu[a, b], hv[a, b], hk[a, b]
+                u10, v10, k10 = vu[a, b], vv[a, b], vk[a, b]
                 u11, v11, k11 = _map_point(M, float(j0 + h), float(i0 + h), R, f, K, D, theta_max, W, H)
-                u12, v12, k12 = _map_point(M, float(j0 + step), float(i0 + h), R, f, K, D, theta_max, W, H)
-                u21, v21, k21 = _map_point(M, float(j0 + h), float(i0 + step), R, f, K, D, theta_max, W, H)
+                u12, v12, k12 = vu[a, b + 1], vv[a, b + 1], vk[a, b + 1]
+                u21, v21, k21 = hu[a + 1, b], hv[a + 1, b], hk[a + 1, b]
                 if k01 and k10 and k11 and k12 and k21:
                     u00, v00 = cx[a, b], cy[a, b]
                     u02, v02 = cx[a, b + 1], cy[a, b + 1]
