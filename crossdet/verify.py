@@ -21,7 +21,7 @@ __all__ = ["CrossEvidence", "PatchLevels", "patch_levels", "verify_closing", "ve
            "refine_center", "PATCH_RADIUS"]
 
 #: canonical ring radius (px) per variant
-PATCH_RADIUS = {"closing": 16, "thinning": 24, "lines": 22}
+PATCH_RADIUS = {"closing": 14, "thinning": 24, "lines": 22}
 
 INNER = 0.74  # cross tips at 0.76, ring inner edge at 0.80 (in ring radii)
 
