@@ -17,6 +17,7 @@ CAM = fisheye.default_camera()
 FRAMES = {h: render.render(render.SceneParams(height_above_board_m=h, offset_x_m=0.3 * h, seed=1), CAM)[0]
           for h in (1.0, 3.0, 8.0)}
 DET = crossdet.Detector(CAM)
+DET.warmup()  # as flight code does at start-up: the first frames would otherwise load the compiled kernels
 ARUCO = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11),
                                 cv2.aruco.DetectorParameters())
 
