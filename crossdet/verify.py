@@ -6,6 +6,7 @@ an evidence score in 0..1) or None when there is no cross.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -242,11 +243,31 @@ def _hough_pairs(lines: np.ndarray, min_sep_deg: float = 55.0):
 
 
 def _intersect(l1, l2):
+    """Crossing of two lines ``(rho, theta)`` (``x cos(theta) + y sin(theta) = rho``), None if near parallel."""
     (r1, t1), (r2, t2) = l1, l2
-    A = np.array([[np.cos(t1), np.sin(t1)], [np.cos(t2), np.sin(t2)]])
-    if abs(np.linalg.det(A)) < 1e-6:
+    a, b, c, d = math.cos(t1), math.sin(t1), math.cos(t2), math.sin(t2)
+    det = a * d - b * c
+    if abs(det) < 1e-6:
         return None
-    return np.linalg.solve(A, [r1, r2])
+    return np.array([(r1 * d - b * r2) / det, (a * r2 - r1 * c) / det])
+
+
+@lru_cache(maxsize=64)
+def _pair_indices(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.triu_indices(n, 1)``, cached (read-only)."""
+    i, j = np.triu_indices(n, 1)
+    i.setflags(write=False)
+    j.setflags(write=False)
+    return i, j
+
+
+@lru_cache(maxsize=64)
+def _unit_disk_pixels(n: int, R: int, rmax: float) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns of the pixels within ``rmax`` ring radii of an n x n patch's centre (cached)."""
+    yy, xx = np.nonzero(_unit_disk(n, R, rmax))
+    yy.setflags(write=False)
+    xx.setflags(write=False)
+    return yy, xx
 
 
 def verify_thinning(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvidence | None:
@@ -287,7 +308,7 @@ def verify_lines(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvid
     lines = lines[:40, 0]
     wlo, whi = params.bar_width_range
     # every pair (i < j, in vote order) of nearly parallel lines at a bar width apart
-    i, j = np.triu_indices(len(lines), 1)
+    i, j = _pair_indices(len(lines))
     r1, t1 = lines[i, 0], lines[i, 1]
     r2, t2 = lines[j, 0].copy(), lines[j, 1].copy()
     wrap = np.abs(t1 - t2) > np.pi / 2  # same line direction across the theta wrap
@@ -296,20 +317,20 @@ def verify_lines(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvid
     sep = np.abs(r1 - r2)
     ok = (np.abs(t1 - t2) <= np.radians(4)) & (sep >= wlo * p.R) & (sep <= whi * p.R)
     rank = (i + j)[ok]
+    if len(rank) < 2:
+        return None
     order = np.argsort(rank, kind="stable")  # strongest lines first; ties in pair order
     mid_r, mid_t = ((r1 + r2) / 2)[ok][order], ((t1 + t2) / 2)[ok][order]
-    bars = [(float(a), float(b), int(c)) for a, b, c in zip(mid_r, mid_t, rank[order])]  # (mid rho, theta, rank)
-    if len(bars) < 2:
-        return None
-    first = bars[0]
-    for b in bars[1:]:
+    first = (float(mid_r[0]), float(mid_t[0]))  # bars as (mid rho, theta), strongest first
+    for k in range(1, len(order)):
+        b = (float(mid_r[k]), float(mid_t[k]))
         d = abs(np.degrees(b[1] - first[1])) % 180
         d = min(d, 180 - d)
         if d >= params.lines_min_angle_deg:
-            x = _intersect(first[:2], b[:2])
+            x = _intersect(first, b)
             if x is None or np.hypot(x[0] - p.c, x[1] - p.c) > params.max_center_offset * p.R:
                 continue
-            if _quadrants_white(p, lv, (first[:2], b[:2])) < 0.6:
+            if _quadrants_white(p, lv, (first, b)) < 0.6:
                 continue  # dark between the "bars": edges of some dark area, not a cross on a white board
             angles = (first[1] + np.pi / 2, b[1] + np.pi / 2)
             return CrossEvidence(angles, (float(x[0]), float(x[1])), 0.9)
@@ -319,7 +340,7 @@ def verify_lines(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvid
 def _quadrants_white(p: Patch, lv: PatchLevels, bars) -> float:
     """Share of the inner disk's valid pixels away from both bar lines (``(rho, theta)``) brighter than the
     ring/board midpoint: the white quadrants of the cross (about 0.9 on a real pattern)."""
-    yy, xx = np.nonzero(_disk(p, INNER))
+    yy, xx = _unit_disk_pixels(p.n, p.R, INNER) if p.valid.all() else np.nonzero(_disk(p, INNER))
     far = np.ones(len(xx), bool)
     for rho, th in bars:
         far &= np.abs(xx * np.cos(th) + yy * np.sin(th) - rho) > 0.2 * p.R
