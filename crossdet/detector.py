@@ -303,6 +303,16 @@ class Detector:
         return best
 
     def _verify(self, gray: np.ndarray, cand: RingCandidate, t: dict) -> Detection | None:
+        """Verify one candidate; a small outline that fails may be the board's dark frame (real boards have one,
+        a square about twice the ring's size): then the ring inside it is tried, ``params.frame_ratio`` its size."""
+        det = self._verify_one(gray, cand, t)
+        p = self.params
+        if det is None and p.frame_ratio and not cand.partial and cand.major_px < 2 * p.closing_max_px \
+                and cand.major_px * p.frame_ratio >= p.min_ring_px:
+            det = self._verify_one(gray, _scaled(cand, p.frame_ratio), t)
+        return det
+
+    def _verify_one(self, gray: np.ndarray, cand: RingCandidate, t: dict) -> Detection | None:
         p = self.params
         clock = time.perf_counter
         t0 = clock()
@@ -440,6 +450,18 @@ class Detector:
             if det is not None:
                 return det
         return None
+
+
+_UNIT = np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 32, endpoint=False)),
+                         np.sin(np.linspace(0, 2 * np.pi, 32, endpoint=False))])
+
+
+def _scaled(cand: RingCandidate, ratio: float) -> RingCandidate:
+    """The candidate's ellipse scaled about its centre by ``ratio``, its outline 32 points on that ellipse."""
+    (cx, cy), (w, h), ang = cand.ellipse
+    ell = ((cx, cy), (w * ratio, h * ratio), ang)
+    pts = _UNIT @ ellipse_affine(ell)[:2, :2].T + np.array([cx, cy])
+    return RingCandidate(pts, ell, cand.residual, cand.hole_fraction, cand.level)
 
 
 def _level_binary(img: np.ndarray, level: int, box: tuple[int, int, int, int],

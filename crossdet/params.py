@@ -43,6 +43,8 @@ class DetectorParams:
     max_candidates: int = 40      #: verified per search stage, best ellipse fit first
     max_detections: int = 1       #: stop once this many patterns are verified (the arena has one); 0: search everything
     rectify_min_px: float = 40.0  #: rings this large (px) are rectified projectively from both ring edges
+    frame_ratio: float = 0.5      #: a failed outline up to twice the closing band may be the board's dark frame
+    #: (a square about twice the ring's size): the ring inside is tried at this fraction of its size; 0: off
     # --- stage 3: cross verification ------------------------------------------------------
     closing_max_px: float = 30.0  #: paper: axis < 30 px -> closing + four areas
     thinning_max_px: float = 150.0  #: paper: 30-150 px -> Guo-Hall thinning
@@ -83,6 +85,8 @@ class DetectorParams:
             raise ValueError(f"bar_width_range must be (lo, hi) with 0 < lo < hi, got {self.bar_width_range}")
         if self.ring_diameter_m <= 0:
             raise ValueError(f"ring_diameter_m must be positive, got {self.ring_diameter_m}")
+        if not 0 <= self.frame_ratio < 1:
+            raise ValueError(f"frame_ratio must be in [0, 1) (0: off), got {self.frame_ratio!r}")
         if not isinstance(self.roi_merge_gap_px, int) or self.roi_merge_gap_px < 0:
             raise ValueError(f"roi_merge_gap_px must be an integer >= 0, got {self.roi_merge_gap_px!r}")
 

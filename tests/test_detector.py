@@ -68,6 +68,9 @@ def test_bad_altitude_and_params():
         det.detect(np.zeros((100, 100), np.uint8), altitude_m=-1)
     with pytest.raises(ValueError, match="variants"):
         crossdet.DetectorParams(variants=("hough",))
+    for bad in (-0.1, 1.0):
+        with pytest.raises(ValueError, match="frame_ratio"):
+            crossdet.DetectorParams(frame_ratio=bad)
     with pytest.raises(TypeError):
         crossdet.Detector("camera.yaml")
 
@@ -204,3 +207,27 @@ print({{k: (before[k], after[k]) for k in after if after[k] != before[k]}})
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip() == "{}", f"specialisations added after warmup: {out.stdout}"
+
+
+@pytest.mark.parametrize("scene", [  # frames 136 and 119 of the far tuning set (`far`, --seed 70)
+    dict(blur_px=1.6874811477133396, car_heading_deg=239.80434887959518, ground='fresh_asphalt',
+         height_above_board_m=12.684735487261616, noise=0.00769899483992253, offset_x_m=0.6825525044070858,
+         offset_y_m=-0.4287233185519244, pitch_deg=-5.854047692564695, roll_deg=-10.844699487348239, seed=1322988476,
+         sun_azimuth_deg=51.41658070225511, sun_elevation_deg=69.13117077729413, yaw_deg=190.79626560769037),
+    dict(blur_px=1.2910101995432939, car_heading_deg=167.02334387217198, ground='sand',
+         height_above_board_m=17.643173745215655, noise=0.010423701305932419, offset_x_m=-1.4244150690620996,
+         offset_y_m=-10.68782491534094, pitch_deg=-13.328084219430403, roll_deg=-1.5882355967352666, seed=1030134361,
+         sun_azimuth_deg=0.41999790929506453, sun_elevation_deg=43.42615410038257, yaw_deg=320.94970746573347),
+], ids=["14px-fresh-asphalt", "9px-sand-41deg-off-axis"])
+def test_small_ring_inside_the_board_frame_outline_is_found(scene):
+    """Far away the board's dark frame (a square about twice the ring) is often the only clean outline near a
+    small ring; the ring inside it, tried at half its size, is the pattern (two frames of the far tuning set
+    that are missed without that try)."""
+    cam = fisheye.default_camera()
+    img, lab = render.render(SceneParams(**scene), cam)
+    assert lab["ring_diameter_px"] < 16
+    c = lab["center_px"]
+    without = crossdet.Detector(cam, crossdet.DetectorParams(frame_ratio=0)).detect(img)
+    assert not any(np.hypot(d.center[0] - c[0], d.center[1] - c[1]) < 3 for d in without)
+    found = crossdet.Detector(cam).detect(img)
+    assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
