@@ -102,6 +102,8 @@ class Detector:
         # a board whose hole (the ring) is large: its region at the ring's own pyramid level first (a quarter or
         # a sixteenth of the pixels and noise contours), then at full resolution with the other holed regions
         early: list = []
+        regions_found: list = []
+        bright = None
         if 0 in levels:
             t1 = clock()
             regions_found, bright = self._fine_regions(gray, pyr, altitude_m)
@@ -134,38 +136,53 @@ class Detector:
         found: list[Detection] = []
         n_cands = 0
         traced: dict = {}  # (level, box) -> (offset, binary, contours), shared by a region's two passes
-        for L, reg, kind in stages:
+
+        def search(stage_list, mask) -> bool:
+            """Run the stages (``mask``: the half-resolution bright binary of their regions); True once done."""
+            nonlocal n_cands
+            for L, reg, kind in stage_list:
+                t1 = clock()
+                box = None if reg is None else reg.box
+                if (L, box) not in traced:
+                    if L == 0:
+                        off, b = self._fine_binary(gray, reg, mask)
+                    elif reg is None:
+                        off, b = (0, 0), threshold(pyr[L], p)
+                    else:
+                        off, b = _level_binary(pyr[L], L, reg.box, p)
+                    t2 = clock()
+                    t["threshold"] += t2 - t1
+                    traced[(L, box)] = (off, b, find_contours(b))
+                    t1 = t2
+                off, b, contours = traced[(L, box)]
+                kw = _PASSES.get(kind) or {"partial": L > 0 and cut}
+                cands = ring_candidates(b, L, p, offset=off, max_residual=loose, contours=contours, **kw)
+                groups = [g for g in _group(cands) if not _covered(g[0], found)][: p.max_candidates]
+                n_cands += len(groups)
+                t["candidates"] += clock() - t1
+                for group in groups:
+                    for cand in group:  # the same ring from several thresholds: best fit first, stop at the first that verifies
+                        det = self._verify(gray, cand, t)
+                        if det is not None:
+                            found.append(det)
+                            break
+                    if det is not None and p.max_detections and len(_nms(found)) >= p.max_detections:
+                        return True
+            return False
+
+        if not search(stages, bright) and not found and p.fallback_board_block_size and bright is not None \
+                and None not in regions_found:
+            # nothing found: a board darker than a wide neighbourhood (grey on a dark car in bright sand) makes no
+            # region with the wide block; look again with a narrower one, in the small regions not searched yet
             t1 = clock()
-            box = None if reg is None else reg.box
-            if (L, box) not in traced:
-                if L == 0:
-                    off, b = self._fine_binary(gray, reg, bright)
-                elif reg is None:
-                    off, b = (0, 0), threshold(pyr[L], p)
-                else:
-                    off, b = _level_binary(pyr[L], L, reg.box, p)
-                t2 = clock()
-                t["threshold"] += t2 - t1
-                traced[(L, box)] = (off, b, find_contours(b))
-                t1 = t2
-            off, b, contours = traced[(L, box)]
-            kw = _PASSES.get(kind) or {"partial": L > 0 and cut}
-            cands = ring_candidates(b, L, p, offset=off, max_residual=loose, contours=contours, **kw)
-            groups = [g for g in _group(cands) if not _covered(g[0], found)][: p.max_candidates]
-            n_cands += len(groups)
-            t["candidates"] += clock() - t1
-            done = False
-            for group in groups:
-                for cand in group:  # the same ring from several thresholds: best fit first, stop at the first that verifies
-                    det = self._verify(gray, cand, t)
-                    if det is not None:
-                        found.append(det)
-                        break
-                if det is not None and p.max_detections and len(_nms(found)) >= p.max_detections:
-                    done = True
-                    break
-            if done:
-                break
+            narrow = bright_binary(pyr[1], replace(p, board_block_size=p.fallback_board_block_size))
+            done = [r.box for r in regions_found if r is not None]
+            extra = [r for r in board_rois(pyr[1], p, gray.shape, size_px=_board_sizes(self.camera, altitude_m, p),
+                                           bright=narrow)
+                     if r.holed and (r.box[2] - r.box[0]) * (r.box[3] - r.box[1]) <= p.small_roi_px
+                     and not any(_inside(r.box, d) for d in done)]
+            t["threshold"] += clock() - t1
+            search(regions(extra), narrow)
         found = _nms(found)
         found.sort(key=lambda d: -d.score)
         if timings is not None:
@@ -202,10 +219,7 @@ class Detector:
         altitude, only blobs from 0.15 to 3.5 times the board's size at nadir (off-axis and tilted
         boards look smaller, a board merged with a bright roof larger)."""
         p = self.params
-        size = None
-        if altitude_m is not None and self.camera is not None:
-            board = 1.5 * self.camera.fx * p.ring_diameter_m / altitude_m
-            size = (max(p.board_min_px, 0.15 * board), min(p.board_max_px, 3.5 * board))
+        size = _board_sizes(self.camera, altitude_m, p)
         if len(pyr) < 2 or (size is not None and size[0] >= size[1]):
             return [None], None
         bright = bright_binary(pyr[1], p)
@@ -450,6 +464,21 @@ class Detector:
             if det is not None:
                 return det
         return None
+
+
+def _board_sizes(camera, altitude_m: float | None, p: DetectorParams) -> tuple[float, float] | None:
+    """Board sizes (full-resolution px) searched given the altitude: 0.15 to 3.5 times the board at nadir
+    (off-axis and tilted boards look smaller, a board merged with a bright roof larger); None: all."""
+    if altitude_m is None or camera is None:
+        return None
+    board = 1.5 * camera.fx * p.ring_diameter_m / altitude_m
+    return max(p.board_min_px, 0.15 * board), min(p.board_max_px, 3.5 * board)
+
+
+def _inside(box, outer) -> bool:
+    """``box``'s centre lies in ``outer`` (both (x0, y0, x1, y1))."""
+    cx, cy = (box[0] + box[2]) / 2, (box[1] + box[3]) / 2
+    return outer[0] <= cx < outer[2] and outer[1] <= cy < outer[3]
 
 
 _UNIT = np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 32, endpoint=False)),

@@ -24,6 +24,7 @@ class DetectorParams:
     fine_offset: float = 6.0      #: offset C at full resolution
     board_block_size: int = 31    #: half-resolution block for the bright-board regions of small rings
     board_offset: float = 8.0     #: a board is this much brighter than its surroundings (gray levels)
+    fallback_board_block_size: int = 15  #: nothing found: boards looked for again with this narrower block; 0: off
     board_min_px: float = 8.0     #: board size range at full resolution (px) searched at full resolution
     board_max_px: float = 160.0  #: large: a saturated car roof merges with the board
     small_roi_px: int = 20000     #: board regions up to this area (px) are searched before the coarse levels
@@ -85,6 +86,9 @@ class DetectorParams:
             raise ValueError(f"bar_width_range must be (lo, hi) with 0 < lo < hi, got {self.bar_width_range}")
         if self.ring_diameter_m <= 0:
             raise ValueError(f"ring_diameter_m must be positive, got {self.ring_diameter_m}")
+        fb = self.fallback_board_block_size
+        if not isinstance(fb, int) or (fb != 0 and (fb < 3 or fb % 2 == 0)):
+            raise ValueError(f"fallback_board_block_size must be 0 (off) or an odd integer >= 3, got {fb!r}")
         if not 0 <= self.frame_ratio < 1:
             raise ValueError(f"frame_ratio must be in [0, 1) (0: off), got {self.frame_ratio!r}")
         if not isinstance(self.roi_merge_gap_px, int) or self.roi_merge_gap_px < 0:

@@ -71,6 +71,9 @@ def test_bad_altitude_and_params():
     for bad in (-0.1, 1.0):
         with pytest.raises(ValueError, match="frame_ratio"):
             crossdet.DetectorParams(frame_ratio=bad)
+    for bad in (2, 14, -1):
+        with pytest.raises(ValueError, match="fallback_board_block_size"):
+            crossdet.DetectorParams(fallback_board_block_size=bad)
     with pytest.raises(TypeError):
         crossdet.Detector("camera.yaml")
 
@@ -228,6 +231,29 @@ def test_small_ring_inside_the_board_frame_outline_is_found(scene):
     assert lab["ring_diameter_px"] < 16
     c = lab["center_px"]
     without = crossdet.Detector(cam, crossdet.DetectorParams(frame_ratio=0)).detect(img)
+    assert not any(np.hypot(d.center[0] - c[0], d.center[1] - c[1]) < 3 for d in without)
+    found = crossdet.Detector(cam).detect(img)
+    assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
+
+
+@pytest.mark.parametrize("scene", [  # frames 249 and 343 of the far tuning set (`far`, --seed 70)
+    dict(blur_px=0.7354209190291077, car_heading_deg=358.47642451865846, drone_shadow=False, ground="concrete",
+         height_above_board_m=20.131466782986188, noise=0.008131522603665307, offset_x_m=-0.3046102676298562,
+         offset_y_m=0.34775948470830403, pitch_deg=-6.835530784094413, roll_deg=9.443748197995795, seed=31570591,
+         sun_azimuth_deg=289.2495756781536, sun_elevation_deg=45.571854949461894, yaw_deg=87.3602916822305),
+    dict(blur_px=0.9453280837981157, car_heading_deg=134.34786927684127, drone_shadow=False, ground="sand",
+         height_above_board_m=21.858945912384783, noise=0.003956196517957042, offset_x_m=-0.09544671852859783,
+         offset_y_m=0.14152163253371583, pitch_deg=2.212826693921496, roll_deg=-3.801227386025026, seed=1218766581,
+         sun_azimuth_deg=312.4607304313913, sun_elevation_deg=39.25834671781667, yaw_deg=281.25711428158303),
+], ids=["9px-concrete", "8px-sand"])
+def test_board_without_a_wide_block_region_is_found_by_the_narrow_fallback(scene):
+    """A grey board on a dark car among bright ground is not brighter than the wide board block's mean: no
+    board region holds it, and the 8-9 px ring is not found; with nothing found, the narrower block's regions
+    are searched and the ring is."""
+    cam = fisheye.default_camera()
+    img, lab = render.render(SceneParams(**scene), cam)
+    c = lab["center_px"]
+    without = crossdet.Detector(cam, crossdet.DetectorParams(fallback_board_block_size=0)).detect(img)
     assert not any(np.hypot(d.center[0] - c[0], d.center[1] - c[1]) < 3 for d in without)
     found = crossdet.Detector(cam).detect(img)
     assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
