@@ -25,6 +25,8 @@ __all__ = ["Detector", "STAGES"]
 STAGES = ("threshold", "candidates", "verification", "refinement")
 _VERIFY = {"closing": verify_closing, "thinning": verify_thinning, "lines": verify_lines}
 #: a board region's two candidate passes: its clean rings, then the hulls of broken ones
+#: a hull of fewer than 8 points is verified from its ellipse and must score this much (noise makes such hulls too)
+_SHORT_HULL_MIN_SCORE = 0.5
 _PASSES = {"clean": {"hull": False}, "hulls": {"hull": True, "hollow": False}}
 
 
@@ -341,7 +343,11 @@ class Detector:
             view = self.geometry.virtual(cand.ellipse[0])
         except ValueError:
             return None
-        pts_v = view.from_pixels(cand.contour)
+        # a small ring's convex hull can have only a handful of points: then its image-space ellipse stands in,
+        # and the pattern must score higher (such hulls come from noise too)
+        short = len(cand.contour) < 8
+        outline = _ellipse_points(cand.ellipse) if short else cand.contour
+        pts_v = view.from_pixels(outline)
         pts_v = pts_v[np.isfinite(pts_v).all(axis=1)]
         if len(pts_v) < 8:
             return None
@@ -355,6 +361,8 @@ class Detector:
                                        partial=cand.partial, t=t, t0=t0)
         if det is None and cand.partial and p.nested_search:
             det = self._nested(gray, view, patch, t)
+        if det is not None and short and det.score < _SHORT_HULL_MIN_SCORE:
+            return None
         return det
 
     def _verify_view(self, gray, view, ell_v, variant: str, residual: float, ellipse_px, major_px: float, *,
@@ -485,12 +493,16 @@ _UNIT = np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 32, endpoint=False)),
                          np.sin(np.linspace(0, 2 * np.pi, 32, endpoint=False))])
 
 
+def _ellipse_points(ell) -> np.ndarray:
+    """32 points (N, 2) on the ellipse ((cx, cy), (w, h), angle)."""
+    return _UNIT @ ellipse_affine(ell)[:2, :2].T + np.asarray(ell[0], dtype=np.float64)
+
+
 def _scaled(cand: RingCandidate, ratio: float) -> RingCandidate:
     """The candidate's ellipse scaled about its centre by ``ratio``, its outline 32 points on that ellipse."""
     (cx, cy), (w, h), ang = cand.ellipse
     ell = ((cx, cy), (w * ratio, h * ratio), ang)
-    pts = _UNIT @ ellipse_affine(ell)[:2, :2].T + np.array([cx, cy])
-    return RingCandidate(pts, ell, cand.residual, cand.hole_fraction, cand.level)
+    return RingCandidate(_ellipse_points(ell), ell, cand.residual, cand.hole_fraction, cand.level)
 
 
 def _level_binary(img: np.ndarray, level: int, box: tuple[int, int, int, int],

@@ -212,16 +212,16 @@ print({{k: (before[k], after[k]) for k in after if after[k] != before[k]}})
     assert out.stdout.strip() == "{}", f"specialisations added after warmup: {out.stdout}"
 
 
-@pytest.mark.parametrize("scene", [  # frames 136 and 119 of the far tuning set (`far`, --seed 70)
+@pytest.mark.parametrize("scene", [  # frames 136 and 23 of the far tuning set (`far`, --seed 70)
     dict(blur_px=1.6874811477133396, car_heading_deg=239.80434887959518, ground='fresh_asphalt',
          height_above_board_m=12.684735487261616, noise=0.00769899483992253, offset_x_m=0.6825525044070858,
          offset_y_m=-0.4287233185519244, pitch_deg=-5.854047692564695, roll_deg=-10.844699487348239, seed=1322988476,
          sun_azimuth_deg=51.41658070225511, sun_elevation_deg=69.13117077729413, yaw_deg=190.79626560769037),
-    dict(blur_px=1.2910101995432939, car_heading_deg=167.02334387217198, ground='sand',
-         height_above_board_m=17.643173745215655, noise=0.010423701305932419, offset_x_m=-1.4244150690620996,
-         offset_y_m=-10.68782491534094, pitch_deg=-13.328084219430403, roll_deg=-1.5882355967352666, seed=1030134361,
-         sun_azimuth_deg=0.41999790929506453, sun_elevation_deg=43.42615410038257, yaw_deg=320.94970746573347),
-], ids=["14px-fresh-asphalt", "9px-sand-41deg-off-axis"])
+    dict(blur_px=1.9184283648993294, car_heading_deg=346.90021643304254, drone_shadow=True, ground="asphalt",
+         height_above_board_m=17.381568752477985, noise=0.00832485034063565, offset_x_m=-6.241470075934679,
+         offset_y_m=8.599674261917508, pitch_deg=-12.70134549202449, roll_deg=4.43240874489576, seed=2075457124,
+         sun_azimuth_deg=20.31791340229117, sun_elevation_deg=82.761378384743, yaw_deg=123.85844005815918),
+], ids=["14px-fresh-asphalt", "10px-asphalt-44deg-off-axis"])
 def test_small_ring_inside_the_board_frame_outline_is_found(scene):
     """Far away the board's dark frame (a square about twice the ring) is often the only clean outline near a
     small ring; the ring inside it, tried at half its size, is the pattern (two frames of the far tuning set

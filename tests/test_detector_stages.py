@@ -535,3 +535,21 @@ def test_one_bar_faded_on_a_clipped_board_is_still_the_pattern_but_a_line_across
     for kw in (dict(bars=1, exposure=2.5, line=True), dict(bars=1, exposure=0.7), dict(bars=0, exposure=2.5)):
         img, _ = _board_pattern(seed=seed, **kw)
         assert det.detect(img) == [], kw
+
+
+def test_a_hull_of_few_points_is_verified_from_its_ellipse():
+    """A small ring's convex hull can have fewer than 8 points (too few for an ellipse fit in the virtual view):
+    its image-space ellipse stands in, so the pattern is still verified; on a patternless board it is not."""
+    import crossdet
+    from crossdet.candidates import RingCandidate
+
+    det = crossdet.Detector(None)
+    img, c = _board_pattern()
+    a = np.linspace(0, 2 * np.pi, 7, endpoint=False)
+    hull = np.column_stack([c[0] + 9.0 * np.cos(a), c[1] + 9.0 * np.sin(a)])
+    cand = RingCandidate(hull, (c, (18.0, 18.0), 0.0), 0.02, 0.5, 0)
+    t = {"verification": 0.0, "refinement": 0.0}
+    found = det._verify(img, cand, t)
+    assert found is not None and np.hypot(found.center[0] - c[0], found.center[1] - c[1]) < 0.5
+    blank, _ = _board_pattern(bars=0)
+    assert det._verify(blank, cand, t) is None
