@@ -7,8 +7,8 @@ from numba import njit
 
 from fisheye.kernels import kb_project, lut_point
 
-__all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "bar_crossing", "ring_contrast", "annulus_levels", "ellipse_residual",
-           "conic_of", "vanishing_line", "send_line_to_infinity", "virtual_from_lut"]
+__all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "bar_crossing", "ring_contrast", "annulus_levels",
+           "ellipse_residual", "conic_of", "vanishing_line", "send_line_to_infinity", "virtual_from_lut"]
 
 
 @njit(cache=True, nogil=True, inline="always")

@@ -24,9 +24,9 @@ __all__ = ["Detector", "STAGES"]
 
 STAGES = ("threshold", "candidates", "verification", "refinement")
 _VERIFY = {"closing": verify_closing, "thinning": verify_thinning, "lines": verify_lines}
-#: a board region's two candidate passes: its clean rings, then the hulls of broken ones
 #: a hull of fewer than 8 points is verified from its ellipse and must score this much (noise makes such hulls too)
 _SHORT_HULL_MIN_SCORE = 0.5
+#: a board region's two candidate passes: its clean rings, then the hulls of broken ones
 _PASSES = {"clean": {"hull": False}, "hulls": {"hull": True, "hollow": False}}
 
 
