@@ -56,6 +56,8 @@ class Detector:
             raise TypeError(f"params must be a DetectorParams, got {type(params).__name__}")
         self.camera = camera
         self.params = params or DetectorParams()
+        fb = self.params.fallback_board_block_size
+        self._narrow = replace(self.params, board_block_size=fb) if fb else None  # the fallback's board threshold
         lut = None
         if camera is not None:
             try:
@@ -172,12 +174,12 @@ class Detector:
                         return True
             return False
 
-        if not search(stages, bright) and not found and p.fallback_board_block_size and bright is not None \
+        if not search(stages, bright) and not found and self._narrow is not None and bright is not None \
                 and None not in regions_found:
             # nothing found: a board darker than a wide neighbourhood (grey on a dark car in bright sand) makes no
             # region with the wide block; look again with a narrower one, in the small regions not searched yet
             t1 = clock()
-            narrow = bright_binary(pyr[1], replace(p, board_block_size=p.fallback_board_block_size))
+            narrow = bright_binary(pyr[1], self._narrow)
             done = [r.box for r in regions_found if r is not None]
             extra = [r for r in board_rois(pyr[1], p, gray.shape, size_px=_board_sizes(self.camera, altitude_m, p),
                                            bright=narrow)
