@@ -8,7 +8,8 @@ from numba import njit
 from fisheye.kernels import kb_project, lut_point
 
 __all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "bar_crossing", "ring_contrast", "annulus_levels",
-           "ellipse_residual", "conic_of", "vanishing_line", "send_line_to_infinity", "virtual_from_lut"]
+           "ellipse_residual", "conic_of", "vanishing_line", "send_line_to_infinity", "virtual_from_lut",
+           "edge_pair_midpoints", "edge_line", "bar_profiles"]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -583,3 +584,123 @@ def virtual_from_lut(pts, R, f, out, miss, table, inv_step, fx_inv, fy_inv, cx, 
             out[i, 0] = np.nan
             out[i, 1] = np.nan
     return n_miss
+
+
+@njit(cache=True, nogil=True)
+def edge_pair_midpoints(prof, k_lo, k_hi, mid, strength):  # pragma: no cover - compiled
+    """Per profile (rows of ``prof``, float64): the strongest falling-then-rising edge pair ``k_lo..k_hi``
+    samples apart (central differences), its midpoint in samples into ``mid`` (sub-sample by parabolas; NaN:
+    no clear pair, neither edge may be under a quarter of the other) and the pair's strength into ``strength``."""
+    P, n = prof.shape
+    g = np.empty(n)
+    for r in range(P):
+        g[0] = 0.0
+        g[n - 1] = 0.0
+        for i in range(1, n - 1):
+            g[i] = 0.5 * (prof[r, i + 1] - prof[r, i - 1])
+        best, bi, bj = -1.0, 0, 0
+        for i in range(1, n - 1):
+            f = -g[i]
+            if f <= 0.0:
+                continue
+            for j in range(i + k_lo, min(i + k_hi, n - 2) + 1):
+                if g[j] > 0.0 and f + g[j] > best:
+                    best, bi, bj = f + g[j], i, j
+        strength[r] = max(best, 0.0)
+        mid[r] = np.nan
+        if best <= 0.0:
+            continue
+        fi, rj = -g[bi], g[bj]
+        if min(fi, rj) < 0.25 * max(fi, rj):
+            continue
+        xi = bi + _vertex(-g[bi - 1], fi, -g[bi + 1])
+        xj = bj + _vertex(g[bj - 1], rj, g[bj + 1])
+        mid[r] = 0.5 * (xi + xj)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _vertex(a, b, c):  # pragma: no cover - compiled
+    """Offset (-0.5..0.5) of the vertex of the parabola through (-1, a), (0, b), (1, c)."""
+    den = a - 2.0 * b + c
+    if den >= 0.0:
+        return 0.0
+    return min(max(0.5 * (a - c) / den, -0.5), 0.5)
+
+
+@njit(cache=True, nogil=True)
+def edge_line(prof, t, step, k_lo, k_hi, tol, min_points):  # pragma: no cover - compiled
+    """A bar's centre line from profiles across it (rows of ``prof`` at along-positions ``t``, samples ``step``
+    apart, centred on the first estimate): ``(ok, a, b)`` with the across-offset ``a + b * along``.
+
+    Edge-pair midpoints (``edge_pair_midpoints``) of profiles with at least 0.3 of the strongest pair's
+    strength; then Theil-Sen (median of the pairwise slopes: a shadow's edge can take a third of the
+    profiles) and least squares over the points within ``max(3 * median residual, tol)`` of it.
+    """
+    P, n = prof.shape
+    mid = np.empty(P)
+    strength = np.empty(P)
+    edge_pair_midpoints(prof, k_lo, k_hi, mid, strength)
+    top = strength.max()
+    tt = np.empty(P)
+    ss = np.empty(P)
+    m = 0
+    for r in range(P):
+        if np.isfinite(mid[r]) and strength[r] >= 0.3 * top:
+            tt[m] = t[r]
+            ss[m] = (mid[r] - 0.5 * (n - 1)) * step
+            m += 1
+    if m < min_points:
+        return False, 0.0, 0.0
+    slopes = np.empty(m * (m - 1) // 2)
+    k = 0
+    for i in range(m):
+        for j in range(i + 1, m):
+            if abs(tt[j] - tt[i]) > 1e-9:
+                slopes[k] = (ss[j] - ss[i]) / (tt[j] - tt[i])
+                k += 1
+    if k == 0:
+        return False, 0.0, 0.0
+    b = np.median(slopes[:k])
+    a = np.median(ss[:m] - b * tt[:m])
+    res = np.abs(ss[:m] - a - b * tt[:m])
+    lim = max(3.0 * np.median(res), tol)
+    sw = st = s_ = stt = sts = 0.0
+    for i in range(m):
+        if res[i] <= lim:
+            sw += 1.0
+            st += tt[i]
+            s_ += ss[i]
+            stt += tt[i] * tt[i]
+            sts += tt[i] * ss[i]
+    if sw >= 3.0:
+        var = stt - st * st / sw
+        if var > 1e-12:
+            b = (sts - st * s_ / sw) / var
+            a = (s_ - b * st) / sw
+    return True, a, b
+
+
+@njit(cache=True, nogil=True)
+def bar_profiles(gray, q3, n_s):  # pragma: no cover - compiled
+    """Profiles across a bar, sampled bilinearly from ``gray`` (uint8): ``q3`` (P, 3, 2) holds each profile's
+    start, middle and end in image pixels; ``n_s`` samples follow the quadratic through them. Returns
+    ``(profiles (P, n_s) float64, wholly-in-frame mask (P,))``."""
+    H, W = gray.shape
+    P = q3.shape[0]
+    prof = np.zeros((P, n_s))
+    ok = np.ones(P, np.bool_)
+    for p in range(P):
+        x0, y0, x1, y1, x2, y2 = q3[p, 0, 0], q3[p, 0, 1], q3[p, 1, 0], q3[p, 1, 1], q3[p, 2, 0], q3[p, 2, 1]
+        for i in range(n_s):
+            u = -1.0 + 2.0 * i / (n_s - 1)
+            x = x1 + 0.5 * u * (x2 - x0) + 0.5 * u * u * (x2 - 2.0 * x1 + x0)
+            y = y1 + 0.5 * u * (y2 - y0) + 0.5 * u * u * (y2 - 2.0 * y1 + y0)
+            if not (x >= 0.0 and y >= 0.0 and x <= W - 1 and y <= H - 1):  # NaN fails too
+                ok[p] = False
+                break
+            j0 = min(int(x), W - 2)
+            i0 = min(int(y), H - 2)
+            fx, fy = x - j0, y - i0
+            prof[p, i] = ((1 - fy) * ((1 - fx) * gray[i0, j0] + fx * gray[i0, j0 + 1])
+                          + fy * ((1 - fx) * gray[i0 + 1, j0] + fx * gray[i0 + 1, j0 + 1]))
+    return prof, ok

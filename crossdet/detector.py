@@ -11,6 +11,7 @@ import numpy as np
 import fisheye
 
 from ._kernels import ring_contrast, send_line_to_infinity
+from .bar_edges import refine_center_edges
 from .candidates import RingCandidate, find_contours, fit_residual, ring_candidates
 from .detection import Detection
 from .image import as_gray
@@ -410,6 +411,13 @@ class Detector:
             return patch, None
         if max(spreads) > 0.13:
             return patch, None  # the "bars" are not bar-like
+        if p.edge_min_px and major_px >= p.edge_min_px and ev.bars == 2:
+            # a large ring: the bars' edges at full resolution, which a shadow across the pattern does not move
+            t2 = clock()
+            sharp = refine_center_edges(gray, patch, c_patch, ev.angles)
+            if sharp is not None:
+                c_patch = sharp
+            t["refinement"] += clock() - t2
         center = patch.to_pixels(c_patch[None, :])[0]
         H, W = gray.shape
         if not (np.all(np.isfinite(center)) and -0.5 <= center[0] <= W - 0.5 and -0.5 <= center[1] <= H - 0.5):

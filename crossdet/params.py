@@ -43,6 +43,7 @@ class DetectorParams:
     min_ring_fill: float = 0.7    #: share of the ring annulus darker than the board-ring midpoint
     max_candidates: int = 40      #: verified per search stage, best ellipse fit first
     max_detections: int = 1       #: stop once this many patterns are verified (the arena has one); 0: search everything
+    edge_min_px: float = 40.0     #: rings this large (px): centre from the bars' edges at full resolution; 0: off
     rectify_min_px: float = 40.0  #: rings this large (px) are rectified projectively from both ring edges
     frame_ratio: float = 0.5      #: a failed outline up to twice the closing band may be the board's dark frame
     #: (a square about twice the ring's size): the ring inside is tried at this fraction of its size; 0: off

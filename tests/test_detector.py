@@ -257,3 +257,20 @@ def test_board_without_a_wide_block_region_is_found_by_the_narrow_fallback(scene
     assert not any(np.hypot(d.center[0] - c[0], d.center[1] - c[1]) < 3 for d in without)
     found = crossdet.Detector(cam).detect(img)
     assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
+
+
+def test_drone_shadow_across_the_cross_does_not_move_the_centre():
+    """Rendered at 0.65 m with the drone's shadow across the cross (the low-altitude spec, seed 2, frame 22):
+    the dark-mass fit of the bars put the centre 3.5 px off; the bars' edges give it within 0.3 px."""
+    img, lab = render.render(SceneParams(
+        car_heading_deg=182.82, ground="fresh_asphalt", height_above_board_m=0.6545, noise=0.0145,
+        offset_x_m=0.3333, offset_y_m=-0.1118, pitch_deg=12.73, roll_deg=-11.99, seed=884244276,
+        sun_azimuth_deg=148.87, sun_elevation_deg=56.37, yaw_deg=238.59))
+    assert lab["shadow_on_pattern"] > 0.05 and lab["ring_diameter_px"] > 150
+    err = {}
+    for e in (0.0, 40.0):
+        found = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(edge_min_px=e)).detect(img)
+        assert found and found[0].variant == "lines"
+        err[e] = np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1])
+    assert err[40.0] < 0.3
+    assert err[0.0] > 1.5  # the shadow's pull that the edges remove

@@ -553,3 +553,93 @@ def test_a_hull_of_few_points_is_verified_from_its_ellipse():
     assert found is not None and np.hypot(found.center[0] - c[0], found.center[1] - c[1]) < 0.5
     blank, _ = _board_pattern(bars=0)
     assert det._verify(blank, cand, t) is None
+
+
+def _drawn_cross(radius: float, *, shadow: bool, size=(480, 752), ss: int = 4):
+    """A ring and X cross on a board, drawn 4x supersampled (bars at 30 and 120 deg), the true crossing, and a shadow
+    (x0.45) over the white on one side of the 30 deg bar near the crossing when asked."""
+    H, W = size
+    big = np.full((H * ss, W * ss), 90, np.uint8)
+    K = np.array([W * ss // 2 + 1, H * ss // 2 + 3])  # the crossing, 4x pixels (not on a pixel centre)
+    r = radius * ss
+    b = int(r / 0.68)  # the white board's half side
+    cv2.rectangle(big, tuple(int(v) for v in K - b), tuple(int(v) for v in K + b), 230, -1)
+    cv2.circle(big, tuple(int(v) for v in K), int(0.9 * r), 25, int(0.2 * r))  # the ring: 0.8-1.0 radii
+    for a in np.radians([30.0, 120.0]):
+        d = 0.76 * r * np.array([np.cos(a), np.sin(a)])
+        cv2.line(big, tuple(int(v) for v in K - d), tuple(int(v) for v in K + d), 25, int(0.2 * r))
+    img = cv2.resize(big, (W, H), interpolation=cv2.INTER_AREA)
+    truth = (K + 0.5) / ss - 0.5
+    if shadow:
+        yy, xx = np.mgrid[0:H, 0:W]
+        a = np.radians(30.0)
+        side = -(xx - truth[0]) * np.sin(a) + (yy - truth[1]) * np.cos(a)  # across the 30 deg bar
+        along = (xx - truth[0]) * np.cos(a) + (yy - truth[1]) * np.sin(a)
+        m = (side > 0.1 * radius) & (side < 0.3 * radius) & (np.abs(along) < 0.7 * radius)
+        img[m] = (img[m] * 0.45).astype(np.uint8)
+    return img, truth
+
+
+@pytest.mark.parametrize("shadow", [False, True])
+def test_bar_edges_give_the_crossing_where_a_shadow_pulls_the_dark_mass_fit(shadow):
+    """Against the drawn crossing: from a guess 2 px off with bar angles 2 deg off, the bars' edges give the
+    centre within 0.1 px, with or without a shadow along one side of a bar; the detector's within 0.15 px.
+    Without the edges (``edge_min_px=0``) the shadowed frame's centre is pulled off by more than 1 px."""
+    import crossdet
+    from crossdet.bar_edges import refine_center_edges
+    from crossdet.rectify import Patch, ViewGeometry
+
+    img, truth = _drawn_cross(150.0, shadow=shadow)
+    view = ViewGeometry(None, None).virtual(truth)
+    patch = Patch(img, view, ((truth[0], truth[1]), (300.0, 300.0), 0.0), 22)
+    guess = np.array([patch.c, patch.c]) + np.array([2.0, -1.0]) * 22 / 150  # 2.2 image px off
+    got = refine_center_edges(img, patch, guess, (np.radians(32.0), np.radians(118.0)))
+    assert got is not None
+    assert np.hypot(*(patch.to_pixels(got[None])[0] - truth)) < 0.1
+    err = {}
+    for e in (0.0, 40.0):
+        found = crossdet.Detector(None, crossdet.DetectorParams(edge_min_px=e)).detect(img)
+        assert found
+        err[e] = np.hypot(*(np.array(found[0].center) - truth))
+    assert err[40.0] < 0.15  # the drawing itself rounds bar ends to a quarter pixel
+    if shadow:
+        assert err[0.0] > 1.0
+
+
+def test_bar_edges_leave_narrow_bars_to_the_dark_mass_fit():
+    """A 30 px ring's 3 px bars are not resolved: no edge refinement (None)."""
+    from crossdet.bar_edges import refine_center_edges
+    from crossdet.rectify import Patch, ViewGeometry
+
+    img, truth = _drawn_cross(15.0, shadow=False)
+    patch = Patch(img, ViewGeometry(None, None).virtual(truth), ((truth[0], truth[1]), (30.0, 30.0), 0.0), 14)
+    assert refine_center_edges(img, patch, (patch.c, patch.c), (np.radians(30.0), np.radians(120.0))) is None
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_edge_pair_midpoints_against_drawn_profiles(seed):
+    """Compiled edge-pair search on area-sampled bars (edges at random sub-sample positions, a 3-tap blur, a
+    weaker shadow step beside the bar on half the rows): the midpoint is the bar's centre within 0.05 samples;
+    a lone edge (no bar) gives NaN."""
+    from crossdet._kernels import edge_pair_midpoints
+
+    rng = np.random.default_rng(seed)
+    n, rows = 81, 12
+    x = np.arange(n, dtype=np.float64)
+    prof = np.empty((rows + 1, n))
+    truth = np.empty(rows)
+    for r in range(rows):
+        lo = rng.uniform(25.0, 35.0)
+        hi = lo + rng.uniform(12.0, 20.0)
+        cover = np.clip(np.minimum(x + 0.5, hi) - np.maximum(x - 0.5, lo), 0.0, 1.0)  # bar share of each sample
+        p = 220.0 - 180.0 * cover
+        if r % 2:
+            p[x > hi + 6] *= 0.6  # a shadow's edge beside the bar
+        prof[r] = np.convolve(np.pad(p, 1, mode="edge"), [0.25, 0.5, 0.25], mode="valid")
+        truth[r] = 0.5 * (lo + hi)
+    prof[rows] = np.where(x < 40, 220.0, 40.0)  # one falling edge only
+    mid, strength = np.empty(rows + 1), np.empty(rows + 1)
+    edge_pair_midpoints(prof, 8, 24, mid, strength)
+    assert np.abs(mid[:rows] - truth).max() < 0.05
+    assert np.isnan(mid[rows])
+    assert (strength[:rows] > 100).all()

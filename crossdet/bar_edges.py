@@ -1,0 +1,98 @@
+"""Centre refinement from the cross bars' edges, sampled in the image at full resolution.
+
+The dark-mass fit of ``verify.refine_center`` weighs every pixel by how dark it is against the
+board's white. A shadow across the pattern (the drone's, at low altitude) makes the white beside a
+bar darker on one side, and the fitted centre line moves towards it: 2-4 px on a 300 px ring.
+A bar's two edges do not move with the light: here each bar is crossed by short profiles at full
+image resolution, the strongest falling/rising edge pair of a bar's width is found on each, and
+lines through the pairs' midpoints give the crossing.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from ._kernels import bar_profiles, edge_line
+from .rectify import Patch
+
+__all__ = ["refine_center_edges"]
+
+#: profiles per arm, at these distances from the crossing (ring radii): clear of the crossing and the tips (0.76)
+_ALONG = np.array([0.26, 0.32, 0.38, 0.44, 0.5, 0.56, 0.62])
+_ALONG_BOTH = np.concatenate([-_ALONG[::-1], _ALONG])
+_NODES = np.array([-1.0, 0.0, 1.0])  #: where each profile is mapped exactly (of its half-length)
+_HALF = 0.28       #: a profile spans +- this across the bar (ring radii; a bar is 0.2 wide)
+_WIDTH = (0.12, 0.32)  #: bar widths searched (ring radii)
+_MAX_SAMPLES = 161  #: per profile; the step is about half an image pixel up to this
+
+
+def refine_center_edges(gray: np.ndarray, patch: Patch, center, angles, *, max_shift: float = 0.1,
+                        min_points: int = 5, min_bar_px: float = 5.0) -> np.ndarray | None:
+    """Crossing of the two bars' edge midlines, in patch pixels, or None.
+
+    Parameters
+    ----------
+    gray : ndarray
+        The frame (uint8), sampled bilinearly at the profiles' image positions.
+    patch : Patch
+        The ring's canonical patch (ring radius ``patch.R`` px); profiles are laid out in its
+        coordinates and mapped to the image through it.
+    center : array_like
+        First crossing estimate (x, y), patch pixels.
+    angles : tuple of float
+        The two bars' directions (rad) in patch coordinates.
+    max_shift : float, optional
+        The refined crossing must lie within this many ring radii of ``center``.
+    min_points : int, optional
+        Edge midpoints needed per bar.
+    min_bar_px : float, optional
+        Least bar width across the bar in the image (px); narrower bars (small rings, grazing views)
+        are left to the dark-mass fit.
+
+    Returns
+    -------
+    ndarray or None
+        ``(x, y)`` in patch pixels; None when a bar is too narrow in the image or has too few clear
+        edge pairs (then keep ``center``).
+    """
+    R = float(patch.R)
+    c = np.asarray(center, dtype=np.float64)
+    t = _ALONG_BOTH * R
+    h = _HALF * R
+    a = np.asarray(angles[:2], dtype=np.float64)
+    dirs = np.column_stack([np.cos(a), np.sin(a)])  # (2, 2): per bar
+    nrms = np.column_stack([-dirs[:, 1], dirs[:, 0]])
+    # each profile's two ends and middle, mapped exactly; the samples between follow the quadratic through them
+    # (over a profile the lens bends the image by well under a pixel; only the positions across the bar matter)
+    nodes = c + t[None, :, None, None] * dirs[:, None, None, :] + (_NODES * h)[None, None, :, None] * nrms[:, None, None, :]
+    px = np.ascontiguousarray(patch.to_pixels(nodes.reshape(-1, 2)).reshape(2, len(t), 3, 2))
+    lines = []
+    for d, nrm, q3 in zip(dirs, nrms, px):
+        span = np.hypot(*(q3[:, 2] - q3[:, 0]).T)
+        span = span[np.isfinite(span)]  # profiles off a fisheye's image circle have none
+        across = float(np.median(span)) / (2 * h) if len(span) else 0.0  # image px per patch px across the bar
+        if 0.2 * R * across < min_bar_px:
+            return None  # the bar is not resolved well enough in the image (small or grazing view)
+        n_s = int(min(_MAX_SAMPLES, 2 * np.ceil(2 * h * across / 2) + 1))  # ~0.5 image px per sample
+        prof, keep = bar_profiles(gray, q3, n_s)
+        if keep.sum() < min_points:
+            return None
+        prof = prof[keep]
+        step = 2 * h / (n_s - 1)
+        good, off, slope = edge_line(prof, t[keep], step, int(np.floor(_WIDTH[0] * R / step)),
+                                     int(np.ceil(_WIDTH[1] * R / step)), 0.01 * R, int(min_points))
+        if not good:
+            return None
+        # the bar's centre line: across-offset off + slope * along, from the first estimate
+        lines.append((c + off * nrm, (d + slope * nrm) / np.hypot(1.0, slope)))
+    (p0, d0), (p1, d1) = lines
+    det = d0[0] * -d1[1] + d1[0] * d0[1]
+    if abs(det) < 0.2:
+        return None  # the bars are nearly parallel
+    bx, by = p1 - p0
+    k = (bx * -d1[1] + d1[0] * by) / det
+    out = p0 + k * d0
+    if np.hypot(*(out - c)) > max_shift * R:
+        return None
+    return out
