@@ -9,7 +9,7 @@ from fisheye.kernels import kb_project, lut_point
 
 __all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "bar_crossing", "ring_contrast", "annulus_levels",
            "ellipse_residual", "conic_of", "vanishing_line", "send_line_to_infinity", "virtual_from_lut",
-           "edge_pair_midpoints", "edge_line", "bar_profiles"]
+           "edge_pair_midpoints", "edge_line", "bar_profiles", "ring_score", "snap_ring"]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -704,3 +704,73 @@ def bar_profiles(gray, q3, n_s):  # pragma: no cover - compiled
             prof[p, i] = ((1 - fy) * ((1 - fx) * gray[i0, j0] + fx * gray[i0, j0 + 1])
                           + fy * ((1 - fx) * gray[i0 + 1, j0] + fx * gray[i0 + 1, j0 + 1]))
     return prof, ok
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _bilinear(gray, x, y):  # pragma: no cover - compiled
+    H, W = gray.shape
+    x = min(max(x, 0.0), W - 1.0)
+    y = min(max(y, 0.0), H - 1.0)
+    j0 = min(int(x), W - 2)
+    i0 = min(int(y), H - 2)
+    fx, fy = x - j0, y - i0
+    return ((1 - fy) * ((1 - fx) * gray[i0, j0] + fx * gray[i0, j0 + 1])
+            + fy * ((1 - fx) * gray[i0 + 1, j0] + fx * gray[i0 + 1, j0 + 1]))
+
+
+@njit(cache=True, nogil=True)
+def ring_score(gray, cx, cy, ex, ey):  # pragma: no cover - compiled
+    """Mean(white just outside the ellipse, radii 1.12-1.2) - mean(darkest on the ring, radii 0.86-0.97), over
+    spokes from ``(cx, cy)`` to the ellipse points ``(cx + ex, cy + ey)``, sampled bilinearly."""
+    ring = 0.0
+    out = 0.0
+    for k in range(ex.shape[0]):
+        dark = 1e9
+        for r in (0.86, 0.92, 0.97):
+            dark = min(dark, _bilinear(gray, cx + r * ex[k], cy + r * ey[k]))
+        ring += dark
+        out += max(_bilinear(gray, cx + 1.12 * ex[k], cy + 1.12 * ey[k]), _bilinear(gray, cx + 1.2 * ex[k], cy + 1.2 * ey[k]))
+    return (out - ring) / ex.shape[0]
+
+
+@njit(cache=True, nogil=True)
+def snap_ring(gray, cx, cy, w, h, ang_deg, ratios, shift, cs, sn):  # pragma: no cover - compiled
+    """The ellipse ``((cx, cy), (w, h), ang)`` scaled by one of ``ratios`` and moved by up to ``shift`` ring radii
+    that best fits a dark ring on white (``ring_score``, spokes at angles with cosines ``cs`` and sines ``sn``).
+    Coordinate search: a 5 x 5 grid of moves at the middle ratio, then the ratios, then a 3 x 3 grid at a third
+    of the step, then the ratio +-1/3 of the ratios' step. Returns (score, cx, cy, ratio)."""
+    t = np.radians(ang_deg)
+    c, s = np.cos(t), np.sin(t)
+    K = cs.shape[0]
+    ux = np.empty(K)
+    uy = np.empty(K)
+    for k in range(K):  # the ellipse's points relative to its centre, at ratio 1
+        px, py = cs[k] * w / 2, sn[k] * h / 2
+        ux[k], uy[k] = c * px - s * py, s * px + c * py
+    a = max(w, h) / 2
+    bk = ratios[len(ratios) // 2]
+    best, bx, by = -1e9, cx, cy
+    for i in range(-2, 3):  # the move, at the middle ratio
+        for j in range(-2, 3):
+            x, y = cx + j * shift / 2 * bk * a, cy + i * shift / 2 * bk * a
+            sc = ring_score(gray, x, y, ux * bk, uy * bk)
+            if sc > best:
+                best, bx, by = sc, x, y
+    for k in ratios:  # the size
+        sc = ring_score(gray, bx, by, ux * k, uy * k)
+        if sc > best:
+            best, bk = sc, k
+    x0, y0 = bx, by
+    for i in range(-1, 2):  # the move, finer
+        for j in range(-1, 2):
+            x, y = x0 + j * shift / 6 * bk * a, y0 + i * shift / 6 * bk * a
+            sc = ring_score(gray, x, y, ux * bk, uy * bk)
+            if sc > best:
+                best, bx, by = sc, x, y
+    dk = (ratios[1] - ratios[0]) / 3 if len(ratios) > 1 else 0.0
+    k0 = bk
+    for k in (k0 - dk, k0 + dk):  # the size, finer
+        sc = ring_score(gray, bx, by, ux * k, uy * k)
+        if sc > best:
+            best, bk = sc, k
+    return best, bx, by, bk

@@ -10,7 +10,7 @@ import numpy as np
 
 import fisheye
 
-from ._kernels import ring_contrast, send_line_to_infinity
+from ._kernels import ring_contrast, send_line_to_infinity, snap_ring
 from .bar_edges import refine_center_edges
 from .candidates import RingCandidate, find_contours, fit_residual, ring_candidates
 from .detection import Detection
@@ -165,9 +165,12 @@ class Detector:
                 groups = [g for g in _group(cands) if not _covered(g[0], found)][: p.max_candidates]
                 n_cands += len(groups)
                 t["candidates"] += clock() - t1
+                # snapping a failed outline onto a ring nearby: on a small or holed board only (in a large
+                # region or the whole frame, the more hypotheses tested in noise, the more pass by chance)
+                snap = reg is not None and (reg.holed or (reg.box[2] - reg.box[0]) * (reg.box[3] - reg.box[1]) <= p.small_roi_px)
                 for group in groups:
                     for cand in group:  # the same ring from several thresholds: best fit first, stop at the first that verifies
-                        det = self._verify(gray, cand, t)
+                        det = self._verify(gray, cand, t, snap=snap)
                         if det is not None:
                             found.append(det)
                             break
@@ -215,6 +218,8 @@ class Detector:
             for s in (1, -1):
                 cv2.line(img, (c[0] - d, c[1] - s * d), (c[0] + d, c[1] + s * d), 20, max(1, r // 8))
             self.detect(img)
+        # a failed small outline snapped onto a ring (no warm-up frame needs it)
+        snap_ring(img, W / 2, H / 2, 20.0, 20.0, 0.0, _SNAP_RATIOS, 0.3, _SNAP_COS, _SNAP_SIN)
 
     def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray],
                       altitude_m: float | None = None) -> tuple[list, np.ndarray | None]:
@@ -321,14 +326,34 @@ class Detector:
             best = patch
         return best
 
-    def _verify(self, gray: np.ndarray, cand: RingCandidate, t: dict) -> Detection | None:
+    def _verify(self, gray: np.ndarray, cand: RingCandidate, t: dict, *, snap: bool = False) -> Detection | None:
         """Verify one candidate; a small outline that fails may be the board's dark frame (real boards have one,
         a square about twice the ring's size): then the ring inside it is tried, ``params.frame_ratio`` its size."""
         det = self._verify_one(gray, cand, t)
         p = self.params
-        if det is None and p.frame_ratio and not cand.partial and cand.major_px < 2 * p.closing_max_px \
-                and cand.major_px * p.frame_ratio >= p.min_ring_px:
+        if det is not None or cand.partial or cand.major_px >= 2 * p.closing_max_px:
+            return det
+        frame = p.frame_ratio and cand.major_px * p.frame_ratio >= p.min_ring_px
+        if frame:
             det = self._verify_one(gray, _scaled(cand, p.frame_ratio), t)
+        if det is None and snap and p.snap_shift:
+            # a small outline is often off the ring by a part of its radius (a hull of broken pieces, the frame's
+            # rounded square): the ellipse of its shape, moved and scaled onto the darkest ring on white nearby
+            t0 = time.perf_counter()
+            for base in (1.0, p.frame_ratio) if frame else (1.0,):
+                (cx, cy), (w, h), ang = cand.ellipse
+                sc, x, y, k = snap_ring(gray, float(cx), float(cy), float(w), float(h), float(ang), base * _SNAP_RATIOS,
+                                        float(p.snap_shift), _SNAP_COS, _SNAP_SIN)
+                if sc < p.snap_min_contrast or max(w, h) * k < p.min_ring_px or max(w, h) > _SNAP_MAX_AXIS_RATIO * min(w, h):
+                    continue
+                ell = ((x, y), (w * k, h * k), ang)
+                t["verification"] += time.perf_counter() - t0
+                det = self._verify_one(gray, RingCandidate(_ellipse_points(ell), ell, cand.residual, cand.hole_fraction,
+                                                           cand.level), t)
+                t0 = time.perf_counter()
+                if det is not None:
+                    return det
+            t["verification"] += time.perf_counter() - t0
         return det
 
     def _verify_one(self, gray: np.ndarray, cand: RingCandidate, t: dict) -> Detection | None:
@@ -499,6 +524,10 @@ def _inside(box, outer) -> bool:
     return outer[0] <= cx < outer[2] and outer[1] <= cy < outer[3]
 
 
+_SNAP_MAX_AXIS_RATIO = 3.0  #: a snapped ring this oblique is not tried (its bars would be a pixel or less)
+_SNAP_RATIOS = np.array([0.84, 0.92, 1.0, 1.08, 1.16])  #: sizes tried when snapping an outline onto a ring
+_SNAP_COS = np.cos(np.linspace(0, 2 * np.pi, 24, endpoint=False))
+_SNAP_SIN = np.sin(np.linspace(0, 2 * np.pi, 24, endpoint=False))
 _UNIT = np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 32, endpoint=False)),
                          np.sin(np.linspace(0, 2 * np.pi, 32, endpoint=False))])
 

@@ -46,6 +46,8 @@ class DetectorParams:
     edge_min_px: float = 40.0     #: rings this large (px): centre from the bars' edges at full resolution; 0: off
     rectify_min_px: float = 40.0  #: rings this large (px) are rectified projectively from both ring edges
     frame_ratio: float = 0.5      #: a failed outline up to twice the closing band may be the board's dark frame
+    snap_shift: float = 0.3       #: a failed small outline is moved (up to this many radii) and scaled onto a ring; 0: off
+    snap_min_contrast: float = 15.0  #: ... when a ring that much darker than the white around it is found there
     #: (a square about twice the ring's size): the ring inside is tried at this fraction of its size; 0: off
     # --- stage 3: cross verification ------------------------------------------------------
     closing_max_px: float = 30.0  #: paper: axis < 30 px -> closing + four areas
@@ -92,6 +94,8 @@ class DetectorParams:
             raise ValueError(f"fallback_board_block_size must be 0 (off) or an odd integer >= 3, got {fb!r}")
         if not 0 <= self.frame_ratio < 1:
             raise ValueError(f"frame_ratio must be in [0, 1) (0: off), got {self.frame_ratio!r}")
+        if not (isinstance(self.snap_shift, (int, float)) and 0 <= self.snap_shift <= 1):
+            raise ValueError(f"snap_shift must be in [0, 1] ring radii (0: off), got {self.snap_shift!r}")
         if not isinstance(self.roi_merge_gap_px, int) or self.roi_merge_gap_px < 0:
             raise ValueError(f"roi_merge_gap_px must be an integer >= 0, got {self.roi_merge_gap_px!r}")
 

@@ -74,6 +74,9 @@ def test_bad_altitude_and_params():
     for bad in (2, 14, -1):
         with pytest.raises(ValueError, match="fallback_board_block_size"):
             crossdet.DetectorParams(fallback_board_block_size=bad)
+    for bad in (-0.1, 1.5, "0.3"):
+        with pytest.raises(ValueError, match="snap_shift"):
+            crossdet.DetectorParams(snap_shift=bad)
     with pytest.raises(TypeError):
         crossdet.Detector("camera.yaml")
 
@@ -274,3 +277,19 @@ def test_drone_shadow_across_the_cross_does_not_move_the_centre():
         err[e] = np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1])
     assert err[40.0] < 0.3
     assert err[0.0] > 1.5  # the shadow's pull that the edges remove
+
+
+def test_a_small_ring_whose_outline_is_off_is_snapped_onto_it():
+    """Rendered 12 px ring on a board over fresh asphalt (the default spec, seed 2, frame 82): no outline found
+    fits the ring, and without snapping (``snap_shift=0``) the frame is missed; moved and scaled onto the darkest
+    ring nearby, an outline verifies, within 1 px of the labelled centre."""
+    img, lab = render.render(SceneParams(
+        blur_px=0.504, car_heading_deg=217.2001, drone_shadow=False, ground="fresh_asphalt",
+        height_above_board_m=10.9216, noise=0.0091, offset_x_m=4.2028, offset_y_m=-9.917, pitch_deg=13.845,
+        roll_deg=9.7952, seed=489861728, sun_azimuth_deg=239.7569, sun_elevation_deg=32.31, yaw_deg=306.6119))
+    assert 10 < lab["ring_diameter_px"] < 14
+    cam = fisheye.default_camera()
+    assert crossdet.Detector(cam, crossdet.DetectorParams(snap_shift=0.0)).detect(img) == []
+    found = crossdet.Detector(cam).detect(img)
+    assert found
+    assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0

@@ -643,3 +643,32 @@ def test_edge_pair_midpoints_against_drawn_profiles(seed):
     assert np.abs(mid[:rows] - truth).max() < 0.05
     assert np.isnan(mid[rows])
     assert (strength[:rows] > 100).all()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_snap_ring_moves_an_offset_outline_onto_a_drawn_ring(seed):
+    """A 14 px ring (drawn 8x supersampled on white, with noise) and an outline of its shape 0.25 radii off and
+    12% too large: ``snap_ring`` lands within 0.08 radii of the ring's centre and 6% of its size, and scores
+    the ring's contrast; on the plain white board it finds nothing darker than the noise."""
+    from crossdet._kernels import snap_ring
+
+    rng = np.random.default_rng(seed)
+    ss, H, W = 8, 64, 64
+    big = np.full((H * ss, W * ss), 230, np.uint8)
+    K = np.array([32 * ss + rng.integers(0, ss), 32 * ss + rng.integers(0, ss)])
+    r = 7.0 * ss
+    cv2.circle(big, (int(K[0]), int(K[1])), int(0.9 * r), 30, int(0.2 * r))
+    img = cv2.resize(big, (W, H), interpolation=cv2.INTER_AREA).astype(np.float64)
+    img = np.clip(img + rng.normal(0, 3, img.shape), 0, 255).astype(np.uint8)
+    truth = (K + 0.5) / ss - 0.5
+    a = rng.uniform(0, 2 * np.pi)
+    start = truth + 0.25 * 7.0 * np.array([np.cos(a), np.sin(a)])
+    spokes = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    ratios = np.array([0.84, 0.92, 1.0, 1.08, 1.16])
+    sc, x, y, k = snap_ring(img, start[0], start[1], 14.0 * 1.12, 14.0 * 1.12, 0.0, ratios, 0.3, np.cos(spokes), np.sin(spokes))
+    assert np.hypot(x - truth[0], y - truth[1]) < 0.08 * 7.0
+    assert abs(1.12 * k - 1.0) < 0.06
+    assert sc > 60
+    blank = np.clip(230 + rng.normal(0, 3, img.shape), 0, 255).astype(np.uint8)
+    sc0, *_ = snap_ring(blank, 32.0, 32.0, 14.0, 14.0, 0.0, ratios, 0.3, np.cos(spokes), np.sin(spokes))
+    assert sc0 < 10
