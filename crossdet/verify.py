@@ -208,6 +208,8 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
 
 #: a board is clipped (saturated) from this gray level on: there a whole bar may fade
 CLIPPED_WHITE = 240.0
+#: ... a faded bar's arms are at most this deep, relative to the other bar's
+_FADED = 0.5
 
 
 def _one_bar(depth: np.ndarray, white: float, se_arm: float, need: float, xs, ys, img, r0, p: Patch, arms) -> bool:
@@ -220,7 +222,7 @@ def _one_bar(depth: np.ndarray, white: float, se_arm: float, need: float, xs, ys
     a, b = int(order[0]), int(order[1])
     if (a - b) % 4 != 2 or min(depth[a], depth[b]) < need:
         return False
-    if max(depth[order[2]], depth[order[3]]) > 0.3 * min(depth[a], depth[b]):
+    if max(depth[order[2]], depth[order[3]]) > _FADED * min(depth[a], depth[b]):
         return False
     ang = np.arctan2(ys - p.c, xs - p.c)
     beyond = (r0 > 1.08) & (r0 < 1.4) & ((_ang_dist(ang, arms[a]) < np.radians(12)) | (_ang_dist(ang, arms[b]) < np.radians(12)))

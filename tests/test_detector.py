@@ -293,3 +293,25 @@ def test_a_small_ring_whose_outline_is_off_is_snapped_onto_it():
     found = crossdet.Detector(cam).detect(img)
     assert found
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
+
+
+def test_a_half_faded_bar_on_a_clipped_board_still_counts_as_faded():
+    """Rendered 13 px ring on a saturated board over fresh asphalt (the default spec, seed 2, frame 161): one bar
+    is clear, the other faded, but not to under 0.3 of the clear one's depth. A faded bar may keep up to half of
+    it, so the pattern is found (with the earlier 0.3 it was missed)."""
+    import crossdet.verify as V
+
+    img, lab = render.render(SceneParams(
+        blur_px=1.31, car_heading_deg=88.337, drone_shadow=False, ground="fresh_asphalt", height_above_board_m=13.1312,
+        noise=0.0126, offset_x_m=4.8129, offset_y_m=1.6471, pitch_deg=-8.9499, roll_deg=7.7958, seed=240531748,
+        sun_azimuth_deg=75.8217, sun_elevation_deg=26.3216, yaw_deg=8.323))
+    det = crossdet.Detector(fisheye.default_camera())
+    found = det.detect(img)
+    assert found
+    assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 2.0
+    saved = V._FADED
+    try:
+        V._FADED = 0.3
+        assert det.detect(img) == []
+    finally:
+        V._FADED = saved
