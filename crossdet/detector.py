@@ -28,7 +28,7 @@ _VERIFY = {"closing": verify_closing, "thinning": verify_thinning, "lines": veri
 #: a hull of fewer than 8 points is verified from its ellipse and must score this much (noise makes such hulls too)
 _SHORT_HULL_MIN_SCORE = 0.5
 #: a board region's two candidate passes: its clean rings, then the hulls of broken ones
-_PASSES = {"clean": {"hull": False}, "hulls": {"hull": True, "hollow": False}}
+_PASSES = {"clean": {"hull": False}, "hulls": {"hull": True, "hollow": False}, "wide": {"hull": False}}
 
 
 class Detector:
@@ -148,8 +148,11 @@ class Detector:
             for L, reg, kind in stage_list:
                 t1 = clock()
                 box = None if reg is None else reg.box
-                if (L, box) not in traced:
-                    if L == 0:
+                key = (L, box, kind == "wide")
+                if key not in traced:
+                    if kind == "wide":
+                        off, b = (box[0], box[1]), threshold(gray[box[1]:box[3], box[0]:box[2]], p, prefilter=True)
+                    elif L == 0:
                         off, b = self._fine_binary(gray, reg, mask)
                     elif reg is None:
                         off, b = (0, 0), threshold(pyr[L], p)
@@ -157,9 +160,9 @@ class Detector:
                         off, b = _level_binary(pyr[L], L, reg.box, p)
                     t2 = clock()
                     t["threshold"] += t2 - t1
-                    traced[(L, box)] = (off, b, find_contours(b))
+                    traced[key] = (off, b, find_contours(b))
                     t1 = t2
-                off, b, contours = traced[(L, box)]
+                off, b, contours = traced[key]
                 kw = _PASSES.get(kind) or {"partial": L > 0 and cut}
                 cands = ring_candidates(b, L, p, offset=off, max_residual=loose, contours=contours, **kw)
                 groups = [g for g in _group(cands) if not _covered(g[0], found)][: p.max_candidates]
@@ -191,6 +194,12 @@ class Detector:
                      and not any(_inside(r.box, d) for d in done)]
             t["threshold"] += clock() - t1
             search(regions(extra), narrow)
+        if not found and p.wide_min_px and 0 in levels:
+            # still nothing: a ring whose own level merges it with something dark beside it (the drone's shadow
+            # joining it to the board's frame) can be clean at full resolution with the coarse block
+            wide = [(0, r, "wide") for r in regions_found if r is not None and r.holed
+                    and min(r.box[2] - r.box[0], r.box[3] - r.box[1]) >= p.wide_min_px]
+            search(wide, bright)
         found = _nms(found)
         found.sort(key=lambda d: -d.score)
         if timings is not None:

@@ -25,6 +25,7 @@ class DetectorParams:
     board_block_size: int = 31    #: half-resolution block for the bright-board regions of small rings
     board_offset: float = 8.0     #: a board is this much brighter than its surroundings (gray levels)
     fallback_board_block_size: int = 15  #: nothing found: boards looked for again with this narrower block; 0: off
+    wide_min_px: float = 60.0    #: still nothing: holed board regions this wide searched at full resolution, coarse block; 0: off
     board_min_px: float = 8.0     #: board size range at full resolution (px) searched at full resolution
     board_max_px: float = 160.0  #: large: a saturated car roof merges with the board
     small_roi_px: int = 20000     #: board regions up to this area (px) are searched before the coarse levels
@@ -94,6 +95,8 @@ class DetectorParams:
             raise ValueError(f"fallback_board_block_size must be 0 (off) or an odd integer >= 3, got {fb!r}")
         if not 0 <= self.frame_ratio < 1:
             raise ValueError(f"frame_ratio must be in [0, 1) (0: off), got {self.frame_ratio!r}")
+        if not (isinstance(self.wide_min_px, (int, float)) and self.wide_min_px >= 0):
+            raise ValueError(f"wide_min_px must be a size in pixels >= 0 (0: off), got {self.wide_min_px!r}")
         if not (isinstance(self.snap_shift, (int, float)) and 0 <= self.snap_shift <= 1):
             raise ValueError(f"snap_shift must be in [0, 1] ring radii (0: off), got {self.snap_shift!r}")
         if not isinstance(self.roi_merge_gap_px, int) or self.roi_merge_gap_px < 0:

@@ -77,6 +77,9 @@ def test_bad_altitude_and_params():
     for bad in (-0.1, 1.5, "0.3"):
         with pytest.raises(ValueError, match="snap_shift"):
             crossdet.DetectorParams(snap_shift=bad)
+    for bad in (-1.0, "60"):
+        with pytest.raises(ValueError, match="wide_min_px"):
+            crossdet.DetectorParams(wide_min_px=bad)
     with pytest.raises(TypeError):
         crossdet.Detector("camera.yaml")
 
@@ -315,3 +318,20 @@ def test_a_half_faded_bar_on_a_clipped_board_still_counts_as_faded():
         assert det.detect(img) == []
     finally:
         V._FADED = saved
+
+
+def test_a_ring_joined_to_the_board_frame_by_the_drone_shadow_is_found_at_full_resolution():
+    """Rendered 59 px ring at 2.8 m whose drone shadow joins it to the board's dark frame (the default spec,
+    seed 2, frame 199): at the ring's own pyramid level ring, shadow and frame are one dark component and no ring
+    outline exists. With nothing found, holed board regions are searched at full resolution with the coarse
+    block (``wide_min_px``), where the ring is a clean outline; without it the frame is missed."""
+    img, lab = render.render(SceneParams(
+        blur_px=0.8693, car_heading_deg=337.6114, ground="concrete", height_above_board_m=2.8046, noise=0.0061,
+        offset_x_m=0.6152, offset_y_m=-1.2163, pitch_deg=2.001, roll_deg=-2.0729, seed=109963928,
+        sun_azimuth_deg=176.4408, sun_elevation_deg=70.2338, yaw_deg=194.5361))
+    assert lab["shadow_on_pattern"] > 0.01 and 50 < lab["ring_diameter_px"] < 70
+    cam = fisheye.default_camera()
+    assert crossdet.Detector(cam, crossdet.DetectorParams(wide_min_px=0)).detect(img) == []
+    found = crossdet.Detector(cam).detect(img)
+    assert found
+    assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 0.5
