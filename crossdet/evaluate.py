@@ -53,10 +53,18 @@ def _load(dataset: Path, fmt: str):
     labels = dataset / "labels.jsonl"
     if not labels.exists():
         raise FileNotFoundError(f"{labels} not found (generate the dataset first, or use --format cmu)")
+    camera = None
     for line in labels.read_text().splitlines():
         rec = json.loads(line)
         c = rec.get("center_px")
         pos = bool(rec.get("has_pattern")) and c is not None and rec.get("in_view") != "none"
+        beside = None
+        if rec.get("has_pattern") and c is None and rec.get("in_view") == "partial" and "T_world_camera" in rec:
+            # part of the pattern in view, its centre just off the frame: not a frame without the pattern
+            if camera is None:
+                camera = fisheye.load_camera(dataset / "camera.yaml")
+            p_cam = np.linalg.solve(np.asarray(rec["T_world_camera"], float), [*rec["board_center_world"], 1.0])[:3]
+            beside = camera.project(p_cam[None])[0]
         d = rec.get("ring_diameter_px") or 0.0
         h = rec["height_above_board_m"]
         band = next((f"{lo:g}-{hi:g} m" for lo, hi in ALT_BANDS if lo <= h < hi), ">15 m")
@@ -69,18 +77,27 @@ def _load(dataset: Path, fmt: str):
             groups["ring"] = ring
         yield dataset / rec["image"], {"center": c if pos else None, "tol": max(3.0, 0.15 * d) if pos else None,
                                         "positive": pos, "groups": groups, "diameter": d, "height": h,
-                                        "outer_ellipse": rec.get("ring_outer_ellipse") if pos else None}
+                                        "outer_ellipse": rec.get("ring_outer_ellipse") if pos else None,
+                                        "beside": None if beside is None or not np.isfinite(beside).all() else
+                                        (beside, max(3.0, 0.15 * d))}
 
 
 def _match(found_centers, truth) -> tuple[bool, float | None, int]:
-    """One-to-one: the first centre within tolerance is the hit, every other one a false positive."""
+    """One-to-one: the first centre within tolerance is the hit, every other one a false positive.
+
+    A pattern in view whose centre lies just off the frame (``truth["beside"]``: its projected centre and
+    tolerance) is neither: one detection within tolerance of that centre is not counted."""
     hit, err, fp = False, None, 0
+    beside = truth.get("beside")
     for c in found_centers:
         if truth["positive"] and not hit:
             e = float(np.hypot(c[0] - truth["center"][0], c[1] - truth["center"][1]))
             if e <= truth["tol"]:
                 hit, err = True, e
                 continue
+        if beside is not None and np.hypot(c[0] - beside[0][0], c[1] - beside[0][1]) <= beside[1]:
+            beside = None
+            continue
         fp += 1
     return hit, err, fp
 

@@ -335,3 +335,39 @@ def test_a_ring_joined_to_the_board_frame_by_the_drone_shadow_is_found_at_full_r
     found = crossdet.Detector(cam).detect(img)
     assert found
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 0.5
+
+
+def test_a_detection_of_a_pattern_whose_centre_is_just_off_the_frame_is_not_a_false_positive(tmp_path):
+    """Evaluation truth for a frame with part of the pattern in view and its centre off the frame (no label
+    centre): the centre projected from the label's pose (checked against the label centre of a frame where it
+    is in view) lies off the frame; a detection near it is neither a hit nor a false positive, one elsewhere is
+    a false positive."""
+    import json
+
+    import cv2
+
+    from crossdet.evaluate import _load, _match
+
+    cam = fisheye.default_camera()
+    fisheye.save_camera(cam, tmp_path / "camera.yaml", format="ros")
+    (tmp_path / "images").mkdir()
+    lines = []
+    for i, kw in enumerate((dict(height_above_board_m=0.3261, offset_y_m=0.8694, pitch_deg=-1.5911, roll_deg=7.3934,
+                                 car_heading_deg=69.7331, seed=687699787),
+                            dict(height_above_board_m=0.6, offset_y_m=0.3, seed=1))):
+        img, lab = render.render(SceneParams(**kw))
+        cv2.imwrite(str(tmp_path / "images" / f"{i:06d}.png"), img)
+        lines.append(json.dumps({**lab, "image": f"images/{i:06d}.png"}))
+    (tmp_path / "labels.jsonl").write_text("\n".join(lines) + "\n")
+    (_, off), (_, on) = list(_load(tmp_path, "labels"))
+    assert not off["positive"] and off["beside"] is not None
+    (u, v), tol = off["beside"]
+    W, H = cam.size
+    assert not (0 <= u < W and 0 <= v < H) and tol >= 3.0
+    assert on["positive"] and on.get("beside") is None
+    assert _match([(u + 0.5 * tol, v)], off) == (False, None, 0)
+    assert _match([(u + 0.5 * tol, v), (10.0, 10.0)], off) == (False, None, 1)
+    # the projection is the label's own centre where that is in view
+    rec = json.loads(lines[1])
+    p_cam = np.linalg.solve(np.asarray(rec["T_world_camera"]), [*rec["board_center_world"], 1.0])[:3]
+    assert np.allclose(cam.project(p_cam[None])[0], rec["center_px"], atol=1e-6)
