@@ -15,6 +15,7 @@ EPILOG = """examples:
   crossdet dataset generate datasets/specs/default.toml --out datasets/generated/default --workers 2
   crossdet dataset show datasets/generated/default
   crossdet eval datasets/generated/default --report reports/default
+  crossdet eval datasets/generated/default datasets/generated/default-s1   # pooled
   crossdet eval ../shared/data/cmu-mbzirc-dev --format cmu
   crossdet fly --seed 3 --detector render --out fly3 --json
   crossdet calibrate flight_log.json
@@ -142,17 +143,40 @@ def _eval(a) -> int:
     from .evaluate import evaluate, format_table, write_report
 
     variants = a.variants.split(",") if a.variants else None
-    res = evaluate(a.dataset, fmt=a.format, variants=variants, baselines=a.baselines, use_altitude=a.altitude)
-    title = f"{Path(a.dataset).name} ({a.format}{', variants ' + a.variants if a.variants else ''})"
+    missing = [d for d in a.dataset if not Path(d).is_dir()]
+    if missing:
+        raise FileNotFoundError(f"dataset folder not found: {missing[0]}")
+    names = _set_names(a.dataset)
+
+    def run(**kw) -> list[dict]:
+        # several datasets (e.g. one spec, several seeds) are pooled; each frame keeps its set's name
+        out = []
+        for d, name in zip(a.dataset, names):
+            for r in evaluate(d, fmt=a.format, **kw):
+                if len(names) > 1:
+                    r["groups"]["set"] = name
+                out.append(r)
+        return out
+
+    res = run(variants=variants, baselines=a.baselines, use_altitude=a.altitude)
+    title = f"{' + '.join(names)} ({a.format}{', variants ' + a.variants if a.variants else ''})"
     print(format_table(res, title=title))
     per_variant = None
     if a.each_variant:
-        per_variant = {v: evaluate(a.dataset, fmt=a.format, variants=[v]) for v in ("closing", "thinning", "lines")}
+        per_variant = {v: run(variants=[v]) for v in ("closing", "thinning", "lines")}
         for v, r in per_variant.items():
             print(format_table(r, title=f"forced variant: {v}", groups=("altitude",) if a.format == "labels" else ()))
     if a.report:
         print(f"report: {write_report(res, a.report, title=title, per_variant=per_variant)}")
     return 0
+
+
+def _set_names(paths: list[str]) -> list[str]:
+    """Short names of dataset folders: the folder name, with its parent's where two would clash."""
+    names = [Path(p).resolve().name for p in paths]
+    if len(set(names)) < len(names):
+        names = [f"{Path(p).resolve().parent.name}/{Path(p).resolve().name}" for p in paths]
+    return names
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -199,8 +223,8 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("calibrate", help="camera mount angles and time offset from a flight log over a static pattern")
     c.add_argument("log", help="JSON flight log (crossdet.calibrate.save_flight_log format)")
     c.set_defaults(fn=_calibrate)
-    e = sub.add_parser("eval", help="detection rate and latency on a dataset")
-    e.add_argument("dataset")
+    e = sub.add_parser("eval", help="detection rate and latency on a dataset (several: pooled, e.g. seeds of one spec)")
+    e.add_argument("dataset", nargs="+")
     e.add_argument("--format", choices=("labels", "cmu"), default="labels")
     e.add_argument("--variants", help="comma list, e.g. thinning (forces that variant at every size)")
     e.add_argument("--report", metavar="DIR")

@@ -75,6 +75,12 @@ def _load(dataset: Path, fmt: str):
                   "ground": rec.get("ground", "?"), "view": rec.get("in_view")}
         if pos and ring is not None:
             groups["ring"] = ring
+        if pos:  # the target bands
+            view = rec.get("in_view")
+            target = ("ring cut by the border" if view == "partial" else "whole ring >= 12 px" if d >= 12
+                      else "whole ring 8-12 px" if d >= 8 else None)
+            if target is not None:
+                groups["target"] = target
         yield dataset / rec["image"], {"center": c if pos else None, "tol": max(3.0, 0.15 * d) if pos else None,
                                         "positive": pos, "groups": groups, "diameter": d, "height": h,
                                         "outer_ellipse": rec.get("ring_outer_ellipse") if pos else None,

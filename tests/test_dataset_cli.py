@@ -252,3 +252,19 @@ def test_spec_validation_names_the_key(tmp_path, text, path):
     f.write_text(text)
     with pytest.raises(ValueError, match=path.replace(".", r"\.")):
         load_spec(f)
+
+
+def test_eval_cli_pools_several_datasets(tmp_path, capsys):
+    """Two seeds of one spec, evaluated together: one table over all their frames, a row per set whose counts
+    match each set evaluated alone, and the target bands (whole ring >= 12 px, ...) as rows."""
+    assert _gen(tmp_path / "a") == 0
+    assert _gen(tmp_path / "b", "--seed", "5") == 0
+    assert main(["eval", str(tmp_path / "a"), str(tmp_path / "b"), "--report", str(tmp_path / "rep")]) == 0
+    out = capsys.readouterr().out
+    assert "a + b" in out and "| set: a " in out and "| set: b " in out and "target: whole ring" in out
+    res = [json.loads(l) for l in (tmp_path / "rep" / "results.jsonl").read_text().splitlines()]
+    assert len(res) == 16 and {r["groups"]["set"] for r in res} == {"a", "b"}
+    for name in ("a", "b"):
+        alone = [json.loads(l) for l in (tmp_path / name / "labels.jsonl").read_text().splitlines()]
+        assert sum(r["groups"]["set"] == name for r in res) == len(alone)
+    assert main(["eval", str(tmp_path / "a"), str(tmp_path / "missing")]) == 2
