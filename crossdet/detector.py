@@ -111,7 +111,13 @@ class Detector:
         bright = None
         if 0 in levels:
             t1 = clock()
-            regions_found, bright = self._fine_regions(gray, pyr, altitude_m)
+            regions_found, bright, big_boards = self._fine_regions(gray, pyr, altitude_m)
+            # a board too large for a region (close by) whose hole is a large ring: that ring's level, on the
+            # board's crop, before every full-resolution region (their blobs may be the ring's white quadrants)
+            for reg in big_boards:
+                L = ring_level(reg.hole_px, p)
+                if 0 < L < len(pyr) and L in levels:
+                    early.append((L, reg, "clean"))
             for reg in regions_found:
                 if reg is not None and reg.holed:
                     L = ring_level(reg.hole_px, p)
@@ -231,8 +237,9 @@ class Detector:
         snap_ring(img, W / 2, H / 2, 20.0, 20.0, 0.0, _SNAP_RATIOS, 0.3, _SNAP_COS, _SNAP_SIN)
 
     def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray],
-                      altitude_m: float | None = None) -> tuple[list, np.ndarray | None]:
-        """Where to search at full resolution, and the half-resolution bright binary: regions
+                      altitude_m: float | None = None) -> tuple[list, np.ndarray | None, list]:
+        """Where to search at full resolution, the half-resolution bright binary, and boards too large for a
+        region whose hole is a large ring (``board_rois(large=...)``): regions
         (``BoardRegion``) where small rings sit on small bright boards (most likely first), or the
         whole frame (``[None]``) when the regions do not narrow the search. With the
         altitude, only blobs from 0.15 to 3.5 times the board's size at nadir (off-axis and tilted
@@ -240,12 +247,13 @@ class Detector:
         p = self.params
         size = _board_sizes(self.camera, altitude_m, p)
         if len(pyr) < 2 or (size is not None and size[0] >= size[1]):
-            return [None], None
+            return [None], None, []
         bright = bright_binary(pyr[1], p)
-        rois = board_rois(pyr[1], p, gray.shape, size_px=size, bright=bright)
+        large: list = []
+        rois = board_rois(pyr[1], p, gray.shape, size_px=size, bright=bright, large=large if p.large_boards else None)
         if not rois or sum((r.box[2] - r.box[0]) * (r.box[3] - r.box[1]) for r in rois) > p.max_roi_fraction * gray.size:
-            return [None], bright
-        return rois, bright
+            return [None], bright, large
+        return rois, bright, large
 
     def _fine_binary(self, gray: np.ndarray, reg: BoardRegion | None,
                      bright: np.ndarray | None) -> tuple[tuple[int, int], np.ndarray]:

@@ -29,6 +29,7 @@ class DetectorParams:
     board_min_px: float = 8.0     #: board size range at full resolution (px) searched at full resolution
     board_max_px: float = 160.0  #: large: a saturated car roof merges with the board
     small_roi_px: int = 20000     #: board regions up to this area (px) are searched before the coarse levels
+    large_boards: bool = True     #: boards too large for a region, with a large hole: their ring's level searched first
     max_roi_fraction: float = 0.3  #: above this share of the frame, skip the region search
     roi_merge_gap_px: int = 6     #: board regions closer than this (full-resolution px) are searched as one
     pyramid_levels: int = 3       #: levels searched when the altitude is unknown (x1, x1/2, x1/4)

@@ -73,7 +73,8 @@ def bright_binary(half: np.ndarray, params: DetectorParams) -> np.ndarray:
 
 
 def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int], *,
-               size_px: tuple[float, float] | None = None, bright: np.ndarray | None = None) -> list[BoardRegion]:
+               size_px: tuple[float, float] | None = None, bright: np.ndarray | None = None,
+               large: list | None = None) -> list[BoardRegion]:
     """Regions around small bright boards, most likely first (``BoardRegion``).
 
     A small pattern sits on a white board that is brighter than its surroundings:
@@ -84,7 +85,10 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     (the dark ring and cross inside a white board: the hole's size is the ring's) come first, then larger ones:
     the detector verifies region by region and can stop at the first pattern.
     ``size_px`` narrows the board sizes (full-resolution px) when the altitude is known;
-    ``bright`` reuses ``bright_binary(half, params)``.
+    ``bright`` reuses ``bright_binary(half, params)``. ``large``, if given, receives the blobs too large
+    for a region that have a hole of at least ``board_max_px / 4`` and 0.4-0.95 of the blob's size (a board
+    close by, its ring 0.68 of its side: that ring is searched first at its own pyramid level), as
+    ``BoardRegion``, largest hole first.
     """
     if bright is None:
         bright = bright_binary(half, params)
@@ -107,6 +111,21 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     x1, y1 = np.maximum.reduceat(pts, starts, axis=0).T
     bw, bh = x1 - x0 + 1, y1 - y0 + 1  # cv2.boundingRect
     big, small = np.maximum(bw, bh), np.minimum(bw, bh)
+    if large is not None:
+        for k in np.nonzero((big > params.board_max_px / 2) & (big <= 4 * small))[0]:
+            i = outer[k]
+            hole = 0
+            c = hier[i, 2]
+            while c >= 0:
+                _, _, hw, hh = cv2.boundingRect(contours[c])
+                hole = max(hole, hw, hh)
+                c = hier[c, 0]
+            if 2 * hole >= params.board_max_px / 4 and 0.4 * big[k] <= hole <= 0.95 * big[k]:  # a ring on a board: 0.68
+                x, y, w, h = int(x0[k]), int(y0[k]), int(bw[k]), int(bh[k])
+                m = max(w, h) // 10 + 2
+                box = (max(0, 2 * (x - m)), max(0, 2 * (y - m)), min(W, 2 * (x + w + m)), min(H, 2 * (y + h + m)))
+                large.append(BoardRegion(box, True, 2.0 * hole))
+        large.sort(key=lambda r: -r.hole_px)
     rois = []
     for k in np.nonzero((big >= lo) & (big <= hi) & (big <= 4 * small))[0]:
         i = outer[k]

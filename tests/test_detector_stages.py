@@ -672,3 +672,54 @@ def test_snap_ring_moves_an_offset_outline_onto_a_drawn_ring(seed):
     blank = np.clip(230 + rng.normal(0, 3, img.shape), 0, 255).astype(np.uint8)
     sc0, *_ = snap_ring(blank, 32.0, 32.0, 14.0, 14.0, 0.0, ratios, 0.3, np.cos(spokes), np.sin(spokes))
     assert sc0 < 10
+
+
+def test_a_board_too_large_for_a_region_has_its_ring_searched_first_at_the_ring_level():
+    """A close board (300 px, above ``board_max_px``) makes no region (in rendered frames the white quadrants
+    inside its ring often do, and were searched first): its bright blob's hole (the ring, 0.68 of the side) is
+    reported as a large board (``board_rois(large=...)``), and its ring's level (2) is searched first, on the
+    board's crop; the ring is found in that first stage. Without ``large_boards`` the whole frame's level 2 is
+    searched instead. A bare board gives no detection."""
+    import crossdet
+    import crossdet.detector
+    from crossdet.threshold import board_rois, bright_binary
+
+    p = DetectorParams()
+
+    def drawn(ring: bool):
+        img = np.full((480, 752), 90, np.uint8)
+        c, side = (376, 240), 300
+        cv2.rectangle(img, (c[0] - side // 2, c[1] - side // 2), (c[0] + side // 2, c[1] + side // 2), 230, -1)
+        if ring:
+            r = int(0.68 * side / 2)
+            w = int(0.2 * r)
+            cv2.circle(img, c, r - w // 2, 20, w)
+            d = int(0.76 * r / np.sqrt(2))
+            for s in (1, -1):
+                cv2.line(img, (c[0] - d, c[1] - s * d), (c[0] + d, c[1] + s * d), 20, w)
+        return img, c
+
+    img, c = drawn(True)
+    half = cv2.pyrDown(img)
+    large: list = []
+    board_rois(half, p, img.shape, bright=bright_binary(half, p), large=large)
+    assert len(large) == 1 and 0.95 * 204 <= large[0].hole_px <= 1.1 * 204  # the ring's outer diameter
+    assert crossdet.Detector(None).detect(drawn(False)[0]) == []  # a bare board (its rim is a holed bright blob too)
+    orig = crossdet.detector.ring_candidates
+    for flag in (True, False):
+        seen = []
+
+        def spy(binary, level, params, **kw):
+            seen.append((level, kw.get("offset")))
+            return orig(binary, level, params, **kw)
+
+        try:
+            crossdet.detector.ring_candidates = spy
+            found = crossdet.Detector(None, DetectorParams(large_boards=flag)).detect(img)
+        finally:
+            crossdet.detector.ring_candidates = orig
+        assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
+        if flag:
+            assert seen == [(2, (large[0].box[0] // 4 * 4, large[0].box[1] // 4 * 4))]
+        else:
+            assert seen[0] == (2, (0, 0))  # the whole frame's level 2, after any full-resolution regions
