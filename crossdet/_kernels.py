@@ -9,7 +9,7 @@ from fisheye.kernels import kb_project, lut_point
 
 __all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "bar_crossing", "ring_contrast", "annulus_levels",
            "ellipse_residual", "conic_of", "vanishing_line", "send_line_to_infinity", "virtual_from_lut",
-           "edge_pair_midpoints", "edge_line", "bar_profiles", "ring_score", "snap_ring"]
+           "edge_pair_midpoints", "edge_line", "bar_profiles", "ring_score", "snap_ring", "project_patch_points"]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -774,3 +774,15 @@ def snap_ring(gray, cx, cy, w, h, ang_deg, ratios, shift, cs, sn):  # pragma: no
         if sc > best:
             best, bk = sc, k
     return best, bx, by, bk
+
+
+@njit(cache=True, nogil=True)
+def project_patch_points(M, pts, R, f, K, D, theta_max, out):  # pragma: no cover - compiled
+    """Canonical patch points (N, 2) -(M)-> virtual view -(R, f)-> Kannala-Brandt image pixels into ``out``
+    (N, 2); NaN where the point is behind the view or beyond the lens' field (``Patch.to_pixels``, compiled)."""
+    for i in range(pts.shape[0]):
+        u, v, ok = _project_point(M, pts[i, 0], pts[i, 1], R, f, K, D, theta_max)
+        if ok:
+            out[i, 0], out[i, 1] = u, v
+        else:
+            out[i, 0], out[i, 1] = np.nan, np.nan

@@ -10,10 +10,11 @@ lines through the pairs' midpoints give the crossing.
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
-from ._kernels import bar_profiles, edge_line
+import fisheye
+
+from ._kernels import bar_profiles, edge_line, project_patch_points
 from .rectify import Patch
 
 __all__ = ["refine_center_edges"]
@@ -66,7 +67,7 @@ def refine_center_edges(gray: np.ndarray, patch: Patch, center, angles, *, max_s
     # each profile's two ends and middle, mapped exactly; the samples between follow the quadratic through them
     # (over a profile the lens bends the image by well under a pixel; only the positions across the bar matter)
     nodes = c + t[None, :, None, None] * dirs[:, None, None, :] + (_NODES * h)[None, None, :, None] * nrms[:, None, None, :]
-    px = np.ascontiguousarray(patch.to_pixels(nodes.reshape(-1, 2)).reshape(2, len(t), 3, 2))
+    px = _to_pixels(patch, nodes.reshape(-1, 2)).reshape(2, len(t), 3, 2)
     lines = []
     for d, nrm, q3 in zip(dirs, nrms, px):
         span = np.hypot(*(q3[:, 2] - q3[:, 0]).T)
@@ -96,3 +97,15 @@ def refine_center_edges(gray: np.ndarray, patch: Patch, center, angles, *, max_s
     if np.hypot(*(out - c)) > max_shift * R:
         return None
     return out
+
+
+def _to_pixels(patch: Patch, pts: np.ndarray) -> np.ndarray:
+    """``patch.to_pixels(pts)``, in one compiled pass for a Kannala-Brandt camera (C-contiguous (N, 2))."""
+    view = patch.view
+    cam = view.geo.camera if view.R is not None else None
+    if isinstance(cam, fisheye.KannalaBrandt):
+        out = np.empty((len(pts), 2))
+        project_patch_points(patch.M, np.ascontiguousarray(pts, dtype=np.float64), view.R, float(view.f), cam.K, cam.D,
+                             float(cam.theta_max), out)
+        return out
+    return np.ascontiguousarray(patch.to_pixels(pts))

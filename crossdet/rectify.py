@@ -206,6 +206,7 @@ class Patch:
         # canonical pixel -> unit
         S = np.array([[1.0 / self.R, 0, -self.c / self.R], [0, 1.0 / self.R, -self.c / self.R], [0, 0, 1.0]])
         M = G @ S
+        self.M = M  #: canonical patch pixel (homogeneous) -> virtual view
         H, W = gray.shape
         if view.R is None:
             self.img = cv2.warpPerspective(gray, M, (n, n), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,

@@ -723,3 +723,25 @@ def test_a_board_too_large_for_a_region_has_its_ring_searched_first_at_the_ring_
             assert seen == [(2, (large[0].box[0] // 4 * 4, large[0].box[1] // 4 * 4))]
         else:
             assert seen[0] == (2, (0, 0))  # the whole frame's level 2, after any full-resolution regions
+
+
+def test_compiled_patch_projection_matches_patch_to_pixels():
+    """``bar_edges._to_pixels`` (one compiled pass for a Kannala-Brandt camera) against ``Patch.to_pixels``
+    (numpy, through the virtual view and the camera model) on random patch points, far off-axis included:
+    the same pixels to 1e-9, and NaN exactly where ``to_pixels`` has none finite."""
+    import fisheye
+    from crossdet.bar_edges import _to_pixels
+    from crossdet.rectify import Patch, ViewGeometry
+
+    cam = fisheye.default_camera()
+    geo = ViewGeometry(cam, fisheye.LutUndistorter(cam))
+    img = np.full((480, 752), 128, np.uint8)
+    rng = np.random.default_rng(0)
+    for centre in ((376.0, 240.0), (60.0, 30.0), (700.0, 460.0)):
+        view = geo.virtual(np.array(centre))
+        patch = Patch(img, view, ((0.0, 0.0), (60.0, 40.0), 30.0), 22)
+        pts = rng.uniform(-200, 250, (500, 2))
+        a, b = _to_pixels(patch, pts), patch.to_pixels(pts)
+        fa, fb = np.isfinite(a).all(axis=1), np.isfinite(b).all(axis=1)
+        assert (fa == fb).all() and fa.any()
+        assert np.abs(a[fa] - b[fb]).max() < 1e-9
