@@ -377,26 +377,15 @@ def test_a_close_board_has_its_ring_searched_before_the_small_bright_blobs():
     """Rendered 210 px ring at 0.63 m (the default spec, seed 1, frame 110): without ``large_boards`` ten
     full-resolution stages over small bright blobs run before the coarse level that holds the ring; with it,
     the board's ring level is searched first, on the board's crop, and the ring is found in that one stage."""
-    import crossdet.detector as D
+    from .helpers import searched_stages
 
     img, lab = render.render(SceneParams(
         blur_px=0.6516, car_heading_deg=268.8314, drone_shadow=False, ground="fresh_asphalt",
         height_above_board_m=0.6302, noise=0.016, offset_x_m=-0.0867, offset_y_m=0.5031, pitch_deg=-2.9896,
         roll_deg=4.2576, seed=868833528, sun_azimuth_deg=155.6013, sun_elevation_deg=45.6914, yaw_deg=279.087))
-    orig = D.ring_candidates
     stages = {}
     for flag in (True, False):
-        seen = []
-
-        def spy(binary, level, params, **kw):
-            seen.append((level, kw.get("offset")))
-            return orig(binary, level, params, **kw)
-
-        try:
-            D.ring_candidates = spy
-            found = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(large_boards=flag)).detect(img)
-        finally:
-            D.ring_candidates = orig
+        found, seen = searched_stages(crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(large_boards=flag)), img)
         assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 0.5
         stages[flag] = seen
     assert len(stages[True]) == 1 and stages[True][0][0] == 2 and stages[True][0][1] != (0, 0)

@@ -681,8 +681,9 @@ def test_a_board_too_large_for_a_region_has_its_ring_searched_first_at_the_ring_
     board's crop; the ring is found in that first stage. Without ``large_boards`` the whole frame's level 2 is
     searched instead. A bare board gives no detection."""
     import crossdet
-    import crossdet.detector
     from crossdet.threshold import board_rois, bright_binary
+
+    from .helpers import searched_stages
 
     p = DetectorParams()
 
@@ -705,19 +706,8 @@ def test_a_board_too_large_for_a_region_has_its_ring_searched_first_at_the_ring_
     board_rois(half, p, img.shape, bright=bright_binary(half, p), large=large)
     assert len(large) == 1 and 0.95 * 204 <= large[0].hole_px <= 1.1 * 204  # the ring's outer diameter
     assert crossdet.Detector(None).detect(drawn(False)[0]) == []  # a bare board (its rim is a holed bright blob too)
-    orig = crossdet.detector.ring_candidates
     for flag in (True, False):
-        seen = []
-
-        def spy(binary, level, params, **kw):
-            seen.append((level, kw.get("offset")))
-            return orig(binary, level, params, **kw)
-
-        try:
-            crossdet.detector.ring_candidates = spy
-            found = crossdet.Detector(None, DetectorParams(large_boards=flag)).detect(img)
-        finally:
-            crossdet.detector.ring_candidates = orig
+        found, seen = searched_stages(crossdet.Detector(None, DetectorParams(large_boards=flag)), img)
         assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
         if flag:
             assert seen == [(2, (large[0].box[0] // 4 * 4, large[0].box[1] // 4 * 4))]
