@@ -680,6 +680,18 @@ def edge_line(prof, t, step, k_lo, k_hi, tol, min_points):  # pragma: no cover -
     return True, a, b
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _bilinear(gray, x, y):  # pragma: no cover - compiled
+    H, W = gray.shape
+    x = min(max(x, 0.0), W - 1.0)
+    y = min(max(y, 0.0), H - 1.0)
+    j0 = min(int(x), W - 2)
+    i0 = min(int(y), H - 2)
+    fx, fy = x - j0, y - i0
+    return ((1 - fy) * ((1 - fx) * gray[i0, j0] + fx * gray[i0, j0 + 1])
+            + fy * ((1 - fx) * gray[i0 + 1, j0] + fx * gray[i0 + 1, j0 + 1]))
+
+
 @njit(cache=True, nogil=True)
 def bar_profiles(gray, q3, n_s):  # pragma: no cover - compiled
     """Profiles across a bar, sampled bilinearly from ``gray`` (uint8): ``q3`` (P, 3, 2) holds each profile's
@@ -698,38 +710,23 @@ def bar_profiles(gray, q3, n_s):  # pragma: no cover - compiled
             if not (x >= 0.0 and y >= 0.0 and x <= W - 1 and y <= H - 1):  # NaN fails too
                 ok[p] = False
                 break
-            j0 = min(int(x), W - 2)
-            i0 = min(int(y), H - 2)
-            fx, fy = x - j0, y - i0
-            prof[p, i] = ((1 - fy) * ((1 - fx) * gray[i0, j0] + fx * gray[i0, j0 + 1])
-                          + fy * ((1 - fx) * gray[i0 + 1, j0] + fx * gray[i0 + 1, j0 + 1]))
+            prof[p, i] = _bilinear(gray, x, y)
     return prof, ok
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _bilinear(gray, x, y):  # pragma: no cover - compiled
-    H, W = gray.shape
-    x = min(max(x, 0.0), W - 1.0)
-    y = min(max(y, 0.0), H - 1.0)
-    j0 = min(int(x), W - 2)
-    i0 = min(int(y), H - 2)
-    fx, fy = x - j0, y - i0
-    return ((1 - fy) * ((1 - fx) * gray[i0, j0] + fx * gray[i0, j0 + 1])
-            + fy * ((1 - fx) * gray[i0 + 1, j0] + fx * gray[i0 + 1, j0 + 1]))
-
-
 @njit(cache=True, nogil=True)
-def ring_score(gray, cx, cy, ex, ey):  # pragma: no cover - compiled
+def ring_score(gray, cx, cy, ex, ey, scale):  # pragma: no cover - compiled
     """Mean(white just outside the ellipse, radii 1.12-1.2) - mean(darkest on the ring, radii 0.86-0.97), over
-    spokes from ``(cx, cy)`` to the ellipse points ``(cx + ex, cy + ey)``, sampled bilinearly."""
+    spokes from ``(cx, cy)`` to the ellipse points ``(cx + scale * ex, cy + scale * ey)``, sampled bilinearly."""
     ring = 0.0
     out = 0.0
     for k in range(ex.shape[0]):
+        px, py = scale * ex[k], scale * ey[k]
         dark = 1e9
         for r in (0.86, 0.92, 0.97):
-            dark = min(dark, _bilinear(gray, cx + r * ex[k], cy + r * ey[k]))
+            dark = min(dark, _bilinear(gray, cx + r * px, cy + r * py))
         ring += dark
-        out += max(_bilinear(gray, cx + 1.12 * ex[k], cy + 1.12 * ey[k]), _bilinear(gray, cx + 1.2 * ex[k], cy + 1.2 * ey[k]))
+        out += max(_bilinear(gray, cx + 1.12 * px, cy + 1.12 * py), _bilinear(gray, cx + 1.2 * px, cy + 1.2 * py))
     return (out - ring) / ex.shape[0]
 
 
@@ -753,24 +750,24 @@ def snap_ring(gray, cx, cy, w, h, ang_deg, ratios, shift, cs, sn):  # pragma: no
     for i in range(-2, 3):  # the move, at the middle ratio
         for j in range(-2, 3):
             x, y = cx + j * shift / 2 * bk * a, cy + i * shift / 2 * bk * a
-            sc = ring_score(gray, x, y, ux * bk, uy * bk)
+            sc = ring_score(gray, x, y, ux, uy, bk)
             if sc > best:
                 best, bx, by = sc, x, y
     for k in ratios:  # the size
-        sc = ring_score(gray, bx, by, ux * k, uy * k)
+        sc = ring_score(gray, bx, by, ux, uy, k)
         if sc > best:
             best, bk = sc, k
     x0, y0 = bx, by
     for i in range(-1, 2):  # the move, finer
         for j in range(-1, 2):
             x, y = x0 + j * shift / 6 * bk * a, y0 + i * shift / 6 * bk * a
-            sc = ring_score(gray, x, y, ux * bk, uy * bk)
+            sc = ring_score(gray, x, y, ux, uy, bk)
             if sc > best:
                 best, bx, by = sc, x, y
     dk = (ratios[1] - ratios[0]) / 3 if len(ratios) > 1 else 0.0
     k0 = bk
     for k in (k0 - dk, k0 + dk):  # the size, finer
-        sc = ring_score(gray, bx, by, ux * k, uy * k)
+        sc = ring_score(gray, bx, by, ux, uy, k)
         if sc > best:
             best, bk = sc, k
     return best, bx, by, bk
