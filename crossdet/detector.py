@@ -10,7 +10,7 @@ import numpy as np
 
 import fisheye
 
-from ._kernels import ring_contrast, send_line_to_infinity, snap_ring
+from ._kernels import ring_contrast, ring_score, send_line_to_infinity, snap_ring
 from .bar_edges import refine_center_edges
 from .candidates import RingCandidate, find_contours, fit_residual, ring_candidates
 from .detection import Detection
@@ -233,8 +233,9 @@ class Detector:
             for s in (1, -1):
                 cv2.line(img, (c[0] - d, c[1] - s * d), (c[0] + d, c[1] + s * d), 20, max(1, r // 8))
             self.detect(img)
-        # a failed small outline snapped onto a ring (no warm-up frame needs it)
+        # a failed small outline snapped onto a ring, a faint small ring's precheck (no warm-up frame needs them)
         snap_ring(img, W / 2, H / 2, 20.0, 20.0, 0.0, _SNAP_RATIOS, 0.3, _SNAP_COS, _SNAP_SIN)
+        _smooth_ring_contrast(img, ((W / 2, H / 2), (20.0, 20.0), 0.0))  # the precheck's second look
 
     def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray],
                       altitude_m: float | None = None) -> tuple[list, np.ndarray | None, list]:
@@ -579,12 +580,25 @@ _UC = np.outer(_RADII, np.cos(_SPOKES))  # (4, 24) unit-circle samples at the fo
 _US = np.outer(_RADII, np.sin(_SPOKES))
 
 
+def _smooth_ring_contrast(gray, ellipse) -> float:
+    """``ring_score`` of the ellipse itself: the mean over 24 spokes, sampled bilinearly."""
+    (cx, cy), (w, h), ang = ellipse
+    t = np.radians(ang)
+    c, s = np.cos(t), np.sin(t)
+    ux = c * _SNAP_COS * w / 2 - s * _SNAP_SIN * h / 2
+    uy = s * _SNAP_COS * w / 2 + c * _SNAP_SIN * h / 2
+    return float(ring_score(gray, float(cx), float(cy), ux, uy, 1.0))
+
+
 def _ring_contrast_ok(gray: np.ndarray, ellipse, need: float) -> bool:
-    """Cheap early test in image pixels: dark on the contour's ellipse, brighter just outside (24 spokes),
-    and, for small rings, a dark centre where the bars cross."""
+    """Cheap early test in image pixels: dark on the contour's ellipse, brighter just outside (24 spokes; for
+    rings up to 40 px the bilinear ``ring_score`` may pass it instead), and, for small rings, a dark centre where
+    the bars cross."""
     (cx, cy), (w, h), ang = ellipse
     ring_c, centre_c = ring_contrast(gray, float(cx), float(cy), float(w), float(h), float(ang), _UC, _US)
-    if ring_c < need:
+    # a small ring's nearest-pixel samples are a pixel or so apart: at 10-15 px a shift of the ellipse by a third of
+    # a pixel can fail them where the bilinear mean of the ring still shows it
+    if ring_c < need and not (max(w, h) <= 40 and _smooth_ring_contrast(gray, ellipse) >= need):
         return False
     if max(w, h) > 40:
         return True  # large rings: perspective moves the ellipse centre off the crossing; verified later

@@ -390,3 +390,29 @@ def test_a_close_board_has_its_ring_searched_before_the_small_bright_blobs():
         stages[flag] = seen
     assert len(stages[True]) == 1 and stages[True][0][0] == 2 and stages[True][0][1] != (0, 0)
     assert len(stages[False]) > 5 and stages[False][0][0] == 0
+
+
+@pytest.mark.parametrize("scene", [  # frame 146 of default seed 2, frame 242 of `far`
+    dict(blur_px=1.8367, car_heading_deg=9.3363, drone_shadow=False, ground="fresh_asphalt", height_above_board_m=13.569,
+         noise=0.0048, offset_x_m=-3.0124, offset_y_m=-0.8902, pitch_deg=8.2937, roll_deg=13.2468, seed=532774174,
+         sun_azimuth_deg=125.2089, sun_elevation_deg=76.4974, yaw_deg=226.5185),
+    dict(blur_px=1.7408, car_heading_deg=315.965, ground="fresh_asphalt", height_above_board_m=13.142, noise=0.0042,
+         offset_x_m=-3.7139, offset_y_m=0.0211, pitch_deg=12.5631, roll_deg=6.2602, seed=250188880,
+         sun_azimuth_deg=81.3364, sun_elevation_deg=63.3296, yaw_deg=270.0839),
+], ids=["13px-default-s2", "13px-far"])
+def test_a_faint_small_ring_passes_the_precheck_by_its_bilinear_mean(scene):
+    """Rendered 13 px rings on saturated boards over fresh asphalt: the early ring-contrast test's nearest-pixel
+    samples (about a pixel apart at this size) reject the ring's outline; the bilinear mean of the ring passes it,
+    and the pattern is found within 1 px. With only the nearest-pixel test it is missed."""
+    import crossdet.detector as D
+
+    img, lab = render.render(SceneParams(**scene))
+    det = crossdet.Detector(fisheye.default_camera())
+    found = det.detect(img)
+    assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
+    saved = D._smooth_ring_contrast
+    try:
+        D._smooth_ring_contrast = lambda gray, ellipse: -np.inf
+        assert det.detect(img) == []
+    finally:
+        D._smooth_ring_contrast = saved

@@ -735,3 +735,4 @@ def test_compiled_patch_projection_matches_patch_to_pixels():
         fa, fb = np.isfinite(a).all(axis=1), np.isfinite(b).all(axis=1)
         assert (fa == fb).all() and fa.any()
         assert np.abs(a[fa] - b[fb]).max() < 1e-9
+
