@@ -9,7 +9,8 @@ from fisheye.kernels import kb_project, lut_point
 
 __all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "bar_crossing", "ring_contrast", "annulus_levels",
            "ellipse_residual", "conic_of", "vanishing_line", "send_line_to_infinity", "virtual_from_lut",
-           "edge_pair_midpoints", "edge_line", "bar_profiles", "ring_score", "snap_ring", "project_patch_points"]
+           "edge_pair_midpoints", "edge_line", "bar_profiles", "ring_score", "ellipse_ring_score", "snap_ring",
+           "project_patch_points"]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -730,20 +731,34 @@ def ring_score(gray, cx, cy, ex, ey, scale):  # pragma: no cover - compiled
     return (out - ring) / ex.shape[0]
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _ellipse_spokes(w, h, ang_deg, cs, sn):  # pragma: no cover - compiled
+    """Points of the ellipse ((0, 0), (w, h), ang) at the spoke angles (cosines ``cs``, sines ``sn``), from its centre."""
+    t = np.radians(ang_deg)
+    c, s = np.cos(t), np.sin(t)
+    K = cs.shape[0]
+    ux = np.empty(K)
+    uy = np.empty(K)
+    for k in range(K):
+        px, py = cs[k] * w / 2, sn[k] * h / 2
+        ux[k], uy[k] = c * px - s * py, s * px + c * py
+    return ux, uy
+
+
+@njit(cache=True, nogil=True)
+def ellipse_ring_score(gray, cx, cy, w, h, ang_deg, cs, sn):  # pragma: no cover - compiled
+    """``ring_score`` of the ellipse ((cx, cy), (w, h), ang) itself, over the spokes ``cs, sn``."""
+    ux, uy = _ellipse_spokes(w, h, ang_deg, cs, sn)
+    return ring_score(gray, cx, cy, ux, uy, 1.0)
+
+
 @njit(cache=True, nogil=True)
 def snap_ring(gray, cx, cy, w, h, ang_deg, ratios, shift, cs, sn):  # pragma: no cover - compiled
     """The ellipse ``((cx, cy), (w, h), ang)`` scaled by one of ``ratios`` and moved by up to ``shift`` ring radii
     that best fits a dark ring on white (``ring_score``, spokes at angles with cosines ``cs`` and sines ``sn``).
     Coordinate search: a 5 x 5 grid of moves at the middle ratio, then the ratios, then a 3 x 3 grid at a third
     of the step, then the ratio +-1/3 of the ratios' step. Returns (score, cx, cy, ratio)."""
-    t = np.radians(ang_deg)
-    c, s = np.cos(t), np.sin(t)
-    K = cs.shape[0]
-    ux = np.empty(K)
-    uy = np.empty(K)
-    for k in range(K):  # the ellipse's points relative to its centre, at ratio 1
-        px, py = cs[k] * w / 2, sn[k] * h / 2
-        ux[k], uy[k] = c * px - s * py, s * px + c * py
+    ux, uy = _ellipse_spokes(w, h, ang_deg, cs, sn)
     a = max(w, h) / 2
     bk = ratios[len(ratios) // 2]
     best, bx, by = -1e9, cx, cy

@@ -10,7 +10,7 @@ import numpy as np
 
 import fisheye
 
-from ._kernels import ring_contrast, ring_score, send_line_to_infinity, snap_ring
+from ._kernels import ellipse_ring_score, ring_contrast, send_line_to_infinity, snap_ring
 from .bar_edges import refine_center_edges
 from .candidates import RingCandidate, find_contours, fit_residual, ring_candidates
 from .detection import Detection
@@ -114,15 +114,11 @@ class Detector:
             regions_found, bright, big_boards = self._fine_regions(gray, pyr, altitude_m)
             # a board too large for a region (close by) whose hole is a large ring: that ring's level, on the
             # board's crop, before every full-resolution region (their blobs may be the ring's white quadrants)
-            for reg in big_boards:
+            for reg in big_boards + [r for r in regions_found if r is not None and r.holed]:
                 L = ring_level(reg.hole_px, p)
                 if 0 < L < len(pyr) and L in levels:
                     early.append((L, reg, "clean"))
             for reg in regions_found:
-                if reg is not None and reg.holed:
-                    L = ring_level(reg.hole_px, p)
-                    if 0 < L < len(pyr) and L in levels:
-                        early.append((L, reg, "clean"))
                 area = gray.size if reg is None else (reg.box[2] - reg.box[0]) * (reg.box[3] - reg.box[1])
                 (holed if reg is not None and reg.holed else small if area <= p.small_roi_px else large).append(reg)
             t["threshold"] += clock() - t1
@@ -346,7 +342,9 @@ class Detector:
 
     def _verify(self, gray: np.ndarray, cand: RingCandidate, t: dict, *, snap: bool = False) -> Detection | None:
         """Verify one candidate; a small outline that fails may be the board's dark frame (real boards have one,
-        a square about twice the ring's size): then the ring inside it is tried, ``params.frame_ratio`` its size."""
+        a square about twice the ring's size): then the ring inside it is tried, ``params.frame_ratio`` its size.
+        With ``snap`` (a small or holed board region), a small outline that still fails is moved and scaled onto
+        the darkest ring on white nearby (``snap_ring``) and verified once more."""
         det = self._verify_one(gray, cand, t)
         p = self.params
         if det is not None or cand.partial or cand.major_px >= 2 * p.closing_max_px:
@@ -354,25 +352,24 @@ class Detector:
         frame = p.frame_ratio and cand.major_px * p.frame_ratio >= p.min_ring_px
         if frame:
             det = self._verify_one(gray, _scaled(cand, p.frame_ratio), t)
-        if det is None and snap and p.snap_shift:
-            # a small outline is often off the ring by a part of its radius (a hull of broken pieces, the frame's
-            # rounded square): the ellipse of its shape, moved and scaled onto the darkest ring on white nearby
+        (cx, cy), (w, h), ang = cand.ellipse
+        if det is not None or not (snap and p.snap_shift) or max(w, h) > _SNAP_MAX_AXIS_RATIO * min(w, h):
+            return det
+        # a small outline is often off the ring by a part of its radius (a hull of broken pieces, the frame's
+        # rounded square): the ellipse of its shape, moved and scaled onto the darkest ring on white nearby
+        for base in (1.0, p.frame_ratio) if frame else (1.0,):
             t0 = time.perf_counter()
-            for base in (1.0, p.frame_ratio) if frame else (1.0,):
-                (cx, cy), (w, h), ang = cand.ellipse
-                sc, x, y, k = snap_ring(gray, float(cx), float(cy), float(w), float(h), float(ang), base * _SNAP_RATIOS,
-                                        float(p.snap_shift), _SNAP_COS, _SNAP_SIN)
-                if sc < p.snap_min_contrast or max(w, h) * k < p.min_ring_px or max(w, h) > _SNAP_MAX_AXIS_RATIO * min(w, h):
-                    continue
-                ell = ((x, y), (w * k, h * k), ang)
-                t["verification"] += time.perf_counter() - t0
-                det = self._verify_one(gray, RingCandidate(_ellipse_points(ell), ell, cand.residual, cand.hole_fraction,
-                                                           cand.level), t)
-                t0 = time.perf_counter()
-                if det is not None:
-                    return det
+            sc, x, y, k = snap_ring(gray, float(cx), float(cy), float(w), float(h), float(ang), base * _SNAP_RATIOS,
+                                    float(p.snap_shift), _SNAP_COS, _SNAP_SIN)
             t["verification"] += time.perf_counter() - t0
-        return det
+            if sc < p.snap_min_contrast or max(w, h) * k < p.min_ring_px:
+                continue
+            ell = ((x, y), (w * k, h * k), ang)
+            det = self._verify_one(gray, RingCandidate(_ellipse_points(ell), ell, cand.residual, cand.hole_fraction,
+                                                       cand.level), t)
+            if det is not None:
+                return det
+        return None
 
     def _verify_one(self, gray: np.ndarray, cand: RingCandidate, t: dict) -> Detection | None:
         p = self.params
@@ -583,11 +580,7 @@ _US = np.outer(_RADII, np.sin(_SPOKES))
 def _smooth_ring_contrast(gray, ellipse) -> float:
     """``ring_score`` of the ellipse itself: the mean over 24 spokes, sampled bilinearly."""
     (cx, cy), (w, h), ang = ellipse
-    t = np.radians(ang)
-    c, s = np.cos(t), np.sin(t)
-    ux = c * _SNAP_COS * w / 2 - s * _SNAP_SIN * h / 2
-    uy = s * _SNAP_COS * w / 2 + c * _SNAP_SIN * h / 2
-    return float(ring_score(gray, float(cx), float(cy), ux, uy, 1.0))
+    return float(ellipse_ring_score(gray, float(cx), float(cy), float(w), float(h), float(ang), _SNAP_COS, _SNAP_SIN))
 
 
 def _ring_contrast_ok(gray: np.ndarray, ellipse, need: float) -> bool:

@@ -48,9 +48,9 @@ class DetectorParams:
     edge_min_px: float = 40.0     #: rings this large (px): centre from the bars' edges at full resolution; 0: off
     rectify_min_px: float = 40.0  #: rings this large (px) are rectified projectively from both ring edges
     frame_ratio: float = 0.5      #: a failed outline up to twice the closing band may be the board's dark frame
+    #: (a square about twice the ring's size): the ring inside is tried at this fraction of its size; 0: off
     snap_shift: float = 0.3       #: a failed small outline is moved (up to this many radii) and scaled onto a ring; 0: off
     snap_min_contrast: float = 15.0  #: ... when a ring that much darker than the white around it is found there
-    #: (a square about twice the ring's size): the ring inside is tried at this fraction of its size; 0: off
     # --- stage 3: cross verification ------------------------------------------------------
     closing_max_px: float = 30.0  #: paper: axis < 30 px -> closing + four areas
     thinning_max_px: float = 150.0  #: paper: 30-150 px -> Guo-Hall thinning
