@@ -10,7 +10,7 @@ import numpy as np
 from ._kernels import ellipse_residual
 from .params import DetectorParams
 
-__all__ = ["RingCandidate", "ring_candidates", "find_contours", "fit_residual"]
+__all__ = ["RingCandidate", "ring_candidates", "find_contours", "fit_residual", "board_blob_candidates"]
 
 
 @dataclass(frozen=True)
@@ -211,4 +211,57 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
             if got is not None:
                 hp, ell, res, white = got
                 out.append(RingCandidate(hp * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res, white, level))
+    return out
+
+
+_UNIT_CIRCLE = np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 24, endpoint=False)),
+                                np.sin(np.linspace(0, 2 * np.pi, 24, endpoint=False))])
+
+
+def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], params: DetectorParams) -> list[RingCandidate]:
+    """Ring hypotheses from the boards themselves: the brightest compact blobs of a region.
+
+    A board clipped white over a bright car roof merges with the roof in the board binary, and its small
+    ring, blurred into the white, leaves no ring outline. The board is still the brightest thing there:
+    pixels within ``params.blob_margin`` of the region's 99th percentile (at most 250) form blobs; a
+    compact one (solid, no more oblique than 3:1) of a board's size for a ring from ``min_ring_px`` to
+    twice the closing band gives the board's sides from its convex hull's second moments (a square of side
+    ``s`` has variance ``s**2 / 12`` along each axis), and the ring is the ellipse ``board_ring_ratio`` of them
+    on the blob's centroid. In level-0 pixels, largest board first.
+    """
+    x0, y0, x1, y1 = box
+    crop = gray[y0:y1, x0:x1]
+    if crop.size == 0:
+        return []
+    hist = np.cumsum(cv2.calcHist([np.ascontiguousarray(crop)], [0], None, [256], [0, 256]).ravel())
+    p99 = int(np.searchsorted(hist, 0.99 * hist[-1]))  # the 99th percentile's gray level
+    b = (crop >= min(250.0, p99 - params.blob_margin)).astype(np.uint8)
+    contours, _ = cv2.findContours(b, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    ratio = params.board_ring_ratio
+    lo, hi = params.min_ring_px / ratio, 2 * params.closing_max_px / ratio
+    out = []
+    for cnt in contours:
+        _, _, w, h = cv2.boundingRect(cnt)
+        if not lo <= max(w, h) <= hi or max(w, h) > 3 * min(w, h):
+            continue
+        hull = cv2.convexHull(cnt)
+        m = cv2.moments(hull)
+        if m["m00"] <= 0 or cv2.contourArea(cnt) < 0.85 * m["m00"]:
+            continue  # not solid: not a board
+        # principal axes of the hull's second moments (closed form for a symmetric 2x2)
+        sxx, sxy, syy = m["mu20"] / m["m00"], m["mu11"] / m["m00"], m["mu02"] / m["m00"]
+        half, dev = (sxx + syy) / 2, float(np.hypot((sxx - syy) / 2, sxy))
+        if half - dev <= 0:
+            continue
+        # the board's sides (the hull runs through the boundary pixels' centres, half a pixel inside) -> ring semi-axes
+        a = (np.sqrt(3 * (half + dev)) + 0.5) * ratio
+        b_ = (np.sqrt(3 * (half - dev)) + 0.5) * ratio
+        t = 0.5 * np.arctan2(2 * sxy, sxx - syy)  # the major axis' direction
+        cx, cy = m["m10"] / m["m00"] + x0, m["m01"] / m["m00"] + y0
+        c, s = np.cos(t), np.sin(t)
+        u, v = _UNIT_CIRCLE[:, 0] * a, _UNIT_CIRCLE[:, 1] * b_
+        pts = np.column_stack([cx + c * u - s * v, cy + s * u + c * v])
+        ell = ((float(cx), float(cy)), (float(2 * a), float(2 * b_)), float(np.degrees(t)))
+        out.append(RingCandidate(pts, ell, 0.0, 0.5, 0))
+    out.sort(key=lambda c: -c.major_px)
     return out

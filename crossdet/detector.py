@@ -12,7 +12,7 @@ import fisheye
 
 from ._kernels import ellipse_ring_score, ring_contrast, send_line_to_infinity, snap_ring
 from .bar_edges import refine_center_edges
-from .candidates import RingCandidate, find_contours, fit_residual, ring_candidates
+from .candidates import RingCandidate, board_blob_candidates, find_contours, fit_residual, ring_candidates
 from .detection import Detection
 from .image import as_gray
 from .params import VARIANTS, DetectorParams
@@ -202,6 +202,19 @@ class Detector:
             wide = [(0, r, "wide") for r in regions_found if r is not None and r.holed
                     and min(r.box[2] - r.box[0], r.box[3] - r.box[1]) >= p.wide_min_px]
             search(wide, bright)
+        if not found and p.blob_margin and 0 in levels:
+            # still nothing: a board clipped white over a bright roof leaves its faint small ring no outline;
+            # the board itself, the brightest blob of its region, says where the ring is and how large
+            for reg in regions_found:
+                if reg is None:
+                    continue
+                t1 = clock()
+                cands = board_blob_candidates(gray, reg.box, p)
+                t["candidates"] += clock() - t1
+                det = next((d for d in (self._verify(gray, c, t, snap=True) for c in cands) if d is not None), None)
+                if det is not None:
+                    found.append(det)
+                    break
         found = _nms(found)
         found.sort(key=lambda d: -d.score)
         if timings is not None:

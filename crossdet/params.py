@@ -51,6 +51,9 @@ class DetectorParams:
     #: (a square about twice the ring's size): the ring inside is tried at this fraction of its size; 0: off
     snap_shift: float = 0.3       #: a failed small outline is moved (up to this many radii) and scaled onto a ring; 0: off
     snap_min_contrast: float = 15.0  #: ... when a ring that much darker than the white around it is found there
+    blob_margin: float = 12.0     #: nothing found: a board region's brightest blobs (within this many gray levels of
+    #: its 99th percentile, at most 250: a clipped board) are boards, their ring ``board_ring_ratio`` of their size; 0: off
+    board_ring_ratio: float = 0.68  #: ring outer diameter / board side (PATTERN.md, measured on real frames)
     # --- stage 3: cross verification ------------------------------------------------------
     closing_max_px: float = 30.0  #: paper: axis < 30 px -> closing + four areas
     thinning_max_px: float = 150.0  #: paper: 30-150 px -> Guo-Hall thinning
@@ -100,6 +103,10 @@ class DetectorParams:
             raise ValueError(f"wide_min_px must be a size in pixels >= 0 (0: off), got {self.wide_min_px!r}")
         if not (isinstance(self.snap_shift, (int, float)) and 0 <= self.snap_shift <= 1):
             raise ValueError(f"snap_shift must be in [0, 1] ring radii (0: off), got {self.snap_shift!r}")
+        if not (isinstance(self.blob_margin, (int, float)) and self.blob_margin >= 0):
+            raise ValueError(f"blob_margin must be a number of gray levels >= 0 (0: off), got {self.blob_margin!r}")
+        if not (isinstance(self.board_ring_ratio, (int, float)) and 0 < self.board_ring_ratio < 1):
+            raise ValueError(f"board_ring_ratio must be in (0, 1), got {self.board_ring_ratio!r}")
         if not isinstance(self.roi_merge_gap_px, int) or self.roi_merge_gap_px < 0:
             raise ValueError(f"roi_merge_gap_px must be an integer >= 0, got {self.roi_merge_gap_px!r}")
 

@@ -77,6 +77,12 @@ def test_bad_altitude_and_params():
     for bad in (-0.1, 1.5, "0.3"):
         with pytest.raises(ValueError, match="snap_shift"):
             crossdet.DetectorParams(snap_shift=bad)
+    for bad in (-1.0, "12"):
+        with pytest.raises(ValueError, match="blob_margin"):
+            crossdet.DetectorParams(blob_margin=bad)
+    for bad in (0, 1, -0.5, "x"):
+        with pytest.raises(ValueError, match="board_ring_ratio"):
+            crossdet.DetectorParams(board_ring_ratio=bad)
     for bad in (-1.0, "60"):
         with pytest.raises(ValueError, match="wide_min_px"):
             crossdet.DetectorParams(wide_min_px=bad)
@@ -231,15 +237,16 @@ print({{k: (before[k], after[k]) for k in after if after[k] != before[k]}})
 def test_small_ring_inside_the_board_frame_outline_is_found(scene):
     """Far away the board's dark frame (a square about twice the ring) is often the only clean outline near a
     small ring; the ring inside it, tried at half its size, is the pattern (two frames of the far tuning set
-    that are missed without that try)."""
+    that are missed without that try, and without the board-blob last resort, which finds the first too)."""
     cam = fisheye.default_camera()
     img, lab = render.render(SceneParams(**scene), cam)
     assert lab["ring_diameter_px"] < 16
     c = lab["center_px"]
-    without = crossdet.Detector(cam, crossdet.DetectorParams(frame_ratio=0)).detect(img)
+    without = crossdet.Detector(cam, crossdet.DetectorParams(frame_ratio=0, blob_margin=0)).detect(img)
     assert not any(np.hypot(d.center[0] - c[0], d.center[1] - c[1]) < 3 for d in without)
-    found = crossdet.Detector(cam).detect(img)
-    assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
+    for params in (crossdet.DetectorParams(blob_margin=0), crossdet.DetectorParams()):
+        found = crossdet.Detector(cam, params).detect(img)
+        assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
 
 
 @pytest.mark.parametrize("scene", [  # frames 249 and 343 of the far tuning set (`far`, --seed 70)
@@ -292,7 +299,26 @@ def test_a_small_ring_whose_outline_is_off_is_snapped_onto_it():
         roll_deg=9.7952, seed=489861728, sun_azimuth_deg=239.7569, sun_elevation_deg=32.31, yaw_deg=306.6119))
     assert 10 < lab["ring_diameter_px"] < 14
     cam = fisheye.default_camera()
-    assert crossdet.Detector(cam, crossdet.DetectorParams(snap_shift=0.0)).detect(img) == []
+    # the board-blob last resort (``blob_margin``) finds this frame too: off, so that the snap alone is tested
+    assert crossdet.Detector(cam, crossdet.DetectorParams(snap_shift=0.0, blob_margin=0)).detect(img) == []
+    for params in (crossdet.DetectorParams(blob_margin=0), crossdet.DetectorParams()):
+        found = crossdet.Detector(cam, params).detect(img)
+        assert found
+        assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
+
+
+def test_a_faint_small_ring_on_a_clipped_board_is_found_from_the_board_blob():
+    """Rendered 13 px ring on a board clipped white over a bright car roof (the default spec, seed 2, frame 141):
+    the ring is blurred into the white and leaves no outline, and the board merges with the roof in the board
+    binary. The board is its region's brightest solid blob: its moment ellipse, scaled to the ring, snaps and
+    verifies within 1 px of the labelled centre; without it (``blob_margin=0``) the frame is missed."""
+    img, lab = render.render(SceneParams(
+        blur_px=1.6139, car_heading_deg=77.5714, drone_shadow=False, ground="fresh_asphalt",
+        height_above_board_m=13.5415, noise=0.0078, offset_x_m=0.6046, offset_y_m=-0.3018, pitch_deg=-7.7224,
+        roll_deg=-13.9054, seed=1007421105, sun_azimuth_deg=264.6409, sun_elevation_deg=58.0583, yaw_deg=191.1725))
+    assert 12 < lab["ring_diameter_px"] < 15
+    cam = fisheye.default_camera()
+    assert crossdet.Detector(cam, crossdet.DetectorParams(blob_margin=0)).detect(img) == []
     found = crossdet.Detector(cam).detect(img)
     assert found
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
@@ -308,7 +334,9 @@ def test_a_half_faded_bar_on_a_clipped_board_still_counts_as_faded():
         blur_px=1.31, car_heading_deg=88.337, drone_shadow=False, ground="fresh_asphalt", height_above_board_m=13.1312,
         noise=0.0126, offset_x_m=4.8129, offset_y_m=1.6471, pitch_deg=-8.9499, roll_deg=7.7958, seed=240531748,
         sun_azimuth_deg=75.8217, sun_elevation_deg=26.3216, yaw_deg=8.323))
-    det = crossdet.Detector(fisheye.default_camera())
+    assert crossdet.Detector(fisheye.default_camera()).detect(img)
+    # the board-blob last resort (``blob_margin``) finds this frame too: off, so that the faded bar alone is tested
+    det = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(blob_margin=0))
     found = det.detect(img)
     assert found
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 2.0
@@ -407,7 +435,9 @@ def test_a_faint_small_ring_passes_the_precheck_by_its_bilinear_mean(scene):
     import crossdet.detector as D
 
     img, lab = render.render(SceneParams(**scene))
-    det = crossdet.Detector(fisheye.default_camera())
+    assert crossdet.Detector(fisheye.default_camera()).detect(img)
+    # the board-blob last resort (``blob_margin``) finds these frames too: off, so that the precheck alone is tested
+    det = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(blob_margin=0))
     found = det.detect(img)
     assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
     saved = D._smooth_ring_contrast

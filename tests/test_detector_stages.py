@@ -736,3 +736,38 @@ def test_compiled_patch_projection_matches_patch_to_pixels():
         assert (fa == fb).all() and fa.any()
         assert np.abs(a[fa] - b[fb]).max() < 1e-9
 
+
+
+@pytest.mark.parametrize("angle", [0.0, 20.0, 45.0])
+def test_board_blob_candidates_put_the_ring_at_the_clipped_board_and_its_size(angle):
+    """A 24 px square board clipped white (255) over a bright roof (200), a faint ring on it: the one solid
+    blob within ``blob_margin`` of the region's brightest is the board, and its hypothesis is the ring's circle
+    (centre within 0.5 px, diameter within 5% of 0.68 of the side, the closed form of a square's second
+    moments). A bright L (not solid) and a 4 px speck (too small for a ring of ``min_ring_px``) give none."""
+    from crossdet.candidates import board_blob_candidates, fit_residual
+
+    img = np.full((120, 160), 200, np.uint8)
+    c = np.array([60.3, 58.7])
+    side = 24.0
+    t = np.radians(angle)
+    corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * side / 2 @ np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]])
+    ss = 8  # drawn supersampled, so the square's edges are area-averaged like a render's
+    big = cv2.resize(img, (160 * ss, 120 * ss), interpolation=cv2.INTER_NEAREST)
+    cv2.fillConvexPoly(big, np.round(((corners + c + 0.5) * ss)).astype(np.int32), 255)
+    cv2.circle(big, tuple(int(v) for v in (c + 0.5) * ss), int(0.3 * side * ss), 235, int(0.07 * side * ss))
+    # an L of clipped white (its hull is half empty) and a speck, away from the board
+    cv2.rectangle(big, (115 * ss, 10 * ss), (150 * ss, 16 * ss), 255, -1)
+    cv2.rectangle(big, (115 * ss, 10 * ss), (121 * ss, 45 * ss), 255, -1)
+    cv2.rectangle(big, (130 * ss, 90 * ss), (134 * ss, 94 * ss), 255, -1)
+    img = cv2.resize(big, (160, 120), interpolation=cv2.INTER_AREA)
+    p = DetectorParams()
+    cands = board_blob_candidates(img, (0, 0, 160, 120), p)
+    assert len(cands) == 1
+    (x, y), (w, h), _ = cands[0].ellipse
+    assert np.hypot(x - c[0], y - c[1]) < 0.5
+    assert abs(w / (0.68 * side) - 1) < 0.05 and abs(h / (0.68 * side) - 1) < 0.05
+    assert cands[0].contour.shape == (24, 2) and fit_residual(cands[0].contour, cands[0].ellipse) < 1e-9  # on it
+    # the offset of a region's box carries into frame pixels; an empty box has no blob
+    sub = board_blob_candidates(img, (20, 10, 110, 110), p)
+    assert len(sub) == 1 and np.allclose(sub[0].ellipse[0], cands[0].ellipse[0], atol=0.3)
+    assert board_blob_candidates(img, (50, 50, 50, 60), p) == []
