@@ -108,10 +108,11 @@ class Detector:
         # a sixteenth of the pixels and noise contours), then at full resolution with the other holed regions
         early: list = []
         regions_found: list = []
+        boards: list = []
         bright = None
         if 0 in levels:
             t1 = clock()
-            regions_found, bright, big_boards = self._fine_regions(gray, pyr, altitude_m)
+            regions_found, bright, big_boards, boards = self._fine_regions(gray, pyr, altitude_m)
             # a board too large for a region (close by) whose hole is a large ring: that ring's level, on the
             # board's crop, before every full-resolution region (their blobs may be the ring's white quadrants)
             for reg in big_boards + [r for r in regions_found if r is not None and r.holed]:
@@ -204,10 +205,9 @@ class Detector:
             search(wide, bright)
         if not found and p.blob_margin and 0 in levels:
             # still nothing: a board clipped white over a bright roof leaves its faint small ring no outline;
-            # the board itself, the brightest blob of its region, says where the ring is and how large
-            for reg in regions_found:
-                if reg is None:
-                    continue
+            # the board itself, the brightest blob of its region, says where the ring is and how large (every
+            # board region, also when they were too many to narrow the search)
+            for reg in boards:
                 t1 = clock()
                 cands = board_blob_candidates(gray, reg.box, p)
                 t["candidates"] += clock() - t1
@@ -247,9 +247,10 @@ class Detector:
         _smooth_ring_contrast(img, ((W / 2, H / 2), (20.0, 20.0), 0.0))  # the precheck's second look
 
     def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray],
-                      altitude_m: float | None = None) -> tuple[list, np.ndarray | None, list]:
-        """Where to search at full resolution, the half-resolution bright binary, and boards too large for a
-        region whose hole is a large ring (``board_rois(large=...)``): regions
+                      altitude_m: float | None = None) -> tuple[list, np.ndarray | None, list, list]:
+        """Where to search at full resolution, the half-resolution bright binary, boards too large for a
+        region whose hole is a large ring (``board_rois(large=...)``), and every board region found (even
+        when they are too many to narrow the search: the board-blob last resort looks at them): regions
         (``BoardRegion``) where small rings sit on small bright boards (most likely first), or the
         whole frame (``[None]``) when the regions do not narrow the search. With the
         altitude, only blobs from 0.15 to 3.5 times the board's size at nadir (off-axis and tilted
@@ -257,13 +258,13 @@ class Detector:
         p = self.params
         size = _board_sizes(self.camera, altitude_m, p)
         if len(pyr) < 2 or (size is not None and size[0] >= size[1]):
-            return [None], None, []
+            return [None], None, [], []
         bright = bright_binary(pyr[1], p)
         large: list = []
         rois = board_rois(pyr[1], p, gray.shape, size_px=size, bright=bright, large=large if p.large_boards else None)
         if not rois or sum((r.box[2] - r.box[0]) * (r.box[3] - r.box[1]) for r in rois) > p.max_roi_fraction * gray.size:
-            return [None], bright, large
-        return rois, bright, large
+            return [None], bright, large, rois
+        return rois, bright, large, rois
 
     def _fine_binary(self, gray: np.ndarray, reg: BoardRegion | None,
                      bright: np.ndarray | None) -> tuple[tuple[int, int], np.ndarray]:

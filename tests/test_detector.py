@@ -324,6 +324,28 @@ def test_a_faint_small_ring_on_a_clipped_board_is_found_from_the_board_blob():
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
 
 
+def test_the_board_blob_last_resort_also_looks_at_board_regions_too_many_to_narrow_the_search():
+    """Rendered 12.7 px ring over concrete (the far tuning set, frame 213): the board regions cover more than
+    ``max_roi_fraction`` of the frame, so the whole frame is searched instead, and no outline fits the ring.
+    The board-blob last resort still looks at those regions: the board's blob gives the ring, within 1 px;
+    without it (``blob_margin=0``) the frame is missed."""
+    from crossdet.threshold import pyramid
+
+    img, lab = render.render(SceneParams(
+        blur_px=1.8808367467498084, car_heading_deg=221.44979056681342, drone_shadow=True, ground="concrete",
+        height_above_board_m=13.5391885204029, noise=0.004987301033544217, offset_x_m=5.781821549198316,
+        offset_y_m=-2.8003156062022723, pitch_deg=-11.754144624057151, roll_deg=-11.38213208867899, seed=396210481,
+        sun_azimuth_deg=34.83797381185092, sun_elevation_deg=38.64883898258679, yaw_deg=327.32244756324394))
+    cam = fisheye.default_camera()
+    det = crossdet.Detector(cam)
+    regions, _, _, boards = det._fine_regions(img, pyramid(img, 5))
+    assert regions == [None] and boards  # the whole frame is searched; the regions are still known
+    assert crossdet.Detector(cam, crossdet.DetectorParams(blob_margin=0)).detect(img) == []
+    found = det.detect(img)
+    assert found
+    assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
+
+
 def test_a_half_faded_bar_on_a_clipped_board_still_counts_as_faded():
     """Rendered 13 px ring on a saturated board over fresh asphalt (the default spec, seed 2, frame 161): one bar
     is clear, the other faded, but not to under 0.3 of the clear one's depth. A faded bar may keep up to half of
