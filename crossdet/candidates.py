@@ -48,7 +48,11 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     The outline of a cut ring runs along the outer edge, the border and back along
     the inner edge: points off the border are split by their radius in a first
     fit, the outer arc is fitted again and must be an ellipse covering at least
-    35 % of its circumference, with an inner arc of 0.65-0.92 of its size.
+    35 % of its circumference, with an inner arc of 0.65-0.92 of its size. A thin ring squashed
+    far off-axis defeats the radius split (its two edges are a pixel or two apart in the first fit's
+    frame): then the outline's two longest runs off the border are taken for the two arcs, and if the
+    inner one is no arc (the cross joined to the ring breaks it up), the longest run alone may be the outer
+    arc: an ellipse of at least 40 points covering half its circumference.
     """
     off = (pts[:, 0] > 1) & (pts[:, 1] > 1) & (pts[:, 0] < W - 2) & (pts[:, 1] < H - 2)
     q = pts[off]
@@ -66,22 +70,48 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     lo, hi = np.percentile(rho, [20, 80])
     if hi - lo < 0.08:
         return None  # one edge only: not a ring
-    outer, inner = q[rho > 0.5 * (lo + hi)], q[rho <= 0.5 * (lo + hi)]
-    if len(outer) < 20 or len(inner) < 12:
+    got = _ring_arcs(q[rho > 0.5 * (lo + hi)], q[rho <= 0.5 * (lo + hi)], max_res, 0.35)
+    if got is not None:
+        return got
+    runs = sorted(_off_border_runs(off), key=len)
+    if len(runs) >= 2 and len(runs[-2]) >= 12:
+        # the outer arc is the longer one (on a ring cut by the border, the inner arc is cut shorter)
+        got = _ring_arcs(pts[runs[-1]], pts[runs[-2]], max_res, 0.35)
+    if got is None and runs and len(runs[-1]) >= 40:
+        got = _ring_arcs(pts[runs[-1]], None, max_res, 0.5, max_axis_ratio=params.max_axis_ratio)
+    return got
+
+
+def _off_border_runs(off: np.ndarray) -> list[np.ndarray]:
+    """Indices of each run of consecutive ``off`` points along a closed outline (at least one point is on the border)."""
+    n = len(off)
+    k = int(np.argmin(off))  # a border point: runs start after it
+    r = np.concatenate([[0], np.roll(off, -k).astype(np.int8), [0]])
+    d = np.diff(r)
+    return [(np.arange(a, b) + k) % n for a, b in zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0])]
+
+
+def _ring_arcs(outer: np.ndarray, inner: np.ndarray | None, max_res: float, min_coverage: float, *,
+               max_axis_ratio: float | None = None):
+    """``(outer, ellipse, residual)`` if the outer arc of a cut ring is an ellipse covering ``min_coverage`` of its
+    circumference and the inner arc (unless None) a nested one 0.65-0.92 of its size, else None."""
+    if len(outer) < 20 or (inner is not None and len(inner) < 12):
         return None
     e_out = cv2.fitEllipse(outer.astype(np.float32))
-    e_in = cv2.fitEllipse(inner.astype(np.float32))
-    if min(e_out[1]) <= 2 or min(e_in[1]) <= 1:
+    if min(e_out[1]) <= 2 or (max_axis_ratio is not None and max(e_out[1]) > max_axis_ratio * min(e_out[1])):
         return None
     res = fit_residual(outer, e_out)
-    ratio = max(e_in[1]) / max(e_out[1])
-    if res > max_res or not 0.65 <= ratio <= 0.92:
+    if res > max_res:
         return None
-    if np.hypot(e_in[0][0] - e_out[0][0], e_in[0][1] - e_out[0][1]) > 0.25 * max(e_out[1]) / 2:
-        return None
+    if inner is not None:
+        e_in = cv2.fitEllipse(inner.astype(np.float32))
+        if min(e_in[1]) <= 1 or not 0.65 <= max(e_in[1]) / max(e_out[1]) <= 0.92:
+            return None
+        if np.hypot(e_in[0][0] - e_out[0][0], e_in[0][1] - e_out[0][1]) > 0.25 * max(e_out[1]) / 2:
+            return None
     ang_out = np.arctan2(outer[:, 1] - e_out[0][1], outer[:, 0] - e_out[0][0])
     coverage = len(np.unique(np.floor((ang_out + np.pi) / (2 * np.pi) * 36))) / 36
-    if coverage < 0.35:
+    if coverage < min_coverage:
         return None
     return outer, e_out, res
 

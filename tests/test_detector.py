@@ -346,6 +346,31 @@ def test_the_board_blob_last_resort_also_looks_at_board_regions_too_many_to_narr
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
 
 
+def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_its_outer_arc():
+    """Rendered 172 px ring 0.54 m below the camera, 72 deg off-axis and cut by the frame's top edge (the partial
+    spec, seed 2, frame 48): squashed 3:1, its two edges are too close in the first fit's frame to be split by
+    radius, and the cross joined to it breaks up the inner arc. The outline's longest run off the border is the
+    outer arc: the pattern is found within 1 px; without the runs (``_off_border_runs``) it is missed."""
+    import crossdet.candidates as C
+
+    img, lab = render.render(SceneParams(
+        car_heading_deg=150.41560323663305, height_above_board_m=0.5394931351651504, offset_x_m=-0.21285167358356372,
+        offset_y_m=-1.207141826669668, pitch_deg=4.20654379936461, roll_deg=-4.611001912741864, seed=469692351,
+        sun_azimuth_deg=97.46624247049792, sun_elevation_deg=29.036010448140445))
+    assert lab["in_view"] == "partial" and lab["off_axis_deg"] > 70
+    det = crossdet.Detector(fisheye.default_camera())
+    found = det.detect(img)
+    assert found and found[0].variant == "lines"
+    assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
+    saved = C._off_border_runs
+    try:
+        C._off_border_runs = lambda off: []
+        assert not any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 10
+                       for d in det.detect(img))
+    finally:
+        C._off_border_runs = saved
+
+
 def test_a_half_faded_bar_on_a_clipped_board_still_counts_as_faded():
     """Rendered 13 px ring on a saturated board over fresh asphalt (the default spec, seed 2, frame 161): one bar
     is clear, the other faded, but not to under 0.3 of the clear one's depth. A faded bar may keep up to half of

@@ -7,6 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
+import crossdet
 from crossdet.candidates import ring_candidates
 from crossdet.params import DetectorParams
 from crossdet.rectify import concentric_rectification, conic, ellipse_affine
@@ -771,3 +772,34 @@ def test_board_blob_candidates_put_the_ring_at_the_clipped_board_and_its_size(an
     sub = board_blob_candidates(img, (20, 10, 110, 110), p)
     assert len(sub) == 1 and np.allclose(sub[0].ellipse[0], cands[0].ellipse[0], atol=0.3)
     assert board_blob_candidates(img, (50, 50, 50, 60), p) == []
+
+
+def test_a_squashed_cut_ring_whose_cross_joins_it_is_a_candidate_from_its_outer_arc():
+    """A thin ring squashed 3:1 (outer semi-axes 93 x 33 px), cut by the top border, the cross drawn into it: the
+    radius split of its outline fails, and the longest run of the outline off the border (the outer arc) gives a
+    cut-ring candidate within 2 px of the outer ellipse, its axes within 2% and 8%; without the runs there is none. A dark bar across
+    the border makes such a candidate too, and no detection."""
+    import crossdet.candidates as C
+
+    b = np.zeros((120, 240), np.uint8)
+    cv2.ellipse(b, (120, 8), (90, 30), 0, 0, 360, 255, 6)
+    for s in (1, -1):
+        cv2.line(b, (50, 8 - s * 22), (190, 8 + s * 22), 255, 6)
+    p = DetectorParams()
+    got = C.ring_candidates(b, 0, p, partial=True)
+    assert len(got) == 1 and got[0].partial
+    (x, y), axes, _ = got[0].ellipse
+    assert np.hypot(x - 120, y - 8) < 2.0
+    assert abs(max(axes) / 186 - 1) < 0.02 and abs(min(axes) / 66 - 1) < 0.08  # the minor axis from half an arc
+    saved = C._off_border_runs
+    try:
+        C._off_border_runs = lambda off: []
+        assert C.ring_candidates(b, 0, p, partial=True) == []
+    finally:
+        C._off_border_runs = saved
+    # a dark bar across the border is such an arc too (three sides of a rectangle fit an ellipse this well): a
+    # hypothesis only, which the cross verification rejects
+    img = np.full((240, 376), 220, np.uint8)
+    cv2.rectangle(img, (150, 0), (180, 90), 30, -1)
+    assert any(c.partial for c in C.ring_candidates(np.where(img < 128, 255, 0).astype(np.uint8), 0, p, partial=True))
+    assert crossdet.Detector(None).detect(img) == []
