@@ -48,7 +48,8 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     The outline of a cut ring runs along the outer edge, the border and back along
     the inner edge: points off the border are split by their radius in a first
     fit, the outer arc is fitted again and must be an ellipse covering at least
-    35 % of its circumference, with an inner arc of 0.65-0.92 of its size. A thin ring squashed
+    35 % of its circumference, with an inner arc of 0.55-0.92 of its size (0.8 on the pattern; the border cuts
+    the inner arc shorter, and a fit to a shorter arc of a squashed ring comes out smaller). A thin ring squashed
     far off-axis defeats the radius split (its two edges are a pixel or two apart in the first fit's
     frame): then the outline's two longest runs off the border are taken for the two arcs, and if the
     inner one is no arc (the cross joined to the ring breaks it up), the longest run alone may be the outer
@@ -91,10 +92,14 @@ def _off_border_runs(off: np.ndarray) -> list[np.ndarray]:
     return [(np.arange(a, b) + k) % n for a, b in zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0])]
 
 
+#: inner / outer arc size of a cut ring (0.8 on the pattern; a fit to the shorter inner arc comes out smaller)
+_CUT_INNER_RATIO = (0.55, 0.92)
+
+
 def _ring_arcs(outer: np.ndarray, inner: np.ndarray | None, max_res: float, min_coverage: float, *,
                max_axis_ratio: float | None = None):
     """``(outer, ellipse, residual)`` if the outer arc of a cut ring is an ellipse covering ``min_coverage`` of its
-    circumference and the inner arc (unless None) a nested one 0.65-0.92 of its size, else None."""
+    circumference and the inner arc (unless None) a nested one 0.55-0.92 of its size, else None."""
     if len(outer) < 20 or (inner is not None and len(inner) < 12):
         return None
     e_out = cv2.fitEllipse(outer.astype(np.float32))
@@ -105,7 +110,8 @@ def _ring_arcs(outer: np.ndarray, inner: np.ndarray | None, max_res: float, min_
         return None
     if inner is not None:
         e_in = cv2.fitEllipse(inner.astype(np.float32))
-        if min(e_in[1]) <= 1 or not 0.65 <= max(e_in[1]) / max(e_out[1]) <= 0.92:
+        lo, hi = _CUT_INNER_RATIO
+        if min(e_in[1]) <= 1 or not lo <= max(e_in[1]) / max(e_out[1]) <= hi:
             return None
         if np.hypot(e_in[0][0] - e_out[0][0], e_in[0][1] - e_out[0][1]) > 0.25 * max(e_out[1]) / 2:
             return None

@@ -371,6 +371,31 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
         C._off_border_runs = saved
 
 
+def test_a_cut_ring_whose_inner_arc_fits_small_is_found():
+    """Rendered 126 px ring 0.67 m below the camera, 76 deg off-axis and cut by the frame's bottom edge (the
+    partial spec, seed 0, frame 50): the fit to its inner arc, cut shorter than the outer, is 0.61 of the outer
+    ellipse's size (0.8 on the pattern). The cut ring's inner arc may be 0.55-0.92 of the outer: the pattern is
+    found within 3 px; with the whole ring's 0.65 it is missed."""
+    import crossdet.candidates as C
+
+    img, lab = render.render(SceneParams(
+        car_heading_deg=3.6799199924902704, drone_shadow=False, ground="concrete", height_above_board_m=0.672533443698224,
+        offset_x_m=-0.31655933060311864, offset_y_m=-1.7952971764798187, pitch_deg=-2.63010973273461,
+        roll_deg=5.4438148235688715, seed=1262368325, sun_azimuth_deg=18.027418384907232,
+        sun_elevation_deg=43.90977598969708, yaw_deg=180.0))
+    assert lab["in_view"] == "partial" and lab["off_axis_deg"] > 70
+    det = crossdet.Detector(fisheye.default_camera())
+    found = det.detect(img)
+    assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 3.0
+    saved = C._CUT_INNER_RATIO
+    try:
+        C._CUT_INNER_RATIO = (0.65, 0.92)
+        assert not any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 19
+                       for d in det.detect(img))
+    finally:
+        C._CUT_INNER_RATIO = saved
+
+
 def test_a_half_faded_bar_on_a_clipped_board_still_counts_as_faded():
     """Rendered 13 px ring on a saturated board over fresh asphalt (the default spec, seed 2, frame 161): one bar
     is clear, the other faded, but not to under 0.3 of the clear one's depth. A faded bar may keep up to half of
