@@ -18,7 +18,7 @@ from .image import as_gray
 from .params import VARIANTS, DetectorParams
 from .rectify import Patch, ViewGeometry, concentric_rectification, ellipse_affine
 from .threshold import (BoardRegion, board_mask, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level,
-                        pyramid, ring_level, threshold)
+                        pyramid, ring_level, ring_min_px, threshold)
 from .verify import PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint, verify_lines, verify_thinning
 
 __all__ = ["Detector", "STAGES"]
@@ -59,6 +59,8 @@ class Detector:
         self.params = params or DetectorParams()
         fb = self.params.fallback_board_block_size
         self._narrow = replace(self.params, board_block_size=fb) if fb else None  # the fallback's board threshold
+        # the quick look's board threshold at quarter resolution: the same neighbourhood, half the block
+        self._quarter = replace(self.params, board_block_size=self.params.board_block_size // 2 | 1)
         lut = None
         if camera is not None:
             try:
@@ -96,48 +98,6 @@ class Detector:
         levels = levels_for_altitude(altitude_m, focal, p)
         pyr = pyramid(gray, max(max(levels) + 1, 2))
         t["threshold"] += clock() - t0
-        # cheapest way to the most likely pattern first; with ``max_detections`` the search stops once
-        # that many patterns are verified.
-        # stages: (level, board region or None, pass). Board regions with a hole (the ring and cross inside a white
-        # board, most likely first, whatever their size: a board merged with a bright roof is large), then
-        # small regions without, the coarser levels, then large regions and the whole frame, the costliest.
-        holed: list = []
-        small: list = []
-        large: list = []
-        # a board whose hole (the ring) is large: its region at the ring's own pyramid level first (a quarter or
-        # a sixteenth of the pixels and noise contours), then at full resolution with the other holed regions
-        early: list = []
-        regions_found: list = []
-        boards: list = []
-        bright = None
-        if 0 in levels:
-            t1 = clock()
-            regions_found, bright, big_boards, boards = self._fine_regions(gray, pyr, altitude_m)
-            # a board too large for a region (close by) whose hole is a large ring: that ring's level, on the
-            # board's crop, before every full-resolution region (their blobs may be the ring's white quadrants)
-            for reg in big_boards + [r for r in regions_found if r is not None and r.holed]:
-                L = ring_level(reg.hole_px, p)
-                if 0 < L < len(pyr) and L in levels:
-                    early.append((L, reg, "clean"))
-            for reg in regions_found:
-                area = gray.size if reg is None else (reg.box[2] - reg.box[0]) * (reg.box[3] - reg.box[1])
-                (holed if reg is not None and reg.holed else small if area <= p.small_roi_px else large).append(reg)
-            t["threshold"] += clock() - t1
-        # a board region is searched in two passes: its clean rings, then (costlier, many from noise) the
-        # hulls of broken ones
-        def regions(regs):
-            return [(0, reg, kind) for reg in regs for kind in (("clean", "hulls") if reg is not None else ("frame",))]
-
-        coarse = [(L, None, "frame") for L in sorted(levels, reverse=True) if 0 < L < len(pyr)]
-        best = nadir_level(altitude_m, focal, p)
-        if best is None:
-            stages = early + regions(holed + small) + coarse + regions(large)
-        else:
-            # with the altitude, the level that fits a ring at nadir first, then the finer ones (off-axis
-            # rings look smaller); the full-resolution regions count as level 0
-            groups = [(st[0], [st]) for st in coarse] + ([(0, regions(holed + small + large))] if 0 in levels else [])
-            groups.sort(key=lambda g: (abs(g[0] - best), -g[0]))
-            stages = early + [s for _, grp in groups for s in grp]
         cut = p.partial and "lines" in p.variants
         # with a lens model, a ring bent by the distortion is tested as an ellipse in the undistorted view
         loose = None if self.camera is None else max(p.max_fit_residual_image, p.max_fit_residual)
@@ -184,7 +144,15 @@ class Detector:
                         return True
             return False
 
-        if not search(stages, bright) and not found and self._narrow is not None and bright is not None \
+        # boards whose ring is large enough for a coarser level show at quarter resolution: those rings first,
+        # before the half-resolution board regions are traced at all (most frames with such a ring end there)
+        quick = self._quick_stages(pyr, t) if p.quick_boards and altitude_m is None and 0 in levels else []
+        regions_found, bright, boards, stages = [], None, [], []
+        done = bool(quick) and search(quick, None)
+        if not done:
+            regions_found, bright, boards, stages = self._plan(gray, pyr, levels, altitude_m, t)
+            done = search(stages, bright)
+        if not done and not found and self._narrow is not None and bright is not None \
                 and None not in regions_found:
             # nothing found: a board darker than a wide neighbourhood (grey on a dark car in bright sand) makes no
             # region with the wide block; look again with a narrower one, in the small regions not searched yet
@@ -196,7 +164,7 @@ class Detector:
                      if r.holed and (r.box[2] - r.box[0]) * (r.box[3] - r.box[1]) <= p.small_roi_px
                      and not any(_inside(r.box, d) for d in done)]
             t["threshold"] += clock() - t1
-            search(regions(extra), narrow)
+            search(_region_stages(extra), narrow)
         if not found and p.wide_min_px and 0 in levels:
             # still nothing: a ring whose own level merges it with something dark beside it (the drone's shadow
             # joining it to the board's frame) can be clean at full resolution with the coarse block
@@ -222,6 +190,71 @@ class Detector:
             timings["total"] = clock() - t0
             timings["candidates_n"] = n_cands
         return found[: p.max_detections] if p.max_detections else found
+
+    def _plan(self, gray: np.ndarray, pyr: list[np.ndarray], levels: list[int], altitude_m: float | None,
+              t: dict) -> tuple[list, np.ndarray | None, list, list]:
+        """The search stages, cheapest way to the most likely pattern first, with the board regions they come from:
+        ``(regions, bright binary, every board region, stages)`` (``_fine_regions``).
+
+        A stage is ``(level, board region or None, pass)``. Board regions with a hole (the ring and cross inside
+        a white board, most likely first, whatever their size: a board merged with a bright roof is large), then
+        small regions without, the coarser levels, then large regions and the whole frame, the costliest.
+        """
+        p = self.params
+        clock = time.perf_counter
+        focal = None if self.camera is None else self.camera.fx
+        holed: list = []
+        small: list = []
+        large: list = []
+        # a board whose hole (the ring) is large: its region at the ring's own pyramid level first (a quarter or
+        # a sixteenth of the pixels and noise contours), then at full resolution with the other holed regions
+        early: list = []
+        regions_found: list = []
+        boards: list = []
+        bright = None
+        if 0 in levels:
+            t1 = clock()
+            regions_found, bright, big_boards, boards = self._fine_regions(gray, pyr, altitude_m)
+            # a board too large for a region (close by) whose hole is a large ring: that ring's level, on the
+            # board's crop, before every full-resolution region (their blobs may be the ring's white quadrants)
+            for reg in big_boards + [r for r in regions_found if r is not None and r.holed]:
+                L = ring_level(reg.hole_px, p)
+                if 0 < L < len(pyr) and L in levels:
+                    early.append((L, reg, "clean"))
+            for reg in regions_found:
+                area = gray.size if reg is None else (reg.box[2] - reg.box[0]) * (reg.box[3] - reg.box[1])
+                (holed if reg is not None and reg.holed else small if area <= p.small_roi_px else large).append(reg)
+            t["threshold"] += clock() - t1
+        coarse = [(L, None, "frame") for L in sorted(levels, reverse=True) if 0 < L < len(pyr)]
+        best = nadir_level(altitude_m, focal, p)
+        if best is None:
+            stages = early + _region_stages(holed + small) + coarse + _region_stages(large)
+        else:
+            # with the altitude, the level that fits a ring at nadir first, then the finer ones (off-axis
+            # rings look smaller); the full-resolution regions count as level 0
+            groups = [(st[0], [st]) for st in coarse] + ([(0, _region_stages(holed + small + large))] if 0 in levels else [])
+            groups.sort(key=lambda g: (abs(g[0] - best), -g[0]))
+            stages = early + [s for _, grp in groups for s in grp]
+        return regions_found, bright, boards, stages
+
+    def _quick_stages(self, pyr: list[np.ndarray], t: dict) -> list:
+        """Stages for the boards seen at quarter resolution whose hole is a ring large enough for a coarser level
+        (``ring_level`` >= 1: about 35 px): each ring's level, on its board's crop (``params.quick_boards``)."""
+        if len(pyr) < 3:
+            return []
+        p = self.params
+        t1 = time.perf_counter()
+        big: list = []
+        q = self._quarter
+        rois = board_rois(pyr[2], q, pyr[0].shape, bright=bright_binary(pyr[2], q), large=big, scale=4,
+                          min_hole_px=ring_min_px(1))
+        stages = []
+        for reg in big + [r for r in rois if r.holed]:
+            L = ring_level(reg.hole_px, p)
+            if 0 < L < len(pyr):
+                stages.append((L, reg, "clean"))
+        t["threshold"] += time.perf_counter() - t1
+        return stages
 
     def warmup(self) -> None:
         """Load (or compile) the detector's compiled kernels now instead of on the first frames.
@@ -536,6 +569,12 @@ class Detector:
             if det is not None:
                 return det
         return None
+
+
+def _region_stages(regs: list) -> list:
+    """A board region is searched in two passes: its clean rings, then (costlier, many from noise) the hulls of
+    broken ones; the whole frame (None) in one."""
+    return [(0, reg, kind) for reg in regs for kind in (("clean", "hulls") if reg is not None else ("frame",))]
 
 
 def _board_sizes(camera, altitude_m: float | None, p: DetectorParams) -> tuple[float, float] | None:

@@ -12,7 +12,7 @@ import numpy as np
 from .params import DetectorParams
 
 __all__ = ["pyramid", "threshold", "fine_threshold", "bright_binary", "board_rois", "BoardRegion", "board_mask",
-           "levels_for_altitude", "nadir_level", "ring_level"]
+           "levels_for_altitude", "nadir_level", "ring_level", "ring_min_px"]
 
 
 def pyramid(gray: np.ndarray, levels: int) -> list[np.ndarray]:
@@ -74,7 +74,7 @@ def bright_binary(half: np.ndarray, params: DetectorParams) -> np.ndarray:
 
 def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int], *,
                size_px: tuple[float, float] | None = None, bright: np.ndarray | None = None,
-               large: list | None = None) -> list[BoardRegion]:
+               large: list | None = None, scale: int = 2, min_hole_px: float = 0.0) -> list[BoardRegion]:
     """Regions around small bright boards, most likely first (``BoardRegion``).
 
     A small pattern sits on a white board that is brighter than its surroundings:
@@ -88,7 +88,9 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     ``bright`` reuses ``bright_binary(half, params)``. ``large``, if given, receives the blobs too large
     for a region that have a hole of at least ``board_max_px / 4`` and 0.4-0.95 of the blob's size (a board
     close by, its ring 0.68 of its side: that ring is searched first at its own pyramid level), as
-    ``BoardRegion``, largest hole first.
+    ``BoardRegion``, largest hole first. ``scale`` is the input's pixel size in full-resolution pixels (2: half
+    resolution; 4: quarter); ``min_hole_px`` keeps only blobs whose largest hole is at least that large
+    (full-resolution px).
     """
     if bright is None:
         bright = bright_binary(half, params)
@@ -98,7 +100,7 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     hier = hier[0]
     H, W = shape0
     lo, hi = (params.board_min_px, params.board_max_px) if size_px is None else size_px
-    lo, hi = lo / 2, hi / 2
+    lo, hi = lo / scale, hi / scale
     # outer boundaries of board size and not too elongated, filtered on all contours at once
     lengths = np.fromiter(map(len, contours), np.int64, len(contours))
     outer = np.nonzero((hier[:, 3] < 0) & (lengths >= 3))[0]
@@ -112,7 +114,7 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     bw, bh = x1 - x0 + 1, y1 - y0 + 1  # cv2.boundingRect
     big, small = np.maximum(bw, bh), np.minimum(bw, bh)
     if large is not None:
-        for k in np.nonzero((big > params.board_max_px / 2) & (big <= 4 * small))[0]:
+        for k in np.nonzero((big > params.board_max_px / scale) & (big <= 4 * small))[0]:
             i = outer[k]
             hole = 0
             c = hier[i, 2]
@@ -120,11 +122,11 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
                 _, _, hw, hh = cv2.boundingRect(contours[c])
                 hole = max(hole, hw, hh)
                 c = hier[c, 0]
-            if 2 * hole >= params.board_max_px / 4 and 0.4 * big[k] <= hole <= 0.95 * big[k]:  # a ring on a board: 0.68
+            if scale * hole >= params.board_max_px / 4 and 0.4 * big[k] <= hole <= 0.95 * big[k]:  # a ring on a board: 0.68
                 x, y, w, h = int(x0[k]), int(y0[k]), int(bw[k]), int(bh[k])
                 m = max(w, h) // 10 + 2
-                box = (max(0, 2 * (x - m)), max(0, 2 * (y - m)), min(W, 2 * (x + w + m)), min(H, 2 * (y + h + m)))
-                large.append(BoardRegion(box, True, 2.0 * hole))
+                box = (max(0, scale * (x - m)), max(0, scale * (y - m)), min(W, scale * (x + w + m)), min(H, scale * (y + h + m)))
+                large.append(BoardRegion(box, True, float(scale * hole)))
         large.sort(key=lambda r: -r.hole_px)
     rois = []
     for k in np.nonzero((big >= lo) & (big <= hi) & (big <= 4 * small))[0]:
@@ -139,9 +141,11 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
                 _, _, hw, hh = cv2.boundingRect(contours[c])
                 hole = max(hole, hw, hh)
             c = hier[c, 0]
+        if min_hole_px and scale * hole < min_hole_px:
+            continue
         m = max(w, h) // 5 + 2
-        box = (max(0, 2 * (x - m)), max(0, 2 * (y - m)), min(W, 2 * (x + w + m)), min(H, 2 * (y + h + m)))
-        rois.append((box, (holed, w * h), 2.0 * hole))
+        box = (max(0, scale * (x - m)), max(0, scale * (y - m)), min(W, scale * (x + w + m)), min(H, scale * (y + h + m)))
+        rois.append((box, (holed, w * h), float(scale * hole)))
     return _merge(rois, gap=params.roi_merge_gap_px)
 
 
@@ -196,6 +200,11 @@ def ring_level(diameter_px: float, params: DetectorParams) -> int:
     is about 2.5 px wide: the coarse threshold's block then segments it cleanly."""
     level = round(math.log2(max(0.1 * diameter_px, 1e-6) / 2.5))
     return int(min(max(level, 0), params.pyramid_levels - 1))
+
+
+def ring_min_px(level: int) -> float:
+    """The smallest ring diameter (full-resolution px) that ``ring_level`` sends to ``level`` or coarser."""
+    return 25.0 * 2.0 ** (level - 0.5)
 
 
 def nadir_level(altitude_m: float | None, focal_px: float | None, params: DetectorParams) -> float | None:

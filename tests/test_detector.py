@@ -485,11 +485,47 @@ def test_a_close_board_has_its_ring_searched_before_the_small_bright_blobs():
         roll_deg=4.2576, seed=868833528, sun_azimuth_deg=155.6013, sun_elevation_deg=45.6914, yaw_deg=279.087))
     stages = {}
     for flag in (True, False):
-        found, seen = searched_stages(crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(large_boards=flag)), img)
+        # the quick look at quarter resolution (``quick_boards``) finds this board too: off, to test the other alone
+        params = crossdet.DetectorParams(large_boards=flag, quick_boards=False)
+        found, seen = searched_stages(crossdet.Detector(fisheye.default_camera(), params), img)
         assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 0.5
         stages[flag] = seen
     assert len(stages[True]) == 1 and stages[True][0][0] == 2 and stages[True][0][1] != (0, 0)
     assert len(stages[False]) > 5 and stages[False][0][0] == 0
+
+
+def test_a_large_ring_is_found_from_the_quick_look_at_quarter_resolution():
+    """Rendered 210 px ring at 0.63 m (the default spec, seed 1, frame 110): its board, a holed blob at quarter
+    resolution, sends the ring's level (2) first, on the board's crop; the pattern is found within 0.5 px in that
+    one stage and the half-resolution board regions are never traced (``board_rois`` runs once, at quarter
+    resolution). Without ``quick_boards`` they are traced first (``board_rois`` at half resolution)."""
+    import crossdet.detector as D
+    from .helpers import searched_stages
+
+    img, lab = render.render(SceneParams(
+        blur_px=0.6516, car_heading_deg=268.8314, drone_shadow=False, ground="fresh_asphalt",
+        height_above_board_m=0.6302, noise=0.016, offset_x_m=-0.0867, offset_y_m=0.5031, pitch_deg=-2.9896,
+        roll_deg=4.2576, seed=868833528, sun_azimuth_deg=155.6013, sun_elevation_deg=45.6914, yaw_deg=279.087))
+    scales = []
+    orig = D.board_rois
+
+    def spy(*args, scale=2, **kw):
+        scales.append(scale)
+        return orig(*args, scale=scale, **kw)
+
+    try:
+        D.board_rois = spy
+        for quick in (True, False):
+            scales.clear()
+            found, seen = searched_stages(crossdet.Detector(fisheye.default_camera(),
+                                                            crossdet.DetectorParams(quick_boards=quick)), img)
+            assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 0.5
+            if quick:
+                assert scales == [4] and len(seen) == 1 and seen[0][0] == 2 and seen[0][1] != (0, 0)
+            else:
+                assert scales == [2]
+    finally:
+        D.board_rois = orig
 
 
 @pytest.mark.parametrize("scene", [  # frame 146 of default seed 2, frame 242 of `far`

@@ -458,7 +458,9 @@ def test_a_board_with_a_large_ring_is_searched_first_at_the_ring_level():
 
     try:
         crossdet.detector.ring_candidates = spy
-        found = crossdet.Detector(None).detect(img)
+        # the half-resolution regions' early stage (the quick look at quarter resolution, on by default, is
+        # tested on a rendered frame)
+        found = crossdet.Detector(None, DetectorParams(quick_boards=False)).detect(img)
     finally:
         crossdet.detector.ring_candidates = orig
     level, shape, off = seen[0]
@@ -708,7 +710,7 @@ def test_a_board_too_large_for_a_region_has_its_ring_searched_first_at_the_ring_
     assert len(large) == 1 and 0.95 * 204 <= large[0].hole_px <= 1.1 * 204  # the ring's outer diameter
     assert crossdet.Detector(None).detect(drawn(False)[0]) == []  # a bare board (its rim is a holed bright blob too)
     for flag in (True, False):
-        found, seen = searched_stages(crossdet.Detector(None, DetectorParams(large_boards=flag)), img)
+        found, seen = searched_stages(crossdet.Detector(None, DetectorParams(large_boards=flag, quick_boards=False)), img)
         assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
         if flag:
             assert seen == [(2, (large[0].box[0] // 4 * 4, large[0].box[1] // 4 * 4))]
