@@ -246,8 +246,9 @@ class Detector:
         t1 = time.perf_counter()
         big: list = []
         q = self._quarter
-        rois = board_rois(pyr[2], q, pyr[0].shape, bright=bright_binary(pyr[2], q), large=big, scale=4,
-                          min_hole_px=ring_min_px(1))
+        lo = ring_min_px(1)  # a blob holding such a ring is at least as large
+        rois = board_rois(pyr[2], q, pyr[0].shape, size_px=(lo, p.board_max_px), bright=bright_binary(pyr[2], q),
+                          large=big, scale=4, min_hole_px=lo)
         stages = []
         for reg in big + [r for r in rois if r.holed]:
             L = ring_level(reg.hole_px, p)
