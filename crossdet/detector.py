@@ -146,7 +146,7 @@ class Detector:
 
         # boards whose ring is large enough for a coarser level show at quarter resolution: those rings first,
         # before the half-resolution board regions are traced at all (most frames with such a ring end there)
-        quick = self._quick_stages(pyr, t) if p.quick_boards and altitude_m is None and 0 in levels else []
+        quick = [st for st in self._quick_stages(pyr, t) if st[0] in levels] if p.quick_boards and 0 in levels else []
         regions_found, bright, boards, stages = [], None, [], []
         done = bool(quick) and search(quick, None)
         if not done:

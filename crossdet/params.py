@@ -30,7 +30,7 @@ class DetectorParams:
     board_max_px: float = 160.0  #: large: a saturated car roof merges with the board
     small_roi_px: int = 20000     #: board regions up to this area (px) are searched before the coarse levels
     large_boards: bool = True     #: boards too large for a region, with a large hole: their ring's level searched first
-    quick_boards: bool = True     #: without the altitude, boards with a ring of ~35 px or more are looked for first at
+    quick_boards: bool = True     #: boards with a ring of ~35 px or more are looked for first at
     #: quarter resolution and their rings searched at their levels, before the half-resolution board regions are traced
     max_roi_fraction: float = 0.3  #: above this share of the frame, skip the region search
     roi_merge_gap_px: int = 6     #: board regions closer than this (full-resolution px) are searched as one
