@@ -144,8 +144,10 @@ class Detector:
                         return True
             return False
 
-        # boards whose ring is large enough for a coarser level show at quarter resolution: those rings first,
-        # before the half-resolution board regions are traced at all (most frames with such a ring end there)
+        # the cheapest way to the most likely pattern first; with ``max_detections`` the search stops once that
+        # many patterns are verified. Boards whose ring is large enough for a coarser level show at quarter
+        # resolution: those rings first, before the half-resolution board regions are traced at all (most frames
+        # with such a ring end there); then the planned stages (``_plan``) and, with nothing found, the fallbacks
         quick = [st for st in self._quick_stages(pyr, t) if st[0] in levels] if p.quick_boards and 0 in levels else []
         regions_found, bright, boards, stages = [], None, [], []
         done = bool(quick) and search(quick, None)
@@ -158,11 +160,11 @@ class Detector:
             # region with the wide block; look again with a narrower one, in the small regions not searched yet
             t1 = clock()
             narrow = bright_binary(pyr[1], self._narrow)
-            done = [r.box for r in regions_found if r is not None]
+            searched = [r.box for r in regions_found if r is not None]
             extra = [r for r in board_rois(pyr[1], p, gray.shape, size_px=_board_sizes(self.camera, altitude_m, p),
                                            bright=narrow)
                      if r.holed and (r.box[2] - r.box[0]) * (r.box[3] - r.box[1]) <= p.small_roi_px
-                     and not any(_inside(r.box, d) for d in done)]
+                     and not any(_inside(r.box, d) for d in searched)]
             t["threshold"] += clock() - t1
             search(_region_stages(extra), narrow)
         if not found and p.wide_min_px and 0 in levels:
