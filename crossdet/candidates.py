@@ -250,6 +250,9 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     return out
 
 
+#: most of a board blob's ring disk that may be as bright as the board (the pattern darkens 55% of it)
+_BLOB_MAX_FILL = 0.9
+
 _UNIT_CIRCLE = np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 24, endpoint=False)),
                                 np.sin(np.linspace(0, 2 * np.pi, 24, endpoint=False))])
 
@@ -263,7 +266,9 @@ def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], para
     compact one (solid, no more oblique than 3:1) of a board's size for a ring from ``min_ring_px`` to
     twice the closing band gives the board's sides from its convex hull's second moments (a square of side
     ``s`` has variance ``s**2 / 12`` along each axis), and the ring is the ellipse ``board_ring_ratio`` of them
-    on the blob's centroid. In level-0 pixels, largest board first.
+    on the blob's centroid, unless nine tenths of that ellipse are as bright as the board (a plain bright blob: the
+    ring and the cross darken over half of it, and a tenth even when blurred into a clipped board). In level-0
+    pixels, largest board first.
     """
     x0, y0, x1, y1 = box
     crop = gray[y0:y1, x0:x1]
@@ -293,7 +298,14 @@ def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], para
         a = (np.sqrt(3 * (half + dev)) + 0.5) * ratio
         b_ = (np.sqrt(3 * (half - dev)) + 0.5) * ratio
         t = 0.5 * np.arctan2(2 * sxy, sxx - syy)  # the major axis' direction
-        cx, cy = m["m10"] / m["m00"] + x0, m["m01"] / m["m00"] + y0
+        mx, my = m["m10"] / m["m00"], m["m01"] / m["m00"]
+        # the ring and cross cover over half the ring's disk: a blob bright over nine tenths of it is no board
+        disk = np.zeros_like(b)
+        cv2.ellipse(disk, ((mx, my), (2 * a, 2 * b_), np.degrees(t)), 1, -1)
+        n = cv2.countNonZero(disk)
+        if n == 0 or cv2.countNonZero(cv2.bitwise_and(b, disk)) > _BLOB_MAX_FILL * n:
+            continue
+        cx, cy = mx + x0, my + y0
         c, s = np.cos(t), np.sin(t)
         u, v = _UNIT_CIRCLE[:, 0] * a, _UNIT_CIRCLE[:, 1] * b_
         pts = np.column_stack([cx + c * u - s * v, cy + s * u + c * v])

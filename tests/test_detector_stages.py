@@ -746,7 +746,8 @@ def test_board_blob_candidates_put_the_ring_at_the_clipped_board_and_its_size(an
     """A 24 px square board clipped white (255) over a bright roof (200), a faint ring on it: the one solid
     blob within ``blob_margin`` of the region's brightest is the board, and its hypothesis is the ring's circle
     (centre within 0.5 px, diameter within 5% of 0.68 of the side, the closed form of a square's second
-    moments). A bright L (not solid) and a 4 px speck (too small for a ring of ``min_ring_px``) give none."""
+    moments). A bright L (not solid), a 4 px speck (too small for a ring of ``min_ring_px``) and a plain clipped
+    square (nothing darker than the board where its ring would be) give none."""
     from crossdet.candidates import board_blob_candidates, fit_residual
 
     img = np.full((120, 160), 200, np.uint8)
@@ -762,6 +763,7 @@ def test_board_blob_candidates_put_the_ring_at_the_clipped_board_and_its_size(an
     cv2.rectangle(big, (115 * ss, 10 * ss), (150 * ss, 16 * ss), 255, -1)
     cv2.rectangle(big, (115 * ss, 10 * ss), (121 * ss, 45 * ss), 255, -1)
     cv2.rectangle(big, (130 * ss, 90 * ss), (134 * ss, 94 * ss), 255, -1)
+    cv2.rectangle(big, (18 * ss, 84 * ss), (42 * ss, 108 * ss), 255, -1)  # a plain clipped square: no pattern inside
     img = cv2.resize(big, (160, 120), interpolation=cv2.INTER_AREA)
     p = DetectorParams()
     cands = board_blob_candidates(img, (0, 0, 160, 120), p)
