@@ -195,16 +195,20 @@ def board_mask(bright: np.ndarray, box: tuple[int, int, int, int], *, margin: in
     return cv2.resize(m, (2 * m.shape[1], 2 * m.shape[0]), interpolation=cv2.INTER_NEAREST)[:h, :w]
 
 
+_RING_WIDTH = 0.1     #: the ring's stroke, of its outer diameter
+_LEVEL_RING_PX = 2.5  #: the stroke width (px) the coarse threshold's block segments best, at a ring's own level
+
+
 def ring_level(diameter_px: float, params: DetectorParams) -> int:
     """Pyramid level (``0 .. pyramid_levels - 1``) at which a ring ``diameter_px`` across (full resolution)
     is about 2.5 px wide: the coarse threshold's block then segments it cleanly."""
-    level = round(math.log2(max(0.1 * diameter_px, 1e-6) / 2.5))
+    level = round(math.log2(max(_RING_WIDTH * diameter_px, 1e-6) / _LEVEL_RING_PX))
     return int(min(max(level, 0), params.pyramid_levels - 1))
 
 
 def ring_min_px(level: int) -> float:
     """The smallest ring diameter (full-resolution px) that ``ring_level`` sends to ``level`` or coarser."""
-    return 25.0 * 2.0 ** (level - 0.5)
+    return _LEVEL_RING_PX / _RING_WIDTH * 2.0 ** (level - 0.5)
 
 
 def nadir_level(altitude_m: float | None, focal_px: float | None, params: DetectorParams) -> float | None:
@@ -212,7 +216,7 @@ def nadir_level(altitude_m: float | None, focal_px: float | None, params: Detect
     if altitude_m is None or focal_px is None:
         return None
     diam_px = focal_px * params.ring_diameter_m / max(altitude_m, 1e-3)
-    return math.log2(max(0.1 * diam_px, 1e-6) / 2.5)
+    return math.log2(max(_RING_WIDTH * diam_px, 1e-6) / _LEVEL_RING_PX)
 
 
 def levels_for_altitude(altitude_m: float | None, focal_px: float | None, params: DetectorParams) -> list[int]:

@@ -434,10 +434,12 @@ def test_a_board_with_a_large_ring_is_searched_first_at_the_ring_level():
     crop of that level, before any full-resolution search; the ring is found in that first stage."""
     import crossdet
     import crossdet.detector
-    from crossdet.threshold import board_rois, bright_binary, ring_level
+    from crossdet.threshold import board_rois, bright_binary, ring_level, ring_min_px
 
     p = DetectorParams()
     assert [ring_level(d, p) for d in (10, 30, 40, 60, 100, 400)] == [0, 0, 1, 1, 2, 2]  # round(log2(0.1 d / 2.5))
+    for L in (1, 2):  # ring_min_px: the smallest diameter sent to a level
+        assert ring_level(ring_min_px(L) * 0.999, p) == L - 1 and ring_level(ring_min_px(L) * 1.001, p) == L
     img = np.full((480, 752), 90, np.uint8)
     c, r = (300, 260), 24                                   # outer radius 24 + half the 5 px stroke: 53 px across
     cv2.rectangle(img, (c[0] - 50, c[1] - 50), (c[0] + 50, c[1] + 50), 230, -1)
