@@ -277,11 +277,13 @@ def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], para
     hist = np.cumsum(cv2.calcHist([np.ascontiguousarray(crop)], [0], None, [256], [0, 256]).ravel())
     p99 = int(np.searchsorted(hist, 0.99 * hist[-1]))  # the 99th percentile's gray level
     b = (crop >= min(250.0, p99 - params.blob_margin)).astype(np.uint8)
-    contours, _ = cv2.findContours(b, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    contours, _ = cv2.findContours(b, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     ratio = params.board_ring_ratio
     lo, hi = params.min_ring_px / ratio, 2 * params.closing_max_px / ratio
     out = []
     for cnt in contours:
+        if len(cnt) < 2 * (lo - 1):
+            continue  # the outline of a blob s px across has at least 2 (s - 1) points: a speck
         _, _, w, h = cv2.boundingRect(cnt)
         if not lo <= max(w, h) <= hi or max(w, h) > 3 * min(w, h):
             continue
