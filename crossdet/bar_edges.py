@@ -72,7 +72,7 @@ def refine_center_edges(gray: np.ndarray, patch: Patch, center, angles, *, max_s
     for d, nrm, q3 in zip(dirs, nrms, px):
         span = np.hypot(*(q3[:, 2] - q3[:, 0]).T)
         span = span[np.isfinite(span)]  # profiles off a fisheye's image circle have none
-        across = float(np.median(span)) / (2 * h) if len(span) else 0.0  # image px per patch px across the bar
+        across = _median(span) / (2 * h) if len(span) else 0.0  # image px per patch px across the bar
         if 0.2 * R * across < min_bar_px:
             return None  # the bar is not resolved well enough in the image (small or grazing view)
         n_s = int(min(_MAX_SAMPLES, 2 * np.ceil(2 * h * across / 2) + 1))  # ~0.5 image px per sample
@@ -97,6 +97,13 @@ def refine_center_edges(gray: np.ndarray, patch: Patch, center, angles, *, max_s
     if np.hypot(*(out - c)) > max_shift * R:
         return None
     return out
+
+
+def _median(v: np.ndarray) -> float:
+    """``np.median`` of a short 1-D array (the same value; a tenth of its overhead)."""
+    srt = np.sort(v)
+    n = len(srt)
+    return float(srt[n // 2]) if n % 2 else float((srt[n // 2 - 1] + srt[n // 2]) / 2)
 
 
 def _to_pixels(patch: Patch, pts: np.ndarray) -> np.ndarray:

@@ -809,3 +809,13 @@ def test_a_squashed_cut_ring_whose_cross_joins_it_is_a_candidate_from_its_outer_
     cv2.rectangle(img, (150, 0), (180, 90), 30, -1)
     assert any(c.partial for c in C.ring_candidates(np.where(img < 128, 255, 0).astype(np.uint8), 0, p, partial=True))
     assert crossdet.Detector(None).detect(img) == []
+
+
+def test_bar_edges_median_is_numpys():
+    """The bar-edge refinement's short-array median gives ``np.median``'s value exactly, odd and even lengths."""
+    from crossdet.bar_edges import _median
+
+    rng = np.random.default_rng(5)
+    for n in range(1, 30):
+        v = rng.normal(size=n) * 10 ** rng.uniform(-3, 3)
+        assert _median(v) == float(np.median(v))
