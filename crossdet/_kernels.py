@@ -128,16 +128,16 @@ def _fill(mx, my, r0, r1, c0, c1, h, u00, v00, u01, v01, u10, v10, u11, v11):  #
 
 
 @njit(cache=True, nogil=True)
-def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # pragma: no cover - compiled
+def patch_map_kb_coarse(M, step, tol, tol_patch, R, f, K, D, theta_max, W, H, mx, my):  # pragma: no cover - compiled
     """``patch_map_kb`` evaluated on a grid every ``step`` pixels and interpolated bilinearly cell by cell.
 
     Bilinear interpolation reproduces a map's constant, linear and ``x*y`` terms; its error
     comes from the bend along the grid lines, at most an eighth of the second difference
     of the nodes. A cell is interpolated when its four nodes fall in the frame (so does the
     whole cell: the frame is convex) and that bound, taken from the second differences of
-    the exact nodes along its four edges, is within ``tol`` image pixels, or ``tol`` patch
-    pixels where a patch pixel spans more than one image pixel (large rings: the patch
-    samples the image coarser than that). A cell whose four nodes lie beyond the same frame edge,
+    the exact nodes along its four edges, is within ``tol`` image pixels or ``tol_patch`` patch
+    pixels, whichever is larger (large rings: the patch samples the image coarser than an image
+    pixel, and its own positions need no finer than that). A cell whose four nodes lie beyond the same frame edge,
     farther than the map bends there, is off the frame. Any other cell (the lens' or the
     frame's edge runs through it, or the map bends too much) is evaluated pixel by pixel, so
     the valid pixels are exactly the exact map's. Same output and return value (the number
@@ -159,7 +159,6 @@ def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # p
     bj = np.empty((m, m), np.float64)
     bi = np.empty((m, m), np.float64)
     _node_bends(cx, cy, ok_n, bj, bi)
-    lim = 8.0 * tol
     split = step % 2 == 0
     valid = 0
     inv = 1.0 / step
@@ -190,7 +189,7 @@ def patch_map_kb_coarse(M, step, tol, R, f, K, D, theta_max, W, H, mx, my):  # p
                 # tolerance in image pixels, or in patch pixels where a patch pixel spans more than one
                 sc = (abs(cx[a, b + 1] - cx[a, b]) + abs(cy[a, b + 1] - cy[a, b])
                       + abs(cx[a + 1, b] - cx[a, b]) + abs(cy[a + 1, b] - cy[a, b])) * inv * 0.5
-                lc = lim * max(1.0, sc)
+                lc = 8.0 * max(tol, tol_patch * sc)
                 smooth = (e0 >= 0.0 and e1 >= 0.0 and e2 >= 0.0 and e3 >= 0.0
                           and e0 <= lc and e1 <= lc and e2 <= lc and e3 <= lc)
             if not smooth and split and lc > 0.0 and max(e0, e1, e2, e3) <= 4.0 * lc:

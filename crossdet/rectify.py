@@ -119,20 +119,21 @@ def _radius(n: int, R: int) -> np.ndarray:
 _MAP_STEP = 4  #: the fisheye map of a patch is computed every 4 patch pixels and interpolated
 
 
-def _kb_map(M: np.ndarray, view, cam, n: int, W: int, H: int, *, tol: float = 0.02):
+def _kb_map(M: np.ndarray, view, cam, n: int, W: int, H: int, *, tol: float = 0.02, tol_patch: float = 0.05):
     """Source-pixel maps of an n x n patch for a Kannala-Brandt camera, and the count of valid pixels.
 
     The map is smooth over most of a patch: it is evaluated exactly on a grid every
-    ``_MAP_STEP`` pixels and interpolated bilinearly in each grid cell that agrees with the
-    exact map to ``tol`` image pixels at its centre and edge midpoints; cells where the map
-    bends more, or where the lens' or the frame's edge runs through, are evaluated pixel by pixel.
+    ``_MAP_STEP`` pixels and interpolated bilinearly in each grid cell whose error bound (from the
+    nodes' second differences) is within ``tol`` image pixels or ``tol_patch`` patch pixels, whichever
+    is larger; cells where the map bends more, or where the lens' or the frame's edge runs through,
+    are evaluated pixel by pixel (``patch_map_kb_coarse``).
     """
     args = (view.R, float(view.f), cam.K, cam.D, float(cam.theta_max), W, H)
     mx = np.empty((n, n), np.float32)
     my = np.empty((n, n), np.float32)
     if n <= 3 * _MAP_STEP:
         return mx, my, patch_map_kb(M, *args, mx, my)
-    return mx, my, patch_map_kb_coarse(M, _MAP_STEP, tol, *args, mx, my)
+    return mx, my, patch_map_kb_coarse(M, _MAP_STEP, tol, tol_patch, *args, mx, my)
 
 
 @lru_cache(maxsize=32)

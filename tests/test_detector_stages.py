@@ -206,7 +206,8 @@ def test_max_detections_limits_the_search_but_zero_finds_every_pattern():
 
 @pytest.mark.parametrize("centre", [(376.0, 240.0), (120.0, 240.0), (40.0, 240.0), (650.0, 420.0), (740.0, 470.0)])
 def test_interpolated_patch_map_matches_the_exact_map(centre):
-    """The fisheye patch map is evaluated on a coarse grid and interpolated: within 0.03 px (image px, or patch px where those are larger) of every pixel's exact value."""
+    """The fisheye patch map is evaluated on a coarse grid and interpolated: within 1.5 times its error bound (0.02 image
+    px or 0.05 patch px, whichever is larger) of every pixel's exact value, and valid exactly where the exact map is."""
     import fisheye
     from crossdet._kernels import patch_map_kb
     from crossdet.rectify import Patch, ViewGeometry, _kb_map
@@ -224,11 +225,11 @@ def test_interpolated_patch_map_matches_the_exact_map(centre):
             assert count == exact
             ok = ex > -9
             np.testing.assert_array_equal(mx > -9, ok)
-            # tolerance: 0.03 image px, or 0.03 patch px where a patch pixel spans more (large rings)
+            # tolerance: 0.02 image px or 0.05 patch px, whichever is larger (with a margin for the bound's estimate)
             gx, gy = np.gradient(ex.astype(np.float64))[1], np.gradient(ey.astype(np.float64))[1]
-            scale = np.maximum(1.0, np.hypot(gx, gy))
-            err = np.hypot(mx - ex, my - ey) / scale
-            assert np.max(err[ok], initial=0.0) < 0.03
+            bound = np.maximum(0.02, 0.05 * np.hypot(gx, gy))
+            err = np.hypot(mx - ex, my - ey) / bound
+            assert np.max(err[ok], initial=0.0) < 1.5
 
 
 def test_board_clipped_share():
