@@ -186,7 +186,7 @@ def patch_map_kb_coarse(M, step, tol, tol_patch, R, f, K, D, theta_max, W, H, mx
             smooth = inside[a, b] and inside[a + 1, b] and inside[a, b + 1] and inside[a + 1, b + 1]
             lc = 0.0
             if smooth:
-                # tolerance in image pixels, or in patch pixels where a patch pixel spans more than one
+                # tolerance: tol image pixels or tol_patch patch pixels (sc image px each), whichever is larger
                 sc = (abs(cx[a, b + 1] - cx[a, b]) + abs(cy[a, b + 1] - cy[a, b])
                       + abs(cx[a + 1, b] - cx[a, b]) + abs(cy[a + 1, b] - cy[a, b])) * inv * 0.5
                 lc = 8.0 * max(tol, tol_patch * sc)
