@@ -10,7 +10,8 @@ import numpy as np
 from ._kernels import ellipse_residual
 from .params import DetectorParams
 
-__all__ = ["RingCandidate", "ring_candidates", "find_contours", "fit_residual", "board_blob_candidates"]
+__all__ = ["RingCandidate", "ring_candidates", "find_contours", "fit_residual", "board_blob_candidates",
+           "ellipse_points"]
 
 
 @dataclass(frozen=True)
@@ -99,7 +100,7 @@ _CUT_INNER_RATIO = (0.55, 0.92)
 def _ring_arcs(outer: np.ndarray, inner: np.ndarray | None, max_res: float, min_coverage: float, *,
                max_axis_ratio: float | None = None):
     """``(outer, ellipse, residual)`` if the outer arc of a cut ring is an ellipse covering ``min_coverage`` of its
-    circumference and the inner arc (unless None) a nested one 0.55-0.92 of its size, else None."""
+    circumference and the inner arc (unless None) a nested one ``_CUT_INNER_RATIO`` of its size, else None."""
     if len(outer) < 20 or (inner is not None and len(inner) < 12):
         return None
     e_out = cv2.fitEllipse(outer.astype(np.float32))
@@ -253,8 +254,17 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
 #: most of a board blob's ring disk that may be as bright as the board (the pattern darkens 55% of it)
 _BLOB_MAX_FILL = 0.9
 
-_UNIT_CIRCLE = np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 24, endpoint=False)),
-                                np.sin(np.linspace(0, 2 * np.pi, 24, endpoint=False))])
+_UNIT = np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 32, endpoint=False)),
+                         np.sin(np.linspace(0, 2 * np.pi, 32, endpoint=False))])
+
+
+def ellipse_points(ell) -> np.ndarray:
+    """32 points (N, 2) on the ellipse ``((cx, cy), (w, h), angle_deg)`` (cv2 convention: full axes)."""
+    (cx, cy), (w, h), ang = ell
+    t = np.radians(ang)
+    c, s = np.cos(t), np.sin(t)
+    u, v = _UNIT[:, 0] * (w / 2), _UNIT[:, 1] * (h / 2)
+    return np.column_stack([cx + c * u - s * v, cy + s * u + c * v])
 
 
 def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], params: DetectorParams) -> list[RingCandidate]:
@@ -307,11 +317,7 @@ def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], para
         n = cv2.countNonZero(disk)
         if n == 0 or cv2.countNonZero(cv2.bitwise_and(b, disk)) > _BLOB_MAX_FILL * n:
             continue
-        cx, cy = mx + x0, my + y0
-        c, s = np.cos(t), np.sin(t)
-        u, v = _UNIT_CIRCLE[:, 0] * a, _UNIT_CIRCLE[:, 1] * b_
-        pts = np.column_stack([cx + c * u - s * v, cy + s * u + c * v])
-        ell = ((float(cx), float(cy)), (float(2 * a), float(2 * b_)), float(np.degrees(t)))
-        out.append(RingCandidate(pts, ell, 0.0, 0.5, 0))
+        ell = ((float(mx + x0), float(my + y0)), (float(2 * a), float(2 * b_)), float(np.degrees(t)))
+        out.append(RingCandidate(ellipse_points(ell), ell, 0.0, 0.5, 0))
     out.sort(key=lambda c: -c.major_px)
     return out

@@ -12,7 +12,7 @@ import fisheye
 
 from ._kernels import ellipse_ring_score, ring_contrast, send_line_to_infinity, snap_ring
 from .bar_edges import refine_center_edges
-from .candidates import RingCandidate, board_blob_candidates, find_contours, fit_residual, ring_candidates
+from .candidates import RingCandidate, board_blob_candidates, ellipse_points, find_contours, fit_residual, ring_candidates
 from .detection import Detection
 from .image import as_gray
 from .params import VARIANTS, DetectorParams
@@ -415,7 +415,7 @@ class Detector:
             if sc < p.snap_min_contrast or max(w, h) * k < p.min_ring_px:
                 continue
             ell = ((x, y), (w * k, h * k), ang)
-            det = self._verify_one(gray, RingCandidate(_ellipse_points(ell), ell, cand.residual, cand.hole_fraction,
+            det = self._verify_one(gray, RingCandidate(ellipse_points(ell), ell, cand.residual, cand.hole_fraction,
                                                        cand.level), t)
             if det is not None:
                 return det
@@ -439,7 +439,7 @@ class Detector:
         # a small ring's convex hull can have only a handful of points: then its image-space ellipse stands in,
         # and the pattern must score higher (such hulls come from noise too)
         short = len(cand.contour) < 8
-        outline = _ellipse_points(cand.ellipse) if short else cand.contour
+        outline = ellipse_points(cand.ellipse) if short else cand.contour
         pts_v = view.from_pixels(outline)
         pts_v = pts_v[np.isfinite(pts_v).all(axis=1)]
         if len(pts_v) < 8:
@@ -599,20 +599,11 @@ _SNAP_MAX_AXIS_RATIO = 3.0  #: a snapped ring this oblique is not tried (its bar
 _SNAP_RATIOS = np.array([0.84, 0.92, 1.0, 1.08, 1.16])  #: sizes tried when snapping an outline onto a ring
 _SNAP_COS = np.cos(np.linspace(0, 2 * np.pi, 24, endpoint=False))
 _SNAP_SIN = np.sin(np.linspace(0, 2 * np.pi, 24, endpoint=False))
-_UNIT = np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 32, endpoint=False)),
-                         np.sin(np.linspace(0, 2 * np.pi, 32, endpoint=False))])
-
-
-def _ellipse_points(ell) -> np.ndarray:
-    """32 points (N, 2) on the ellipse ((cx, cy), (w, h), angle)."""
-    return _UNIT @ ellipse_affine(ell)[:2, :2].T + np.asarray(ell[0], dtype=np.float64)
-
-
 def _scaled(cand: RingCandidate, ratio: float) -> RingCandidate:
     """The candidate's ellipse scaled about its centre by ``ratio``, its outline 32 points on that ellipse."""
     (cx, cy), (w, h), ang = cand.ellipse
     ell = ((cx, cy), (w * ratio, h * ratio), ang)
-    return RingCandidate(_ellipse_points(ell), ell, cand.residual, cand.hole_fraction, cand.level)
+    return RingCandidate(ellipse_points(ell), ell, cand.residual, cand.hole_fraction, cand.level)
 
 
 def _level_binary(img: np.ndarray, level: int, box: tuple[int, int, int, int],

@@ -774,7 +774,7 @@ def test_board_blob_candidates_put_the_ring_at_the_clipped_board_and_its_size(an
     (x, y), (w, h), _ = cands[0].ellipse
     assert np.hypot(x - c[0], y - c[1]) < 0.5
     assert abs(w / (0.68 * side) - 1) < 0.05 and abs(h / (0.68 * side) - 1) < 0.05
-    assert cands[0].contour.shape == (24, 2) and fit_residual(cands[0].contour, cands[0].ellipse) < 1e-9  # on it
+    assert cands[0].contour.shape == (32, 2) and fit_residual(cands[0].contour, cands[0].ellipse) < 1e-9  # on it
     # the offset of a region's box carries into frame pixels; an empty box has no blob
     sub = board_blob_candidates(img, (20, 10, 110, 110), p)
     assert len(sub) == 1 and np.allclose(sub[0].ellipse[0], cands[0].ellipse[0], atol=0.3)
