@@ -7,7 +7,7 @@ from numba import njit
 
 from fisheye.kernels import kb_project, lut_point
 
-__all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "bar_crossing", "ring_contrast", "annulus_levels",
+__all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "radial_edges_mapped", "bar_crossing", "ring_contrast", "annulus_levels",
            "ellipse_residual", "conic_of", "vanishing_line", "send_line_to_infinity", "virtual_from_lut",
            "edge_pair_midpoints", "edge_line", "bar_profiles", "ring_score", "ellipse_ring_score", "snap_ring",
            "project_patch_points"]
@@ -372,6 +372,98 @@ def radial_edges(img, valid, c, R, r_lo, r_hi, rays, n_r, rising):  # pragma: no
         out_r[cnt] = r_lo + kb * step + (0.5 * span + off) * step
         cnt += 1
     return out_a[:cnt], out_r[:cnt]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _unit_to_image(G, x, y, camera, R, f, K, D, theta_max):  # pragma: no cover - compiled
+    """Unit point (x, y) -(G)-> virtual view (-(R, f)-> ray -(Kannala-Brandt)-> pixel with ``camera``): (u, v, ok)."""
+    if camera:
+        return _project_point(G, x, y, R, f, K, D, theta_max)
+    q2 = G[2, 0] * x + G[2, 1] * y + G[2, 2]
+    if q2 <= 0:
+        return 0.0, 0.0, False
+    return (G[0, 0] * x + G[0, 1] * y + G[0, 2]) / q2, (G[1, 0] * x + G[1, 1] * y + G[1, 2]) / q2, True
+
+
+@njit(cache=True, nogil=True)
+def radial_edges_mapped(gray, G, camera, R, f, K, D, theta_max, res, r_lo, r_hi, rays, n_r,
+                        rising):  # pragma: no cover - compiled
+    """``radial_edges`` sampled in the frame itself, without a canonical patch.
+
+    Spoke ``a`` runs over unit points ``r (cos, sin)`` for r in [r_lo, r_hi]; unit points map to the
+    virtual view through ``G`` and, with ``camera`` (Kannala-Brandt ``R, f, K, D, theta_max``), on to
+    the frame; without, the virtual view is the frame. Each spoke's two ends and middle are mapped
+    exactly and the samples between follow the quadratic through them (along a spoke the lens bends
+    the image by far less than a pixel from it), read bilinearly from ``gray``. A spoke counts if all
+    its samples fall on the frame; steps are found as in ``radial_edges`` with ``res`` px per ring radius.
+    Returns the steps' points in the virtual view, (k, 2).
+    """
+    H, W = gray.shape
+    step = (r_hi - r_lo) / (n_r - 1)
+    span = max(1, int(np.rint(1.5 / (res * step))))
+    m = n_r - span
+    out = np.empty((rays, 2), np.float64)
+    cnt = 0
+    prof = np.empty(n_r, np.float64)
+    g = np.empty(m, np.float64)
+    r_mid = 0.5 * (r_lo + r_hi)
+    for a in range(rays):
+        ang = 2 * np.pi * a / rays
+        ca, sa = np.cos(ang), np.sin(ang)
+        u0, v0, ok0 = _unit_to_image(G, ca * r_lo, sa * r_lo, camera, R, f, K, D, theta_max)
+        u1, v1, ok1 = _unit_to_image(G, ca * r_mid, sa * r_mid, camera, R, f, K, D, theta_max)
+        u2, v2, ok2 = _unit_to_image(G, ca * r_hi, sa * r_hi, camera, R, f, K, D, theta_max)
+        if not (ok0 and ok1 and ok2):
+            continue
+        # p(s) = p1 + s (p2 - p0) / 2 + s^2 (p2 - 2 p1 + p0) / 2, s in [-1, 1]
+        bu, bv = 0.5 * (u2 - u0), 0.5 * (v2 - v0)
+        cu, cv = 0.5 * (u2 - 2.0 * u1 + u0), 0.5 * (v2 - 2.0 * v1 + v0)
+        ok = True
+        lo, hi = 1e18, -1e18
+        for k in range(n_r):
+            s = 2.0 * k / (n_r - 1) - 1.0
+            x = u1 + s * (bu + s * cu)
+            y = v1 + s * (bv + s * cv)
+            if not (-0.5 <= x <= W - 0.5 and -0.5 <= y <= H - 0.5):
+                ok = False
+                break
+            x = min(max(x, 0.0), W - 1.0)
+            y = min(max(y, 0.0), H - 1.0)
+            x0 = min(int(x), W - 2)
+            y0 = min(int(y), H - 2)
+            fx, fy = x - x0, y - y0
+            p00 = np.float64(gray[y0, x0])
+            p01 = np.float64(gray[y0, x0 + 1])
+            top = p00 + fx * (p01 - p00)
+            p10 = np.float64(gray[y0 + 1, x0])
+            p11 = np.float64(gray[y0 + 1, x0 + 1])
+            bot = p10 + fx * (p11 - p10)
+            v = top + fy * (bot - top)
+            prof[k] = v
+            lo = min(lo, v)
+            hi = max(hi, v)
+        if not ok:
+            continue
+        best, kb = -1e18, 0
+        for k in range(m):
+            d = prof[k + span] - prof[k]
+            g[k] = d if rising else -d
+            if g[k] > best:
+                best, kb = g[k], k
+        spread = hi - lo
+        if not (0 < kb < m - 1 and best > 0.3 * max(spread, 1e-6) and spread > 10):
+            continue
+        gm, g0, gp = g[kb - 1], g[kb], g[kb + 1]
+        den = gm - 2 * g0 + gp
+        off = 0.5 * (gm - gp) / den if abs(den) > 1e-9 else 0.0
+        off = min(max(off, -1.0), 1.0)
+        r = r_lo + kb * step + (0.5 * span + off) * step
+        x, y = ca * r, sa * r
+        q2 = G[2, 0] * x + G[2, 1] * y + G[2, 2]
+        out[cnt, 0] = (G[0, 0] * x + G[0, 1] * y + G[0, 2]) / q2
+        out[cnt, 1] = (G[1, 0] * x + G[1, 1] * y + G[1, 2]) / q2
+        cnt += 1
+    return out[:cnt]
 
 
 @njit(cache=True, nogil=True)

@@ -16,7 +16,7 @@ from .candidates import RingCandidate, board_blob_candidates, ellipse_points, fi
 from .detection import Detection
 from .image import as_gray
 from .params import VARIANTS, DetectorParams
-from .rectify import Patch, ViewGeometry, concentric_rectification, ellipse_affine
+from .rectify import Patch, ViewGeometry, concentric_rectification, ellipse_affine, ring_edge
 from .threshold import (BoardRegion, board_mask, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level,
                         pyramid, ring_level, ring_min_px, threshold)
 from .verify import PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint, verify_lines, verify_thinning
@@ -341,8 +341,7 @@ class Detector:
         """
         if partial:
             for _ in range(3):
-                patch = Patch(gray, view, ell_v, R, extent=1.6)
-                edge = patch.edge(rising=True, r_lo=0.55, r_hi=1.5)
+                edge = ring_edge(gray, view, ell_v, R, rising=True, r_lo=0.55, r_hi=1.5)
                 if edge is None:
                     break
                 e_new = cv2.fitEllipse(edge.astype(np.float32))
@@ -368,27 +367,25 @@ class Detector:
         e_out = cv2.fitEllipse(edge.astype(np.float32))
         if not (min(e_out[1]) > 0 and 0.7 < max(e_out[1]) / max(ell_v[1]) < (1.7 if small else 1.3)):
             return Patch(gray, view, ell_v, R, extent=extent) if half else patch
-        patch = Patch(gray, view, e_out, R)
-        patch.outer_ellipse = e_out
-        if max(e_out[1]) < self.params.rectify_min_px:
-            return patch
-        best = patch
-        for _ in range(2):
-            outer = patch.edge(rising=True)
-            inner = patch.edge(rising=False, r_lo=0.4, r_hi=0.95)
-            if outer is None or inner is None:
-                break
-            G = _two_circle_frame(outer, inner)
-            if G is None:
-                break
-            if patch.G[2, 0] or patch.G[2, 1]:
-                # already rectified: stop when the new frame moves the ring by < 0.2 px
-                if np.max(np.abs(_circle_through(G) - _circle_through(patch.G))) < 0.2:
+        G = best = ellipse_affine(e_out)  # unit circle -> virtual view
+        if max(e_out[1]) >= self.params.rectify_min_px:
+            # the edges of each frame are sampled in the image (``ring_edge``): only the last frame's patch is built
+            for _ in range(2):
+                outer = ring_edge(gray, view, G, R, rising=True)
+                inner = ring_edge(gray, view, G, R, rising=False, r_lo=0.4, r_hi=0.95)
+                if outer is None or inner is None:
                     break
-            patch = Patch(gray, view, G, R)
-            patch.outer_ellipse = e_out
-            best = patch
-        return best
+                G_new = _two_circle_frame(outer, inner)
+                if G_new is None:
+                    break
+                if G[2, 0] or G[2, 1]:
+                    # already rectified: stop when the new frame moves the ring by < 0.2 px
+                    if np.max(np.abs(_circle_through(G_new) - _circle_through(G))) < 0.2:
+                        break
+                G = best = G_new
+        patch = Patch(gray, view, best, R)
+        patch.outer_ellipse = e_out
+        return patch
 
     def _verify(self, gray: np.ndarray, cand: RingCandidate, t: dict, *, snap: bool = False) -> Detection | None:
         """Verify one candidate; a small outline that fails may be the board's dark frame (real boards have one,

@@ -16,9 +16,10 @@ import numpy as np
 
 import fisheye
 
-from ._kernels import conic_of, patch_map_kb, patch_map_kb_coarse, radial_edges, vanishing_line, virtual_from_lut
+from ._kernels import (conic_of, patch_map_kb, patch_map_kb_coarse, radial_edges, radial_edges_mapped, vanishing_line,
+                       virtual_from_lut)
 
-__all__ = ["ViewGeometry", "Patch", "conic", "concentric_rectification", "ellipse_affine"]
+__all__ = ["ViewGeometry", "Patch", "ring_edge", "conic", "concentric_rectification", "ellipse_affine"]
 
 
 def _rotation_to(ray: np.ndarray) -> np.ndarray:
@@ -273,3 +274,40 @@ class Patch:
 
     def ray(self, pt_patch) -> np.ndarray | None:
         return self.view.ray(self.to_virtual(pt_patch)[0])
+
+
+_NO_CAMERA = (np.eye(3), 1.0, np.eye(3), np.zeros(4), 0.0)  #: typed placeholders of the lens arguments
+
+
+def ring_edge(gray: np.ndarray, view: VirtualView, G, R: int, *, rising: bool = True, rays: int = 48,
+              r_lo: float = 0.8, r_hi: float = 1.27) -> np.ndarray | None:
+    """``Patch(gray, view, G, R).edge(...)`` without building the patch: the spokes are sampled in the frame.
+
+    Parameters
+    ----------
+    gray : ndarray
+        The frame (uint8, C-contiguous).
+    view : VirtualView
+        The candidate's virtual view.
+    G : ndarray or ellipse
+        Unit circle -> virtual view (3x3), or the ring's ellipse in the virtual view.
+    R : int
+        Ring radius of the patch this stands for (px); sets the scale of the step search.
+    rising, rays, r_lo, r_hi
+        As in ``Patch.edge``.
+
+    Returns
+    -------
+    ndarray or None
+        Edge points in virtual-view coordinates; None if fewer than 12 spokes have a clear step.
+    """
+    G = ellipse_affine(G) if not isinstance(G, np.ndarray) else np.ascontiguousarray(G, dtype=np.float64)
+    cam = view.geo.camera if view.R is not None else None
+    if cam is None:
+        lens = (False,) + _NO_CAMERA
+    elif isinstance(cam, fisheye.KannalaBrandt):
+        lens = (True, view.R, float(view.f), cam.K, cam.D, float(cam.theta_max))
+    else:  # other lens models: through a patch
+        return Patch(gray, view, G, R, extent=r_hi + 0.05).edge(rising=rising, rays=rays, r_lo=r_lo, r_hi=r_hi)
+    pts = radial_edges_mapped(gray, G, *lens, float(R), float(r_lo), float(r_hi), int(rays), 48, bool(rising))
+    return pts if len(pts) >= 12 else None

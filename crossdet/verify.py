@@ -25,6 +25,9 @@ __all__ = ["CrossEvidence", "PatchLevels", "patch_levels", "verify_closing", "ve
 PATCH_RADIUS = {"closing": 14, "thinning": 24, "lines": 22}
 
 INNER = 0.74  # cross tips at 0.76, ring inner edge at 0.80 (in ring radii)
+#: share of the inner disk away from both bars that must be white (about 0.9 on a real pattern; a dark blob
+#: inside an outline, e.g. a car's roof around a blank board, skeletonises to crossing lines too, at 0.2-0.45)
+MIN_WHITE_QUADRANTS = 0.6
 
 
 @dataclass(frozen=True)
@@ -292,6 +295,8 @@ def verify_thinning(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossE
         support.append(int(np.sum(d < 1.5)))
     if min(support) < params.min_line_length * p.R:
         return None
+    if _quadrants_white(p, lv, pair) < MIN_WHITE_QUADRANTS:
+        return None  # the lines are the skeleton of a dark blob, not of two bars on white
     # a Hough normal angle th means direction th + 90 deg
     angles = (pair[0][1] + np.pi / 2, pair[1][1] + np.pi / 2)
     frac = min(1.0, sum(support) / (2 * 1.4 * p.R))
@@ -332,7 +337,7 @@ def verify_lines(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvid
             x = _intersect(first, b)
             if x is None or np.hypot(x[0] - p.c, x[1] - p.c) > params.max_center_offset * p.R:
                 continue
-            if _quadrants_white(p, lv, (first, b)) < 0.6:
+            if _quadrants_white(p, lv, (first, b)) < MIN_WHITE_QUADRANTS:
                 continue  # dark between the "bars": edges of some dark area, not a cross on a white board
             angles = (first[1] + np.pi / 2, b[1] + np.pi / 2)
             return CrossEvidence(angles, (float(x[0]), float(x[1])), 0.9)

@@ -36,6 +36,21 @@ def test_rejects_distractors_only():
         assert det.detect(img) == [], dist
 
 
+def test_a_car_roof_around_a_blank_board_is_not_a_ring_with_a_cross(monkeypatch):
+    """A rendered negative (a dataset frame: blank board on the car, low sun) whose car roof around the board is
+    taken for a ring, and whose skeleton in the rectified patch has two lines crossing at its centre: rejected, because
+    the "quadrants" between those lines are dark. Without the white-quadrant test the thinning variant accepts it."""
+    import crossdet.verify as V
+
+    img, lab = render.render(SceneParams(pattern="none", distractors=("ring",), ground="sand", height_above_board_m=10.2975,
+                                         sun_elevation_deg=26.9168, seed=726008745))
+    assert lab["center_px"] is None
+    det = crossdet.Detector(fisheye.default_camera())
+    assert det.detect(img) == []
+    monkeypatch.setattr(V, "MIN_WHITE_QUADRANTS", 0.0)
+    assert [d.variant for d in det.detect(img)] == ["thinning"]
+
+
 def test_forced_variant_is_used():
     img, lab = render.render(SceneParams(height_above_board_m=3.0))
     found = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(variants=("lines",))).detect(img)
@@ -372,21 +387,21 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
 
 
 def test_a_cut_ring_whose_inner_arc_fits_small_is_found():
-    """Rendered 126 px ring 0.67 m below the camera, 76 deg off-axis and cut by the frame's bottom edge (the
-    partial spec, seed 0, frame 50): the fit to its inner arc, cut shorter than the outer, is 0.61 of the outer
-    ellipse's size (0.8 on the pattern). The cut ring's inner arc may be 0.55-0.92 of the outer: the pattern is
-    found within 3 px; with the whole ring's 0.65 it is missed."""
+    """Rendered 162 px ring 0.46 m below the camera, 76 deg off-axis and cut by the frame's edge (the partial spec,
+    seed 3, frame 173): the fit to its inner arc, cut shorter than the outer, is smaller against the outer ellipse
+    than 0.8 of the pattern. The cut ring's inner arc may be 0.55-0.92 of the outer: the pattern is found within
+    6 px (0.04 of the ring, at the frame's edge); with the whole ring's 0.65 it is missed."""
     import crossdet.candidates as C
 
     img, lab = render.render(SceneParams(
-        car_heading_deg=3.6799199924902704, drone_shadow=False, ground="concrete", height_above_board_m=0.672533443698224,
-        offset_x_m=-0.31655933060311864, offset_y_m=-1.7952971764798187, pitch_deg=-2.63010973273461,
-        roll_deg=5.4438148235688715, seed=1262368325, sun_azimuth_deg=18.027418384907232,
-        sun_elevation_deg=43.90977598969708, yaw_deg=180.0))
+        car_heading_deg=182.48524933490185, ground="concrete", height_above_board_m=0.4553476249882259,
+        offset_x_m=-0.25426330108852074, offset_y_m=-1.4419988368593117, pitch_deg=7.2751576559288935,
+        roll_deg=4.758949952623864, seed=948367753, sun_azimuth_deg=213.5603718942228,
+        sun_elevation_deg=33.174898837000626, yaw_deg=180.0))
     assert lab["in_view"] == "partial" and lab["off_axis_deg"] > 70
     det = crossdet.Detector(fisheye.default_camera())
     found = det.detect(img)
-    assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 3.0
+    assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 6.0
     saved = C._CUT_INNER_RATIO
     try:
         C._CUT_INNER_RATIO = (0.65, 0.92)

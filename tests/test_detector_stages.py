@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import crossdet
+import fisheye
 from crossdet.candidates import ring_candidates
 from crossdet.params import DetectorParams
 from crossdet.rectify import concentric_rectification, conic, ellipse_affine
@@ -820,3 +821,80 @@ def test_bar_edges_median_is_numpys():
     for n in range(1, 30):
         v = rng.normal(size=n) * 10 ** rng.uniform(-3, 3)
         assert _median(v) == float(np.median(v))
+
+
+def _fisheye_ring(cam, off_axis_deg: float, *, radius_m: float = 0.5, dist_m: float = 3.0, tilt_deg: float = 25.0,
+                  ss: int = 3):
+    """A black ring (0.8-1.0 radii) on a white plane, imaged exactly through ``cam`` (each of ``ss`` x ``ss``
+    sub-pixels unprojected onto the plane), and the plane's ring frame: centre and in-plane axes scaled by
+    the outer radius (camera frame)."""
+    a = np.radians(off_axis_deg)
+    d = np.array([np.sin(a), 0.0, np.cos(a)])                  # the ring centre's direction
+    P0 = dist_m * d
+    t = np.radians(tilt_deg)
+    n = -np.array([np.sin(a + t), 0.0, np.cos(a + t)])         # the plane's normal, tilted from the view ray
+    e1 = np.cross(n, [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    W, H = cam.size
+    ang = np.linspace(0, 2 * np.pi, 90, endpoint=False)
+    rim = cam.project(P0 + 1.1 * radius_m * (np.cos(ang)[:, None] * e1 + np.sin(ang)[:, None] * e2))
+    x0, y0 = np.maximum(np.floor(rim.min(axis=0)).astype(int) - 2, 0)
+    x1, y1 = np.minimum(np.ceil(rim.max(axis=0)).astype(int) + 3, (W, H))
+    ys, xs = np.mgrid[y0 * ss:y1 * ss, x0 * ss:x1 * ss]
+    px = (np.column_stack([xs.ravel(), ys.ravel()]) + 0.5) / ss - 0.5
+    rays = cam.unproject(px)
+    s = (P0 @ n) / (rays @ n)
+    rho = np.linalg.norm(rays * s[:, None] - P0, axis=1) / radius_m
+    val = np.where((rho >= 0.8) & (rho <= 1.0), 25.0, 230.0).reshape(ys.shape)
+    img = np.full((H, W), 230, np.uint8)
+    img[y0:y1, x0:x1] = np.rint(val.reshape(y1 - y0, ss, x1 - x0, ss).mean(axis=(1, 3))).astype(np.uint8)
+    return img, P0, radius_m * e1, radius_m * e2
+
+
+@pytest.mark.parametrize("camera, off_axis", [("default", 0.0), ("default", 45.0), ("default", 70.0), ("long", 0.0),
+                                              ("long", 30.0), ("long", 55.0)])
+def test_ring_edge_sampled_in_the_frame_lies_on_the_true_ring_edges(camera, off_axis):
+    """``ring_edge`` (spokes sampled in the frame, no patch) against the exactly imaged ring (optics blur 0.7 px):
+    given the plane's own unit-circle frame, its outer and inner edge points map back to 1.0 and 0.8 radii (median
+    within 0.005, every point within 0.015), as close as the patch's own edges (``Patch.edge``, resampled from a
+    22 px patch) or closer."""
+    from .conftest import kb_cameras
+    from crossdet.rectify import Patch, ViewGeometry, ring_edge
+
+    cam = kb_cameras()[camera]
+    img, P0, a1, a2 = _fisheye_ring(cam, off_axis, ss=2)
+    img = cv2.GaussianBlur(img, (0, 0), 0.7)
+    view = ViewGeometry(cam, fisheye.LutUndistorter(cam)).virtual(cam.project(P0[None])[0])
+    # unit circle -> virtual view: the plane's ring frame seen by the virtual pinhole (focal view.f)
+    G = np.diag([view.f, view.f, 1.0]) @ view.R.T @ np.column_stack([a1, a2, P0])
+    G /= G[2, 2]
+    Ginv = np.linalg.inv(G)
+
+    def radii(pts):
+        q = np.column_stack([pts, np.ones(len(pts))]) @ Ginv.T
+        return np.hypot(q[:, 0] / q[:, 2], q[:, 1] / q[:, 2])
+
+    patch = Patch(img, view, G, 22)
+    for kw, r_true in ((dict(rising=True), 1.0), (dict(rising=False, r_lo=0.4, r_hi=0.95), 0.8)):
+        direct = ring_edge(img, view, G, 22, **kw)
+        assert direct is not None and len(direct) >= 40
+        err = np.abs(radii(direct) - r_true)
+        assert np.median(err) < 0.005 and err.max() < 0.015
+        via_patch = patch.edge(**kw)
+        assert np.median(err) <= np.median(np.abs(radii(via_patch) - r_true)) + 0.002
+
+
+def test_ring_edge_skips_spokes_off_the_frame():
+    """A ring cut by the frame's left edge: the spokes that would leave the frame are dropped, the rest are on the ring."""
+    from crossdet.rectify import ViewGeometry, ring_edge
+
+    img = np.full((240, 320), 230, np.uint8)
+    cv2.circle(img, (20, 120), 45, 25, 10)  # outer radius 50, inner 40: cut by the border at x = 0
+    view = ViewGeometry(None, None).virtual(np.array([20.0, 120.0]))
+    pts = ring_edge(img, view, ((20.0, 120.0), (100.0, 100.0), 0.0), 22, rising=True)
+    assert pts is not None
+    assert 12 <= len(pts) < 40  # about the half of the 48 spokes that stay on the frame, not all
+    assert pts[:, 0].min() >= -0.5
+    np.testing.assert_allclose(np.hypot(pts[:, 0] - 20, pts[:, 1] - 120), 50.0, atol=0.75)
+
