@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-import fisheye
 
-from ._kernels import bar_profiles, edge_line, project_patch_points
+from ._kernels import bar_profiles, edge_line
+from ._stats import median
 from .rectify import Patch
 
 __all__ = ["refine_center_edges"]
@@ -67,12 +67,12 @@ def refine_center_edges(gray: np.ndarray, patch: Patch, center, angles, *, max_s
     # each profile's two ends and middle, mapped exactly; the samples between follow the quadratic through them
     # (over a profile the lens bends the image by well under a pixel; only the positions across the bar matter)
     nodes = c + t[None, :, None, None] * dirs[:, None, None, :] + (_NODES * h)[None, None, :, None] * nrms[:, None, None, :]
-    px = _to_pixels(patch, nodes.reshape(-1, 2)).reshape(2, len(t), 3, 2)
+    px = patch.to_pixels(nodes.reshape(-1, 2)).reshape(2, len(t), 3, 2)
     lines = []
     for d, nrm, q3 in zip(dirs, nrms, px):
         span = np.hypot(*(q3[:, 2] - q3[:, 0]).T)
         span = span[np.isfinite(span)]  # profiles off a fisheye's image circle have none
-        across = _median(span) / (2 * h) if len(span) else 0.0  # image px per patch px across the bar
+        across = median(span) / (2 * h) if len(span) else 0.0  # image px per patch px across the bar
         if 0.2 * R * across < min_bar_px:
             return None  # the bar is not resolved well enough in the image (small or grazing view)
         n_s = int(min(_MAX_SAMPLES, 2 * np.ceil(2 * h * across / 2) + 1))  # ~0.5 image px per sample
@@ -97,22 +97,3 @@ def refine_center_edges(gray: np.ndarray, patch: Patch, center, angles, *, max_s
     if np.hypot(*(out - c)) > max_shift * R:
         return None
     return out
-
-
-def _median(v: np.ndarray) -> float:
-    """``np.median`` of a short 1-D array (the same value; a tenth of its overhead)."""
-    srt = np.sort(v)
-    n = len(srt)
-    return float(srt[n // 2]) if n % 2 else float((srt[n // 2 - 1] + srt[n // 2]) / 2)
-
-
-def _to_pixels(patch: Patch, pts: np.ndarray) -> np.ndarray:
-    """``patch.to_pixels(pts)``, in one compiled pass for a Kannala-Brandt camera (C-contiguous (N, 2))."""
-    view = patch.view
-    cam = view.geo.camera if view.R is not None else None
-    if isinstance(cam, fisheye.KannalaBrandt):
-        out = np.empty((len(pts), 2))
-        project_patch_points(patch.M, np.ascontiguousarray(pts, dtype=np.float64), view.R, float(view.f), cam.K, cam.D,
-                             float(cam.theta_max), out)
-        return out
-    return np.ascontiguousarray(patch.to_pixels(pts))

@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 
 from ._kernels import ellipse_residual
+from ._stats import percentile
 from .params import DetectorParams
 
 __all__ = ["RingCandidate", "ring_candidates", "find_contours", "fit_residual", "board_blob_candidates",
@@ -69,7 +70,7 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     u = (c * (q[:, 0] - cx) + s * (q[:, 1] - cy)) / (w / 2)
     v = (-s * (q[:, 0] - cx) + c * (q[:, 1] - cy)) / (h / 2)
     rho = np.hypot(u, v)
-    lo, hi = np.percentile(rho, [20, 80])
+    lo, hi = percentile(rho, 20), percentile(rho, 80)
     if hi - lo < 0.08:
         return None  # one edge only: not a ring
     got = _ring_arcs(q[rho > 0.5 * (lo + hi)], q[rho <= 0.5 * (lo + hi)], max_res, 0.35)

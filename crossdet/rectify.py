@@ -16,8 +16,8 @@ import numpy as np
 
 import fisheye
 
-from ._kernels import (conic_of, patch_map_kb, patch_map_kb_coarse, radial_edges, radial_edges_mapped, vanishing_line,
-                       virtual_from_lut)
+from ._kernels import (conic_of, patch_map_kb, patch_map_kb_coarse, project_patch_points, radial_edges, radial_edges_mapped,
+                       vanishing_line, virtual_from_lut)
 
 __all__ = ["ViewGeometry", "Patch", "ring_edge", "conic", "concentric_rectification", "ellipse_affine"]
 
@@ -269,8 +269,16 @@ class Patch:
         return self.unit_to_virtual(self.to_unit(np.atleast_2d(pts_patch)))
 
     def to_pixels(self, pts_patch: np.ndarray) -> np.ndarray:
-        """Canonical patch pixel coordinates (x=j, y=i) -> image pixels."""
-        return self.view.to_pixels(self.to_virtual(pts_patch))
+        """Canonical patch pixel coordinates (x=j, y=i), (N, 2) -> image pixels (N, 2, C-contiguous); NaN where
+        a point is behind the view or beyond the lens' field. One compiled pass for a Kannala-Brandt camera."""
+        view = self.view
+        cam = view.geo.camera if view.R is not None else None
+        if isinstance(cam, fisheye.KannalaBrandt):
+            pts = np.ascontiguousarray(np.atleast_2d(pts_patch), dtype=np.float64)
+            out = np.empty((len(pts), 2))
+            project_patch_points(self.M, pts, view.R, float(view.f), cam.K, cam.D, float(cam.theta_max), out)
+            return out
+        return np.ascontiguousarray(view.to_pixels(self.to_virtual(pts_patch)))
 
     def ray(self, pt_patch) -> np.ndarray | None:
         return self.view.ray(self.to_virtual(pt_patch)[0])

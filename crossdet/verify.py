@@ -13,7 +13,8 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from ._kernels import annulus_levels, bar_crossing
+from ._kernels import annulus_levels, bar_crossing, best_fourth_harmonic
+from ._stats import median
 from .guo_hall import guo_hall
 from .params import DetectorParams
 from .rectify import Patch, _radius
@@ -117,7 +118,8 @@ def _ang_dist(a: np.ndarray, b: float) -> np.ndarray:
 
 
 #: centre shifts tried by the faint test (ring radii): a small ring's ellipse is often a pixel off
-_SHIFTS = [(0.0, 0.0)] + [(0.1 * np.cos(t), 0.1 * np.sin(t)) for t in np.linspace(0, 2 * np.pi, 8, endpoint=False)]
+#: centre shifts searched by the faint test (ring radii): none, and 0.1 in eight directions
+_SHIFTS = np.array([(0.0, 0.0)] + [(0.1 * np.cos(t), 0.1 * np.sin(t)) for t in np.linspace(0, 2 * np.pi, 8, endpoint=False)])
 
 
 def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: float = 1.0) -> CrossEvidence | None:
@@ -143,8 +145,8 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     r0 = p.radius.ravel()
     out = img[(r0 > 1.06) & (r0 < 1.22)]
     ring_sel = (r0 > 0.84) & (r0 < 0.96)
-    white = float(np.median(out))
-    sigma = max(1.4826 * float(np.median(np.abs(out - white))), 1.0)
+    white = median(out)
+    sigma = max(1.4826 * median(np.abs(out - np.float32(white))), 1.0)
     px_area = scale * scale  # patch pixels per image pixel
 
     def se(count: int) -> float:
@@ -153,19 +155,15 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     ring_depth = white - float(img[ring_sel].mean())
     if ring_depth < max(params.faint_z * se(int(ring_sel.sum())), sigma):
         return None
-    best = None
-    for dx, dy in _SHIFTS:
-        cx, cy = p.c + dx * p.R, p.c + dy * p.R
-        r = np.hypot(xs - cx, ys - cy) / p.R
-        sel = (r > 0.25) & (r < 0.68)
-        ai = np.arctan2(ys[sel] - cy, xs[sel] - cx)
-        vi = img[sel]
-        dv = vi - vi.mean()  # the pixel grid's own fourth harmonic would pull the bars to 45 deg
-        amp = complex(np.sum(dv * np.cos(4 * ai)), np.sum(dv * np.sin(4 * ai)))
-        if best is None or abs(amp) > abs(best[0]):
-            best = (amp, cx, cy, r, ai, vi)
-    amp, cx, cy, r, ai, vi = best
-    psi = float(np.angle(amp))
+    # the centre shift with the strongest fourth harmonic (compiled), then its annulus
+    k, _ = best_fourth_harmonic(p.img, float(p.c), float(p.R), _SHIFTS, 0.25, 0.68)
+    cx, cy = p.c + _SHIFTS[k, 0] * p.R, p.c + _SHIFTS[k, 1] * p.R
+    r = np.hypot(xs - cx, ys - cy) / p.R
+    sel = (r > 0.25) & (r < 0.68)
+    ai = np.arctan2(ys[sel] - cy, xs[sel] - cx)
+    vi = img[sel]
+    dv = vi - vi.mean()  # the pixel grid's own fourth harmonic would pull the bars to 45 deg
+    psi = float(np.angle(complex(np.sum(dv * np.cos(4 * ai)), np.sum(dv * np.sin(4 * ai)))))
     arms = psi / 4 + np.pi / 4 + np.arange(4) * np.pi / 2  # profile minima
     quad = arms + np.pi / 4
     arm_m = [_ang_dist(ai, b) < np.radians(12) for b in arms]
@@ -193,7 +191,7 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     if mean_depth < params.faint_z * se(4 * n_arm):
         return None
     q_all = np.concatenate([vi[m] for m in quad_m])
-    q_sigma = 1.4826 * float(np.median(np.abs(q_all - np.median(q_all))))
+    q_sigma = 1.4826 * median(np.abs(q_all - np.float32(median(q_all))))
     if mean_depth < max(params.faint_min_contrast, 1.5 * q_sigma, sigma):
         return None  # arms no deeper than the quadrants' own scatter: noise, not a cross
     if not 0.3 <= mean_depth / ring_depth <= 3.0:

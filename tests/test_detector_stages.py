@@ -723,11 +723,10 @@ def test_a_board_too_large_for_a_region_has_its_ring_searched_first_at_the_ring_
 
 
 def test_compiled_patch_projection_matches_patch_to_pixels():
-    """``bar_edges._to_pixels`` (one compiled pass for a Kannala-Brandt camera) against ``Patch.to_pixels``
-    (numpy, through the virtual view and the camera model) on random patch points, far off-axis included:
-    the same pixels to 1e-9, and NaN exactly where ``to_pixels`` has none finite."""
+    """``Patch.to_pixels`` (one compiled pass for a Kannala-Brandt camera) against the numpy chain through the
+    virtual view and the camera model (``view.to_pixels(patch.to_virtual(...))``) on random patch points, far
+    off-axis included: the same pixels to 1e-9, and NaN exactly where the chain has none finite."""
     import fisheye
-    from crossdet.bar_edges import _to_pixels
     from crossdet.rectify import Patch, ViewGeometry
 
     cam = fisheye.default_camera()
@@ -738,7 +737,7 @@ def test_compiled_patch_projection_matches_patch_to_pixels():
         view = geo.virtual(np.array(centre))
         patch = Patch(img, view, ((0.0, 0.0), (60.0, 40.0), 30.0), 22)
         pts = rng.uniform(-200, 250, (500, 2))
-        a, b = _to_pixels(patch, pts), patch.to_pixels(pts)
+        a, b = patch.to_pixels(pts), view.to_pixels(patch.to_virtual(pts))
         fa, fb = np.isfinite(a).all(axis=1), np.isfinite(b).all(axis=1)
         assert (fa == fb).all() and fa.any()
         assert np.abs(a[fa] - b[fb]).max() < 1e-9
@@ -813,14 +812,18 @@ def test_a_squashed_cut_ring_whose_cross_joins_it_is_a_candidate_from_its_outer_
     assert crossdet.Detector(None).detect(img) == []
 
 
-def test_bar_edges_median_is_numpys():
-    """The bar-edge refinement's short-array median gives ``np.median``'s value exactly, odd and even lengths."""
-    from crossdet.bar_edges import _median
+def test_short_array_order_statistics_are_numpys():
+    """The detector's short-array median and percentile give ``np.median``'s and ``np.percentile``'s values exactly:
+    odd and even lengths, float64 and (the median) float32, every quantile the detector uses and the ends."""
+    from crossdet._stats import median, percentile
 
     rng = np.random.default_rng(5)
-    for n in range(1, 30):
+    for n in range(1, 60):
         v = rng.normal(size=n) * 10 ** rng.uniform(-3, 3)
-        assert _median(v) == float(np.median(v))
+        for arr in (v, v.astype(np.float32)):
+            assert median(arr) == float(np.median(arr))
+        for q in (0, 20, 50, 80, 90, 100):
+            assert percentile(v, q) == float(np.percentile(v, q))
 
 
 def _fisheye_ring(cam, off_axis_deg: float, *, radius_m: float = 0.5, dist_m: float = 3.0, tilt_deg: float = 25.0,
@@ -898,3 +901,34 @@ def test_ring_edge_skips_spokes_off_the_frame():
     assert pts[:, 0].min() >= -0.5
     np.testing.assert_allclose(np.hypot(pts[:, 0] - 20, pts[:, 1] - 120), 50.0, atol=0.75)
 
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_compiled_fourth_harmonic_search_matches_numpy(seed):
+    """``best_fourth_harmonic`` (the faint test's centre search, compiled, no trigonometry) against numpy in float64:
+    on drawn small crosses with noise and on pure noise, the same amplitude at every shift and the same best one."""
+    from crossdet._kernels import best_fourth_harmonic
+    from crossdet.verify import _SHIFTS
+
+    rng = np.random.default_rng(seed)
+    n, R = 51, 14.0
+    c = (n - 1) / 2
+    yy, xx = np.mgrid[0:n, 0:n].astype(np.float64)
+    from crossdet.rectify import Patch, ViewGeometry
+
+    drawn, ell = _small_pattern(seed=seed, angle=float(rng.uniform(0, 90)))
+    cross = Patch(drawn, ViewGeometry(None, None).virtual(np.array(ell[0])), ell, int(R), extent=1.75).img
+    assert cross.shape == (n, n)
+    for img in (cross, rng.integers(0, 255, (n, n)).astype(np.uint8)):
+        amps = []
+        for dx, dy in _SHIFTS:
+            cx, cy = c + dx * R, c + dy * R
+            r = np.hypot(xx - cx, yy - cy) / R
+            sel = (r > 0.25) & (r < 0.68)
+            a = np.arctan2(yy[sel] - cy, xx[sel] - cx)
+            v = img[sel].astype(np.float64)
+            dv = v - v.mean()
+            amps.append(abs(complex(np.sum(dv * np.cos(4 * a)), np.sum(dv * np.sin(4 * a)))))
+        k, amp = best_fourth_harmonic(img, c, R, _SHIFTS, 0.25, 0.68)
+        assert k == int(np.argmax(amps))
+        assert amp == pytest.approx(max(amps), rel=1e-9)
