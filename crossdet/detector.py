@@ -10,7 +10,7 @@ import numpy as np
 
 import fisheye
 
-from ._kernels import ellipse_ring_score, ring_contrast, send_line_to_infinity, snap_ring
+from ._kernels import best_fourth_harmonic, ellipse_ring_score, ring_contrast, send_line_to_infinity, snap_ring
 from .bar_edges import refine_center_edges
 from .candidates import RingCandidate, board_blob_candidates, ellipse_points, find_contours, fit_residual, ring_candidates
 from .detection import Detection
@@ -19,7 +19,8 @@ from .params import VARIANTS, DetectorParams
 from .rectify import Patch, ViewGeometry, concentric_rectification, ellipse_affine, ring_edge
 from .threshold import (BoardRegion, board_mask, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level,
                         pyramid, ring_level, ring_min_px, threshold)
-from .verify import PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint, verify_lines, verify_thinning
+from .verify import (_SHIFTS, PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint, verify_lines,
+                     verify_thinning)
 
 __all__ = ["Detector", "STAGES"]
 
@@ -278,9 +279,11 @@ class Detector:
             for s in (1, -1):
                 cv2.line(img, (c[0] - d, c[1] - s * d), (c[0] + d, c[1] + s * d), 20, max(1, r // 8))
             self.detect(img)
-        # a failed small outline snapped onto a ring, a faint small ring's precheck (no warm-up frame needs them)
+        # a failed small outline snapped onto a ring, a faint small ring's precheck and cross test (no warm-up
+        # frame needs them)
         snap_ring(img, W / 2, H / 2, 20.0, 20.0, 0.0, _SNAP_RATIOS, 0.3, _SNAP_COS, _SNAP_SIN)
         _smooth_ring_contrast(img, ((W / 2, H / 2), (20.0, 20.0), 0.0))  # the precheck's second look
+        best_fourth_harmonic(np.zeros((51, 51), np.uint8), 25.0, 14.0, _SHIFTS, 0.25, 0.68)  # the faint test's search
 
     def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray],
                       altitude_m: float | None = None) -> tuple[list, np.ndarray | None, list, list]:
