@@ -15,6 +15,7 @@ import cv2
 import numpy as np
 
 import fisheye
+from fisheye.kernels import lut_point
 
 from ._kernels import (conic_of, patch_map_kb, patch_map_kb_coarse, project_patch_points, radial_edges, radial_edges_mapped,
                        vanishing_line, virtual_from_lut)
@@ -67,7 +68,12 @@ class VirtualView:
             self.R = None
             self.f = 1.0
         else:
-            ray = geo.rays(center_px[None, :])[0]
+            ok = False
+            if geo.lut is not None:  # one pixel through the compiled table, no array checks
+                x, y, ok = lut_point(float(center_px[0]), float(center_px[1]), *geo.lut.kernel_args)
+                ray = np.array([x, y, 1.0])
+            if not ok:
+                ray = geo.rays(center_px[None, :])[0]
             if not np.all(np.isfinite(ray)):
                 raise ValueError("candidate centre outside the camera's valid range")
             self.R = _rotation_to(ray)
@@ -102,10 +108,11 @@ class VirtualView:
         return self.geo.camera.project(rays)
 
     def ray(self, pt: np.ndarray) -> np.ndarray | None:
+        """Unit camera-frame ray of a virtual-view point; None without a camera."""
         if self.R is None:
             return None
         r = self.R @ np.array([pt[0] / self.f, pt[1] / self.f, 1.0])
-        return r / np.linalg.norm(r)
+        return r / float(np.sqrt(r @ r))
 
 
 @lru_cache(maxsize=32)

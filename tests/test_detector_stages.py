@@ -932,3 +932,15 @@ def test_compiled_fourth_harmonic_search_matches_numpy(seed):
         k, amp = best_fourth_harmonic(img, c, R, _SHIFTS, 0.25, 0.68)
         assert k == int(np.argmax(amps))
         assert amp == pytest.approx(max(amps), rel=1e-9)
+
+
+def test_virtual_view_of_one_pixel_through_the_table_is_the_rays_view():
+    """A candidate's virtual view takes its pixel through the compiled table directly: the same rotation as from
+    ``ViewGeometry.rays`` (table, or the exact inverse beyond it: the frame's corners)."""
+    from crossdet.rectify import ViewGeometry, _rotation_to
+
+    cam = fisheye.default_camera()
+    geo = ViewGeometry(cam, fisheye.LutUndistorter(cam))
+    for px in ((376.0, 240.0), (100.5, 33.25), (700.0, 460.0), (0.0, 0.0), (751.0, 479.0)):
+        c = np.array(px)
+        np.testing.assert_allclose(geo.virtual(c).R, _rotation_to(geo.rays(c[None])[0]), atol=1e-12)
