@@ -7,10 +7,10 @@ from numba import njit
 
 from fisheye.kernels import kb_project, lut_point
 
-__all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "radial_edges_mapped", "bar_crossing", "ring_contrast", "annulus_levels",
-           "ellipse_residual", "conic_of", "vanishing_line", "send_line_to_infinity", "virtual_from_lut",
-           "edge_pair_midpoints", "edge_line", "bar_profiles", "ring_score", "ellipse_ring_score", "snap_ring",
-           "project_patch_points", "best_fourth_harmonic"]
+__all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "radial_edges_mapped", "bar_crossing",
+           "ring_contrast", "annulus_levels", "ellipse_residual", "conic_of", "vanishing_line", "send_line_to_infinity",
+           "virtual_from_lut", "edge_pair_midpoints", "edge_line", "bar_profiles", "ring_score", "ellipse_ring_score",
+           "snap_ring", "project_patch_points", "best_fourth_harmonic"]
 
 
 @njit(cache=True, nogil=True, inline="always")

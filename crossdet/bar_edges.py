@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 
-
 from ._kernels import bar_profiles, edge_line
 from ._stats import median
 from .rectify import Patch

@@ -19,8 +19,8 @@ from .params import VARIANTS, DetectorParams
 from .rectify import Patch, ViewGeometry, concentric_rectification, ellipse_affine, ring_edge
 from .threshold import (BoardRegion, board_mask, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level,
                         pyramid, ring_level, ring_min_px, threshold)
-from .verify import (_SHIFTS, PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint, verify_lines,
-                     verify_thinning)
+from .verify import (FAINT_SHIFTS, PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint,
+                     verify_lines, verify_thinning)
 
 __all__ = ["Detector", "STAGES"]
 
@@ -283,7 +283,7 @@ class Detector:
         # frame needs them)
         snap_ring(img, W / 2, H / 2, 20.0, 20.0, 0.0, _SNAP_RATIOS, 0.3, _SNAP_COS, _SNAP_SIN)
         _smooth_ring_contrast(img, ((W / 2, H / 2), (20.0, 20.0), 0.0))  # the precheck's second look
-        best_fourth_harmonic(np.zeros((51, 51), np.uint8), 25.0, 14.0, _SHIFTS, 0.25, 0.68)  # the faint test's search
+        best_fourth_harmonic(np.zeros((51, 51), np.uint8), 25.0, 14.0, FAINT_SHIFTS, 0.25, 0.68)  # the faint test's search
 
     def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray],
                       altitude_m: float | None = None) -> tuple[list, np.ndarray | None, list, list]:

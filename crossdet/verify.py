@@ -117,9 +117,9 @@ def _ang_dist(a: np.ndarray, b: float) -> np.ndarray:
     return np.abs((a - b + np.pi) % (2 * np.pi) - np.pi)
 
 
-#: centre shifts tried by the faint test (ring radii): a small ring's ellipse is often a pixel off
-#: centre shifts searched by the faint test (ring radii): none, and 0.1 in eight directions
-_SHIFTS = np.array([(0.0, 0.0)] + [(0.1 * np.cos(t), 0.1 * np.sin(t)) for t in np.linspace(0, 2 * np.pi, 8, endpoint=False)])
+#: centre shifts tried by the faint test (ring radii: none, and 0.1 in eight directions): a small ring's ellipse is
+#: often a pixel off
+FAINT_SHIFTS = np.array([(0.0, 0.0)] + [(0.1 * np.cos(t), 0.1 * np.sin(t)) for t in np.linspace(0, 2 * np.pi, 8, endpoint=False)])
 
 
 def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: float = 1.0) -> CrossEvidence | None:
@@ -156,8 +156,8 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     if ring_depth < max(params.faint_z * se(int(ring_sel.sum())), sigma):
         return None
     # the centre shift with the strongest fourth harmonic (compiled), then its annulus
-    k, _ = best_fourth_harmonic(p.img, float(p.c), float(p.R), _SHIFTS, 0.25, 0.68)
-    cx, cy = p.c + _SHIFTS[k, 0] * p.R, p.c + _SHIFTS[k, 1] * p.R
+    k, _ = best_fourth_harmonic(p.img, float(p.c), float(p.R), FAINT_SHIFTS, 0.25, 0.68)
+    cx, cy = p.c + FAINT_SHIFTS[k, 0] * p.R, p.c + FAINT_SHIFTS[k, 1] * p.R
     r = np.hypot(xs - cx, ys - cy) / p.R
     sel = (r > 0.25) & (r < 0.68)
     ai = np.arctan2(ys[sel] - cy, xs[sel] - cx)
@@ -274,7 +274,8 @@ def _unit_disk_pixels(n: int, R: int, rmax: float) -> tuple[np.ndarray, np.ndarr
 
 
 def verify_thinning(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvidence | None:
-    """Guo-Hall skeleton of the dark pixels inside the ring: its two longest lines cross at the centre."""
+    """Guo-Hall skeleton of the dark pixels inside the ring: its two longest lines cross at the centre, with white
+    between them (``MIN_WHITE_QUADRANTS``)."""
     dark = (p.img < lv.threshold) & _disk(p, INNER)
     skel = guo_hall(dark)
     if skel.sum() < params.min_line_length * p.R:

@@ -908,7 +908,7 @@ def test_compiled_fourth_harmonic_search_matches_numpy(seed):
     """``best_fourth_harmonic`` (the faint test's centre search, compiled, no trigonometry) against numpy in float64:
     on drawn small crosses with noise and on pure noise, the same amplitude at every shift and the same best one."""
     from crossdet._kernels import best_fourth_harmonic
-    from crossdet.verify import _SHIFTS
+    from crossdet.verify import FAINT_SHIFTS
 
     rng = np.random.default_rng(seed)
     n, R = 51, 14.0
@@ -921,7 +921,7 @@ def test_compiled_fourth_harmonic_search_matches_numpy(seed):
     assert cross.shape == (n, n)
     for img in (cross, rng.integers(0, 255, (n, n)).astype(np.uint8)):
         amps = []
-        for dx, dy in _SHIFTS:
+        for dx, dy in FAINT_SHIFTS:
             cx, cy = c + dx * R, c + dy * R
             r = np.hypot(xx - cx, yy - cy) / R
             sel = (r > 0.25) & (r < 0.68)
@@ -929,7 +929,7 @@ def test_compiled_fourth_harmonic_search_matches_numpy(seed):
             v = img[sel].astype(np.float64)
             dv = v - v.mean()
             amps.append(abs(complex(np.sum(dv * np.cos(4 * a)), np.sum(dv * np.sin(4 * a)))))
-        k, amp = best_fourth_harmonic(img, c, R, _SHIFTS, 0.25, 0.68)
+        k, amp = best_fourth_harmonic(img, c, R, FAINT_SHIFTS, 0.25, 0.68)
         assert k == int(np.argmax(amps))
         assert amp == pytest.approx(max(amps), rel=1e-9)
 
