@@ -311,6 +311,27 @@ def ellipse_residual(pts, cx, cy, w, h, ang_deg):  # pragma: no cover - compiled
     return acc / max(n, 1)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _strongest_step(prof, g, spread, span, step, r_lo, rising):  # pragma: no cover - compiled
+    """Radius (ring radii) of a spoke profile's strongest rising (or falling) step, the difference over ``span``
+    samples, with a parabolic sub-sample peak; -1 unless the step exceeds 0.3 of the profile's range ``spread`` and
+    that range 10 gray levels, away from the profile's ends. ``g`` is scratch (``len(prof) - span``)."""
+    m = len(prof) - span
+    best, kb = -1e18, 0
+    for k in range(m):
+        d = prof[k + span] - prof[k]
+        g[k] = d if rising else -d
+        if g[k] > best:
+            best, kb = g[k], k
+    if not (0 < kb < m - 1 and best > 0.3 * max(spread, 1e-6) and spread > 10):
+        return -1.0
+    gm, g0, gp = g[kb - 1], g[kb], g[kb + 1]
+    den = gm - 2 * g0 + gp
+    off = 0.5 * (gm - gp) / den if abs(den) > 1e-9 else 0.0
+    off = min(max(off, -1.0), 1.0)
+    return r_lo + kb * step + (0.5 * span + off) * step
+
+
 @njit(cache=True, nogil=True)
 def radial_edges(img, valid, c, R, r_lo, r_hi, rays, n_r, rising):  # pragma: no cover - compiled
     """Strongest radial step per spoke of a canonical patch (see ``Patch.edge``).
@@ -355,21 +376,11 @@ def radial_edges(img, valid, c, R, r_lo, r_hi, rays, n_r, rising):  # pragma: no
             hi = max(hi, v)
         if not ok:
             continue
-        best, kb = -1e18, 0
-        for k in range(m):
-            d = prof[k + span] - prof[k]
-            g[k] = d if rising else -d
-            if g[k] > best:
-                best, kb = g[k], k
-        spread = hi - lo
-        if not (0 < kb < m - 1 and best > 0.3 * max(spread, 1e-6) and spread > 10):
+        r = _strongest_step(prof, g, hi - lo, span, step, r_lo, rising)
+        if r < 0:
             continue
-        gm, g0, gp = g[kb - 1], g[kb], g[kb + 1]
-        den = gm - 2 * g0 + gp
-        off = 0.5 * (gm - gp) / den if abs(den) > 1e-9 else 0.0
-        off = min(max(off, -1.0), 1.0)
         out_a[cnt] = ang
-        out_r[cnt] = r_lo + kb * step + (0.5 * span + off) * step
+        out_r[cnt] = r
         cnt += 1
     return out_a[:cnt], out_r[:cnt]
 
@@ -444,20 +455,9 @@ def radial_edges_mapped(gray, G, camera, R, f, K, D, theta_max, res, r_lo, r_hi,
             hi = max(hi, v)
         if not ok:
             continue
-        best, kb = -1e18, 0
-        for k in range(m):
-            d = prof[k + span] - prof[k]
-            g[k] = d if rising else -d
-            if g[k] > best:
-                best, kb = g[k], k
-        spread = hi - lo
-        if not (0 < kb < m - 1 and best > 0.3 * max(spread, 1e-6) and spread > 10):
+        r = _strongest_step(prof, g, hi - lo, span, step, r_lo, rising)
+        if r < 0:
             continue
-        gm, g0, gp = g[kb - 1], g[kb], g[kb + 1]
-        den = gm - 2 * g0 + gp
-        off = 0.5 * (gm - gp) / den if abs(den) > 1e-9 else 0.0
-        off = min(max(off, -1.0), 1.0)
-        r = r_lo + kb * step + (0.5 * span + off) * step
         x, y = ca * r, sa * r
         q2 = G[2, 0] * x + G[2, 1] * y + G[2, 2]
         out[cnt, 0] = (G[0, 0] * x + G[0, 1] * y + G[0, 2]) / q2
