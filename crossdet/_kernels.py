@@ -312,11 +312,25 @@ def ellipse_residual(pts, cx, cy, w, h, ang_deg):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _strongest_step(prof, g, spread, span, step, r_lo, rising):  # pragma: no cover - compiled
+def _bilinear(gray, x, y):  # pragma: no cover - compiled
+    """Bilinear sample of ``gray`` at (x, y), clamped to the image (border replicated)."""
+    H, W = gray.shape
+    x = min(max(x, 0.0), W - 1.0)
+    y = min(max(y, 0.0), H - 1.0)
+    j0 = min(int(x), W - 2)
+    i0 = min(int(y), H - 2)
+    fx, fy = x - j0, y - i0
+    return ((1 - fy) * ((1 - fx) * gray[i0, j0] + fx * gray[i0, j0 + 1])
+            + fy * ((1 - fx) * gray[i0 + 1, j0] + fx * gray[i0 + 1, j0 + 1]))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _strongest_step(prof, g, span, step, r_lo, rising):  # pragma: no cover - compiled
     """Radius (ring radii) of a spoke profile's strongest rising (or falling) step, the difference over ``span``
-    samples, with a parabolic sub-sample peak; -1 unless the step exceeds 0.3 of the profile's range ``spread`` and
-    that range 10 gray levels, away from the profile's ends. ``g`` is scratch (``len(prof) - span``)."""
+    samples, with a parabolic sub-sample peak; -1 unless the step exceeds 0.3 of the profile's range and that range
+    10 gray levels, away from the profile's ends. ``g`` is scratch (``len(prof) - span``)."""
     m = len(prof) - span
+    spread = prof.max() - prof.min()
     best, kb = -1e18, 0
     for k in range(m):
         d = prof[k + span] - prof[k]
@@ -354,7 +368,6 @@ def radial_edges(img, valid, c, R, r_lo, r_hi, rays, n_r, rising):  # pragma: no
         ang = 2 * np.pi * a / rays
         ca, sa = np.cos(ang), np.sin(ang)
         ok = True
-        lo, hi = 1e18, -1e18
         for k in range(n_r):
             r = r_lo + k * step
             x = c + R * ca * r
@@ -364,19 +377,10 @@ def radial_edges(img, valid, c, R, r_lo, r_hi, rays, n_r, rising):  # pragma: no
             if not valid[yn, xn]:
                 ok = False
                 break
-            x = min(max(x, 0.0), n - 1.0)
-            y = min(max(y, 0.0), n - 1.0)
-            x0 = min(int(x), n - 2)
-            y0 = min(int(y), n - 2)
-            fx, fy = x - x0, y - y0
-            v = ((1 - fx) * (1 - fy) * img[y0, x0] + fx * (1 - fy) * img[y0, x0 + 1]
-                 + (1 - fx) * fy * img[y0 + 1, x0] + fx * fy * img[y0 + 1, x0 + 1])
-            prof[k] = v
-            lo = min(lo, v)
-            hi = max(hi, v)
+            prof[k] = _bilinear(img, x, y)
         if not ok:
             continue
-        r = _strongest_step(prof, g, hi - lo, span, step, r_lo, rising)
+        r = _strongest_step(prof, g, span, step, r_lo, rising)
         if r < 0:
             continue
         out_a[cnt] = ang
@@ -430,7 +434,6 @@ def radial_edges_mapped(gray, G, camera, R, f, K, D, theta_max, res, r_lo, r_hi,
         bu, bv = 0.5 * (u2 - u0), 0.5 * (v2 - v0)
         cu, cv = 0.5 * (u2 - 2.0 * u1 + u0), 0.5 * (v2 - 2.0 * v1 + v0)
         ok = True
-        lo, hi = 1e18, -1e18
         for k in range(n_r):
             s = 2.0 * k / (n_r - 1) - 1.0
             x = u1 + s * (bu + s * cu)
@@ -438,24 +441,10 @@ def radial_edges_mapped(gray, G, camera, R, f, K, D, theta_max, res, r_lo, r_hi,
             if not (-0.5 <= x <= W - 0.5 and -0.5 <= y <= H - 0.5):
                 ok = False
                 break
-            x = min(max(x, 0.0), W - 1.0)
-            y = min(max(y, 0.0), H - 1.0)
-            x0 = min(int(x), W - 2)
-            y0 = min(int(y), H - 2)
-            fx, fy = x - x0, y - y0
-            p00 = np.float64(gray[y0, x0])
-            p01 = np.float64(gray[y0, x0 + 1])
-            top = p00 + fx * (p01 - p00)
-            p10 = np.float64(gray[y0 + 1, x0])
-            p11 = np.float64(gray[y0 + 1, x0 + 1])
-            bot = p10 + fx * (p11 - p10)
-            v = top + fy * (bot - top)
-            prof[k] = v
-            lo = min(lo, v)
-            hi = max(hi, v)
+            prof[k] = _bilinear(gray, x, y)
         if not ok:
             continue
-        r = _strongest_step(prof, g, hi - lo, span, step, r_lo, rising)
+        r = _strongest_step(prof, g, span, step, r_lo, rising)
         if r < 0:
             continue
         x, y = ca * r, sa * r
@@ -770,18 +759,6 @@ def edge_line(prof, t, step, k_lo, k_hi, tol, min_points):  # pragma: no cover -
             b = (sts - st * s_ / sw) / var
             a = (s_ - b * st) / sw
     return True, a, b
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _bilinear(gray, x, y):  # pragma: no cover - compiled
-    H, W = gray.shape
-    x = min(max(x, 0.0), W - 1.0)
-    y = min(max(y, 0.0), H - 1.0)
-    j0 = min(int(x), W - 2)
-    i0 = min(int(y), H - 2)
-    fx, fy = x - j0, y - i0
-    return ((1 - fy) * ((1 - fx) * gray[i0, j0] + fx * gray[i0, j0 + 1])
-            + fy * ((1 - fx) * gray[i0 + 1, j0] + fx * gray[i0 + 1, j0 + 1]))
 
 
 @njit(cache=True, nogil=True)
