@@ -38,6 +38,15 @@ def test_crossdet_with_altitude(benchmark, h):
 
 @pytest.mark.parametrize("h", list(FRAMES))
 @pytest.mark.benchmark(group="detector-frame")
+def test_crossdet_tracking(benchmark, h):
+    """With the frame's own detection as ``roi`` (tracking: the previous frame's detection, nearly the same)."""
+    prev = DET.detect(FRAMES[h])[0]
+    found = benchmark(DET.detect, FRAMES[h], roi=prev)
+    assert found and np.hypot(found[0].center[0] - prev.center[0], found[0].center[1] - prev.center[1]) < 0.5
+
+
+@pytest.mark.parametrize("h", list(FRAMES))
+@pytest.mark.benchmark(group="detector-frame")
 def test_aruco_apriltag_reference(benchmark, h):
     benchmark(ARUCO.detectMarkers, FRAMES[h])
 

@@ -17,6 +17,7 @@ from .detection import Detection
 from .image import as_gray
 from .params import VARIANTS, DetectorParams
 from .rectify import Patch, ViewGeometry, concentric_rectification, ellipse_affine, ring_edge
+from .roi import search_box
 from .threshold import (BoardRegion, board_mask, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level,
                         pyramid, ring_level, ring_min_px, threshold)
 from .verify import (FAINT_SHIFTS, PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint,
@@ -71,7 +72,7 @@ class Detector:
         self.geometry = ViewGeometry(camera, lut)
 
     # ------------------------------------------------------------------------------------
-    def detect(self, image, altitude_m: float | None = None, *, timings: dict | None = None) -> list[Detection]:
+    def detect(self, image, altitude_m: float | None = None, *, roi=None, timings: dict | None = None) -> list[Detection]:
         """Detect the pattern in one frame.
 
         Parameters
@@ -80,6 +81,11 @@ class Detector:
             HxW uint8 gray or HxWx3 BGR uint8, the camera's size.
         altitude_m : float, optional
             Camera height above the board; narrows the threshold scales searched.
+        roi : Detection or (x0, y0, x1, y1), optional
+            Where to look first (tracking): the previous frame's detection (its board, grown by
+            ``params.roi_margin`` ring diameters on each side, at the ring's own pyramid levels) or a box in
+            pixels. When the pattern is not found there, the whole frame is searched as without it; the
+            detector keeps no state of its own between frames.
         timings : dict, optional
             If given, filled with seconds spent per stage (``STAGES``).
 
@@ -149,9 +155,16 @@ class Detector:
         # many patterns are verified. Boards whose ring is large enough for a coarser level show at quarter
         # resolution: those rings first, before the half-resolution board regions are traced at all (most frames
         # with such a ring end there); then the planned stages (``_plan``) and, with nothing found, the fallbacks
-        quick = [st for st in self._quick_stages(pyr, t) if st[0] in levels] if p.quick_boards and 0 in levels else []
+        done = False
+        if roi is not None:
+            t1 = clock()
+            box = search_box(roi, gray.shape, margin=p.roi_margin)
+            t["threshold"] += clock() - t1
+            done = box is not None and search(self._roi_stages(*box, levels, len(pyr)), None)
+        quick = [st for st in self._quick_stages(pyr, t) if st[0] in levels] \
+            if p.quick_boards and 0 in levels and not done else []
         regions_found, bright, boards, stages = [], None, [], []
-        done = bool(quick) and search(quick, None)
+        done = done or (bool(quick) and search(quick, None))
         if not done:
             regions_found, bright, boards, stages = self._plan(gray, pyr, levels, altitude_m, t)
             done = search(stages, bright)
@@ -239,6 +252,22 @@ class Detector:
             groups.sort(key=lambda g: (abs(g[0] - best), -g[0]))
             stages = early + [s for _, grp in groups for s in grp]
         return regions_found, bright, boards, stages
+
+    def _roi_stages(self, box: tuple[int, int, int, int], ring_px: float | None, levels: list[int], n_levels: int) -> list:
+        """Stages for a region to look at first (``detect(roi=...)``): the ring's own pyramid level and its
+        neighbours' when its size is known (it changes between frames), else every coarse level the box can hold
+        a ring for; then full resolution, clean rings and hulls."""
+        p = self.params
+        reg = BoardRegion(box, True, float(ring_px or 0.0))
+        if ring_px:
+            coarse = sorted({ring_level(ring_px * k, p) for k in (1 / 1.3, 1.0, 1.3)}, reverse=True)
+        else:
+            side = min(box[2] - box[0], box[3] - box[1])
+            coarse = [L for L in range(n_levels - 1, 0, -1) if ring_min_px(L) <= side]
+        stages = [(L, reg, "clean") for L in coarse if 0 < L < n_levels and L in levels]
+        if 0 in levels:
+            stages += [(0, reg, "clean"), (0, reg, "hulls")]
+        return stages
 
     def _quick_stages(self, pyr: list[np.ndarray], t: dict) -> list:
         """Stages for the boards seen at quarter resolution whose hole is a ring large enough for a coarser level

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import asdict, dataclass, field, fields
 
 __all__ = ["DetectorParams", "VARIANTS"]
@@ -34,6 +36,8 @@ class DetectorParams:
     #: quarter resolution and their rings searched at their levels, before the half-resolution board regions are traced
     max_roi_fraction: float = 0.3  #: above this share of the frame, skip the region search
     roi_merge_gap_px: int = 6     #: board regions closer than this (full-resolution px) are searched as one
+    roi_margin: float = 1.0       #: ``detect(roi=earlier_detection)``: its board grown by this many ring diameters
+    #: on each side (the motion between frames: 0.42 m at 15 km/h and 10 Hz, the ring is 1 m) is searched first
     pyramid_levels: int = 3       #: levels searched when the altitude is unknown (x1, x1/2, x1/4)
     # --- stage 2: ring candidates -----------------------------------------------------
     min_ring_px: float = 7.0      #: smallest ring (outer diameter, px) considered
@@ -109,6 +113,8 @@ class DetectorParams:
             raise ValueError(f"blob_margin must be a number of gray levels >= 0 (0: off), got {self.blob_margin!r}")
         if not (isinstance(self.board_ring_ratio, (int, float)) and 0 < self.board_ring_ratio < 1):
             raise ValueError(f"board_ring_ratio must be in (0, 1), got {self.board_ring_ratio!r}")
+        if not (isinstance(self.roi_margin, (int, float)) and math.isfinite(self.roi_margin) and self.roi_margin >= 0):
+            raise ValueError(f"roi_margin must be a number of ring diameters >= 0, got {self.roi_margin!r}")
         if not isinstance(self.roi_merge_gap_px, int) or self.roi_merge_gap_px < 0:
             raise ValueError(f"roi_merge_gap_px must be an integer >= 0, got {self.roi_merge_gap_px!r}")
 

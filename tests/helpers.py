@@ -3,8 +3,8 @@
 import crossdet.detector
 
 
-def searched_stages(detector, img):
-    """``(detections, stages)``: ``detector.detect(img)`` and the (pyramid level, crop offset) of every binary
+def searched_stages(detector, img, **kw):
+    """``(detections, stages)``: ``detector.detect(img, **kw)`` and the (pyramid level, crop offset) of every binary
     searched for ring candidates, in order (a spy on ``crossdet.detector.ring_candidates``)."""
     seen = []
     orig = crossdet.detector.ring_candidates
@@ -15,7 +15,7 @@ def searched_stages(detector, img):
 
     try:
         crossdet.detector.ring_candidates = spy
-        found = detector.detect(img)
+        found = detector.detect(img, **kw)
     finally:
         crossdet.detector.ring_candidates = orig
     return found, seen

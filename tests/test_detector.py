@@ -569,3 +569,54 @@ def test_a_faint_small_ring_passes_the_precheck_by_its_bilinear_mean(scene):
         assert det.detect(img) == []
     finally:
         D._smooth_ring_contrast = saved
+
+
+def test_roi_from_the_previous_frame_is_searched_first_and_alone_when_the_pattern_is_there(monkeypatch):
+    """Two rendered frames 0.1 s apart (the car 0.4 m further, 6 m below): with the first frame's detection as
+    ``roi`` the second is found within 0.5 px of its label from the board's crop alone (its first stage is a crop,
+    and no board region is ever traced), at the same centre as the full search; a box elsewhere, or off the frame,
+    changes nothing but the order."""
+    import crossdet.detector as D
+    from .helpers import searched_stages
+
+    cam = fisheye.default_camera()
+    det = crossdet.Detector(cam)
+    first, _ = render.render(SceneParams(height_above_board_m=6.0, offset_x_m=1.0, seed=5), cam)
+    second, lab = render.render(SceneParams(height_above_board_m=6.0, offset_x_m=1.4, seed=6), cam)
+    prev = det.detect(first)
+    assert prev
+    full = det.detect(second)
+    traced = []
+    orig = D.board_rois
+    monkeypatch.setattr(D, "board_rois", lambda *a, **k: traced.append(1) or orig(*a, **k))
+    found, seen = searched_stages(det, second, roi=prev[0])
+    assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 0.5
+    assert np.hypot(found[0].center[0] - full[0].center[0], found[0].center[1] - full[0].center[1]) < 0.05
+    assert seen[0][1] != (0, 0) and not traced
+    for box in ((0, 0, 60, 60), (-500, -500, -100, -100)):
+        other = det.detect(second, roi=box)
+        assert other and np.hypot(other[0].center[0] - full[0].center[0], other[0].center[1] - full[0].center[1]) < 0.05
+
+
+@pytest.mark.parametrize("roi, exc", [(("a", 1, 2, 3), TypeError), (5, TypeError), ((1, 2, 3), TypeError),
+                                      ((10, 10, 5, 20), ValueError), ((0, 0, float("nan"), 9), ValueError)])
+def test_bad_roi_is_a_clear_error(roi, exc):
+    det = crossdet.Detector(fisheye.default_camera())
+    with pytest.raises(exc, match="roi"):
+        det.detect(np.full((480, 752), 128, np.uint8), roi=roi)
+
+
+def test_roi_around_a_detection_is_its_board_grown_by_the_margin_and_none_at_the_frame_edge():
+    """``search_box``: a 40 px ring's board (1.5 ring diameters) grown by ``roi_margin`` diameters per side, the
+    ring size passed on; a board reaching the frame's edge (its ring may be cut next) gives no box."""
+    from crossdet.detection import Detection
+    from crossdet.roi import search_box
+
+    d = Detection((300.0, 200.0), "thinning", 0.9, ((300.0, 200.0), (36.0, 40.0), 10.0))
+    box, ring = search_box(d, (480, 752), margin=1.0)
+    assert ring == 40.0 and box == (230, 130, 370, 270)  # 300 -+ 40 * (0.75 + 1.0)
+    edge = Detection((40.0, 200.0), "thinning", 0.9, ((40.0, 200.0), (36.0, 40.0), 10.0))
+    assert search_box(edge, (480, 752), margin=1.0) is None
+    assert search_box((700, 400, 900, 600), (480, 752), margin=1.0) == ((700, 400, 752, 480), None)
+    with pytest.raises(ValueError, match="roi_margin"):
+        crossdet.DetectorParams(roi_margin=-1.0)

@@ -33,6 +33,7 @@ class FlyConfig:
     horizon: int = 25             #: MPC steps
     mpc_dt: float = 0.2
     use_map: bool = True          #: bias the prediction with the known track (as the paper did)
+    track_roi: bool = True        #: render mode: the detector looks first around the previous frame's detection
     mission: MissionParams = field(default_factory=MissionParams)
     limits: DroneLimits = field(default_factory=DroneLimits)
 
@@ -47,6 +48,7 @@ class FlyResult:
     detector: str
     frames: int
     detections: int
+    detect_ms_median: float | None = None  #: render mode: the detector's median time per frame (ms)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -62,7 +64,7 @@ def fly(config: FlyConfig = FlyConfig(), *, out: str | os.PathLike | None = None
     track = Figure8()
     car = Car(track, rng)
     drone = Drone([0.0, 0.0, config.mission.search_alt_m], config.limits)
-    sensor = TruthSensor(cam, rng) if config.detector == "truth" else RenderSensor(cam, config.seed)
+    sensor = TruthSensor(cam, rng) if config.detector == "truth" else RenderSensor(cam, config.seed, track=config.track_roi)
     est = CarEstimator(1.0 / config.sense_hz)
     mission = Mission(config.mission)
     lim = config.limits
@@ -133,7 +135,9 @@ def fly(config: FlyConfig = FlyConfig(), *, out: str | os.PathLike | None = None
     error = None
     if mission.result in ("landed", "missed"):
         error = float(np.linalg.norm(drone.p[:2] - car.position))
-    res = FlyResult(mission.result == "landed", mission.result, round(t, 2), error, config.seed, config.detector, frames, dets)
+    ms = getattr(sensor, "ms", None)
+    res = FlyResult(mission.result == "landed", mission.result, round(t, 2), error, config.seed, config.detector, frames, dets,
+                    round(float(np.median(ms)), 3) if ms else None)
     if out is not None:
         _write(Path(out), log, res, np.array(track_xy), np.array(car_xy_log), track)
     return res

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 import fisheye
@@ -47,16 +49,22 @@ class TruthSensor:
 
 
 class RenderSensor:
-    """Renders the fisheye frame from the drone pose (one OpenGL context in this process) and runs the detector."""
+    """Renders the fisheye frame from the drone pose (one OpenGL context in this process) and runs the detector;
+    with ``track``, the detector looks first around the previous frame's detection. ``ms`` collects the detector's
+    time per frame."""
 
-    def __init__(self, camera: fisheye.CameraModel, seed: int) -> None:
+    def __init__(self, camera: fisheye.CameraModel, seed: int, *, track: bool = True) -> None:
         import render  # lazy: only this mode needs OpenGL
 
         self.render = render
         self.camera = camera
         self.detector = Detector(camera)
+        self.detector.warmup()
         self.seed = seed
         self.frames = 0
+        self.track = track
+        self.last = None
+        self.ms: list[float] = []
 
     def measure(self, T_wc, car_xy, car_heading, altitude_above_board, *, drone_xyz=None, roll=0.0, pitch=0.0,
                 drone_v=(0.0, 0.0, 0.0), car_v=(0.0, 0.0), exposure_s: float = 0.004):
@@ -72,5 +80,8 @@ class RenderSensor:
             face_px=384, side_face_px=256)
         self.frames += 1
         img, _ = self.render.render(p, self.camera)
-        found = self.detector.detect(img, altitude_m=float(altitude_above_board))
+        t0 = time.perf_counter()
+        found = self.detector.detect(img, altitude_m=float(altitude_above_board), roi=self.last if self.track else None)
+        self.ms.append((time.perf_counter() - t0) * 1e3)
+        self.last = found[0] if found else None
         return None if not found else np.array(found[0].center)
