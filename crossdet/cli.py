@@ -34,6 +34,7 @@ def _detect(a) -> int:
     det.warmup()  # so that each image's "ms" is the detector's, not the compiled kernels' loading
     if a.draw:
         Path(a.draw).mkdir(parents=True, exist_ok=True)
+    last = None
     for path in a.images:
         if not Path(path).exists():
             raise FileNotFoundError(f"image not found: {path}")
@@ -43,8 +44,9 @@ def _detect(a) -> int:
         if img.dtype != "uint8":
             raise ValueError(f"{path}: expected an 8-bit image, got {img.dtype}")
         t = time.perf_counter()
-        found = det.detect(img, altitude_m=a.altitude_m)
+        found = det.detect(img, altitude_m=a.altitude_m, roi=last if a.track else None)
         ms = (time.perf_counter() - t) * 1000
+        last = found[0] if found else None
         print(json.dumps({"image": path, "detections": [d.to_dict() for d in found], "ms": round(ms, 3)}))
         if a.draw:
             from .draw import draw_detections
@@ -188,6 +190,8 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--camera", help="camera file (ROS/Kalibr/OpenCV/crossdet); default: uncalibrated")
     d.add_argument("--altitude-m", type=float, default=None, help="camera height above the board")
     d.add_argument("--draw", metavar="OUT_DIR", help="write images with detections drawn")
+    d.add_argument("--track", action="store_true",
+                   help="the images are a sequence: look first where the previous image's pattern was")
     d.set_defaults(fn=_detect)
     ds = sub.add_parser("dataset", help="generate / inspect labelled rendered datasets").add_subparsers(dest="dcmd", required=True)
     g = ds.add_parser("generate", help="render a spec into a dataset folder")

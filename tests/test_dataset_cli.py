@@ -91,6 +91,37 @@ def test_cli_detect_prints_json(tmp_path, capsys):
     assert (tmp_path / "d" / "f.png").exists()
 
 
+def test_cli_detect_track_follows_a_sequence(tmp_path, capsys, monkeypatch):
+    """``crossdet detect --track``: three frames of a car moving 0.4 m per frame; each frame after the first is
+    searched first around the previous detection (the detector gets it as ``roi``), and each centre is its label's."""
+    import cv2
+
+    import render
+    import crossdet.detector as D
+
+    labels = []
+    for k in range(3):
+        img, lab = render.render(render.SceneParams(height_above_board_m=5.0, offset_x_m=0.6 + 0.4 * k, seed=k))
+        cv2.imwrite(str(tmp_path / f"f{k}.png"), img)
+        labels.append(lab)
+    import fisheye
+
+    fisheye.save_camera(fisheye.default_camera(), tmp_path / "cam.yaml")
+    rois = []
+    orig = D.Detector.detect
+    monkeypatch.setattr(D.Detector, "detect", lambda self, img, altitude_m=None, **kw: rois.append(kw.get("roi"))
+                        or orig(self, img, altitude_m, **kw))
+    assert main(["detect", *[str(tmp_path / f"f{k}.png") for k in range(3)], "--camera", str(tmp_path / "cam.yaml"),
+                 "--track"]) == 0
+    recs = [json.loads(line) for line in capsys.readouterr().out.strip().splitlines()]
+    assert len(recs) == 3
+    for rec, lab in zip(recs, labels):
+        c = rec["detections"][0]["center"]
+        assert abs(c[0] - lab["center_px"][0]) < 0.5 and abs(c[1] - lab["center_px"][1]) < 0.5
+    flight = rois[-3:]  # after the warm-up's own frames
+    assert flight[0] is None and all(r is not None for r in flight[1:])
+
+
 def test_eval_cli_on_generated(tmp_path, capsys):
     assert _gen(tmp_path / "a") == 0
     assert main(["eval", str(tmp_path / "a"), "--report", str(tmp_path / "rep"), "--baselines"]) == 0
