@@ -11,8 +11,8 @@ __all__ = ["search_box"]
 
 #: the board's half side, in ring diameters (a 1.5 m board around a 1.0 m ring)
 _BOARD_HALF = 0.75
-#: the box around a ring of unknown size: at least this many pixels across
-_MIN_SIDE = 24
+#: a detection without a ring (none of the current variants makes one): its neighbourhood as for a ring this large (px)
+_NO_RING_PX = 24.0
 
 
 def search_box(roi, shape: tuple[int, int], *, margin: float) -> tuple[tuple[int, int, int, int], float | None] | None:
@@ -44,14 +44,11 @@ def search_box(roi, shape: tuple[int, int], *, margin: float) -> tuple[tuple[int
     """
     H, W = shape
     if isinstance(roi, Detection):
-        (cx, cy), d = roi.center, roi.diameter_px
-        if d is None or not d > 0:
-            d = float(_MIN_SIDE)
-        half = d * (_BOARD_HALF + margin)
+        (cx, cy), ring = roi.center, roi.diameter_px
+        half = (ring or _NO_RING_PX) * (_BOARD_HALF + margin)
         x0, y0, x1, y1 = cx - half, cy - half, cx + half, cy + half
         if x0 < 0 or y0 < 0 or x1 > W or y1 > H:
             return None  # the board reaches the frame's edge: its ring may be cut there, which only the full search finds
-        ring = float(d)
     else:
         try:
             vals = tuple(roi)
