@@ -378,9 +378,7 @@ def radial_edges(img, valid, c, R, r_lo, r_hi, rays, n_r, rising):  # pragma: no
                 ok = False
                 break
             prof[k] = _bilinear(img, x, y)
-        if not ok:
-            continue
-        r = _strongest_step(prof, g, span, step, r_lo, rising)
+        r = _strongest_step(prof, g, span, step, r_lo, rising) if ok else -1.0  # -1: spoke off the image, or no step
         if r < 0:
             continue
         out_a[cnt] = ang
@@ -442,9 +440,7 @@ def radial_edges_mapped(gray, G, camera, R, f, K, D, theta_max, res, r_lo, r_hi,
                 ok = False
                 break
             prof[k] = _bilinear(gray, x, y)
-        if not ok:
-            continue
-        r = _strongest_step(prof, g, span, step, r_lo, rising)
+        r = _strongest_step(prof, g, span, step, r_lo, rising) if ok else -1.0  # -1: spoke off the image, or no step
         if r < 0:
             continue
         x, y = ca * r, sa * r
