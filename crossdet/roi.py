@@ -40,11 +40,13 @@ def search_box(roi, shape: tuple[int, int], *, margin: float) -> tuple[tuple[int
     TypeError
         ``roi`` is neither a ``Detection`` nor four numbers.
     ValueError
-        A box with non-finite corners or ``x0 >= x1`` / ``y0 >= y1``.
+        A box with non-finite corners or ``x0 >= x1`` / ``y0 >= y1``; a detection with a non-finite centre.
     """
     H, W = shape
     if isinstance(roi, Detection):
         (cx, cy), ring = roi.center, roi.diameter_px
+        if not (math.isfinite(cx) and math.isfinite(cy) and (ring is None or math.isfinite(ring))):
+            raise ValueError(f"roi detection must have a finite centre and ring size, got {roi.center}, {ring}")
         half = (ring or _NO_RING_PX) * (_BOARD_HALF + margin)
         x0, y0, x1, y1 = cx - half, cy - half, cx + half, cy + half
         if x0 < 0 or y0 < 0 or x1 > W or y1 > H:

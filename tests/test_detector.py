@@ -599,7 +599,8 @@ def test_roi_from_the_previous_frame_is_searched_first_and_alone_when_the_patter
 
 
 @pytest.mark.parametrize("roi, exc", [(("a", 1, 2, 3), TypeError), (5, TypeError), ((1, 2, 3), TypeError),
-                                      ((10, 10, 5, 20), ValueError), ((0, 0, float("nan"), 9), ValueError)])
+                                      ((10, 10, 5, 20), ValueError), ((0, 0, float("nan"), 9), ValueError),
+                                      (crossdet.Detection((float("nan"), 3.0), "closing", 0.9), ValueError)])
 def test_bad_roi_is_a_clear_error(roi, exc):
     det = crossdet.Detector(fisheye.default_camera())
     with pytest.raises(exc, match="roi"):
