@@ -9,6 +9,7 @@ import numpy as np
 
 from ._kernels import ellipse_residual
 from ._stats import percentile
+from .ellipse_fit import fit_ellipse
 from .params import DetectorParams
 
 __all__ = ["RingCandidate", "ring_candidates", "find_contours", "fit_residual", "board_blob_candidates",
@@ -61,7 +62,7 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     q = pts[off]
     if len(q) < 3 * params.min_contour_points:
         return None
-    e_all = cv2.fitEllipse(q.astype(np.float32))
+    e_all = fit_ellipse(q)
     if min(e_all[1]) <= 2:
         return None
     (cx, cy), (w, h), ang = e_all
@@ -104,14 +105,14 @@ def _ring_arcs(outer: np.ndarray, inner: np.ndarray | None, max_res: float, min_
     circumference and the inner arc (unless None) a nested one ``_CUT_INNER_RATIO`` of its size, else None."""
     if len(outer) < 20 or (inner is not None and len(inner) < 12):
         return None
-    e_out = cv2.fitEllipse(outer.astype(np.float32))
+    e_out = fit_ellipse(outer)
     if min(e_out[1]) <= 2 or (max_axis_ratio is not None and max(e_out[1]) > max_axis_ratio * min(e_out[1])):
         return None
     res = fit_residual(outer, e_out)
     if res > max_res:
         return None
     if inner is not None:
-        e_in = cv2.fitEllipse(inner.astype(np.float32))
+        e_in = fit_ellipse(inner)
         lo, hi = _CUT_INNER_RATIO
         if min(e_in[1]) <= 1 or not lo <= max(e_in[1]) / max(e_out[1]) <= hi:
             return None

@@ -14,6 +14,7 @@ from ._kernels import best_fourth_harmonic, ellipse_ring_score, ring_contrast, s
 from .bar_edges import refine_center_edges
 from .candidates import RingCandidate, board_blob_candidates, ellipse_points, find_contours, fit_residual, ring_candidates
 from .detection import Detection
+from .ellipse_fit import fit_ellipse
 from .image import as_gray
 from .params import VARIANTS, DetectorParams
 from .rectify import Patch, ViewGeometry, concentric_rectification, ellipse_affine, ring_edge
@@ -376,7 +377,7 @@ class Detector:
                 edge = ring_edge(gray, view, ell_v, R, rising=True, r_lo=0.55, r_hi=1.5)
                 if edge is None:
                     break
-                e_new = cv2.fitEllipse(edge.astype(np.float32))
+                e_new = fit_ellipse(edge)
                 if not (min(e_new[1]) > 0 and 0.5 < max(e_new[1]) / max(ell_v[1]) < 2.0):
                     break
                 moved = np.hypot(e_new[0][0] - ell_v[0][0], e_new[0][1] - ell_v[0][1]) / (max(ell_v[1]) / 2)
@@ -396,7 +397,7 @@ class Detector:
         edge = patch.edge(rising=True, r_hi=1.65 if small else 1.27)
         if edge is None:
             return Patch(gray, view, ell_v, R, extent=extent) if half else patch
-        e_out = cv2.fitEllipse(edge.astype(np.float32))
+        e_out = fit_ellipse(edge)
         if not (min(e_out[1]) > 0 and 0.7 < max(e_out[1]) / max(ell_v[1]) < (1.7 if small else 1.3)):
             return Patch(gray, view, ell_v, R, extent=extent) if half else patch
         G = best = ellipse_affine(e_out)  # unit circle -> virtual view
@@ -473,7 +474,7 @@ class Detector:
         pts_v = pts_v[np.isfinite(pts_v).all(axis=1)]
         if len(pts_v) < 8:
             return None
-        ell_v = cv2.fitEllipse(pts_v.astype(np.float32))
+        ell_v = fit_ellipse(pts_v)
         if min(ell_v[1]) <= 0:
             return None
         residual = fit_residual(pts_v, ell_v) if bent else cand.residual
@@ -587,14 +588,14 @@ class Detector:
                 continue
             t0 = time.perf_counter()
             pts_v = patch.to_virtual(c.contour)
-            ell_v = cv2.fitEllipse(pts_v.astype(np.float32))
+            ell_v = fit_ellipse(pts_v)
             if min(ell_v[1]) <= 0:
                 continue
             px = view.to_pixels(pts_v)
             px = px[np.isfinite(px).all(axis=1)]
             if len(px) < 8:
                 continue
-            ell_px = cv2.fitEllipse(px.astype(np.float32))
+            ell_px = fit_ellipse(px)
             variant = self._candidate_variant(min(ell_px[1]), c.partial)
             _, det = self._verify_view(gray, view, ell_v, variant, c.residual, ell_px, max(ell_px[1]),
                                        partial=c.partial, t=t, t0=t0)
