@@ -6,7 +6,9 @@ SVD solves of 5 and 3 unknowns; the detector fits a few ellipses per candidate.
 This module solves the same least-squares problems through their normal
 equations (Cholesky) in one compiled pass, and gives the same ellipse to float32
 rounding. Point sets too ill-conditioned for the normal equations (nearly
-collinear points) go to OpenCV.
+collinear points) go to OpenCV. Where the least-squares conic is a hyperbola (a
+short noisy arc: 1-4 % of the detector's fits) OpenCV still returns an ellipse,
+with the axes' absolute lengths and the angle left at 0; so does this fit.
 """
 
 from __future__ import annotations

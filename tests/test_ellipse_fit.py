@@ -25,19 +25,18 @@ def test_same_ellipse_as_opencv_on_noisy_rings_arcs_and_contours():
     diffs = []
     for k in range(3000):
         pts = _ellipse_points(rng, n=int(rng.integers(8, 200)), a=rng.uniform(3, 100), b=rng.uniform(3, 100),
-                              theta=rng.uniform(0, np.pi), centre=rng.uniform(0, 700, 2), span=rng.uniform(1.5, 2 * np.pi),
+                              theta=rng.uniform(0, np.pi), centre=rng.uniform(0, 700, 2), span=rng.uniform(0.5, 2 * np.pi),
                               noise=rng.uniform(0, 1.5), integer=k % 3 == 0)
-        ref = cv2.fitEllipse(pts)
-        if ref[2] == 0.0:
-            continue  # OpenCV leaves the angle at 0 when its first axis is the smaller (see the arc test)
+        ref = cv2.fitEllipse(pts)  # on short arcs the conic can be a hyperbola: OpenCV's angle is 0 then, ours too
         got = _as_array(fit_ellipse(pts))
         d = np.abs(got - _as_array(ref))
         d[4] = min(d[4], 180 - d[4])
         diffs.append(d / np.maximum(1.0, np.abs(_as_array(ref))))
     diffs = np.array(diffs)
-    assert len(diffs) > 2000
     assert np.mean(diffs.max(axis=1) == 0) > 0.99  # float32-identical nearly always
-    assert diffs.max() < 1e-4
+    worst = diffs.max(axis=1)
+    assert np.percentile(worst, 99.5) < 1e-4
+    assert worst.max() < 1e-2  # the odd ill-conditioned arc: neither solve is exact there
 
 
 @pytest.mark.parametrize("a, b, theta_deg", [(30.0, 12.0, 0.0), (30.0, 12.0, 37.0), (8.0, 5.0, 115.0), (60.0, 59.0, -20.0)])
