@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import replace
 
@@ -527,7 +528,7 @@ class Detector:
         if ref is None:
             return patch, None
         c_patch, spreads = ref
-        if np.hypot(c_patch[0] - patch.c, c_patch[1] - patch.c) > p.max_center_offset * patch.R:
+        if math.hypot(c_patch[0] - patch.c, c_patch[1] - patch.c) > p.max_center_offset * patch.R:
             return patch, None
         if max(spreads) > 0.13:
             return patch, None  # the "bars" are not bar-like
@@ -538,13 +539,13 @@ class Detector:
             if sharp is not None:
                 c_patch = sharp
             t["refinement"] += clock() - t2
-        center = patch.to_pixels(c_patch[None, :])[0]
+        cu, cv = (float(v) for v in patch.to_pixels(c_patch[None, :])[0])
         H, W = gray.shape
-        if not (np.all(np.isfinite(center)) and -0.5 <= center[0] <= W - 0.5 and -0.5 <= center[1] <= H - 0.5):
+        if not (-0.5 <= cu <= W - 0.5 and -0.5 <= cv <= H - 0.5):  # (False for NaN too)
             return patch, None  # the crossing is off the frame: nothing to report in image pixels
         fit_q = max(0.0, 1.0 - residual / p.max_fit_residual)
         contrast_q = min(1.0, lv.contrast / 80.0)
-        score = float(np.clip(0.25 * fit_q + 0.25 * contrast_q + 0.5 * ev.evidence, 0.0, 1.0))
+        score = min(max(0.25 * fit_q + 0.25 * contrast_q + 0.5 * float(ev.evidence), 0.0), 1.0)
         if score < p.min_score:
             return patch, None
         distance = None
@@ -555,7 +556,7 @@ class Detector:
             distance = float(view.f * (p.ring_diameter_m / 2) / (max(outer[1]) / 2))
         (ex, ey), (ew, eh), ea = ellipse_px
         return patch, Detection(
-            center=(float(center[0]), float(center[1])),
+            center=(cu, cv),
             variant=variant,
             score=score,
             ellipse=((float(ex), float(ey)), (float(ew), float(eh)), float(ea)),

@@ -9,6 +9,7 @@ acts on the image directly (real photos from perspective cameras).
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import cv2
@@ -23,9 +24,11 @@ from ._kernels import (conic_of, patch_map_kb, patch_map_kb_coarse, project_patc
 __all__ = ["ViewGeometry", "Patch", "ring_edge", "conic", "concentric_rectification", "ellipse_affine"]
 
 
-def _rotation_to(ray: np.ndarray) -> np.ndarray:
-    """Rotation R (virtual -> camera) whose third column is ``ray``."""
-    z0, z1, z2 = np.asarray(ray, dtype=np.float64) / float(np.sqrt(ray @ ray))
+def _rotation_to(ray) -> np.ndarray:
+    """Rotation R (virtual -> camera) whose third column is ``ray`` (three floats)."""
+    r0, r1, r2 = (float(v) for v in ray)
+    norm = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+    z0, z1, z2 = r0 / norm, r1 / norm, r2 / norm
     a = (1.0, 0.0, 0.0) if abs(z0) < 0.9 else (0.0, 1.0, 0.0)
     d = a[0] * z0 + a[1] * z1
     x0, x1, x2 = a[0] - z0 * d, a[1] - z1 * d, -z2 * d
@@ -71,10 +74,10 @@ class VirtualView:
             ok = False
             if geo.lut is not None:  # one pixel through the compiled table, no array checks
                 x, y, ok = lut_point(float(center_px[0]), float(center_px[1]), *geo.lut.kernel_args)
-                ray = np.array([x, y, 1.0])
+                ray = (x, y, 1.0)
             if not ok:
-                ray = geo.rays(center_px[None, :])[0]
-            if not np.all(np.isfinite(ray)):
+                ray = tuple(float(v) for v in geo.rays(center_px[None, :])[0])
+            if not all(math.isfinite(v) for v in ray):
                 raise ValueError("candidate centre outside the camera's valid range")
             self.R = _rotation_to(ray)
             self.f = cam.fx

@@ -50,12 +50,11 @@ class CrossEvidence:
 
 def patch_levels(p: Patch) -> PatchLevels | None:
     """Black ring vs white board levels in the patch; None if there is no ring-on-white."""
-    n_ring, n_out, n_in, dark, white_out, white_in, ring = annulus_levels(p.img, p.radius, p.valid, INNER)
+    n_ring, n_out, n_in, dark, white_out, white_in, below = annulus_levels(p.img, p.radius, p.valid, INNER)
     if n_ring < 8 or n_out < 8 or n_in < 8:
         return None
     white = float(min(white_out, white_in))
-    thr = 0.5 * (dark + white)
-    return PatchLevels(float(dark), white, thr, white - float(dark), float(np.mean(ring < thr)))
+    return PatchLevels(float(dark), white, 0.5 * (dark + white), white - float(dark), below / n_ring)
 
 
 @lru_cache(maxsize=64)

@@ -944,3 +944,32 @@ def test_virtual_view_of_one_pixel_through_the_table_is_the_rays_view():
     for px in ((376.0, 240.0), (100.5, 33.25), (700.0, 460.0), (0.0, 0.0), (751.0, 479.0)):
         c = np.array(px)
         np.testing.assert_allclose(geo.virtual(c).R, _rotation_to(geo.rays(c[None])[0]), atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_patch_levels_are_numpys_order_statistics(seed):
+    """The histogram levels of a patch against numpy's median / 85th percentile over the same annuli."""
+    from crossdet.rectify import _radius
+    from crossdet.verify import INNER, patch_levels
+
+    class _P:  # the three fields patch_levels reads
+        pass
+
+    rng = np.random.default_rng(seed)
+    for trial in range(25):
+        p = _P()
+        R = int(rng.integers(6, 30))
+        p.n = 2 * int(np.ceil(1.3 * R)) + 1
+        p.radius = _radius(p.n, R)
+        p.img = np.clip(rng.normal(rng.uniform(60, 200), rng.uniform(1, 40), (p.n, p.n)), 0, 255).astype(np.uint8)
+        p.img[(p.radius > 0.8) & (p.radius < 1.0)] //= 3  # a darker ring
+        p.valid = np.ones((p.n, p.n), bool) if trial % 2 else rng.uniform(size=(p.n, p.n)) > 0.3
+        lv = patch_levels(p)
+        pix = p.img[p.valid].astype(float)
+        r = p.radius[p.valid]
+        ring, out, ins = pix[(r > 0.84) & (r < 0.96)], pix[(r > 1.06) & (r < 1.22)], pix[(r < INNER)]
+        dark, white = np.median(ring), min(np.median(out), np.percentile(ins, 85))
+        assert lv is not None
+        assert (lv.dark, lv.white) == (dark, white)
+        assert lv.threshold == 0.5 * (dark + white)
+        assert lv.ring_fill == np.mean(ring < 0.5 * (dark + white))
