@@ -9,6 +9,7 @@ from typing import NamedTuple
 import cv2
 import numpy as np
 
+from ._regions import region_boxes
 from .params import DetectorParams
 
 __all__ = ["pyramid", "threshold", "fine_threshold", "bright_binary", "board_rois", "BoardRegion", "board_mask",
@@ -90,91 +91,31 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     close by, its ring 0.68 of its side: that ring is searched first at its own pyramid level), as
     ``BoardRegion``, largest hole first. ``scale`` is the input's pixel size in full-resolution pixels (2: half
     resolution; 4: quarter); ``min_hole_px`` keeps only blobs whose largest hole is at least that large
-    (full-resolution px).
+    (full-resolution px). Regions that overlap or lie less than ``params.roi_merge_gap_px`` apart are merged,
+    repeatedly (the pieces of a board that its dark ring splits into separate bright blobs in small or grazing
+    views); a merged region keeps the higher priority and the larger hole. The sizing and merging are compiled
+    (``_regions.region_boxes``).
     """
     if bright is None:
         bright = bright_binary(half, params)
     contours, hier = cv2.findContours(bright, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
     if hier is None:
         return []
-    hier = hier[0]
     H, W = shape0
     lo, hi = (params.board_min_px, params.board_max_px) if size_px is None else size_px
-    lo, hi = lo / scale, hi / scale
-    # outer boundaries of board size and not too elongated, filtered on all contours at once
     lengths = np.fromiter(map(len, contours), np.int64, len(contours))
-    outer = np.nonzero((hier[:, 3] < 0) & (lengths >= 3))[0]
-    if len(outer) == 0:
-        return []
-    pts = np.concatenate([contours[i] for i in outer]).reshape(-1, 2)
-    starts = np.zeros(len(outer), np.int64)
-    np.cumsum(lengths[outer][:-1], out=starts[1:])
-    x0, y0 = np.minimum.reduceat(pts, starts, axis=0).T
-    x1, y1 = np.maximum.reduceat(pts, starts, axis=0).T
-    bw, bh = x1 - x0 + 1, y1 - y0 + 1  # cv2.boundingRect
-    big, small = np.maximum(bw, bh), np.minimum(bw, bh)
+    starts = np.zeros(len(contours), np.int64)
+    np.cumsum(lengths[:-1], out=starts[1:])
+    boxes, holed, area, hole, m, lboxes, lhole, n_large = region_boxes(
+        np.concatenate(contours).reshape(-1, 2), starts, lengths, hier[0], lo / scale, hi / scale,
+        float(params.board_max_px), int(scale), int(W), int(H), float(min_hole_px), large is not None,
+        int(params.roi_merge_gap_px))
     if large is not None:
-        for k in np.nonzero((big > params.board_max_px / scale) & (big <= 4 * small))[0]:
-            i = outer[k]
-            hole = 0
-            c = hier[i, 2]
-            while c >= 0:
-                _, _, hw, hh = cv2.boundingRect(contours[c])
-                hole = max(hole, hw, hh)
-                c = hier[c, 0]
-            if scale * hole >= params.board_max_px / 4 and 0.4 * big[k] <= hole <= 0.95 * big[k]:  # a ring on a board: 0.68
-                x, y, w, h = int(x0[k]), int(y0[k]), int(bw[k]), int(bh[k])
-                m = max(w, h) // 10 + 2
-                box = (max(0, scale * (x - m)), max(0, scale * (y - m)), min(W, scale * (x + w + m)), min(H, scale * (y + h + m)))
-                large.append(BoardRegion(box, True, float(scale * hole)))
+        large.extend(BoardRegion(tuple(int(v) for v in lboxes[k]), True, float(lhole[k])) for k in range(n_large))
         large.sort(key=lambda r: -r.hole_px)
-    rois = []
-    for k in np.nonzero((big >= lo) & (big <= hi) & (big <= 4 * small))[0]:
-        i = outer[k]
-        x, y, w, h = int(x0[k]), int(y0[k]), int(bw[k]), int(bh[k])
-        holed = False
-        hole = 0
-        c = hier[i, 2]
-        while c >= 0:
-            if cv2.contourArea(contours[c]) > 0.5:
-                holed = True
-                _, _, hw, hh = cv2.boundingRect(contours[c])
-                hole = max(hole, hw, hh)
-            c = hier[c, 0]
-        if min_hole_px and scale * hole < min_hole_px:
-            continue
-        m = max(w, h) // 5 + 2
-        box = (max(0, scale * (x - m)), max(0, scale * (y - m)), min(W, scale * (x + w + m)), min(H, scale * (y + h + m)))
-        rois.append((box, (holed, w * h), float(scale * hole)))
-    return _merge(rois, gap=params.roi_merge_gap_px)
-
-
-def _merge(rois, *, gap: int = 0) -> list[BoardRegion]:
-    """Union of boxes (each with a ``(holed, area)`` priority and a hole size) that overlap or lie less than
-    ``gap`` px apart, repeated until no two do; sorted by priority.
-
-    A merged box keeps the higher priority and the larger hole. The gap joins the pieces of a board that its dark ring
-    splits into separate bright blobs (small or grazing views). Few boxes: quadratic is fine.
-    """
-    boxes = [[list(b), k, hole] for b, k, hole in rois]
-    merged = True
-    while merged:
-        merged = False
-        out: list = []
-        for r, k, hole in boxes:
-            for o in out:
-                b = o[0]
-                if r[0] < b[2] + gap and b[0] < r[2] + gap and r[1] < b[3] + gap and b[1] < r[3] + gap:
-                    b[0], b[1], b[2], b[3] = min(b[0], r[0]), min(b[1], r[1]), max(b[2], r[2]), max(b[3], r[3])
-                    o[1] = max(o[1], k)
-                    o[2] = max(o[2], hole)
-                    merged = True
-                    break
-            else:
-                out.append([r, k, hole])
-        boxes = out
-    boxes.sort(key=lambda bk: bk[1], reverse=True)
-    return [BoardRegion(tuple(b), bool(k[0]), float(hole)) for b, k, hole in boxes]
+    # highest priority first ((holed, area), as merged); ties in order
+    order = sorted(range(m), key=lambda k: (bool(holed[k]), int(area[k])), reverse=True)
+    return [BoardRegion(tuple(int(v) for v in boxes[k]), bool(holed[k]), float(hole[k])) for k in order]
 
 
 @lru_cache(maxsize=8)

@@ -973,3 +973,94 @@ def test_patch_levels_are_numpys_order_statistics(seed):
         assert (lv.dark, lv.white) == (dark, white)
         assert lv.threshold == 0.5 * (dark + white)
         assert lv.ring_fill == np.mean(ring < 0.5 * (dark + white))
+
+
+def _board_rois_reference(binary, params, shape0, *, size_px=None, large=None, scale=2, min_hole_px=0.0):
+    """board_rois written out plainly with OpenCV's boundingRect / contourArea, for the compiled version."""
+    contours, hier = cv2.findContours(binary, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
+    if hier is None:
+        return []
+    hier = hier[0]
+    H, W = shape0
+    lo, hi = (params.board_min_px, params.board_max_px) if size_px is None else size_px
+    lo, hi = lo / scale, hi / scale
+    rois = []
+    for i, cnt in enumerate(contours):
+        if hier[i, 3] >= 0 or len(cnt) < 3:
+            continue
+        x, y, w, h = cv2.boundingRect(cnt)
+        big, small = max(w, h), min(w, h)
+        children = []
+        c = hier[i, 2]
+        while c >= 0:
+            children.append(contours[c])
+            c = hier[c, 0]
+        if large is not None and big > params.board_max_px / scale and big <= 4 * small:
+            hole = max([max(cv2.boundingRect(k)[2:]) for k in children], default=0)
+            if scale * hole >= params.board_max_px / 4 and 0.4 * big <= hole <= 0.95 * big:
+                m = max(w, h) // 10 + 2
+                large.append(((max(0, scale * (x - m)), max(0, scale * (y - m)), min(W, scale * (x + w + m)),
+                               min(H, scale * (y + h + m))), True, float(scale * hole)))
+        if not (lo <= big <= hi and big <= 4 * small):
+            continue
+        holes = [max(cv2.boundingRect(k)[2:]) for k in children if cv2.contourArea(k) > 0.5]
+        hole = max(holes, default=0)
+        if min_hole_px and scale * hole < min_hole_px:
+            continue
+        m = max(w, h) // 5 + 2
+        rois.append(((max(0, scale * (x - m)), max(0, scale * (y - m)), min(W, scale * (x + w + m)),
+                      min(H, scale * (y + h + m))), (bool(holes), w * h), float(scale * hole)))
+    if large is not None:
+        large.sort(key=lambda r: -r[2])
+    return _merge_reference(rois, params.roi_merge_gap_px)
+
+
+def _merge_reference(rois, gap):
+    """Join overlapping boxes (within ``gap``) until none do; highest (holed, area) first."""
+    boxes = [[list(b), k, hole] for b, k, hole in rois]
+    merged = True
+    while merged:
+        merged = False
+        out = []
+        for r, k, hole in boxes:
+            for o in out:
+                b = o[0]
+                if r[0] < b[2] + gap and b[0] < r[2] + gap and r[1] < b[3] + gap and b[1] < r[3] + gap:
+                    o[0] = [min(b[0], r[0]), min(b[1], r[1]), max(b[2], r[2]), max(b[3], r[3])]
+                    o[1], o[2] = max(o[1], k), max(o[2], hole)
+                    merged = True
+                    break
+            else:
+                out.append([r, k, hole])
+        boxes = out
+    boxes.sort(key=lambda bk: bk[1], reverse=True)
+    return [(tuple(b), bool(k[0]), float(hole)) for b, k, hole in boxes]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_board_regions_match_the_plain_opencv_version(seed):
+    """Random bright blobs (boards with and without holes, merged pairs, long strips, specks) at half and quarter
+    resolution: the same regions, priorities, holes and large boards as the plain loop over OpenCV's contours."""
+    from crossdet.threshold import board_rois
+
+    rng = np.random.default_rng(seed)
+    params = DetectorParams()
+    for trial in range(12):
+        scale = 2 if trial % 3 else 4
+        img = np.zeros((480 // scale, 752 // scale), np.uint8)
+        for _ in range(int(rng.integers(3, 30))):
+            x, y = int(rng.integers(0, img.shape[1])), int(rng.integers(0, img.shape[0]))
+            w, h = int(rng.integers(1, 90)), int(rng.integers(1, 90))
+            cv2.rectangle(img, (x, y), (x + w, y + h), 255, -1)
+            if rng.uniform() < 0.6 and min(w, h) > 4:  # a hole: the ring
+                cv2.ellipse(img, (x + w // 2, y + h // 2), (int(w * rng.uniform(0.1, 0.45)), int(h * rng.uniform(0.1, 0.45))),
+                            0, 0, 360, 0, -1)
+        img[rng.uniform(size=img.shape) < 0.02] = 255  # specks
+        kw = {"scale": scale, "min_hole_px": float(rng.choice([0.0, 20.0, 35.0]))}
+        if trial % 2:
+            kw["size_px"] = (float(rng.uniform(8, 30)), float(rng.uniform(60, 200)))
+        large_a, large_b = [], []
+        got = board_rois(img, params, (480, 752), bright=img, large=large_a, **kw)
+        want = _board_rois_reference(img, params, (480, 752), large=large_b, **kw)
+        assert [(r.box, r.holed, r.hole_px) for r in got] == want
+        assert [(r.box, r.holed, r.hole_px) for r in large_a] == large_b
