@@ -13,6 +13,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
+from ._closing import closing_areas
 from ._kernels import annulus_levels, bar_crossing, best_fourth_harmonic
 from ._stats import median
 from .guo_hall import guo_hall
@@ -70,24 +71,23 @@ def _disk(p: Patch, rmax: float) -> np.ndarray:
     return d if p.valid.all() else d & p.valid
 
 
-_CLOSE = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
-
-
 def verify_closing(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvidence | None:
-    """Four closed white areas of similar size between the bars (paper, circle axis < 30 px)."""
-    # small rings are blurred to grey: count anything clearly below the white board as ink
-    dark = (p.img < lv.white - 0.3 * lv.contrast).astype(np.uint8)
-    dark = cv2.morphologyEx(dark, cv2.MORPH_CLOSE, _CLOSE)
-    white = ((dark == 0) & _disk(p, INNER + 0.02)).astype(np.uint8)
-    n, _, stats, cents = cv2.connectedComponentsWithStats(white, connectivity=4)
+    """Four closed white areas of similar size between the bars (paper, circle axis < 30 px).
+
+    Anything clearly below the white board is ink (small rings are blurred to grey); the ink mask is closed
+    with a 3x3 cross, and the white areas inside the ring (4-connected) are counted (``_closing.closing_areas``,
+    compiled, OpenCV's morphology and labelling).
+    """
     disk_area = np.pi * (INNER * p.R) ** 2
-    big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] > 0.03 * disk_area]
-    if len(big) != 4:
+    areas, cxs, cys = np.empty(8), np.empty(8), np.empty(8)
+    n_big, sx, sy, n_dark = closing_areas(p.img, p.radius, p.valid, lv.white - 0.3 * lv.contrast, INNER + 0.02, 0.6,
+                                          0.03 * disk_area, areas, cxs, cys)
+    if n_big != 4:
         return None
-    areas = stats[big, cv2.CC_STAT_AREA].astype(float)
+    areas = areas[:4]
     if areas.max() / areas.min() > params.max_area_ratio:
         return None
-    cc = cents[big] - p.c
+    cc = np.column_stack([cxs[:4], cys[:4]]) - p.c
     ang = np.sort(np.arctan2(cc[:, 1], cc[:, 0]))
     gaps = np.diff(np.append(ang, ang[0] + 2 * np.pi))
     if np.any(np.abs(np.degrees(gaps) - 90) > 35):
@@ -97,11 +97,9 @@ def verify_closing(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEv
         return None
     mids = ang + gaps / 2  # bar directions lie between the areas
     a1, a2 = float(mids[0]), float(mids[1])
-    dm = dark.astype(bool) & _disk(p, 0.6)
-    ys, xs = np.nonzero(dm)
-    if xs.size < 4:
+    if n_dark < 4:
         return None
-    center = (float(xs.mean()), float(ys.mean()))
+    center = (sx / n_dark, sy / n_dark)  # the ink within 0.6 ring radii
     evidence = float(1.0 - (areas.max() - areas.min()) / areas.max())
     return CrossEvidence((a1, a2), center, 0.5 + 0.5 * evidence)
 

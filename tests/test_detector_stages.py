@@ -1064,3 +1064,77 @@ def test_compiled_board_regions_match_the_plain_opencv_version(seed):
         want = _board_rois_reference(img, params, (480, 752), large=large_b, **kw)
         assert [(r.box, r.holed, r.hole_px) for r in got] == want
         assert [(r.box, r.holed, r.hole_px) for r in large_a] == large_b
+
+
+def _verify_closing_reference(p, lv, params):
+    """The closing variant written with OpenCV's morphology and connected components."""
+    from crossdet.verify import INNER, _disk
+
+    dark = (p.img < lv.white - 0.3 * lv.contrast).astype(np.uint8)
+    dark = cv2.morphologyEx(dark, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3)))
+    white = ((dark == 0) & _disk(p, INNER + 0.02)).astype(np.uint8)
+    n, _, stats, cents = cv2.connectedComponentsWithStats(white, connectivity=4)
+    disk_area = np.pi * (INNER * p.R) ** 2
+    big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] > 0.03 * disk_area]
+    if len(big) != 4:
+        return None
+    areas = stats[big, cv2.CC_STAT_AREA].astype(float)
+    if areas.max() / areas.min() > params.max_area_ratio:
+        return None
+    cc = cents[big] - p.c
+    ang = np.sort(np.arctan2(cc[:, 1], cc[:, 0]))
+    gaps = np.diff(np.append(ang, ang[0] + 2 * np.pi))
+    if np.any(np.abs(np.degrees(gaps) - 90) > 35) or np.any(np.hypot(cc[:, 0], cc[:, 1]) < 0.2 * p.R):
+        return None
+    mids = ang + gaps / 2
+    ys, xs = np.nonzero(dark.astype(bool) & _disk(p, 0.6))
+    if xs.size < 4:
+        return None
+    evidence = float(1.0 - (areas.max() - areas.min()) / areas.max())
+    return (float(mids[0]), float(mids[1])), (float(xs.mean()), float(ys.mean())), 0.5 + 0.5 * evidence
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_compiled_closing_matches_opencv_morphology_and_labelling(seed):
+    """Drawn small patterns (ring and X, blurred, noisy, some with a bar missing or a part off the frame) and plain
+    noise: the compiled closing variant gives OpenCV's verdict, bar directions and centre."""
+    from crossdet.rectify import _radius
+    from crossdet.verify import patch_levels, verify_closing
+
+    class _P:
+        pass
+
+    rng = np.random.default_rng(seed)
+    params = DetectorParams()
+    found = 0
+    for trial in range(60):
+        p = _P()
+        p.R = 14
+        p.n = 2 * int(np.ceil(rng.choice([1.3, 1.75]) * p.R)) + 1
+        p.c = (p.n - 1) / 2.0
+        p.radius = _radius(p.n, p.R)
+        img = np.full((p.n, p.n), rng.uniform(150, 250))
+        if trial % 6:
+            img[(p.radius > 0.8) & (p.radius < 1.0)] = rng.uniform(10, 90)
+            yy, xx = np.mgrid[0:p.n, 0:p.n] - p.c
+            t = rng.uniform(0, np.pi / 2)
+            for k, a in enumerate((t + np.pi / 4, t - np.pi / 4)):
+                if k == 1 and trial % 5 == 0:
+                    continue  # one bar missing
+                d = np.abs(-xx * np.sin(a) + yy * np.cos(a))
+                img[(d < 0.1 * p.R) & (p.radius < 0.76)] = rng.uniform(10, 90)
+        img = cv2.GaussianBlur(img, (0, 0), rng.uniform(0.3, 1.5)) + rng.normal(0, rng.uniform(1, 15), img.shape)
+        p.img = np.clip(img, 0, 255).astype(np.uint8)
+        p.valid = np.ones((p.n, p.n), bool)
+        if trial % 7 == 0:
+            p.valid[:, : p.n // 5] = False  # a patch running off the frame
+        lv = patch_levels(p)
+        if lv is None:
+            continue
+        got = verify_closing(p, lv, params)
+        want = _verify_closing_reference(p, lv, params)
+        assert (got is None) == (want is None)
+        if got is not None:
+            found += 1
+            assert got.angles == want[0] and got.center == want[1] and got.evidence == want[2]
+    assert found >= 10

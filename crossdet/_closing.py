@@ -1,0 +1,119 @@
+"""Compiled core of ``verify.verify_closing``: the closed dark mask of a small ring's patch and its white areas.
+
+The closing variant thresholds the patch, closes the dark mask with a 3x3 cross (OpenCV's
+``MORPH_ELLIPSE`` of that size), and labels the white areas inside the ring (4-connected). As
+OpenCV calls on a 40-50 px patch this was a dozen small-array operations, about 0.1 ms per small
+ring; here it is one pass, with OpenCV's results: the morphology ignores pixels beyond the patch (its
+default border) and a component's centroid is the mean of its pixels' coordinates.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["closing_areas"]
+
+
+@njit(cache=True, nogil=True)
+def closing_areas(img, radius, valid, dark_below, r_white, r_dark, min_area, areas, cx, cy):  # pragma: no cover
+    """White areas of a small ring's patch and the dark pixels' centroid.
+
+    ``img`` (n x n uint8) is dark where below ``dark_below``; the dark mask is closed (dilated, then eroded,
+    by the 3x3 cross; pixels beyond the patch are ignored). White areas are the 4-connected components of
+    the not-dark valid pixels within ``r_white`` ring radii (``radius``, per pixel). The first 8 with more
+    than ``min_area`` pixels go to ``areas``, ``cx``, ``cy`` (pixel count, centroid) in label order.
+
+    Returns ``(n_big, sum_x, sum_y, n_dark)``: how many areas exceed ``min_area`` (all of them, also beyond
+    8), and the sums of the coordinates of the closed dark pixels within ``r_dark`` ring radii and valid.
+    """
+    n0, n1 = img.shape
+    dark = np.zeros((n0, n1), np.uint8)
+    for i in range(n0):
+        for j in range(n1):
+            if img[i, j] < dark_below:
+                dark[i, j] = 1
+    grown = np.zeros((n0, n1), np.uint8)  # dilation by the cross
+    for i in range(n0):
+        for j in range(n1):
+            v = dark[i, j]
+            if i > 0:
+                v = max(v, dark[i - 1, j])
+            if i < n0 - 1:
+                v = max(v, dark[i + 1, j])
+            if j > 0:
+                v = max(v, dark[i, j - 1])
+            if j < n1 - 1:
+                v = max(v, dark[i, j + 1])
+            grown[i, j] = v
+    for i in range(n0):  # erosion by the cross: the closed mask, back in ``dark``
+        for j in range(n1):
+            v = grown[i, j]
+            if i > 0:
+                v = min(v, grown[i - 1, j])
+            if i < n0 - 1:
+                v = min(v, grown[i + 1, j])
+            if j > 0:
+                v = min(v, grown[i, j - 1])
+            if j < n1 - 1:
+                v = min(v, grown[i, j + 1])
+            dark[i, j] = v
+    sx = 0.0
+    sy = 0.0
+    nd = 0
+    white = np.zeros((n0, n1), np.uint8)
+    for i in range(n0):
+        for j in range(n1):
+            if not valid[i, j]:
+                continue
+            if dark[i, j]:
+                if radius[i, j] < r_dark:
+                    sx += j
+                    sy += i
+                    nd += 1
+            elif radius[i, j] < r_white:
+                white[i, j] = 1
+    # 4-connected components of ``white``, labelled in raster order of their first pixel (as OpenCV)
+    stack = np.empty(n0 * n1, np.int64)
+    n_big = 0
+    for i in range(n0):
+        for j in range(n1):
+            if white[i, j] != 1:
+                continue
+            white[i, j] = 2
+            top = 0
+            stack[0] = i * n1 + j
+            top = 1
+            count = 0
+            s_x = 0.0
+            s_y = 0.0
+            while top > 0:
+                top -= 1
+                k = stack[top]
+                a, b = k // n1, k % n1
+                count += 1
+                s_x += b
+                s_y += a
+                if a > 0 and white[a - 1, b] == 1:
+                    white[a - 1, b] = 2
+                    stack[top] = k - n1
+                    top += 1
+                if a < n0 - 1 and white[a + 1, b] == 1:
+                    white[a + 1, b] = 2
+                    stack[top] = k + n1
+                    top += 1
+                if b > 0 and white[a, b - 1] == 1:
+                    white[a, b - 1] = 2
+                    stack[top] = k - 1
+                    top += 1
+                if b < n1 - 1 and white[a, b + 1] == 1:
+                    white[a, b + 1] = 2
+                    stack[top] = k + 1
+                    top += 1
+            if count > min_area:
+                if n_big < areas.shape[0]:
+                    areas[n_big] = count
+                    cx[n_big] = s_x / count
+                    cy[n_big] = s_y / count
+                n_big += 1
+    return n_big, sx, sy, nd
