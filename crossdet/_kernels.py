@@ -10,7 +10,7 @@ from fisheye.kernels import kb_project, lut_point
 __all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "radial_edges_mapped", "bar_crossing",
            "ring_contrast", "annulus_levels", "ellipse_residual", "conic_of", "vanishing_line", "send_line_to_infinity",
            "virtual_from_lut", "edge_pair_midpoints", "edge_line", "bar_profiles", "ring_score", "ellipse_ring_score",
-           "snap_ring", "project_patch_points", "best_fourth_harmonic"]
+           "snap_ring", "project_patch_points", "best_fourth_harmonic", "white_away_from_lines"]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -942,3 +942,21 @@ def best_fourth_harmonic(img, c, R, shifts, r_lo, r_hi):  # pragma: no cover - c
         if amp > best_a:
             best_k, best_a = k, amp
     return best_k, best_a
+
+
+@njit(cache=True, nogil=True)
+def white_away_from_lines(img, radius, valid, rmax, c1, s1, rho1, c2, s2, rho2, dist, threshold):  # pragma: no cover
+    """``(white, count)``: of the valid pixels within ``rmax`` ring radii farther than ``dist`` from both lines
+    ``x cos + y sin = rho`` (``c = cos``, ``s = sin`` given), how many are brighter than ``threshold``, and how many
+    there are (``verify._quadrants_white``)."""
+    white = 0
+    count = 0
+    for i in range(img.shape[0]):
+        for j in range(img.shape[1]):
+            if not valid[i, j] or not radius[i, j] < rmax:
+                continue
+            if abs(j * c1 + i * s1 - rho1) > dist and abs(j * c2 + i * s2 - rho2) > dist:
+                count += 1
+                if img[i, j] > threshold:
+                    white += 1
+    return white, count

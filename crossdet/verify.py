@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from ._closing import closing_areas
-from ._kernels import annulus_levels, bar_crossing, best_fourth_harmonic
+from ._kernels import annulus_levels, bar_crossing, best_fourth_harmonic, white_away_from_lines
 from ._stats import median
 from .guo_hall import guo_hall
 from .params import DetectorParams
@@ -261,15 +261,6 @@ def _pair_indices(n: int) -> tuple[np.ndarray, np.ndarray]:
     return i, j
 
 
-@lru_cache(maxsize=64)
-def _unit_disk_pixels(n: int, R: int, rmax: float) -> tuple[np.ndarray, np.ndarray]:
-    """Rows and columns of the pixels within ``rmax`` ring radii of an n x n patch's centre (cached)."""
-    yy, xx = np.nonzero(_unit_disk(n, R, rmax))
-    yy.setflags(write=False)
-    xx.setflags(write=False)
-    return yy, xx
-
-
 def verify_thinning(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvidence | None:
     """Guo-Hall skeleton of the dark pixels inside the ring: its two longest lines cross at the centre, with white
     between them (``MIN_WHITE_QUADRANTS``)."""
@@ -342,14 +333,11 @@ def verify_lines(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvid
 
 def _quadrants_white(p: Patch, lv: PatchLevels, bars) -> float:
     """Share of the inner disk's valid pixels away from both bar lines (``(rho, theta)``) brighter than the
-    ring/board midpoint: the white quadrants of the cross (about 0.9 on a real pattern)."""
-    yy, xx = _unit_disk_pixels(p.n, p.R, INNER) if p.valid.all() else np.nonzero(_disk(p, INNER))
-    far = np.ones(len(xx), bool)
-    for rho, th in bars:
-        far &= np.abs(xx * np.cos(th) + yy * np.sin(th) - rho) > 0.2 * p.R
-    if far.sum() < 8:
-        return 0.0
-    return float(np.mean(p.img[yy[far], xx[far]] > lv.threshold))
+    ring/board midpoint: the white quadrants of the cross (about 0.9 on a real pattern). One compiled pass."""
+    (rho1, t1), (rho2, t2) = bars[0], bars[1]
+    white, count = white_away_from_lines(p.img, p.radius, p.valid, INNER, float(np.cos(t1)), float(np.sin(t1)), float(rho1),
+                                         float(np.cos(t2)), float(np.sin(t2)), float(rho2), 0.2 * p.R, float(lv.threshold))
+    return white / count if count >= 8 else 0.0
 
 
 def refine_center(p: Patch, lv: PatchLevels, ev: CrossEvidence, *, iterations: int = 3):

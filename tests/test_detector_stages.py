@@ -1138,3 +1138,30 @@ def test_compiled_closing_matches_opencv_morphology_and_labelling(seed):
             found += 1
             assert got.angles == want[0] and got.center == want[1] and got.evidence == want[2]
     assert found >= 10
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_compiled_white_quadrants_match_numpy(seed):
+    """The share of white pixels away from two lines, compiled, against the same count in numpy."""
+    from crossdet.rectify import _radius
+    from crossdet.verify import INNER, PatchLevels, _quadrants_white
+
+    class _P:
+        pass
+
+    rng = np.random.default_rng(seed)
+    for trial in range(30):
+        p = _P()
+        p.R = int(rng.integers(14, 30))
+        p.n = 2 * int(np.ceil(1.3 * p.R)) + 1
+        p.radius = _radius(p.n, p.R)
+        p.img = rng.integers(0, 256, (p.n, p.n)).astype(np.uint8)
+        p.valid = np.ones((p.n, p.n), bool) if trial % 2 else rng.uniform(size=(p.n, p.n)) > 0.2
+        lv = PatchLevels(20.0, 200.0, float(rng.uniform(60, 200)), 180.0, 1.0)
+        bars = [(float(rng.uniform(0, p.n)), float(rng.uniform(0, np.pi))) for _ in range(2)]
+        yy, xx = np.nonzero((p.radius < INNER) & p.valid)
+        far = np.ones(len(xx), bool)
+        for rho, th in bars:
+            far &= np.abs(xx * np.cos(th) + yy * np.sin(th) - rho) > 0.2 * p.R
+        want = float(np.mean(p.img[yy[far], xx[far]] > lv.threshold)) if far.sum() >= 8 else 0.0
+        assert _quadrants_white(p, lv, bars) == want
