@@ -10,7 +10,8 @@ from fisheye.kernels import kb_project, lut_point
 __all__ = ["patch_map_kb", "patch_map_kb_coarse", "radial_edges", "radial_edges_mapped", "bar_crossing",
            "ring_contrast", "annulus_levels", "ellipse_residual", "conic_of", "vanishing_line", "send_line_to_infinity",
            "virtual_from_lut", "edge_pair_midpoints", "edge_line", "bar_profiles", "ring_score", "ellipse_ring_score",
-           "snap_ring", "project_patch_points", "best_fourth_harmonic", "white_away_from_lines"]
+           "snap_ring", "project_patch_points", "best_fourth_harmonic", "white_away_from_lines",
+           "bar_edge_line"]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -960,3 +961,50 @@ def white_away_from_lines(img, radius, valid, rmax, c1, s1, rho1, c2, s2, rho2, 
                 if img[i, j] > threshold:
                     white += 1
     return white, count
+
+
+@njit(cache=True, nogil=True)
+def bar_edge_line(gray, q3, t, h, R, min_bar_px, min_points, w_lo, w_hi, max_samples):  # pragma: no cover
+    """One bar's edge midline from its profiles (``bar_edges.refine_center_edges``, per bar): ``(status, a, b)``.
+
+    ``q3`` (P, 3, 2) are the profiles' start, middle and end in image pixels (NaN off the image), ``t`` their
+    along-positions, ``h`` their half-length (patch px). The bar's width across in the image is the median
+    span of the profiles over ``2 h`` patch px times ``0.2 R``; ``status`` is 1 if it is under ``min_bar_px``,
+    2 if fewer than ``min_points`` profiles lie in the frame or no edge line is found (``edge_line``), else 0
+    with the across-offset ``a + b * along`` of the bar's centre line.
+    """
+    P = q3.shape[0]
+    spans = np.empty(P)
+    m = 0
+    for p in range(P):
+        v = np.hypot(q3[p, 2, 0] - q3[p, 0, 0], q3[p, 2, 1] - q3[p, 0, 1])
+        if np.isfinite(v):
+            spans[m] = v
+            m += 1
+    across = 0.0
+    if m:
+        srt = np.sort(spans[:m])
+        across = (srt[m // 2] if m % 2 else (srt[m // 2 - 1] + srt[m // 2]) / 2) / (2 * h)
+    if 0.2 * R * across < min_bar_px:
+        return 1, 0.0, 0.0
+    n_s = int(min(max_samples, 2 * np.ceil(2 * h * across / 2) + 1))  # ~0.5 image px per sample
+    prof, keep = bar_profiles(gray, q3, n_s)
+    k = 0
+    for p in range(P):
+        k += keep[p]
+    if k < min_points:
+        return 2, 0.0, 0.0
+    rows = np.empty((k, n_s))
+    tk = np.empty(k)
+    k = 0
+    for p in range(P):
+        if keep[p]:
+            rows[k] = prof[p]
+            tk[k] = t[p]
+            k += 1
+    step = 2 * h / (n_s - 1)
+    good, a, b = edge_line(rows, tk, step, int(np.floor(w_lo * R / step)), int(np.ceil(w_hi * R / step)), 0.01 * R,
+                           min_points)
+    if not good:
+        return 2, 0.0, 0.0
+    return 0, a, b

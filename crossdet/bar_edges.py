@@ -12,8 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._kernels import bar_profiles, edge_line
-from ._stats import median
+from ._kernels import bar_edge_line
 from .rectify import Patch
 
 __all__ = ["refine_center_edges"]
@@ -69,20 +68,10 @@ def refine_center_edges(gray: np.ndarray, patch: Patch, center, angles, *, max_s
     px = patch.to_pixels(nodes.reshape(-1, 2)).reshape(2, len(t), 3, 2)
     lines = []
     for d, nrm, q3 in zip(dirs, nrms, px):
-        span = np.hypot(*(q3[:, 2] - q3[:, 0]).T)
-        span = span[np.isfinite(span)]  # profiles off a fisheye's image circle have none
-        across = median(span) / (2 * h) if len(span) else 0.0  # image px per patch px across the bar
-        if 0.2 * R * across < min_bar_px:
-            return None  # the bar is not resolved well enough in the image (small or grazing view)
-        n_s = int(min(_MAX_SAMPLES, 2 * np.ceil(2 * h * across / 2) + 1))  # ~0.5 image px per sample
-        prof, keep = bar_profiles(gray, q3, n_s)
-        if keep.sum() < min_points:
-            return None
-        prof = prof[keep]
-        step = 2 * h / (n_s - 1)
-        good, off, slope = edge_line(prof, t[keep], step, int(np.floor(_WIDTH[0] * R / step)),
-                                     int(np.ceil(_WIDTH[1] * R / step)), 0.01 * R, int(min_points))
-        if not good:
+        # the bar's width in the image (too narrow: left to the dark-mass fit), its profiles, their edge midline
+        status, off, slope = bar_edge_line(gray, q3, t, h, R, float(min_bar_px), int(min_points), _WIDTH[0], _WIDTH[1],
+                                           _MAX_SAMPLES)
+        if status:
             return None
         # the bar's centre line: across-offset off + slope * along, from the first estimate
         lines.append((c + off * nrm, (d + slope * nrm) / np.hypot(1.0, slope)))
