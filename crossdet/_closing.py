@@ -15,6 +15,20 @@ from numba import njit
 __all__ = ["closing_areas"]
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _cross_filter(src, dst, grow):  # pragma: no cover - compiled
+    """``dst``: the maximum (``grow``) or minimum of ``src`` over each pixel's 3x3 cross, within the image."""
+    n0, n1 = src.shape
+    for i in range(n0):
+        for j in range(n1):
+            v = src[i, j]
+            for a, b in ((i - 1, j), (i + 1, j), (i, j - 1), (i, j + 1)):
+                if 0 <= a < n0 and 0 <= b < n1:
+                    w = src[a, b]
+                    v = max(v, w) if grow else min(v, w)
+            dst[i, j] = v
+
+
 @njit(cache=True, nogil=True)
 def closing_areas(img, radius, valid, dark_below, r_white, r_dark, min_area, areas, cx, cy):  # pragma: no cover
     """White areas of a small ring's patch and the dark pixels' centroid.
@@ -33,31 +47,9 @@ def closing_areas(img, radius, valid, dark_below, r_white, r_dark, min_area, are
         for j in range(n1):
             if img[i, j] < dark_below:
                 dark[i, j] = 1
-    grown = np.zeros((n0, n1), np.uint8)  # dilation by the cross
-    for i in range(n0):
-        for j in range(n1):
-            v = dark[i, j]
-            if i > 0:
-                v = max(v, dark[i - 1, j])
-            if i < n0 - 1:
-                v = max(v, dark[i + 1, j])
-            if j > 0:
-                v = max(v, dark[i, j - 1])
-            if j < n1 - 1:
-                v = max(v, dark[i, j + 1])
-            grown[i, j] = v
-    for i in range(n0):  # erosion by the cross: the closed mask, back in ``dark``
-        for j in range(n1):
-            v = grown[i, j]
-            if i > 0:
-                v = min(v, grown[i - 1, j])
-            if i < n0 - 1:
-                v = min(v, grown[i + 1, j])
-            if j > 0:
-                v = min(v, grown[i, j - 1])
-            if j < n1 - 1:
-                v = min(v, grown[i, j + 1])
-            dark[i, j] = v
+    grown = np.empty((n0, n1), np.uint8)
+    _cross_filter(dark, grown, True)  # dilation by the cross
+    _cross_filter(grown, dark, False)  # then erosion: the closed mask, back in ``dark``
     sx = 0.0
     sy = 0.0
     nd = 0
