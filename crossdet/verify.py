@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 
 from ._closing import closing_areas
+from ._hough import hough_lines, parallel_pairs
 from ._kernels import annulus_levels, bar_crossing, best_fourth_harmonic, white_away_from_lines
 from ._stats import median
 from .guo_hall import guo_hall
@@ -230,11 +231,11 @@ def _one_bar(depth: np.ndarray, white: float, se_arm: float, need: float, xs, ys
 
 
 def _hough_pairs(lines: np.ndarray, min_sep_deg: float = 55.0):
-    """First line and the strongest one at least ``min_sep_deg`` away in direction."""
-    if lines is None or len(lines) < 2:
+    """First line and the strongest one at least ``min_sep_deg`` away in direction (``lines``: (N, 2), strongest first)."""
+    if len(lines) < 2:
         return None
-    rho0, th0 = lines[0, 0]
-    for rho, th in lines[1:, 0]:
+    rho0, th0 = lines[0]
+    for rho, th in lines[1:]:
         d = abs(np.degrees(th - th0)) % 180
         d = min(d, 180 - d)
         if d >= min_sep_deg:
@@ -252,15 +253,6 @@ def _intersect(l1, l2):
     return np.array([(r1 * d - b * r2) / det, (a * r2 - r1 * c) / det])
 
 
-@lru_cache(maxsize=64)
-def _pair_indices(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """``np.triu_indices(n, 1)``, cached (read-only)."""
-    i, j = np.triu_indices(n, 1)
-    i.setflags(write=False)
-    j.setflags(write=False)
-    return i, j
-
-
 def verify_thinning(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvidence | None:
     """Guo-Hall skeleton of the dark pixels inside the ring: its two longest lines cross at the centre, with white
     between them (``MIN_WHITE_QUADRANTS``)."""
@@ -268,8 +260,7 @@ def verify_thinning(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossE
     skel = guo_hall(dark)
     if skel.sum() < params.min_line_length * p.R:
         return None
-    lines = cv2.HoughLines(skel.astype(np.uint8), 1, np.pi / 180, int(0.5 * p.R))
-    pair = _hough_pairs(lines)
+    pair = _hough_pairs(hough_lines(skel, int(0.5 * p.R)))
     if pair is None:
         return None
     x = _intersect(*pair)
@@ -296,27 +287,15 @@ def verify_lines(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvid
     lo = max(5.0, 0.3 * lv.contrast)
     edges = cv2.Canny(blur, lo, 2 * lo)
     edges[~_disk(p, INNER - 0.02)] = 0
-    lines = cv2.HoughLines(edges, 1, np.pi / 180, int(0.35 * p.R))
-    if lines is None:
-        return None
-    lines = lines[:40, 0]
+    lines = hough_lines(edges, int(0.35 * p.R), max_lines=40)
     wlo, whi = params.bar_width_range
-    # every pair (i < j, in vote order) of nearly parallel lines at a bar width apart
-    i, j = _pair_indices(len(lines))
-    r1, t1 = lines[i, 0], lines[i, 1]
-    r2, t2 = lines[j, 0].copy(), lines[j, 1].copy()
-    wrap = np.abs(t1 - t2) > np.pi / 2  # same line direction across the theta wrap
-    t2[wrap] -= np.where(t2[wrap] > t1[wrap], np.pi, -np.pi)
-    r2[wrap] = -r2[wrap]
-    sep = np.abs(r1 - r2)
-    ok = (np.abs(t1 - t2) <= np.radians(4)) & (sep >= wlo * p.R) & (sep <= whi * p.R)
-    rank = (i + j)[ok]
-    if len(rank) < 2:
+    # every pair of nearly parallel lines at a bar width apart, as the bar's (mid rho, theta), strongest first
+    bars = parallel_pairs(lines, np.radians(4), np.float32(wlo * p.R), np.float32(whi * p.R))
+    if len(bars) < 2:
         return None
-    order = np.argsort(rank, kind="stable")  # strongest lines first; ties in pair order
-    mid_r, mid_t = ((r1 + r2) / 2)[ok][order], ((t1 + t2) / 2)[ok][order]
+    mid_r, mid_t = bars[:, 0], bars[:, 1]
     first = (float(mid_r[0]), float(mid_t[0]))  # bars as (mid rho, theta), strongest first
-    for k in range(1, len(order)):
+    for k in range(1, len(bars)):
         b = (float(mid_r[k]), float(mid_t[k]))
         d = abs(np.degrees(b[1] - first[1])) % 180
         d = min(d, 180 - d)
