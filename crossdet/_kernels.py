@@ -709,14 +709,21 @@ def edge_pair_midpoints(prof, k_lo, k_hi, mid, strength):  # pragma: no cover - 
         g[n - 1] = 0.0
         for i in range(1, n - 1):
             g[i] = 0.5 * (prof[r, i + 1] - prof[r, i - 1])
-        best, bi, bj = -1.0, 0, 0
+        # the pair with the largest sum, the first (i, then j) of equal sums; falling edges strongest first, so
+        # that the search stops once no rising edge (at most ``rise``) could lift one to the best sum
+        rise = 0.0
         for i in range(1, n - 1):
+            rise = max(rise, g[i])
+        best, bi, bj = -1.0, 0, 0
+        for i in np.argsort(g[1:n - 1]) + 1:
             f = -g[i]
-            if f <= 0.0:
-                continue
+            if f <= 0.0 or f + rise < best:
+                break
             for j in range(i + k_lo, min(i + k_hi, n - 2) + 1):
-                if g[j] > 0.0 and f + g[j] > best:
-                    best, bi, bj = f + g[j], i, j
+                if g[j] > 0.0:
+                    v = f + g[j]
+                    if v > best or (v == best and (i < bi or (i == bi and j < bj))):
+                        best, bi, bj = v, i, j
         strength[r] = max(best, 0.0)
         mid[r] = np.nan
         if best <= 0.0:

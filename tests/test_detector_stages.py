@@ -652,6 +652,56 @@ def test_edge_pair_midpoints_against_drawn_profiles(seed):
     assert (strength[:rows] > 100).all()
 
 
+def _pair_search_reference(prof, k_lo, k_hi):
+    """The plain search: every falling edge i, every rising edge j at k_lo..k_hi samples after it; the first
+    (i, then j) of the largest sum; its midpoint from the two gradient peaks' parabolas (NaN when one edge is
+    under a quarter of the other). Returns (strength, midpoint) per row."""
+    def vertex(a, b, c):
+        den = a - 2.0 * b + c
+        return 0.0 if den >= 0.0 else min(max(0.5 * (a - c) / den, -0.5), 0.5)
+
+    out = []
+    for row in prof:
+        g = np.zeros(len(row))
+        g[1:-1] = 0.5 * (row[2:] - row[:-2])
+        best, bi, bj = -1.0, 0, 0
+        for i in range(1, len(row) - 1):
+            if -g[i] <= 0:
+                continue
+            for j in range(i + k_lo, min(i + k_hi, len(row) - 2) + 1):
+                if g[j] > 0 and -g[i] + g[j] > best:
+                    best, bi, bj = -g[i] + g[j], i, j
+        mid = np.nan
+        if best > 0 and min(-g[bi], g[bj]) >= 0.25 * max(-g[bi], g[bj]):
+            mid = 0.5 * ((bi + vertex(-g[bi - 1], -g[bi], -g[bi + 1])) + (bj + vertex(g[bj - 1], g[bj], g[bj + 1])))
+        out.append((max(best, 0.0), mid))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_edge_pair_search_is_the_plain_search(seed):
+    """The pruned search (strongest falling edges first) picks the plain search's pair, ties included: integer
+    profiles (many equal sums), noise, several dark bars of different depths."""
+    from crossdet._kernels import edge_pair_midpoints
+
+    rng = np.random.default_rng(seed)
+    rows, n = 300, 61
+    prof = np.full((rows, n), 200.0)
+    for r in range(rows):
+        for _ in range(int(rng.integers(0, 4))):
+            a = int(rng.integers(0, n - 5))
+            prof[r, a:a + int(rng.integers(2, 20))] -= rng.integers(10, 150)
+        prof[r] += rng.normal(0, rng.choice([0.0, 2.0, 8.0]), n)
+        if r % 2:
+            prof[r] = np.round(prof[r] / 10) * 10  # coarse steps: equal sums
+    mid, strength = np.empty(rows), np.empty(rows)
+    edge_pair_midpoints(prof, 4, 18, mid, strength)
+    ref = _pair_search_reference(prof, 4, 18)
+    np.testing.assert_array_equal(strength, ref[:, 0])
+    np.testing.assert_array_equal(mid, ref[:, 1])  # the same pair, to the bit (NaN where the reference has NaN)
+    assert np.isfinite(mid).sum() > 100
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_snap_ring_moves_an_offset_outline_onto_a_drawn_ring(seed):
     """A 14 px ring (drawn 8x supersampled on white, with noise) and an outline of its shape 0.25 radii off and
