@@ -971,6 +971,20 @@ def white_away_from_lines(img, radius, valid, rmax, c1, s1, rho1, c2, s2, rho2, 
 
 
 @njit(cache=True, nogil=True)
+def bar_nodes(cx, cy, dirs, t, across, out):  # pragma: no cover - compiled
+    """Profile nodes of ``bar_edges.refine_center_edges``: for bar ``b`` (direction ``dirs[b]``, unit), along-position
+    ``t[k]`` and across-offset ``across[m]`` from the crossing ``(cx, cy)``, ``out[b, k, m]`` =
+    ``c + t[k] * dir + across[m] * normal`` (normal: the direction turned by +90 deg), in that order of sums."""
+    for b in range(dirs.shape[0]):
+        dx, dy = dirs[b, 0], dirs[b, 1]
+        nx, ny = -dy, dx
+        for k in range(t.shape[0]):
+            for m in range(across.shape[0]):
+                out[b, k, m, 0] = (cx + t[k] * dx) + across[m] * nx
+                out[b, k, m, 1] = (cy + t[k] * dy) + across[m] * ny
+
+
+@njit(cache=True, nogil=True)
 def bar_edge_line(gray, q3, t, h, R, min_bar_px, min_points, w_lo, w_hi, max_samples):  # pragma: no cover
     """One bar's edge midline from its profiles (``bar_edges.refine_center_edges``, per bar): ``(status, a, b)``.
 

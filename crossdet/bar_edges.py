@@ -10,9 +10,11 @@ lines through the pairs' midpoints give the crossing.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from ._kernels import bar_edge_line
+from ._kernels import bar_edge_line, bar_nodes
 from .rectify import Patch
 
 __all__ = ["refine_center_edges"]
@@ -56,32 +58,31 @@ def refine_center_edges(gray: np.ndarray, patch: Patch, center, angles, *, max_s
         edge pairs (then keep ``center``).
     """
     R = float(patch.R)
-    c = np.asarray(center, dtype=np.float64)
+    cx, cy = float(center[0]), float(center[1])
     t = _ALONG_BOTH * R
     h = _HALF * R
-    a = np.asarray(angles[:2], dtype=np.float64)
-    dirs = np.column_stack([np.cos(a), np.sin(a)])  # (2, 2): per bar
-    nrms = np.column_stack([-dirs[:, 1], dirs[:, 0]])
+    dirs = np.array([[math.cos(angles[0]), math.sin(angles[0])], [math.cos(angles[1]), math.sin(angles[1])]])
     # each profile's two ends and middle, mapped exactly; the samples between follow the quadratic through them
     # (over a profile the lens bends the image by well under a pixel; only the positions across the bar matter)
-    nodes = c + t[None, :, None, None] * dirs[:, None, None, :] + (_NODES * h)[None, None, :, None] * nrms[:, None, None, :]
+    nodes = np.empty((2, len(t), 3, 2))
+    bar_nodes(cx, cy, dirs, t, _NODES * h, nodes)
     px = patch.to_pixels(nodes.reshape(-1, 2)).reshape(2, len(t), 3, 2)
     lines = []
-    for d, nrm, q3 in zip(dirs, nrms, px):
+    for (dx, dy), q3 in zip(dirs.tolist(), px):
         # the bar's width in the image (too narrow: left to the dark-mass fit), its profiles, their edge midline
         status, off, slope = bar_edge_line(gray, q3, t, h, R, float(min_bar_px), int(min_points), _WIDTH[0], _WIDTH[1],
                                            _MAX_SAMPLES)
         if status:
             return None
-        # the bar's centre line: across-offset off + slope * along, from the first estimate
-        lines.append((c + off * nrm, (d + slope * nrm) / np.hypot(1.0, slope)))
-    (p0, d0), (p1, d1) = lines
-    det = d0[0] * -d1[1] + d1[0] * d0[1]
+        # the bar's centre line: across-offset off + slope * along (normal (-dy, dx)), from the first estimate
+        norm = math.hypot(1.0, slope)
+        lines.append((cx - off * dy, cy + off * dx, (dx - slope * dy) / norm, (dy + slope * dx) / norm))
+    (px0, py0, ux0, uy0), (px1, py1, ux1, uy1) = lines
+    det = ux0 * -uy1 + ux1 * uy0
     if abs(det) < 0.2:
         return None  # the bars are nearly parallel
-    bx, by = p1 - p0
-    k = (bx * -d1[1] + d1[0] * by) / det
-    out = p0 + k * d0
-    if np.hypot(*(out - c)) > max_shift * R:
+    k = ((px1 - px0) * -uy1 + ux1 * (py1 - py0)) / det
+    x, y = px0 + k * ux0, py0 + k * uy0
+    if math.hypot(x - cx, y - cy) > max_shift * R:
         return None
-    return out
+    return np.array([x, y])

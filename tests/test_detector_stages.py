@@ -652,6 +652,23 @@ def test_edge_pair_midpoints_against_drawn_profiles(seed):
     assert (strength[:rows] > 100).all()
 
 
+def test_bar_profile_nodes_match_numpy():
+    """The compiled profile nodes are the broadcast ``c + t * dir + across * normal`` they replaced, bit for bit."""
+    from crossdet._kernels import bar_nodes
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        c = rng.uniform(0, 60, 2)
+        a = rng.uniform(-np.pi, np.pi, 2)
+        dirs = np.column_stack([np.cos(a), np.sin(a)])
+        nrms = np.column_stack([-dirs[:, 1], dirs[:, 0]])
+        t, across = rng.uniform(-15, 15, 14), np.array([-1.0, 0.0, 1.0]) * rng.uniform(2, 8)
+        ref = c + t[None, :, None, None] * dirs[:, None, None, :] + across[None, None, :, None] * nrms[:, None, None, :]
+        out = np.empty((2, 14, 3, 2))
+        bar_nodes(float(c[0]), float(c[1]), dirs, t, across, out)
+        np.testing.assert_array_equal(out, ref)
+
+
 def _pair_search_reference(prof, k_lo, k_hi):
     """The plain search: every falling edge i, every rising edge j at k_lo..k_hi samples after it; the first
     (i, then j) of the largest sum; its midpoint from the two gradient peaks' parabolas (NaN when one edge is
