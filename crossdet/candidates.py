@@ -77,7 +77,7 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     got = _ring_arcs(q[rho > 0.5 * (lo + hi)], q[rho <= 0.5 * (lo + hi)], max_res, 0.35)
     if got is not None:
         return got
-    runs = sorted(_off_border_runs(off), key=len)
+    runs = _longest_off_border_runs(off)
     if len(runs) >= 2 and len(runs[-2]) >= 12:
         # the outer arc is the longer one (on a ring cut by the border, the inner arc is cut shorter)
         got = _ring_arcs(pts[runs[-1]], pts[runs[-2]], max_res, 0.35)
@@ -86,13 +86,16 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     return got
 
 
-def _off_border_runs(off: np.ndarray) -> list[np.ndarray]:
-    """Indices of each run of consecutive ``off`` points along a closed outline (at least one point is on the border)."""
+def _longest_off_border_runs(off: np.ndarray) -> list[np.ndarray]:
+    """Indices of the two longest runs of consecutive ``off`` points along a closed outline (at least one point is
+    on the border), shorter first; of runs equally long, the later along the outline counts as longer."""
     n = len(off)
     k = int(np.argmin(off))  # a border point: runs start after it
     r = np.concatenate([[0], np.roll(off, -k).astype(np.int8), [0]])
     d = np.diff(r)
-    return [(np.arange(a, b) + k) % n for a, b in zip(np.nonzero(d == 1)[0], np.nonzero(d == -1)[0])]
+    starts, ends = np.nonzero(d == 1)[0], np.nonzero(d == -1)[0]
+    longest = np.argsort(ends - starts, kind="stable")[-2:]
+    return [(np.arange(starts[i], ends[i]) + k) % n for i in longest]
 
 
 #: inner / outer arc size of a cut ring (0.8 on the pattern; a fit to the shorter inner arc comes out smaller)
@@ -119,7 +122,7 @@ def _ring_arcs(outer: np.ndarray, inner: np.ndarray | None, max_res: float, min_
         if np.hypot(e_in[0][0] - e_out[0][0], e_in[0][1] - e_out[0][1]) > 0.25 * max(e_out[1]) / 2:
             return None
     ang_out = np.arctan2(outer[:, 1] - e_out[0][1], outer[:, 0] - e_out[0][0])
-    coverage = len(np.unique(np.floor((ang_out + np.pi) / (2 * np.pi) * 36))) / 36
+    coverage = np.count_nonzero(np.bincount(np.floor((ang_out + np.pi) / (2 * np.pi) * 36).astype(np.int64))) / 36
     if coverage < min_coverage:
         return None
     return outer, e_out, res

@@ -365,7 +365,7 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
     """Rendered 172 px ring 0.54 m below the camera, 72 deg off-axis and cut by the frame's top edge (the partial
     spec, seed 2, frame 48): squashed 3:1, its two edges are too close in the first fit's frame to be split by
     radius, and the cross joined to it breaks up the inner arc. The outline's longest run off the border is the
-    outer arc: the pattern is found within 1 px; without the runs (``_off_border_runs``) it is missed."""
+    outer arc: the pattern is found within 1 px; without the runs (``_longest_off_border_runs``) it is missed."""
     import crossdet.candidates as C
 
     img, lab = render.render(SceneParams(
@@ -377,13 +377,13 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
     found = det.detect(img)
     assert found and found[0].variant == "lines"
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
-    saved = C._off_border_runs
+    saved = C._longest_off_border_runs
     try:
-        C._off_border_runs = lambda off: []
+        C._longest_off_border_runs = lambda off: []
         assert not any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 10
                        for d in det.detect(img))
     finally:
-        C._off_border_runs = saved
+        C._longest_off_border_runs = saved
 
 
 def test_a_cut_ring_whose_inner_arc_fits_small_is_found():

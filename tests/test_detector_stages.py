@@ -652,6 +652,35 @@ def test_edge_pair_midpoints_against_drawn_profiles(seed):
     assert (strength[:rows] > 100).all()
 
 
+def test_longest_off_border_runs_are_the_two_longest_of_all_runs():
+    """The two longest runs of off-border points along a closed outline, as sorting every run by length gives them
+    (stable: of equal runs the later one counts as longer), wrapping around the outline's start."""
+    from crossdet.candidates import _longest_off_border_runs
+
+    rng = np.random.default_rng(4)
+    for _ in range(300):
+        n = int(rng.integers(2, 80))
+        off = rng.random(n) < rng.uniform(0.3, 0.95)
+        off[int(rng.integers(0, n))] = False  # at least one point on the border
+        runs, i = [], 0
+        k = int(np.argmin(off))
+        order = [(k + j) % n for j in range(n)]
+        while i < n:  # every run, walking from the first border point
+            if off[order[i]]:
+                j = i
+                while j < n and off[order[j]]:
+                    j += 1
+                runs.append(np.array(order[i:j]))
+                i = j
+            else:
+                i += 1
+        want = sorted(runs, key=len)[-2:]
+        got = _longest_off_border_runs(off)
+        assert len(got) == len(want)
+        for a, b in zip(got, want):
+            np.testing.assert_array_equal(a, b)
+
+
 def test_bar_profile_nodes_match_numpy():
     """The compiled profile nodes are the broadcast ``c + t * dir + across * normal`` they replaced, bit for bit."""
     from crossdet._kernels import bar_nodes
@@ -865,12 +894,12 @@ def test_a_squashed_cut_ring_whose_cross_joins_it_is_a_candidate_from_its_outer_
     (x, y), axes, _ = got[0].ellipse
     assert np.hypot(x - 120, y - 8) < 2.0
     assert abs(max(axes) / 186 - 1) < 0.02 and abs(min(axes) / 66 - 1) < 0.08  # the minor axis from half an arc
-    saved = C._off_border_runs
+    saved = C._longest_off_border_runs
     try:
-        C._off_border_runs = lambda off: []
+        C._longest_off_border_runs = lambda off: []
         assert C.ring_candidates(b, 0, p, partial=True) == []
     finally:
-        C._off_border_runs = saved
+        C._longest_off_border_runs = saved
     # a dark bar across the border is such an arc too (three sides of a rectangle fit an ellipse this well): a
     # hypothesis only, which the cross verification rejects
     img = np.full((240, 376), 220, np.uint8)
