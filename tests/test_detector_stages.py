@@ -139,7 +139,8 @@ def _small_pattern(*, ring=True, bars=2, contrast=30.0, noise=3.0, seed=0, angle
         cv2.line(big, (int(c - d[0]), int(c - d[1])), (int(c + d[0]), int(c + d[1])), 0.0, int(0.2 * R))
     small = cv2.resize(big, (n, n), interpolation=cv2.INTER_AREA)
     ink = small.min()
-    img = 230.0 - contrast * (1.0 - small) / (1.0 - ink)
+    depth = (1.0 - small) / (1.0 - ink) if ink < 1.0 else np.zeros_like(small)  # nothing drawn: a blank board
+    img = 230.0 - contrast * depth
     img += np.random.default_rng(seed).normal(0, noise, img.shape)
     return np.clip(np.rint(img), 0, 255).astype(np.uint8), ((n / 2 - 0.5, n / 2 - 0.5), (10.0, 10.0), 0.0)
 
