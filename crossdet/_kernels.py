@@ -971,6 +971,20 @@ def white_away_from_lines(img, radius, valid, rmax, c1, s1, rho1, c2, s2, rho2, 
 
 
 @njit(cache=True, nogil=True)
+def outer_contours(lengths, hier, min_points, holeless):  # pragma: no cover - compiled
+    """Indices of the contours (``cv2.findContours`` hierarchy ``hier`` (n, 4), point counts ``lengths``) that are
+    outer boundaries of at least ``min_points`` points with a hole, or also without one (``holeless``); in order."""
+    n = lengths.shape[0]
+    out = np.empty(n, np.int64)
+    m = 0
+    for i in range(n):
+        if hier[i, 3] < 0 and lengths[i] >= min_points and (holeless or hier[i, 2] >= 0):
+            out[m] = i
+            m += 1
+    return out[:m]
+
+
+@njit(cache=True, nogil=True)
 def bar_nodes(cx, cy, dirs, t, across, out):  # pragma: no cover - compiled
     """Profile nodes of ``bar_edges.refine_center_edges``: for bar ``b`` (direction ``dirs[b]``, unit), along-position
     ``t[k]`` and across-offset ``across[m]`` from the crossing ``(cx, cy)``, ``out[b, k, m]`` =

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ._kernels import ellipse_residual
+from ._kernels import ellipse_residual, outer_contours
 from ._stats import percentile
 from .ellipse_fit import fit_ellipse
 from .params import DetectorParams
@@ -218,12 +218,11 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     min_px = params.min_ring_px / scale
     out: list[RingCandidate] = []
     H, W = binary.shape
-    # vectorised early filter: outer boundaries (no parent) with a hole, long enough
-    lengths = np.array(list(map(len, contours)), dtype=np.int64)
-    outer_long = (hier[:, 3] < 0) & (lengths >= params.min_contour_points)
-    keep = np.nonzero(outer_long & ((hier[:, 2] >= 0) | partial | hull))[0]
     if not hollow and not hull and not partial:
         return out
+    # early filter: outer boundaries (no parent), long enough, with a hole (unless cut rings or hulls are wanted)
+    lengths = np.fromiter(map(len, contours), np.int64, len(contours))
+    keep = outer_contours(lengths, hier, params.min_contour_points, partial or hull)
     ox, oy = offset
     for i in keep:
         cnt = contours[i]

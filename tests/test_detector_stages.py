@@ -653,6 +653,23 @@ def test_edge_pair_midpoints_against_drawn_profiles(seed):
     assert (strength[:rows] > 100).all()
 
 
+def test_outer_contour_filter_matches_the_hierarchy_test():
+    """The compiled early filter keeps what the numpy test on OpenCV's hierarchy keeps, in order."""
+    from crossdet._kernels import outer_contours
+
+    rng = np.random.default_rng(8)
+    for _ in range(30):
+        b = (rng.random((60, 80)) < 0.45).astype(np.uint8) * 255
+        b = cv2.medianBlur(b, 3)
+        contours, hier = cv2.findContours(b, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+        h = hier[0]
+        lengths = np.fromiter(map(len, contours), np.int64, len(contours))
+        for min_points in (1, 14):
+            for holeless in (False, True):
+                want = np.nonzero((h[:, 3] < 0) & (lengths >= min_points) & ((h[:, 2] >= 0) | holeless))[0]
+                np.testing.assert_array_equal(outer_contours(lengths, h, min_points, holeless), want)
+
+
 def test_longest_off_border_runs_are_the_two_longest_of_all_runs():
     """The two longest runs of off-border points along a closed outline, as sorting every run by length gives them
     (stable: of equal runs the later one counts as longer), wrapping around the outline's start."""
