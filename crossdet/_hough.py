@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["hough_lines", "parallel_pairs"]
+__all__ = ["hough_lines", "parallel_pairs", "line_support"]
 
 _NUM_ANGLE = 180
 _THETA = np.float32(np.pi / 180)
@@ -151,3 +151,15 @@ def parallel_pairs(lines, max_dtheta, sep_lo, sep_hi):  # pragma: no cover - com
                 out[m, 1] = (t1 + t2) / np.float32(2)
                 m += 1
     return out[:m]
+
+
+@njit(cache=True, nogil=True)
+def line_support(img, cos_t, sin_t, rho, tol):  # pragma: no cover - compiled
+    """Nonzero pixels of ``img`` within ``tol`` px of the line ``x cos_t + y sin_t = rho`` (strictly)."""
+    h, w = img.shape
+    count = 0
+    for i in range(h):
+        for j in range(w):
+            if img[i, j] and abs(j * cos_t + i * sin_t - rho) < tol:
+                count += 1
+    return count

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from ._closing import closing_areas
-from ._hough import hough_lines, parallel_pairs
+from ._hough import hough_lines, line_support, parallel_pairs
 from ._kernels import annulus_levels, bar_crossing, best_fourth_harmonic, white_away_from_lines
 from ._stats import median
 from .guo_hall import guo_hall
@@ -266,11 +266,7 @@ def verify_thinning(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossE
     x = _intersect(*pair)
     if x is None or np.hypot(x[0] - p.c, x[1] - p.c) > params.max_center_offset * p.R:
         return None
-    ys, xs = np.nonzero(skel)
-    support = []
-    for rho, th in pair:
-        d = np.abs(xs * np.cos(th) + ys * np.sin(th) - rho)
-        support.append(int(np.sum(d < 1.5)))
+    support = [line_support(skel, math.cos(th), math.sin(th), rho, 1.5) for rho, th in pair]
     if min(support) < params.min_line_length * p.R:
         return None
     if _quadrants_white(p, lv, pair) < MIN_WHITE_QUADRANTS:

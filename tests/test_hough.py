@@ -104,3 +104,19 @@ def test_parallel_pairs_across_the_wrap():
     (rho, theta), = parallel_pairs(lines, np.radians(4), np.float32(2), np.float32(6))
     assert abs(rho - 12.0) < 1e-5 and abs(theta) < 1e-5
     assert len(parallel_pairs(lines[:1], np.radians(4), np.float32(2), np.float32(6))) == 0
+
+
+def test_line_support_counts_the_pixels_near_the_line_as_numpy_does():
+    from crossdet._hough import line_support
+
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        img = rng.random((int(rng.integers(5, 60)), int(rng.integers(5, 60)))) < 0.2
+        rho, th = float(rng.uniform(-20, 60)), float(rng.uniform(0, np.pi))
+        ys, xs = np.nonzero(img)
+        want = int(np.sum(np.abs(xs * np.cos(th) + ys * np.sin(th) - rho) < 1.5))
+        assert line_support(img, np.cos(th), np.sin(th), rho, 1.5) == want
+    img = np.zeros((20, 20), bool)
+    img[:, 7] = True  # the line x = 7, and a parallel one 2 px away that is out of reach
+    img[:, 9] = True
+    assert line_support(img, 1.0, 0.0, 7.0, 1.5) == 20
