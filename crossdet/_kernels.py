@@ -657,6 +657,43 @@ def vanishing_line(C1, C2, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
+def two_circle_line(e_out, e_in, outer, pts):  # pragma: no cover - compiled
+    """The first half of ``detector._two_circle_frame``: the ring's vanishing line from its outer and inner edge
+    ellipses (``e_out``, ``e_in``: (cx, cy, w, h, angle_deg)), conditioned (centred on ``e_out`` and scaled by its
+    major semi-axis ``s``), and the outer edge points sent through it into ``pts`` (float32).
+
+    Returns ``(ok, line, s)``; not ok where the conics have no common centre or a point falls behind the line.
+    """
+    s = max(e_out[2], e_out[3]) / 2
+    c0x, c0y = e_out[0], e_out[1]
+    C1 = np.empty((3, 3))
+    C2 = np.empty((3, 3))
+    line = np.empty(3)
+    conic_of((e_out[0] - c0x) / s, (e_out[1] - c0y) / s, e_out[2] / s, e_out[3] / s, e_out[4], C1)
+    conic_of((e_in[0] - c0x) / s, (e_in[1] - c0y) / s, e_in[2] / s, e_in[3] / s, e_in[4], C2)
+    if not vanishing_line(C1, C2, line):
+        return False, line, s
+    return send_line_to_infinity(outer, c0x, c0y, s, line, pts), line, s
+
+
+@njit(cache=True, nogil=True)
+def two_circle_back(e_r, c0x, c0y, s, line):  # pragma: no cover - compiled
+    """The second half: ``Tn^-1 H^-1 A(e_r)``, the unit circle -> virtual view homography, from the ellipse ``e_r``
+    (cx, cy, w, h, angle_deg) of the edge points sent to the rectified plane. ``Tn^-1 = [[s, 0, c0x], [0, s, c0y],
+    [0, 0, 1]]`` undoes the conditioning; ``H^-1 = [[1, 0, 0], [0, 1, 0], [a, b, c]]`` with (a, b, c) = (-l0, -l1, 1) / l2."""
+    a, b, c = -line[0] / line[2], -line[1] / line[2], 1.0 / line[2]
+    back = np.array([[s + c0x * a, c0x * b, c0x * c], [c0y * a, s + c0y * b, c0y * c], [a, b, c]])
+    t = np.radians(e_r[4])
+    co, si = np.cos(t), np.sin(t)
+    A = np.array([[co * e_r[2] / 2, -si * e_r[3] / 2, e_r[0]], [si * e_r[2] / 2, co * e_r[3] / 2, e_r[1]], [0.0, 0.0, 1.0]])
+    G = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            G[i, j] = back[i, 0] * A[0, j] + back[i, 1] * A[1, j] + back[i, 2] * A[2, j]
+    return G
+
+
+@njit(cache=True, nogil=True)
 def send_line_to_infinity(pts, c0x, c0y, s, line, out):  # pragma: no cover - compiled
     """Points (N, 2) normalised (``(p - c0) / s``) and mapped by the homography ``[[1,0,0],[0,1,0],line]``
     into ``out`` (N, 2 float32); False if any lands on or behind the line (not in front of the plane)."""

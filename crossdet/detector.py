@@ -11,14 +11,14 @@ import numpy as np
 
 import fisheye
 
-from ._kernels import best_fourth_harmonic, ellipse_ring_score, ring_contrast, send_line_to_infinity, snap_ring
+from ._kernels import best_fourth_harmonic, ellipse_ring_score, ring_contrast, snap_ring, two_circle_back, two_circle_line
 from .bar_edges import refine_center_edges
 from .candidates import RingCandidate, board_blob_candidates, ellipse_points, find_contours, fit_residual, ring_candidates
 from .detection import Detection
 from .ellipse_fit import fit_ellipse
 from .image import as_gray
 from .params import VARIANTS, DetectorParams
-from .rectify import Patch, ViewGeometry, concentric_rectification, ellipse_affine, ring_edge
+from .rectify import Patch, ViewGeometry, ellipse_affine, ring_edge
 from .roi import search_box
 from .threshold import (BoardRegion, board_mask, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level,
                         pyramid, ring_level, ring_min_px, threshold)
@@ -688,32 +688,23 @@ def _circle_through(G: np.ndarray) -> np.ndarray:
 
 
 def _two_circle_frame(outer: np.ndarray, inner: np.ndarray) -> np.ndarray | None:
-    """Unit-circle -> virtual-view homography from edge points of the ring's outer and inner circles."""
+    """Unit-circle -> virtual-view homography from edge points of the ring's outer and inner circles: the vanishing
+    line of the two circles' images (``rectify.concentric_rectification``), the outer edge sent through it and
+    fitted again (an affinity of a circle), mapped back."""
     e_out = cv2.fitEllipseDirect(outer.astype(np.float32))
     e_in = cv2.fitEllipseDirect(inner.astype(np.float32))
     if min(e_out[1]) <= 0 or min(e_in[1]) <= 0:
         return None
     if not 0.6 < max(e_in[1]) / max(e_out[1]) < 0.95:
         return None
-    s = max(e_out[1]) / 2  # condition: centre and scale the conics
-    c0x, c0y = e_out[0]
-
-    def norm(e):
-        return (((e[0][0] - c0x) / s, (e[0][1] - c0y) / s), (e[1][0] / s, e[1][1] / s), e[2])
-
-    H = concentric_rectification(norm(e_out), norm(e_in))
-    if H is None:
-        return None
-    line = H[2]
+    (ox, oy), (ow, oh), oa = e_out
+    (ix, iy), (iw, ih), ia = e_in
     pts = np.empty((len(outer), 2), np.float32)
-    if not send_line_to_infinity(outer, float(c0x), float(c0y), float(s), line, pts):
+    ok, line, s = two_circle_line(np.array([ox, oy, ow, oh, oa]), np.array([ix, iy, iw, ih, ia]), outer, pts)
+    if not ok:
         return None
-    e_r = cv2.fitEllipseDirect(pts)
-    # Tn^-1 H^-1 A(e_r), Tn^-1 = [[s, 0, c0x], [0, s, c0y], [0, 0, 1]] (undo the conditioning),
-    # H^-1 = [[1, 0, 0], [0, 1, 0], [a, b, c]] with (a, b, c) = (-l0, -l1, 1) / l2
-    a, b, c = -line[0] / line[2], -line[1] / line[2], 1.0 / line[2]
-    back = np.array([[s + c0x * a, c0x * b, c0x * c], [c0y * a, s + c0y * b, c0y * c], [a, b, c]])
-    return back @ ellipse_affine(e_r)
+    (rx, ry), (rw, rh), ra = cv2.fitEllipseDirect(pts)
+    return two_circle_back(np.array([rx, ry, rw, rh, ra]), float(ox), float(oy), s, line)
 
 
 def _group(cands: list[RingCandidate]) -> list[list[RingCandidate]]:

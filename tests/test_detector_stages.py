@@ -46,6 +46,30 @@ def test_two_circle_rectification_recovers_projected_centre(seed):
     np.testing.assert_allclose(_project(np.linalg.inv(Hr), c1[None])[0], centre_img, atol=2e-3)
 
 
+@pytest.mark.parametrize("seed", range(5))
+def test_two_circle_frame_maps_the_unit_circle_onto_the_projected_ring(seed):
+    """Edge points of two concentric circles (radii 1 and 0.8) under a random homography, 100 px across: the frame
+    from them sends the unit circle onto the outer circle's image and its centre onto the projected centre, up
+    to a rotation of the plane (the frame's only freedom)."""
+    from crossdet.detector import _two_circle_frame
+
+    rng = np.random.default_rng(seed)
+    H = np.array([[50.0, 8.0, 300.0], [-4.0, 42.0, 200.0], [0.0, 0.0, 1.0]]) + rng.normal(0, 2.0, (3, 3)) * [[1, 1, 0], [1, 1, 0], [0, 0, 0]]
+    H[2, :2] = rng.uniform(-0.002, 0.002, 2) * 50  # strong perspective (in the circle's unit coordinates)
+    a = rng.uniform(0, 2 * np.pi, 48)
+    unit = np.column_stack([np.cos(a), np.sin(a)])
+    outer, inner = _project(H, unit), _project(H, 0.8 * unit)
+    G = _two_circle_frame(outer, inner)
+    assert G is not None
+    np.testing.assert_allclose(_project(G, np.zeros((1, 2)))[0], _project(H, np.zeros((1, 2)))[0], atol=1e-3)
+    # G^-1 H is a rotation: it keeps the unit circle and the centre
+    Q = np.linalg.inv(G) @ H
+    Q = Q / Q[2, 2]
+    np.testing.assert_allclose(Q[2, :2], 0.0, atol=1e-5)
+    np.testing.assert_allclose(Q[:2, :2] @ Q[:2, :2].T, np.eye(2), atol=1e-4)
+    assert _two_circle_frame(outer, 0.5 * (inner - inner.mean(axis=0)) + inner.mean(axis=0)) is None  # inner too small
+
+
 def _vanishing_line_by_eig(outer, inner):
     """Reference: LAPACK eigen-decomposition of C_inner^-1 C_outer (the detector's earlier numpy code)."""
     C1, C2 = conic(outer), conic(inner)
