@@ -15,6 +15,7 @@ from ._kernels import best_fourth_harmonic, ellipse_ring_score, ring_contrast, s
 from .bar_edges import refine_center_edges
 from .candidates import RingCandidate, board_blob_candidates, ellipse_points, find_contours, fit_residual, ring_candidates
 from .detection import Detection
+from ._stats import percentile
 from .ellipse_fit import fit_ellipse
 from .image import as_gray
 from .params import VARIANTS, DetectorParams
@@ -577,7 +578,7 @@ class Detector:
         img = patch.img.copy()
         if not patch.valid.any():
             return None
-        white = float(np.percentile(img[patch.valid], 90))
+        white = percentile(img[patch.valid], 90)
         img[~patch.valid] = int(white)  # off the frame: board-white, so it adds no dark edges
         block = max(11, 2 * (patch.n // 16) + 1)
         b = cv2.adaptiveThreshold(img, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY_INV, block, p.offset)

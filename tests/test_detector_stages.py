@@ -962,6 +962,8 @@ def test_short_array_order_statistics_are_numpys():
             assert median(arr) == float(np.median(arr))
         for q in (0, 20, 50, 80, 90, 100):
             assert percentile(v, q) == float(np.percentile(v, q))
+        g = rng.integers(0, 256, n * 50).astype(np.uint8)  # gray levels (a patch's pixels)
+        assert percentile(g, 90) == float(np.percentile(g, 90))
 
 
 def _fisheye_ring(cam, off_axis_deg: float, *, radius_m: float = 0.5, dist_m: float = 3.0, tilt_deg: float = 25.0,
