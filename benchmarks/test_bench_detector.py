@@ -92,6 +92,32 @@ def test_skimage_thin_on_patch(benchmark):
     benchmark(thin, _cross_patch())
 
 
+def _edge_patch() -> np.ndarray:
+    """What the lines variant votes with: Canny edges of a ring's cross in its canonical patch (59 x 59, ring
+    radius 22 px), inside 0.72 ring radii."""
+    m = np.full((59, 59), 230, np.uint8)
+    cv2.circle(m, (29, 29), 20, 20, 4)
+    cv2.line(m, (13, 13), (45, 45), 20, 4)
+    cv2.line(m, (13, 45), (45, 13), 20, 4)
+    edges = cv2.Canny(cv2.GaussianBlur(m, (3, 3), 0), 50, 100)
+    yy, xx = np.mgrid[:59, :59]
+    edges[np.hypot(xx - 29, yy - 29) >= 0.72 * 22] = 0
+    return edges
+
+
+@pytest.mark.benchmark(group="hough-lines")
+def test_hough_lines_on_patch(benchmark):
+    from crossdet._hough import hough_lines
+
+    benchmark(hough_lines, _edge_patch(), 7)
+
+
+@pytest.mark.benchmark(group="hough-lines")
+def test_opencv_hough_lines_on_patch(benchmark):
+    """The reference: cv2.HoughLines (the same lines, tested) on the same edges."""
+    benchmark(cv2.HoughLines, _edge_patch(), 1, np.pi / 180, 7)
+
+
 @pytest.mark.benchmark(group="guo-hall-frame")
 def test_guo_hall_whole_frame(benchmark):
     """Why thin only patches: the whole 752 x 480 binary."""

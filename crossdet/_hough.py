@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 from numba import njit
 
@@ -71,17 +72,25 @@ def _peaks(acc, stride, r_lo, r_hi, threshold, keys):  # pragma: no cover - comp
 
 
 @njit(cache=True, nogil=True)
-def _hough(img, threshold, max_lines, cos, sin, angle):  # pragma: no cover - compiled
+def _rho_bins(h, w):  # pragma: no cover - compiled
+    """The rho bins (OpenCV's numbering) that can get votes: rho = x cos + y sin >= -(w - 1) (theta in [0, pi))
+    and at most the farthest pixel's distance. In the compact accumulator of only these bins the bins keep
+    OpenCV's angle-major order (its tie-break)."""
+    numrho = 2 * (w + h) + 1
+    half = (numrho - 1) // 2
+    return max(0, half - w - 1), min(numrho - 1, half + int(math.sqrt(w * w + h * h)) + 1)
+
+
+@njit(cache=True, nogil=True)
+def _hough(img, threshold, max_lines, cos, sin, angle, acc):  # pragma: no cover - compiled
+    """``acc``: zeros, ``(_NUM_ANGLE + 2) * (r_hi - r_lo + 3)`` (``_rho_bins``), of a type that holds the votes."""
     h, w = img.shape
     numrho = 2 * (w + h) + 1
     half = (numrho - 1) // 2
-    # only the bins that can get votes: rho = x cos + y sin >= -(w - 1) (theta in [0, pi)) and at most the
-    # farthest pixel's distance; in this compact layout the bins keep OpenCV's angle-major order (its tie-break)
-    r_lo, r_hi = max(0, half - w - 1), min(numrho - 1, half + int(math.sqrt(w * w + h * h)) + 1)
+    r_lo, r_hi = _rho_bins(h, w)
     stride = r_hi - r_lo + 3
-    acc = np.zeros((_NUM_ANGLE + 2) * stride, np.int32)
     _vote(img, cos, sin, acc, stride, half - r_lo + 1)
-    keys = np.empty(256, np.int64)
+    keys = np.empty(4096, np.int64)  # a patch's edges give a few hundred peaks; more: scanned again
     count = _peaks(acc, stride, 0, r_hi - r_lo, threshold, keys)
     if count > len(keys):
         keys = np.empty(count, np.int64)
@@ -122,7 +131,10 @@ def hough_lines(img: np.ndarray, threshold: int, *, max_lines: int = 1 << 30) ->
         img = img.view(np.uint8)
     elif img.dtype != np.uint8:
         raise TypeError(f"hough_lines needs a uint8 or bool image, got {img.dtype}")
-    return _hough(img, int(threshold), int(max_lines), _COS, _SIN, _ANGLE)
+    r_lo, r_hi = _rho_bins(*img.shape)
+    # a bin's votes are at most the voting pixels: 16-bit counts when they fit (half the memory, faster)
+    acc = np.zeros((_NUM_ANGLE + 2) * (r_hi - r_lo + 3), np.int16 if cv2.countNonZero(img) < 1 << 15 else np.int32)
+    return _hough(img, int(threshold), int(max_lines), _COS, _SIN, _ANGLE, acc)
 
 
 @njit(cache=True, nogil=True)

@@ -48,6 +48,23 @@ def test_same_lines_as_opencv_on_a_patch_cross():
     np.testing.assert_array_equal(hough_lines(img > 0, 7), ref)  # a bool mask votes like 0/255
 
 
+def test_more_peaks_than_the_first_buffer_holds():
+    rng = np.random.default_rng(1)
+    img = (rng.random((150, 150)) < 0.3).astype(np.uint8)
+    ref = _cv_lines(img, 1)
+    assert len(ref) > 4096
+    np.testing.assert_array_equal(hough_lines(img, 1), ref)
+
+
+def test_32_bit_counts_when_the_voting_pixels_could_overflow_16_bits():
+    img = np.zeros((200, 200), np.uint8)
+    img[:, :170] = 1  # 34,000 voting pixels: the accumulator falls back to 32-bit counts, with the same lines
+    img[5:195, 180] = 1
+    ref = _cv_lines(img, 150)
+    assert len(ref) and cv2.countNonZero(img) >= 1 << 15
+    np.testing.assert_array_equal(hough_lines(img, 150), ref)
+
+
 def test_a_drawn_line_is_found_where_it_was_drawn():
     img = np.zeros((60, 80), np.uint8)
     img[:, 30] = 1  # the line x = 30: rho 30, theta 0
