@@ -1,10 +1,12 @@
-"""Compiled core of ``threshold.board_rois``: board-sized bright blobs from their contours, merged into regions.
+"""Compiled core of ``threshold.board_rois``: the bright binary's blobs and holes, board-sized ones merged into regions.
 
-The half-resolution bright binary of a frame has about a hundred contours, most of them
-noise; sizing them, looking into their holes and merging the few board-sized ones was a
-Python loop costing as much as ``cv2.findContours`` itself. Here it is one pass over all
-contours' points (integer arithmetic: the same boxes, holes and areas as OpenCV's
-``boundingRect`` and ``contourArea``).
+The half-resolution bright binary of a frame has about a hundred blobs, most of them noise
+specks. ``cv2.findContours`` traced them all (0.15-0.2 ms per frame, the largest single step of
+a small ring's frame) only for their boxes and holes; here the blobs are labelled from pixel runs
+(8 pixels at a time where they are all dark or all bright) and the holes from the gaps between
+runs, in about half the time, with what OpenCV's contours give: the same blobs in the same order,
+boxes, specks and hole sizes (tested against ``findContours`` on random and real binaries). Sizing
+and merging the board-sized blobs follow (``region_boxes``).
 """
 
 from __future__ import annotations
@@ -12,38 +14,241 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["region_boxes"]
+__all__ = ["blob_stats", "region_boxes"]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _root(parent, x):  # pragma: no cover - compiled
+    while parent[x] != x:
+        parent[x] = parent[parent[x]]
+        x = parent[x]
+    return x
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _join(parent, a, b):  # pragma: no cover - compiled
+    """Union by the smaller index: a set's root is its first run in raster order."""
+    a, b = _root(parent, a), _root(parent, b)
+    if a < b:
+        parent[b] = a
+    elif b < a:
+        parent[a] = b
 
 
 @njit(cache=True, nogil=True)
-def region_boxes(pts, starts, lengths, hier, lo, hi, board_max_px, scale, W, H, min_hole, want_large,
-                 gap):  # pragma: no cover - compiled
-    """Board regions from contours (``cv2.findContours(..., RETR_CCOMP)``), as ``board_rois`` describes them.
+def _runs_into(b, words, rs, re, ry):  # pragma: no cover - compiled
+    """Runs of nonzero pixels into ``rs``, ``re``, ``ry`` (start, end (exclusive), row; raster order); their
+    number, or -1 if there are more than the arrays hold. ``words`` is ``b``'s first ``8 * (W // 8)`` columns
+    viewed as uint64: 8 pixels at a time where they are all 0 or all 255."""
+    H, W = b.shape
+    nw = W // 8
+    cap = rs.shape[0]
+    n = 0
+    for y in range(H):
+        inrun = False
+        for k in range(nw):
+            wv = words[y, k]
+            if wv == 0:
+                if inrun:
+                    re[n] = 8 * k
+                    n += 1
+                    inrun = False
+                continue
+            if wv == 0xFFFFFFFFFFFFFFFF:
+                if not inrun:
+                    if n == cap:
+                        return -1
+                    rs[n] = 8 * k
+                    ry[n] = y
+                    inrun = True
+                continue
+            for x in range(8 * k, 8 * k + 8):
+                v = b[y, x] != 0
+                if v != inrun:
+                    if v:
+                        if n == cap:
+                            return -1
+                        rs[n] = x
+                        ry[n] = y
+                    else:
+                        re[n] = x
+                        n += 1
+                    inrun = v
+        for x in range(8 * nw, W):
+            v = b[y, x] != 0
+            if v != inrun:
+                if v:
+                    if n == cap:
+                        return -1
+                    rs[n] = x
+                    ry[n] = y
+                else:
+                    re[n] = x
+                    n += 1
+                inrun = v
+        if inrun:
+            re[n] = W
+            n += 1
+    return n
 
-    ``pts`` (N, 2) are all contours' points, contour ``i`` at ``starts[i]`` with ``lengths[i]`` points; ``hier``
-    (n, 4) their hierarchy. ``lo``, ``hi`` are blob sizes in the input's pixels, ``board_max_px`` the largest board
-    (full-resolution px), ``scale`` the input's pixel size in full-resolution pixels, ``W``, ``H`` the full-resolution frame, ``min_hole`` the least hole (full
-    resolution px; 0: any).
+
+@njit(cache=True, nogil=True)
+def _runs(b, words):  # pragma: no cover - compiled
+    """``(starts, ends, rows)`` of the nonzero runs (``_runs_into``); room for a few thousand first (a frame's
+    bright binary), for every other pixel if that is not enough."""
+    H, W = b.shape
+    runs = np.empty((3, 4096), np.int32)
+    n = _runs_into(b, words, runs[0], runs[1], runs[2])
+    if n < 0:
+        runs = np.empty((3, H * ((W + 1) // 2) + 1), np.int32)  # at most every other pixel starts a run
+        n = _runs_into(b, words, runs[0], runs[1], runs[2])
+    return runs[0, :n], runs[1, :n], runs[2, :n]
+
+
+@njit(cache=True, nogil=True)
+def _gaps(rs, re, ry, H, W):  # pragma: no cover - compiled
+    """The runs of zero pixels, in raster order, from the nonzero runs (the gaps of each row)."""
+    n = rs.shape[0]
+    cap = n + H
+    zs = np.empty(cap, np.int32)
+    ze = np.empty(cap, np.int32)
+    zy = np.empty(cap, np.int32)
+    m = 0
+    k = 0
+    for y in range(H):
+        x = 0
+        while k < n and ry[k] == y:
+            if rs[k] > x:
+                zs[m], ze[m], zy[m] = x, rs[k], y
+                m += 1
+            x = re[k]
+            k += 1
+        if x < W:
+            zs[m], ze[m], zy[m] = x, W, y
+            m += 1
+    return zs[:m], ze[:m], zy[:m]
+
+
+@njit(cache=True, nogil=True)
+def _label(rs, re, ry, diagonal):  # pragma: no cover - compiled
+    """Union-find over runs: runs in adjacent rows that overlap (``diagonal``: or touch at a corner, 8-connectivity)."""
+    n = rs.shape[0]
+    parent = np.arange(n).astype(np.int32)
+    d = 1 if diagonal else 0
+    lo = 0  # first run of the previous row that may still touch
+    k = 0
+    while k < n:
+        y = ry[k]
+        row_start = k
+        while k < n and ry[k] == y:
+            k += 1
+        # runs row_start..k-1 of row y against the previous row's runs lo..row_start-1 (if that row is y - 1)
+        if row_start > 0 and ry[row_start - 1] == y - 1:
+            p = lo
+            for c in range(row_start, k):
+                while p < row_start and re[p] + d <= rs[c]:
+                    p += 1
+                q = p
+                while q < row_start and rs[q] < re[c] + d:
+                    _join(parent, q, c)
+                    q += 1
+        lo = row_start
+    for i in range(n):
+        parent[i] = _root(parent, i)
+    return parent
+
+
+@njit(cache=True, nogil=True)
+def blob_stats(b, words):  # pragma: no cover - compiled
+    """What ``cv2.findContours(b, RETR_CCOMP, CHAIN_APPROX_SIMPLE)`` tells ``region_boxes``, from runs.
+
+    The blobs are the 8-connected components of nonzero pixels, in the order of the contours OpenCV lists
+    (descending raster order of each blob's first pixel). Per blob: bounding box ``(x0, y0, w, h)``, whether its
+    outline is a speck (a contour of fewer than 3 points: one pixel, or a one-pixel line along a row, a column
+    or a diagonal), its largest hole's bounding-box side (a hole's contour runs through the blob's pixels around
+    it: the hole's own box and a pixel on each side) and whether it has a hole. Holes are the 4-connected
+    components of zero pixels that do not reach the image's edge; a hole belongs to the blob of the pixel
+    above its first pixel.
+    """
+    H, W = b.shape
+    rs, re, ry = _runs(b, words)
+    parent = _label(rs, re, ry, True)
+    n = rs.shape[0]
+    slot = np.full(n, -1, np.int64)  # run root -> blob index (OpenCV's order)
+    m = 0
+    for i in range(n - 1, -1, -1):
+        if parent[i] == i:
+            slot[i] = m
+            m += 1
+    x0 = np.full(m, 1 << 30, np.int64)
+    y0 = np.full(m, 1 << 30, np.int64)
+    x1 = np.full(m, -1, np.int64)
+    y1 = np.full(m, -1, np.int64)
+    count = np.zeros(m, np.int64)
+    for i in range(n):
+        j = slot[parent[i]]
+        x0[j] = min(x0[j], rs[i])
+        x1[j] = max(x1[j], re[i] - 1)
+        y0[j] = min(y0[j], ry[i])
+        y1[j] = max(y1[j], ry[i])
+        count[j] += re[i] - rs[i]
+    w = x1 - x0 + 1
+    h = y1 - y0 + 1
+    speck = np.zeros(m, np.bool_)
+    for j in range(m):
+        speck[j] = w[j] == 1 or h[j] == 1 or (w[j] == h[j] and count[j] == w[j])
+    hole = np.zeros(m, np.int64)
+    holed = np.zeros(m, np.bool_)
+    # holes: zero runs, 4-connected, not reaching the edge
+    zs, ze, zy = _gaps(rs, re, ry, H, W)
+    zp = _label(zs, ze, zy, False)
+    nz = zs.shape[0]
+    edge = np.zeros(nz, np.bool_)
+    hx0 = np.full(nz, 1 << 30, np.int64)
+    hx1 = np.full(nz, -1, np.int64)
+    hy1 = np.full(nz, -1, np.int64)
+    for i in range(nz):
+        r = zp[i]
+        if zy[i] == 0 or zy[i] == H - 1 or zs[i] == 0 or ze[i] == W:
+            edge[r] = True
+        hx0[r] = min(hx0[r], zs[i])
+        hx1[r] = max(hx1[r], ze[i] - 1)
+        hy1[r] = max(hy1[r], zy[i])
+    # the nonzero run holding the pixel above a hole's first pixel: runs of each row in order (two pointers)
+    row_first = np.full(H + 1, n, np.int64)
+    for i in range(n - 1, -1, -1):
+        row_first[ry[i]] = i
+    for y in range(H - 1, -1, -1):
+        row_first[y] = min(row_first[y], row_first[y + 1])
+    for i in range(nz):
+        if zp[i] != i or edge[i]:
+            continue
+        y, x = zy[i], zs[i]  # the hole's first pixel; (x, y - 1) is a pixel of the blob around it
+        k = row_first[y - 1]
+        while k < n and ry[k] == y - 1 and re[k] <= x:
+            k += 1
+        j = slot[parent[k]]
+        side = max(hx1[i] - hx0[i] + 3, hy1[i] - y + 3)
+        hole[j] = max(hole[j], side)
+        holed[j] = True
+    return x0, y0, w, h, speck, hole, holed
+
+
+@njit(cache=True, nogil=True)
+def region_boxes(bx0, by0, bw, bh, speck, hole_side, has_hole, lo, hi, board_max_px, scale, W, H, min_hole,
+                 want_large, gap):  # pragma: no cover - compiled
+    """Board regions from bright blobs (``blob_stats``), as ``board_rois`` describes them.
+
+    ``lo``, ``hi`` are blob sizes in the input's pixels, ``board_max_px`` the largest board (full-resolution px),
+    ``scale`` the input's pixel size in full-resolution pixels, ``W``, ``H`` the full-resolution frame, ``min_hole``
+    the least hole (full resolution px; 0: any).
 
     Returns ``(boxes, holed, area, hole, m, large_boxes, large_hole, n_large)``: the first ``m`` rows of the region
     arrays are the merged regions (boxes overlapping or within ``gap`` px joined, repeatedly; in input order,
     unsorted), each with its best ``(holed, area)`` priority and largest hole; the first ``n_large`` rows of the
     large arrays are the blobs too large for a region whose hole looks like a ring (``want_large`` only).
     """
-    n = starts.shape[0]
-    bx0 = np.empty(n, np.int64)
-    by0 = np.empty(n, np.int64)
-    bw = np.empty(n, np.int64)
-    bh = np.empty(n, np.int64)
-    for i in range(n):
-        s = starts[i]
-        x0 = x1 = pts[s, 0]
-        y0 = y1 = pts[s, 1]
-        for k in range(s + 1, s + lengths[i]):
-            x, y = pts[k, 0], pts[k, 1]
-            x0, x1 = min(x0, x), max(x1, x)
-            y0, y1 = min(y0, y), max(y1, y)
-        bx0[i], by0[i], bw[i], bh[i] = x0, y0, x1 - x0 + 1, y1 - y0 + 1
+    n = bx0.shape[0]
     boxes = np.empty((n, 4), np.int64)
     holed = np.zeros(n, np.bool_)
     area = np.empty(n, np.int64)
@@ -53,18 +258,14 @@ def region_boxes(pts, starts, lengths, hier, lo, hi, board_max_px, scale, W, H, 
     m = 0
     n_large = 0
     for i in range(n):
-        if hier[i, 3] >= 0 or lengths[i] < 3:
-            continue  # a hole, or a speck
+        if speck[i]:
+            continue
         w, h = bw[i], bh[i]
         big, small = max(w, h), min(w, h)
         if big > 4 * small:
             continue  # too elongated for a board
+        hole = hole_side[i]
         if want_large and big > board_max_px / scale:
-            hole = 0
-            c = hier[i, 2]
-            while c >= 0:
-                hole = max(hole, bw[c], bh[c])
-                c = hier[c, 0]
             if scale * hole >= board_max_px / 4 and 0.4 * big <= hole <= 0.95 * big:  # a ring on a board: 0.68
                 mg = max(w, h) // 10 + 2
                 large_boxes[n_large, 0] = max(0, scale * (bx0[i] - mg))
@@ -75,22 +276,6 @@ def region_boxes(pts, starts, lengths, hier, lo, hi, board_max_px, scale, W, H, 
                 n_large += 1
         if not (lo <= big <= hi):
             continue
-        is_holed = False
-        hole = 0
-        c = hier[i, 2]
-        while c >= 0:
-            # cv2.contourArea: the shoelace sum over the closed polygon
-            s, L = starts[c], lengths[c]
-            a2 = 0.0
-            px, py = float(pts[s + L - 1, 0]), float(pts[s + L - 1, 1])
-            for k in range(s, s + L):
-                x, y = float(pts[k, 0]), float(pts[k, 1])
-                a2 += px * y - py * x
-                px, py = x, y
-            if abs(a2 * 0.5) > 0.5:
-                is_holed = True
-                hole = max(hole, bw[c], bh[c])
-            c = hier[c, 0]
         if min_hole > 0 and scale * hole < min_hole:
             continue
         mg = max(w, h) // 5 + 2
@@ -98,7 +283,7 @@ def region_boxes(pts, starts, lengths, hier, lo, hi, board_max_px, scale, W, H, 
         boxes[m, 1] = max(0, scale * (by0[i] - mg))
         boxes[m, 2] = min(W, scale * (bx0[i] + w + mg))
         boxes[m, 3] = min(H, scale * (by0[i] + h + mg))
-        holed[m] = is_holed
+        holed[m] = has_hole[i]
         area[m] = w * h
         hole_px[m] = float(scale * hole)
         m += 1

@@ -9,7 +9,7 @@ from typing import NamedTuple
 import cv2
 import numpy as np
 
-from ._regions import region_boxes
+from ._regions import blob_stats, region_boxes
 from .params import DetectorParams
 
 __all__ = ["pyramid", "threshold", "fine_threshold", "bright_binary", "board_rois", "BoardRegion", "board_mask",
@@ -73,6 +73,15 @@ def bright_binary(half: np.ndarray, params: DetectorParams) -> np.ndarray:
                                  params.board_block_size, -params.board_offset)
 
 
+def bright_blobs(bright: np.ndarray) -> tuple:
+    """Per blob of a binary (8-connected nonzero pixels, in ``cv2.findContours``' order): box, speck, largest
+    hole, has a hole (``_regions.blob_stats``; the same as from OpenCV's ``RETR_CCOMP`` contours, tested)."""
+    b = np.ascontiguousarray(bright, dtype=np.uint8)
+    nw = b.shape[1] // 8
+    words = (b if b.shape[1] % 8 == 0 else np.ascontiguousarray(b[:, :8 * nw])).view(np.uint64)
+    return blob_stats(b, words)
+
+
 def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int], *,
                size_px: tuple[float, float] | None = None, bright: np.ndarray | None = None,
                large: list | None = None, scale: int = 2, min_hole_px: float = 0.0) -> list[BoardRegion]:
@@ -98,18 +107,11 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     """
     if bright is None:
         bright = bright_binary(half, params)
-    contours, hier = cv2.findContours(bright, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
-    if hier is None:
-        return []
     H, W = shape0
     lo, hi = (params.board_min_px, params.board_max_px) if size_px is None else size_px
-    lengths = np.fromiter(map(len, contours), np.int64, len(contours))
-    starts = np.zeros(len(contours), np.int64)
-    np.cumsum(lengths[:-1], out=starts[1:])
     boxes, holed, area, hole, m, lboxes, lhole, n_large = region_boxes(
-        np.concatenate(contours).reshape(-1, 2), starts, lengths, hier[0], lo / scale, hi / scale,
-        float(params.board_max_px), int(scale), int(W), int(H), float(min_hole_px), large is not None,
-        int(params.roi_merge_gap_px))
+        *bright_blobs(bright), lo / scale, hi / scale, float(params.board_max_px), int(scale), int(W), int(H),
+        float(min_hole_px), large is not None, int(params.roi_merge_gap_px))
     if large is not None:
         large.extend(BoardRegion(tuple(int(v) for v in lboxes[k]), True, float(lhole[k])) for k in range(n_large))
         large.sort(key=lambda r: -r.hole_px)

@@ -1177,6 +1177,63 @@ def _merge_reference(rois, gap):
     return [(tuple(b), bool(k[0]), float(hole)) for b, k, hole in boxes]
 
 
+def _blobs_from_opencv(b):
+    """What ``region_boxes`` needs, read off OpenCV's two-level contours: per outer contour (OpenCV's order) its
+    bounding box, speck (fewer than 3 points), largest hole side (boundingRect of the hole contours of area
+    above 0.5) and whether it has such a hole."""
+    contours, hier = cv2.findContours(b, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
+    rows = []
+    for i, c in enumerate(contours):
+        if hier[0][i, 3] >= 0:
+            continue
+        x, y, w, h = cv2.boundingRect(c)
+        holes, k = [], hier[0][i, 2]
+        while k >= 0:
+            if cv2.contourArea(contours[k]) > 0.5:
+                holes.append(max(cv2.boundingRect(contours[k])[2:]))
+            k = hier[0][k, 0]
+        rows.append((x, y, w, h, len(c) < 3, max(holes, default=0), bool(holes)))
+    return [np.array(col) for col in zip(*rows)]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_blobs_from_runs_are_opencvs_contours(seed):
+    """Blobs labelled from pixel runs, as ``findContours(RETR_CCOMP, CHAIN_APPROX_SIMPLE)`` describes them: order,
+    boxes, specks (one pixel, one-pixel lines along rows, columns and both diagonals), holes (nested blobs in
+    holes, holes open to the edge, diagonal gaps, which 8-connected blobs close) on images of odd and even
+    widths, sparse and dense."""
+    from crossdet.threshold import bright_blobs
+
+    rng = np.random.default_rng(seed)
+    for trial in range(40):
+        H, W = int(rng.integers(5, 130)), int(rng.integers(5, 200))
+        b = np.zeros((H, W), np.uint8)
+        for _ in range(int(rng.integers(1, 25))):
+            x, y = int(rng.integers(-5, W)), int(rng.integers(-5, H))
+            kind = rng.integers(0, 5)
+            if kind == 0:  # a board with a ring-shaped hole and maybe a blob inside it
+                r = int(rng.integers(3, 30))
+                cv2.rectangle(b, (x, y), (x + 2 * r, y + 2 * r), 255, -1)
+                cv2.circle(b, (x + r, y + r), int(0.7 * r), 0, -1)
+                if rng.uniform() < 0.5:
+                    cv2.circle(b, (x + r, y + r), int(0.3 * r), 255, -1)
+            elif kind == 1:  # lines: rows, columns, diagonals
+                d = int(rng.integers(1, 20))
+                end = [(x + d, y), (x, y + d), (x + d, y + d), (x + d, y - d)][int(rng.integers(0, 4))]
+                cv2.line(b, (x, y), end, 255, 1, lineType=4 if rng.uniform() < 0.5 else 8)
+            elif kind == 2:  # an outline (a hole the size of the shape)
+                cv2.ellipse(b, (x, y), (int(rng.integers(2, 25)), int(rng.integers(2, 25))), float(rng.uniform(0, 180)),
+                            0, 360, 255, int(rng.integers(1, 3)))
+            else:
+                cv2.rectangle(b, (x, y), (x + int(rng.integers(0, 12)), y + int(rng.integers(0, 12))), 255, -1)
+        b[rng.uniform(size=b.shape) < rng.choice([0.0, 0.01, 0.2, 0.5])] = 255  # specks, up to dense noise
+        if not b.any():
+            continue
+        want, got = _blobs_from_opencv(b), bright_blobs(b)
+        for name, x, y in zip(("x0", "y0", "w", "h", "speck", "hole", "holed"), want, got):
+            np.testing.assert_array_equal(y, x, err_msg=f"{name}, trial {trial}, {b.shape}")
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_compiled_board_regions_match_the_plain_opencv_version(seed):
     """Random bright blobs (boards with and without holes, merged pairs, long strips, specks) at half and quarter
