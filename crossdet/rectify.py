@@ -290,8 +290,19 @@ class Patch:
             return out
         return np.ascontiguousarray(view.to_pixels(self.to_virtual(pts_patch)))
 
-    def ray(self, pt_patch) -> np.ndarray | None:
-        return self.view.ray(self.to_virtual(pt_patch)[0])
+    def ray(self, pt_patch) -> tuple[float, float, float] | None:
+        """Unit camera-frame ray of a patch point ``(x, y)``; None without a camera. In float math (one point)."""
+        view = self.view
+        if view.R is None:
+            return None
+        ux, uy = (float(pt_patch[0]) - self.c) / self.R, (float(pt_patch[1]) - self.c) / self.R
+        (g00, g01, g02), (g10, g11, g12), (g20, g21, g22) = self.G.tolist()
+        q = g20 * ux + g21 * uy + g22
+        vx, vy = (g00 * ux + g01 * uy + g02) / q / view.f, (g10 * ux + g11 * uy + g12) / q / view.f
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = view.R.tolist()
+        x, y, z = r00 * vx + r01 * vy + r02, r10 * vx + r11 * vy + r12, r20 * vx + r21 * vy + r22
+        norm = math.sqrt(x * x + y * y + z * z)
+        return x / norm, y / norm, z / norm
 
 
 _NO_CAMERA = (np.eye(3), 1.0, np.eye(3), np.zeros(4), 0.0)  #: typed placeholders of the lens arguments

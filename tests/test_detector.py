@@ -27,6 +27,9 @@ def test_detects_rendered_pattern(cam_name, h, off):
     err = np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1])
     assert err < 0.5
     assert found[0].distance_m == pytest.approx(np.linalg.norm([off, 0, h]), rel=0.1)
+    # the ray is the unit ray through the detected centre pixel
+    want = cam.unproject(np.array([found[0].center]))[0]
+    np.testing.assert_allclose(found[0].ray, want / np.linalg.norm(want), atol=1e-6)
 
 
 def test_rejects_distractors_only():
