@@ -38,15 +38,14 @@ def _join(parent, a, b):  # pragma: no cover - compiled
 @njit(cache=True, nogil=True)
 def _runs_into(b, words, rs, re, ry):  # pragma: no cover - compiled
     """Runs of nonzero pixels into ``rs``, ``re``, ``ry`` (start, end (exclusive), row; raster order); their
-    number, or -1 if there are more than the arrays hold. ``words`` is ``b``'s first ``8 * (W // 8)`` columns
-    viewed as uint64: 8 pixels at a time where they are all 0 or all 255."""
+    number, or -1 if there are more than the arrays hold. ``b`` is as wide as a multiple of 8 (its last column
+    zero if it was padded), ``words`` the same pixels as uint64: 8 at a time where they are all 0 or all 255."""
     H, W = b.shape
-    nw = W // 8
     cap = rs.shape[0]
     n = 0
     for y in range(H):
         inrun = False
-        for k in range(nw):
+        for k in range(W // 8):
             wv = words[y, k]
             if wv == 0:
                 if inrun:
@@ -74,18 +73,6 @@ def _runs_into(b, words, rs, re, ry):  # pragma: no cover - compiled
                         re[n] = x
                         n += 1
                     inrun = v
-        for x in range(8 * nw, W):
-            v = b[y, x] != 0
-            if v != inrun:
-                if v:
-                    if n == cap:
-                        return -1
-                    rs[n] = x
-                    ry[n] = y
-                else:
-                    re[n] = x
-                    n += 1
-                inrun = v
         if inrun:
             re[n] = W
             n += 1
@@ -159,7 +146,7 @@ def _label(rs, re, ry, diagonal):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def blob_stats(b, words):  # pragma: no cover - compiled
+def blob_stats(b, words, W):  # pragma: no cover - compiled
     """What ``cv2.findContours(b, RETR_CCOMP, CHAIN_APPROX_SIMPLE)`` tells ``region_boxes``, from runs.
 
     The blobs are the 8-connected components of nonzero pixels, in the order of the contours OpenCV lists
@@ -169,8 +156,9 @@ def blob_stats(b, words):  # pragma: no cover - compiled
     it: the hole's own box and a pixel on each side) and whether it has a hole. Holes are the 4-connected
     components of zero pixels that do not reach the image's edge; a hole belongs to the blob of the pixel
     above its first pixel.
+    ``b`` is the binary, ``W`` wide, padded with zero columns to a multiple of 8; ``words`` the same as uint64.
     """
-    H, W = b.shape
+    H = b.shape[0]
     rs, re, ry = _runs(b, words)
     parent = _label(rs, re, ry, True)
     n = rs.shape[0]

@@ -76,10 +76,13 @@ def bright_binary(half: np.ndarray, params: DetectorParams) -> np.ndarray:
 def bright_blobs(bright: np.ndarray) -> tuple:
     """Per blob of a binary (8-connected nonzero pixels, in ``cv2.findContours``' order): box, speck, largest
     hole, has a hole (``_regions.blob_stats``; the same as from OpenCV's ``RETR_CCOMP`` contours, tested)."""
-    b = np.ascontiguousarray(bright, dtype=np.uint8)
-    nw = b.shape[1] // 8
-    words = (b if b.shape[1] % 8 == 0 else np.ascontiguousarray(b[:, :8 * nw])).view(np.uint64)
-    return blob_stats(b, words)
+    H, W = bright.shape
+    if W % 8 == 0:
+        b = np.ascontiguousarray(bright, dtype=np.uint8)
+    else:  # zero columns up to a multiple of 8: the runs are read 8 pixels at a time
+        b = np.zeros((H, W + 8 - W % 8), np.uint8)
+        b[:, :W] = bright
+    return blob_stats(b, b.view(np.uint64), W)
 
 
 def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int], *,
