@@ -1,8 +1,8 @@
 """Compiled standard Hough transform with OpenCV's results, and the lines variant's parallel-pair search.
 
-``cv2.HoughLines(img, 1, np.pi / 180, threshold)`` on a 50-60 px patch costs 70-160 us here, most
-of it fixed work around a small vote (it scans and sorts the whole accumulator). ``hough_lines``
-gives the same lines in the same order: one degree and one pixel bins, votes rounded from float32
+``cv2.HoughLines(img, 1, np.pi / 180, threshold)`` on the edges of a lines patch (59 x 59) costs about
+100 us here; ``hough_lines`` about 55 us (``make bench``, group ``hough-lines``): it votes only into the rho
+bins a patch can reach, with 16-bit counts, and sorts only the peaks. It gives the same lines in the same order: one degree and one pixel bins, votes rounded from float32
 products, a line kept where its bin has more than ``threshold`` votes and is a local maximum over its
 four neighbours (strictly above the lower ones, at least the upper ones), sorted by votes, ties by
 bin index (angle-major). ``tests/test_hough.py`` checks it against OpenCV.
@@ -31,7 +31,7 @@ def _trig_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         cos[n], sin[n] = np.float32(math.cos(float(ang))), np.float32(math.sin(float(ang)))
         ang = np.float32(ang + _THETA)
     out = np.float32(0.0) + np.arange(_NUM_ANGLE, dtype=np.float32) * _THETA
-    return cos, sin, out.astype(np.float32)
+    return cos, sin, out
 
 
 _COS, _SIN, _ANGLE = _trig_tables()
@@ -131,6 +131,7 @@ def hough_lines(img: np.ndarray, threshold: int, *, max_lines: int = 1 << 30) ->
         img = img.view(np.uint8)
     elif img.dtype != np.uint8:
         raise TypeError(f"hough_lines needs a uint8 or bool image, got {img.dtype}")
+    img = np.ascontiguousarray(img)
     r_lo, r_hi = _rho_bins(*img.shape)
     # a bin's votes are at most the voting pixels: 16-bit counts when they fit (half the memory, faster)
     acc = np.zeros((_NUM_ANGLE + 2) * (r_hi - r_lo + 3), np.int16 if cv2.countNonZero(img) < 1 << 15 else np.int32)
