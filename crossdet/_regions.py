@@ -6,7 +6,9 @@ a small ring's frame) only for their boxes and holes; here the blobs are labelle
 (8 pixels at a time where they are all dark or all bright) and the holes from the gaps between
 runs, in about half the time, with what OpenCV's contours give: the same blobs in the same order,
 boxes, specks and hole sizes (tested against ``findContours`` on random and real binaries). Sizing
-and merging the board-sized blobs follow (``region_boxes``).
+and merging the board-sized blobs follow (``region_boxes``). ``keep_near_bright`` then denoises a region's
+full-resolution binary and keeps it near the board in one pass (OpenCV's box count and dilation were
+five calls and two boolean masks, about 60 us a region).
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["blob_stats", "region_boxes"]
+__all__ = ["blob_stats", "region_boxes", "keep_near_bright"]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -305,3 +307,51 @@ def region_boxes(bx0, by0, bw, bh, speck, hole_side, has_hole, lo, hi, board_max
                 kept += 1
         m = kept
     return boxes, holed, area, hole_px, m, large_boxes, large_hole, n_large
+
+
+@njit(cache=True, nogil=True)
+def keep_near_bright(b, bright, hy0, hx0, margin, use_bright, out):  # pragma: no cover - compiled
+    """The fine binary of a region, denoised and kept near the board (``threshold.fine_threshold``,
+    ``threshold.board_mask``), in one pass: ``out`` is ``b`` (0 / 255) where a dark pixel has at least 3 dark pixels
+    in its 3x3 neighbourhood within ``b`` (itself included) and, with ``use_bright``, a bright pixel of the
+    half-resolution ``bright`` within ``margin`` of half-resolution pixel ``(hy0 + i // 2, hx0 + j // 2)``
+    (``bright`` is only read inside its bounds), else 0."""
+    h, w = b.shape
+    hh, hw = (h + 1) // 2, (w + 1) // 2
+    near = np.ones((hh, hw), np.bool_)
+    if use_bright:
+        # any bright pixel within ``margin`` (a square, clipped to ``bright``): prefix counts along rows, then columns
+        BH, BW = bright.shape
+        r0, r1 = max(0, hy0 - margin), min(BH, hy0 + hh + margin)
+        c0, c1 = max(0, hx0 - margin), min(BW, hx0 + hw + margin)
+        pre = np.zeros(c1 - c0 + 1, np.int32)
+        across = np.zeros((max(r1 - r0, 0) + 1, hw), np.int32)  # prefix over rows of "bright within margin"
+        for y in range(r0, r1):
+            for x in range(c0, c1):
+                pre[x - c0 + 1] = pre[x - c0] + (1 if bright[y, x] else 0)
+            for j in range(hw):
+                x = hx0 + j
+                lo, hi = max(c0, x - margin), min(c1, x + margin + 1)
+                hit = hi > lo and pre[hi - c0] > pre[lo - c0]
+                across[y - r0 + 1, j] = across[y - r0, j] + (1 if hit else 0)
+        for i in range(hh):
+            y = hy0 + i
+            lo, hi = max(r0, y - margin), min(r1, y + margin + 1)
+            for j in range(hw):
+                near[i, j] = hi > lo and across[hi - r0, j] > across[lo - r0, j]
+    # 3x3 counts of dark pixels (0 beyond ``b``): row sums of a zero-padded 0/1 copy, then column sums
+    d = np.zeros((h + 2, w + 2), np.uint8)
+    for i in range(h):
+        for j in range(w):
+            d[i + 1, j + 1] = 1 if b[i, j] else 0
+    rows = np.empty((h + 2, w), np.uint8)
+    for i in range(h + 2):
+        for j in range(w):
+            rows[i, j] = d[i, j] + d[i, j + 1] + d[i, j + 2]
+    keep = np.empty(w, np.bool_)
+    for i in range(h):
+        for j in range(w):
+            keep[j] = near[i // 2, j // 2]
+        for j in range(w):
+            c = rows[i, j] + rows[i + 1, j] + rows[i + 2, j]
+            out[i, j] = 255 if (d[i + 1, j + 1] != 0) & (c >= 3) & keep[j] else 0

@@ -21,7 +21,7 @@ from .image import as_gray
 from .params import VARIANTS, DetectorParams
 from .rectify import Patch, ViewGeometry, ellipse_affine, ring_edge
 from .roi import search_box
-from .threshold import (BoardRegion, board_mask, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level,
+from .threshold import (BoardRegion, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level,
                         pyramid, ring_level, ring_min_px, threshold)
 from .verify import (FAINT_SHIFTS, PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint,
                      verify_lines, verify_thinning)
@@ -348,10 +348,7 @@ class Detector:
         if reg is None:
             return (0, 0), threshold(gray, p, prefilter=True)
         x0, y0, x1, y1 = reg.box
-        b = fine_threshold(gray[y0:y1, x0:x1], p)
-        if bright is not None:
-            cv2.bitwise_and(b, board_mask(bright, reg.box), dst=b)
-        return (x0, y0), b
+        return (x0, y0), fine_threshold(gray[y0:y1, x0:x1], p, bright=bright, box=reg.box)
 
     # ------------------------------------------------------------------------------------
     def _candidate_variant(self, minor_px: float, partial: bool) -> str:

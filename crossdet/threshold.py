@@ -9,7 +9,7 @@ from typing import NamedTuple
 import cv2
 import numpy as np
 
-from ._regions import blob_stats, region_boxes
+from ._regions import blob_stats, keep_near_bright, region_boxes
 from .params import DetectorParams
 
 __all__ = ["pyramid", "threshold", "fine_threshold", "bright_binary", "board_rois", "BoardRegion", "board_mask",
@@ -45,18 +45,25 @@ def threshold(gray: np.ndarray, params: DetectorParams, *, prefilter: bool = Fal
                                  params.block_size, params.offset)
 
 
-def fine_threshold(gray: np.ndarray, params: DetectorParams) -> np.ndarray:
+def fine_threshold(gray: np.ndarray, params: DetectorParams, *, bright: np.ndarray | None = None,
+                   box: tuple[int, int, int, int] | None = None, margin: int = 3) -> np.ndarray:
     """Full-resolution threshold with the small block (paper: 5 px) for rings of 8-30 px.
 
     Unsmoothed, so a 1 px ring survives; isolated noise pixels (fewer than 3 dark
     pixels in their 3x3 neighbourhood) are removed, since each would be a contour
-    of its own -- a one-pixel-wide ring keeps two neighbours along its curve.
+    of its own -- a one-pixel-wide ring keeps two neighbours along its curve. With ``bright`` (the
+    half-resolution board binary) and ``box`` (the region ``gray`` was cut from, full-resolution pixels), only
+    dark pixels near the board are kept: as ``board_mask(bright, box, margin=margin)``. One compiled pass
+    (``_regions.keep_near_bright``) after OpenCV's threshold.
     """
     b = cv2.adaptiveThreshold(gray, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY_INV,
                               params.fine_block_size, params.fine_offset)
-    count = cv2.boxFilter(b // 255, -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
-    b[count < 3] = 0
-    return b
+    out = np.empty_like(b)
+    if bright is None:
+        keep_near_bright(b, b, 0, 0, 0, False, out)
+    else:
+        keep_near_bright(b, bright, box[1] // 2, box[0] // 2, int(margin), True, out)
+    return out
 
 
 class BoardRegion(NamedTuple):

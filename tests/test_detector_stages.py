@@ -406,6 +406,35 @@ def test_board_mask_covers_bright_pixels_grown_by_the_margin():
     assert board_mask(bright, (140, 0, 160, 8)).any()    # the region at the top-right corner sees its pixel
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_fine_threshold_near_the_board_is_opencvs_threshold_denoise_and_mask(seed):
+    """The compiled denoise-and-mask pass gives what OpenCV's 3x3 box count and ``board_mask`` give, on random gray
+    regions of odd and even sizes and offsets (one at the frame's corner), with and without the board binary."""
+    from crossdet.threshold import board_mask, fine_threshold
+
+    rng = np.random.default_rng(seed)
+    params = DetectorParams()
+    gray_frame = cv2.GaussianBlur(rng.integers(0, 256, (480, 752)).astype(np.uint8), (5, 5), 0)
+    bright = np.where(rng.random((240, 376)) < 0.15, 255, 0).astype(np.uint8)
+    bright = cv2.dilate(bright, np.ones((3, 3), np.uint8))
+    for trial in range(30):
+        if trial == 0:
+            x0, y0, x1, y1 = 752 - 41, 480 - 33, 752, 480
+        else:
+            x0, y0 = int(rng.integers(0, 700)), int(rng.integers(0, 430))
+            x1, y1 = min(752, x0 + int(rng.integers(5, 200))), min(480, y0 + int(rng.integers(5, 200)))
+        gray = gray_frame[y0:y1, x0:x1]
+        b = cv2.adaptiveThreshold(gray, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY_INV,
+                                  params.fine_block_size, params.fine_offset)
+        count = cv2.boxFilter(b // 255, -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
+        b[count < 3] = 0
+        np.testing.assert_array_equal(fine_threshold(gray, params), b)
+        for margin in (3, 1):
+            want = cv2.bitwise_and(b, board_mask(bright, (x0, y0, x1, y1), margin=margin))
+            got = fine_threshold(gray, params, bright=bright, box=(x0, y0, x1, y1), margin=margin)
+            np.testing.assert_array_equal(got, want)
+
+
 def test_nadir_level_closed_form_and_search_order():
     """The level where a nadir ring is 2.5 px wide: log2(0.1 f D / h / 2.5); with the altitude the detector
     searches that level first, then the finer ones."""
