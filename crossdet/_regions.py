@@ -204,7 +204,7 @@ def blob_stats(b, words, W):  # pragma: no cover - compiled
         hx0[r] = min(hx0[r], zs[i])
         hx1[r] = max(hx1[r], ze[i] - 1)
         hy1[r] = max(hy1[r], zy[i])
-    # the nonzero run holding the pixel above a hole's first pixel: runs of each row in order (two pointers)
+    # the nonzero run holding the pixel above a hole's first pixel: scanned from the first run of that row
     row_first = np.full(H + 1, n, np.int64)
     for i in range(n - 1, -1, -1):
         row_first[ry[i]] = i
@@ -312,7 +312,7 @@ def region_boxes(bx0, by0, bw, bh, speck, hole_side, has_hole, lo, hi, board_max
 @njit(cache=True, nogil=True)
 def keep_near_bright(b, bright, hy0, hx0, margin, use_bright, out):  # pragma: no cover - compiled
     """The fine binary of a region, denoised and kept near the board (``threshold.fine_threshold``,
-    ``threshold.board_mask``), in one pass: ``out`` is ``b`` (0 / 255) where a dark pixel has at least 3 dark pixels
+    the board mask), in one pass: ``out`` is ``b`` (0 / 255) where a dark pixel has at least 3 dark pixels
     in its 3x3 neighbourhood within ``b`` (itself included) and, with ``use_bright``, a bright pixel of the
     half-resolution ``bright`` within ``margin`` of half-resolution pixel ``(hy0 + i // 2, hx0 + j // 2)``
     (``bright`` is only read inside its bounds), else 0."""

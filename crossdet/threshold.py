@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 from typing import NamedTuple
 
 import cv2
@@ -12,7 +11,7 @@ import numpy as np
 from ._regions import blob_stats, keep_near_bright, region_boxes
 from .params import DetectorParams
 
-__all__ = ["pyramid", "threshold", "fine_threshold", "bright_binary", "board_rois", "BoardRegion", "board_mask",
+__all__ = ["pyramid", "threshold", "fine_threshold", "bright_binary", "board_rois", "BoardRegion",
            "levels_for_altitude", "nadir_level", "ring_level", "ring_min_px"]
 
 
@@ -53,8 +52,9 @@ def fine_threshold(gray: np.ndarray, params: DetectorParams, *, bright: np.ndarr
     pixels in their 3x3 neighbourhood) are removed, since each would be a contour
     of its own -- a one-pixel-wide ring keeps two neighbours along its curve. With ``bright`` (the
     half-resolution board binary) and ``box`` (the region ``gray`` was cut from, full-resolution pixels), only
-    dark pixels near the board are kept: as ``board_mask(bright, box, margin=margin)``. One compiled pass
-    (``_regions.keep_near_bright``) after OpenCV's threshold.
+    dark pixels near the board are kept: within ``margin`` half-resolution pixels of a bright one (the board and
+    the dark ring and cross on it, wherever the board shows, even in fragments too small to be a region of their
+    own). One compiled pass (``_regions.keep_near_bright``) after OpenCV's threshold.
     """
     b = cv2.adaptiveThreshold(gray, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY_INV,
                               params.fine_block_size, params.fine_offset)
@@ -128,24 +128,6 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     # highest priority first ((holed, area), as merged); ties in order
     order = sorted(range(m), key=lambda k: (bool(holed[k]), int(area[k])), reverse=True)
     return [BoardRegion(tuple(int(v) for v in boxes[k]), bool(holed[k]), float(hole[k])) for k in order]
-
-
-@lru_cache(maxsize=8)
-def _square(margin: int) -> np.ndarray:
-    return cv2.getStructuringElement(cv2.MORPH_RECT, (2 * margin + 1, 2 * margin + 1))
-
-
-def board_mask(bright: np.ndarray, box: tuple[int, int, int, int], *, margin: int = 3) -> np.ndarray:
-    """uint8 mask (255 inside) over ``box`` (full resolution) of the bright pixels of ``bright_binary``
-    grown by ``margin`` half-resolution pixels: a board and the dark ring and cross on it, wherever the
-    board shows (even in fragments too small to be a region of their own)."""
-    x0, y0, x1, y1 = box
-    w, h = x1 - x0, y1 - y0
-    hx0, hy0 = x0 // 2, y0 // 2
-    sub = bright[max(0, hy0 - margin):hy0 + (h + 1) // 2 + margin, max(0, hx0 - margin):hx0 + (w + 1) // 2 + margin]
-    m = cv2.dilate(sub, _square(margin))
-    m = m[hy0 - max(0, hy0 - margin):, hx0 - max(0, hx0 - margin):][:(h + 1) // 2, :(w + 1) // 2]
-    return cv2.resize(m, (2 * m.shape[1], 2 * m.shape[0]), interpolation=cv2.INTER_NEAREST)[:h, :w]
 
 
 _RING_WIDTH = 0.1     #: the ring's stroke, of its outer diameter

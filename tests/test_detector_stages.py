@@ -390,27 +390,47 @@ def test_board_regions_closer_than_the_gap_are_merged():
         DetectorParams(roi_merge_gap_px=-1)
 
 
+def _board_mask_reference(bright, box, margin=3):
+    """The board mask as OpenCV computes it: ``bright`` around ``box``, dilated by a (2m+1) square, cropped to the
+    box's half-resolution pixels (from ``box // 2``) and doubled by nearest-neighbour resizing."""
+    x0, y0, x1, y1 = box
+    w, h = x1 - x0, y1 - y0
+    hx0, hy0 = x0 // 2, y0 // 2
+    sub = bright[max(0, hy0 - margin):hy0 + (h + 1) // 2 + margin, max(0, hx0 - margin):hx0 + (w + 1) // 2 + margin]
+    m = cv2.dilate(sub, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * margin + 1, 2 * margin + 1)))
+    m = m[hy0 - max(0, hy0 - margin):, hx0 - max(0, hx0 - margin):][:(h + 1) // 2, :(w + 1) // 2]
+    return cv2.resize(m, (2 * m.shape[1], 2 * m.shape[0]), interpolation=cv2.INTER_NEAREST)[:h, :w]
+
+
 def test_board_mask_covers_bright_pixels_grown_by_the_margin():
-    """A bright half-resolution pixel keeps a (2 * (2m + 1))-px square of the full-resolution region around it."""
-    from crossdet.threshold import board_mask
+    """A bright half-resolution pixel keeps a (2 * (2m + 1))-px square of the full-resolution region around it
+    (a region dark everywhere: the mask itself)."""
+    from crossdet._regions import keep_near_bright
 
     bright = np.zeros((60, 80), np.uint8)
     bright[20, 10] = 255
     bright[0, 79] = 255                                   # at the binary's corner: clipped, no wrap-around
+
+    def mask(box, m):
+        x0, y0, x1, y1 = box
+        out = np.empty((y1 - y0, x1 - x0), np.uint8)
+        keep_near_bright(np.full_like(out, 255), bright, y0 // 2, x0 // 2, m, True, out)
+        return out
+
     for m in (0, 3):
-        mask = board_mask(bright, (4, 10, 60, 100), margin=m)
-        assert mask.shape == (90, 56)
-        ys, xs = np.nonzero(mask)
+        got = mask((4, 10, 60, 100), m)
+        np.testing.assert_array_equal(got, _board_mask_reference(bright, (4, 10, 60, 100), m))
+        ys, xs = np.nonzero(got)
         assert (xs.min() + 4, xs.max() + 4, ys.min() + 10, ys.max() + 10) == (20 - 2 * m, 21 + 2 * m, 40 - 2 * m, 41 + 2 * m)
         assert len(xs) == (2 * (2 * m + 1)) ** 2
-    assert board_mask(bright, (140, 0, 160, 8)).any()    # the region at the top-right corner sees its pixel
+    assert mask((140, 0, 160, 8), 3).any()    # the region at the top-right corner sees its pixel
 
 
 @pytest.mark.parametrize("seed", range(3))
 def test_fine_threshold_near_the_board_is_opencvs_threshold_denoise_and_mask(seed):
-    """The compiled denoise-and-mask pass gives what OpenCV's 3x3 box count and ``board_mask`` give, on random gray
+    """The compiled denoise-and-mask pass gives what OpenCV's 3x3 box count and board mask give, on random gray
     regions of odd and even sizes and offsets (one at the frame's corner), with and without the board binary."""
-    from crossdet.threshold import board_mask, fine_threshold
+    from crossdet.threshold import fine_threshold
 
     rng = np.random.default_rng(seed)
     params = DetectorParams()
@@ -430,7 +450,7 @@ def test_fine_threshold_near_the_board_is_opencvs_threshold_denoise_and_mask(see
         b[count < 3] = 0
         np.testing.assert_array_equal(fine_threshold(gray, params), b)
         for margin in (3, 1):
-            want = cv2.bitwise_and(b, board_mask(bright, (x0, y0, x1, y1), margin=margin))
+            want = cv2.bitwise_and(b, _board_mask_reference(bright, (x0, y0, x1, y1), margin))
             got = fine_threshold(gray, params, bright=bright, box=(x0, y0, x1, y1), margin=margin)
             np.testing.assert_array_equal(got, want)
 
