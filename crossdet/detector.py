@@ -23,7 +23,8 @@ from .rectify import Patch, ViewGeometry, ellipse_affine, ring_edge
 from .roi import search_box
 from .threshold import (BoardRegion, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level,
                         pyramid, ring_level, ring_min_px, threshold)
-from .verify import (FAINT_SHIFTS, PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint,
+from ._pattern_fit import PHI_TABLE, pattern_fit
+from .verify import (FAINT_SHIFTS, PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint, verify_model,
                      verify_lines, verify_thinning)
 
 __all__ = ["Detector", "STAGES"]
@@ -316,6 +317,9 @@ class Detector:
         snap_ring(img, W / 2, H / 2, 20.0, 20.0, 0.0, _SNAP_RATIOS, 0.3, _SNAP_COS, _SNAP_SIN)
         _smooth_ring_contrast(img, ((W / 2, H / 2), (20.0, 20.0), 0.0))  # the precheck's second look
         best_fourth_harmonic(np.zeros((51, 51), np.uint8), 25.0, 14.0, FAINT_SHIFTS, 0.25, 0.68)  # the faint test's search
+        rng = np.random.default_rng(0)  # the model test's fit (``verify_model``)
+        pattern_fit(rng.uniform(-1, 1, (16, 2)), rng.uniform(0, 255, 16), np.full((16, 2), -1, np.int64), 0.01, 0.0, 0.01,
+                    np.array([[0.0, 0.0, 0.0, 1.0]]), PHI_TABLE, np.empty(16))
 
     def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray],
                       altitude_m: float | None = None) -> tuple[list, np.ndarray | None, list, list]:
@@ -513,11 +517,13 @@ class Detector:
                                          ellipse_px, major_px, partial=True, t=t, t0=clock(), recentre=False)
         if ev is None and small and major_px < p.closing_max_px and lv is not None and lv.contrast >= p.faint_min_contrast:
             ev = verify_faint(patch, lv, p, scale=2 * patch.R / max(major_px, 1.0))  # faint or blurred small ring
+            if ev is None and major_px < p.model_max_px:
+                ev = verify_model(gray, patch, p, major_px=major_px)  # strokes under a pixel: fit the gray levels
         t1 = clock()
         t["verification"] += t1 - t0
         if ev is None:
             return patch, None
-        ref = refine_center(patch, lv, ev)
+        ref = (np.array(ev.center), (0.0, 0.0)) if ev.fitted else refine_center(patch, lv, ev)
         if ref is None and ev.bars == 1:
             # one bar seen (the other faded on a clipped board): the ring's centre, on a small ring whose
             # canonical frame was fitted to its outer edge

@@ -66,6 +66,9 @@ class DetectorParams:
     variants: tuple[str, ...] = VARIANTS  #: allowed variants; force one to test its working range
     faint_z: float = 4.0          #: closing fallback for faint small rings: ring and arms this many noise sigmas deep
     faint_min_contrast: float = 6.0  #: ... and at least this ring-board contrast (gray levels)
+    model_max_px: float = 16.0    #: rings under this many px across that fail both: the pattern's image fitted
+    #: to the gray levels (``verify.verify_model``); 0: off
+    model_z: float = 6.0          #: ... the cross (both bars) this many standard errors deep
     max_area_ratio: float = 3.0   #: closing: largest / smallest of the four areas
     max_center_offset: float = 0.2  #: crossing point to ellipse centre, in ring radii
     min_line_length: float = 0.9  #: thinning: skeleton support of each bar, in ring radii
@@ -113,6 +116,10 @@ class DetectorParams:
             raise ValueError(f"blob_margin must be a number of gray levels >= 0 (0: off), got {self.blob_margin!r}")
         if not (isinstance(self.board_ring_ratio, (int, float)) and 0 < self.board_ring_ratio < 1):
             raise ValueError(f"board_ring_ratio must be in (0, 1), got {self.board_ring_ratio!r}")
+        if not (isinstance(self.model_max_px, (int, float)) and self.model_max_px >= 0):
+            raise ValueError(f"model_max_px must be a size in pixels >= 0 (0: off), got {self.model_max_px!r}")
+        if not (isinstance(self.model_z, (int, float)) and self.model_z > 0):
+            raise ValueError(f"model_z must be a positive number of standard errors, got {self.model_z!r}")
         if not (isinstance(self.roi_margin, (int, float)) and math.isfinite(self.roi_margin) and self.roi_margin >= 0):
             raise ValueError(f"roi_margin must be a number of ring diameters >= 0, got {self.roi_margin!r}")
         if not isinstance(self.roi_merge_gap_px, int) or self.roi_merge_gap_px < 0:

@@ -104,6 +104,12 @@ def test_bad_altitude_and_params():
     for bad in (-1.0, "60"):
         with pytest.raises(ValueError, match="wide_min_px"):
             crossdet.DetectorParams(wide_min_px=bad)
+    for bad in (-1.0, "16"):
+        with pytest.raises(ValueError, match="model_max_px"):
+            crossdet.DetectorParams(model_max_px=bad)
+    for bad in (0, -2.0, "6"):
+        with pytest.raises(ValueError, match="model_z"):
+            crossdet.DetectorParams(model_z=bad)
     with pytest.raises(TypeError):
         crossdet.Detector("camera.yaml")
 

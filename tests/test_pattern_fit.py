@@ -1,0 +1,220 @@
+"""The model-fit cross test for rings a few pixels across (``verify_model``), against an independent rasterizer
+and a numpy least-squares reference."""
+
+import cv2
+import numpy as np
+import pytest
+from scipy.special import ndtr
+
+from crossdet.params import DetectorParams
+from crossdet._pattern_fit import PHI_TABLE, pattern_fit
+from crossdet.rectify import Patch, ViewGeometry
+from crossdet.verify import verify_model
+
+WHITE, BLACK = 200.0, 30.0
+
+
+def _tiny_pattern(*, major=10.0, ratio=0.65, squeeze_deg=20.0, cross_deg=0.0, ring=True, bars=2, line=False,
+                  blob=False, noise=3.0, texture=0.0, seed=0, size=40, ring_ink=1.0, bar_ink=1.0, bar_width=0.2):
+    """A pattern ``major`` px across, squeezed to ``ratio`` along ``squeeze_deg`` (a tilted board), its bars at
+    ``cross_deg`` (before the squeeze). Rasterized by point sampling (16 x 16 per pixel) of the board, ring and bars
+    in board coordinates (ring radius 1), blurred (sigma 0.4 px), with Gaussian noise. ``ring_ink``, ``bar_ink``:
+    the strokes' darkness (1: black); ``bar_width`` in ring radii. Returns the image, the ring's outer ellipse (cv2
+    form), its centre and the board -> image affine."""
+    rng = np.random.default_rng(seed)
+    R = major / 2
+    a = np.radians(squeeze_deg)
+    Rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    A = R * Rot @ np.diag([1.0, ratio]) @ Rot.T  # board (ring radii) -> image px
+    c = np.array([size / 2 - 0.5, size / 2 - 0.5]) + rng.uniform(-0.5, 0.5, 2)
+    S = 16
+    g = (np.arange(size * S) + 0.5) / S - 0.5
+    X, Y = np.meshgrid(g, g)
+    B = np.linalg.solve(A, np.stack([X.ravel() - c[0], Y.ravel() - c[1]]))
+    bx, by = B
+    r = np.hypot(bx, by)
+    ink = np.zeros(bx.shape)
+    if ring:
+        ink = np.maximum(ink, ring_ink * ((r >= 0.8) & (r <= 1.0)))
+    t = np.radians(cross_deg)
+    for k in range(bars):
+        d = np.array([np.cos(t + k * np.pi / 2), np.sin(t + k * np.pi / 2)])
+        along, across = d[0] * bx + d[1] * by, -d[1] * bx + d[0] * by
+        ink = np.maximum(ink, bar_ink * ((np.abs(across) <= bar_width / 2) & (np.abs(along) <= (3.0 if line else 0.76))))
+    if blob:
+        ink = np.maximum(ink, 1.0 * (r <= 0.3))
+    val = (WHITE - (WHITE - BLACK) * ink).reshape(size * S, size * S)
+    img = cv2.resize(val.astype(np.float32), (size, size), interpolation=cv2.INTER_AREA)
+    img = cv2.GaussianBlur(img, (0, 0), 0.4)
+    if texture:
+        tex = cv2.GaussianBlur(rng.normal(0, 1, (size, size)).astype(np.float32), (0, 0), 1.2)
+        img += texture * tex / tex.std()
+    img += rng.normal(0, noise, img.shape)
+    ang = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+    ell = cv2.fitEllipse((c + (A @ np.stack([np.cos(ang), np.sin(ang)])).T).astype(np.float32))
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8), ell, c, A
+
+
+def _model(img, ell):
+    view = ViewGeometry(None, None).virtual(ell[0])
+    patch = Patch(img, view, ell, 14, extent=1.75)
+    return verify_model(img, patch, DetectorParams(), major_px=max(ell[1])), patch
+
+
+CASES = [(major, ratio, sq, cr) for major in (8.0, 9.5, 11.0) for ratio, sq, cr in
+         ((1.0, 0.0, 17.0), (0.65, 20.0, 20.0), (0.6, 70.0, 25.0), (0.65, 30.0, 75.0))]
+
+
+@pytest.mark.parametrize("major,ratio,squeeze,cross", CASES)
+def test_model_finds_tiny_crosses_with_their_centre_and_bars(major, ratio, squeeze, cross):
+    """8-11 px rings, round or squeezed to 0.6 with a bar along the squeezed axis (its width under half a
+    pixel), in noise of 3: found, the crossing within 0.3 px, the bars within 6 degrees (mapped into the image)."""
+    for seed in range(3):
+        img, ell, c, A = _tiny_pattern(major=major, ratio=ratio, squeeze_deg=squeeze, cross_deg=cross, seed=seed)
+        ev, patch = _model(img, ell)
+        assert ev is not None, (major, ratio, seed)
+        centre = patch.to_pixels(np.array([ev.center]))[0]
+        assert np.hypot(*(centre - c)) < 0.3
+        # a bar direction in the patch -> image direction -> board direction: the truth's (mod 90)
+        for ang in ev.angles:
+            p0 = np.array([ev.center])
+            p1 = p0 + 2.0 * np.array([[np.cos(ang), np.sin(ang)]])
+            d_img = patch.to_pixels(p1)[0] - patch.to_pixels(p0)[0]
+            d_board = np.linalg.solve(A, d_img)
+            got = np.degrees(np.arctan2(d_board[1], d_board[0])) % 90
+            assert min(abs(got - cross % 90), 90 - abs(got - cross % 90)) < 6
+
+
+@pytest.mark.parametrize("kind", ["ring only", "one bar", "line across", "cross only", "ring and blob", "blank",
+                                  "texture", "grey ring", "grey cross", "faint ring", "thick cross"])
+def test_model_rejects_what_is_not_the_pattern(kind):
+    """Each differs from the pattern in one way: missing strokes, a line through, a blob, ring and cross of
+    different inks (the pattern's are the same black), a cross in a ring too faint to count, bars twice too wide
+    (more ink than the bars' width can hold: deeper than the board is white)."""
+    kw = {"ring only": dict(bars=0), "one bar": dict(bars=1), "line across": dict(bars=1, line=True),
+          "cross only": dict(ring=False), "ring and blob": dict(bars=0, blob=True), "blank": dict(ring=False, bars=0),
+          "texture": dict(ring=False, bars=0, texture=25.0), "grey ring": dict(ring_ink=0.35),
+          "grey cross": dict(bar_ink=0.3), "faint ring": dict(ring_ink=0.12), "thick cross": dict(bar_width=0.45)}[kind]
+    hits = 0
+    for seed in range(8):
+        for ratio, sq in ((1.0, 0.0), (0.65, 30.0)):
+            img, ell, *_ = _tiny_pattern(ratio=ratio, squeeze_deg=sq, cross_deg=20.0, seed=seed, **kw)
+            hits += _model(img, ell)[0] is not None
+    assert hits == 0
+
+
+def test_model_rejects_ink_that_is_not_black_on_white():
+    """A pattern whose strokes are only a shade darker than the board (a texture's shade, 25% of the board's
+    level) is not the black ink; the same pattern at full contrast is found. (Noise of 1 keeps every stroke
+    significant.)"""
+    img, ell, *_ = _tiny_pattern(ratio=0.8, squeeze_deg=10.0, cross_deg=20.0, noise=1.0)
+    assert _model(img, ell)[0] is not None
+    faint = (WHITE - 0.25 * (WHITE - img.astype(np.float32)) * WHITE / (WHITE - BLACK)).astype(np.uint8)
+    assert _model(faint, ell)[0] is None
+
+
+def _numpy_fit(u, y, nbr, C, hyps):
+    """Reference: the shares with scipy's normal CDF, every hypothesis by ``np.linalg.lstsq``; the final fit's
+    residual correlation over the neighbour pairs ``nbr``."""
+    def band(d, half, s):
+        return ndtr((half - d) / s) - ndtr((-half - d) / s)
+
+    def shares(th, sx, sy, k):
+        def sd(x, z):  # the PSF in the pattern's frame, scaled by 1 / k
+            return np.sqrt(C[0, 0] * x * x + 2 * C[0, 1] * x * z + C[1, 1] * z * z) / k
+
+        x, z = (u[:, 0] - sx) / k, (u[:, 1] - sy) / k
+        r = np.hypot(x, z)
+        ring = band(r - 0.9, 0.1, sd(x / r, z / r))
+        ct, st = np.cos(th), np.sin(th)
+        a, n = ct * x + st * z, -st * x + ct * z
+        s_n, s_a = sd(-st, ct), sd(ct, st)
+        b1 = band(n, 0.1, s_n) * band(a, 0.76, s_a)
+        b2 = band(a, 0.1, s_a) * band(n, 0.76, s_n)
+        # the final fit: each bar's arms (0.3-0.76 out) and the crossing (both bars within 0.3) apart
+        arms1 = band(n, 0.1, s_n) * (band(a, 0.76, s_a) - band(a, 0.3, s_a))
+        arms2 = band(a, 0.1, s_a) * (band(n, 0.76, s_n) - band(n, 0.3, s_n))
+        c1, c2 = band(n, 0.1, s_n) * band(a, 0.3, s_a), band(a, 0.1, s_a) * band(n, 0.3, s_n)
+        return ring, b1, b2, (arms1, arms2, c1 + c2 - c1 * c2)
+
+    def ols(X):
+        coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+        res = y - X @ coef
+        s2 = res @ res / (len(y) - X.shape[1])
+        return coef, np.sqrt(s2 * np.diag(np.linalg.inv(X.T @ X))), np.sqrt(s2)
+
+    ts = []
+    for th, sx, sy, k in hyps:
+        ring, b1, b2, _ = shares(th, sx, sy, k)
+        coef, se, _ = ols(np.column_stack([np.ones_like(y), ring, b1 + b2 - b1 * b2]))
+        ts.append(-coef[2] / se[2])
+    k = int(np.argmax(ts))
+    ring, b1, b2, (arms1, arms2, centre) = shares(*hyps[k])
+    X = np.column_stack([np.ones_like(y), ring, arms1, arms2, centre])
+    coef, se, sig = ols(X)
+    t = -coef / se
+    res = y - X @ coef
+    i, j = np.nonzero(nbr >= 0)
+    a, b = res[i], res[nbr[i, j]]
+    rho = (a * b).sum() / (0.5 * (a * a + b * b).sum())
+    return k, np.concatenate([hyps[k, :3], [coef[0]], -coef[1:4], t[1:4], [ts[k], sig, -coef[4], t[4], hyps[k, 3], rho]])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_pattern_fit_matches_numpy_least_squares(seed):
+    """The compiled fit (tabulated normal CDF, normal equations) against the reference, on a drawn pattern's
+    pixels under a random anisotropic PSF and hypotheses of rotation, shift and scale."""
+    rng = np.random.default_rng(seed)
+    img, ell, c, A = _tiny_pattern(major=rng.uniform(8, 14), ratio=rng.uniform(0.6, 1.0), squeeze_deg=rng.uniform(0, 180),
+                                   cross_deg=rng.uniform(0, 90), seed=seed)
+    yy, xx = np.mgrid[0:img.shape[0], 0:img.shape[1]]
+    u = np.linalg.solve(A, np.stack([xx.ravel() - c[0], yy.ravel() - c[1]])).T
+    keep = np.hypot(u[:, 0], u[:, 1]) < 1.35
+    u, y = np.ascontiguousarray(u[keep]), img.ravel()[keep].astype(np.float64)
+    idx = np.full(img.shape, -1)
+    idx.ravel()[keep] = np.arange(int(keep.sum()))
+    right, down = np.full(img.shape, -1), np.full(img.shape, -1)
+    right[:, :-1], down[:-1, :] = idx[:, 1:], idx[1:, :]
+    nbr = np.column_stack([right.ravel()[keep], down.ravel()[keep]])
+    L = rng.normal(0, 0.1, (2, 2)) + np.diag([0.12, 0.08])
+    C = L @ L.T
+    hyps = np.column_stack([rng.uniform(0, np.pi / 2, 12), rng.uniform(-0.1, 0.1, (12, 2)), rng.uniform(0.9, 1.1, 12)])
+    hyps = hyps[np.argsort(hyps[:, 1])]
+    out = np.empty(16)
+    k = pattern_fit(u, y, nbr, C[0, 0], C[0, 1], C[1, 1], hyps, PHI_TABLE, out)
+    k_ref, ref = _numpy_fit(u, y, nbr, C, hyps)
+    assert k == k_ref
+    np.testing.assert_allclose(out, ref, rtol=1e-4, atol=1e-4)
+
+
+def _dataset_frame(spec: str, seed: int, index: int):
+    """Frame ``index`` of a dataset spec and seed, rendered as ``crossdet dataset generate`` renders it."""
+    import os
+    from pathlib import Path
+
+    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+    render = pytest.importorskip("render")
+    import fisheye
+    from crossdet.dataset.spec import load_spec, sample_params
+
+    root = Path(__file__).resolve().parents[1]
+    params = sample_params(load_spec(root / "datasets" / "specs" / f"{spec}.toml"), index, seed=seed)
+    return render.render(params, fisheye.default_camera())
+
+
+@pytest.mark.parametrize("spec,seed,index", [("default", 0, 133), ("partial", 1, 151)])
+def test_model_test_does_not_take_ground_texture_for_a_pattern(spec, seed, index):
+    """Two rendered frames whose ground texture (a noisy car roof, rough asphalt) once passed the model test as a
+    tiny pattern: its residuals are correlated between neighbouring pixels, unlike sensor noise, and their t values
+    are discounted for it. Nothing is detected away from the rendered pattern (frame 133 has none; frame 151's
+    is found)."""
+    import crossdet
+    import fisheye
+
+    image, label = _dataset_frame(spec, seed, index)
+    found = crossdet.Detector(fisheye.default_camera()).detect(image)
+    centre = label.get("center_px") if label.get("has_pattern") else None
+    away = [d for d in found if centre is None or np.hypot(d.center[0] - centre[0], d.center[1] - centre[1]) > 3]
+    assert away == []
+    if centre is not None:
+        assert len(found) == 1
