@@ -168,3 +168,37 @@ def test_stage_refinement(benchmark):
     ev = verify_thinning(patch, lv, DET.params)
     assert ev is not None and isinstance(patch, Patch)
     benchmark(refine_center, patch, lv, ev)
+
+
+def _tiny_patch():
+    """A 10 px pattern squeezed to 0.65 (a tilted board), drawn at 16x and shrunk, with noise: its patch."""
+    from crossdet.rectify import Patch, ViewGeometry
+
+    S, n, R = 16, 40, 5.0
+    big = np.full((n * S, n * S), 200, np.uint8)
+    c = (n * S) // 2
+    cv2.ellipse(big, ((c, c), (2 * 0.9 * R * S, 2 * 0.9 * R * S * 0.65), 20.0), 30, int(0.2 * R * S * 0.8))
+    for a in (35.0, 125.0):
+        d = 0.76 * R * S * np.array([np.cos(np.radians(a)), 0.65 * np.sin(np.radians(a))])
+        cv2.line(big, (int(c - d[0]), int(c - d[1])), (int(c + d[0]), int(c + d[1])), 30, int(0.2 * R * S * 0.8))
+    img = cv2.resize(big, (n, n), interpolation=cv2.INTER_AREA).astype(np.float32)
+    img = np.clip(img + np.random.default_rng(0).normal(0, 3, img.shape), 0, 255).astype(np.uint8)
+    ell = ((n / 2 - 0.5, n / 2 - 0.5), (10.0, 6.5), 20.0)
+    return img, Patch(img, ViewGeometry(None, None).virtual(ell[0]), ell, 14, extent=1.75)
+
+
+@pytest.mark.benchmark(group="small-ring-tests")
+@pytest.mark.parametrize("test", ["closing", "faint", "model"])
+def test_small_ring_cross_tests(benchmark, test):
+    """The three cross tests of a ring under 16 px on its patch: the paper's closing (the reference), the faint
+    test and the model fit (``verify_model``, run only when both others fail)."""
+    from crossdet.verify import patch_levels, verify_closing, verify_faint, verify_model
+
+    img, patch = _tiny_patch()
+    lv = patch_levels(patch)
+    p = DET.params
+    fn = {"closing": lambda: verify_closing(patch, lv, p),
+          "faint": lambda: verify_faint(patch, lv, p, scale=2 * patch.R / 10.0),
+          "model": lambda: verify_model(img, patch, p, major_px=10.0)}[test]
+    fn()
+    benchmark(fn)

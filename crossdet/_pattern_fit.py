@@ -2,12 +2,14 @@
 
 A ring 8-12 px across has strokes under a pixel wide: thresholds and skeletons lose its cross, but
 the gray levels still carry it. Each image pixel near the ring is modelled as the board's white minus
-the ink it sees: ``y = white - ring * f_ring - bar1 * f_bar1 - bar2 * f_bar2``, where ``f`` is the
-share of the pixel (blurred by a Gaussian PSF, mapped into the ring's unit frame) that falls on the
-ring (0.8-1.0 ring radii), on one cross bar (0.2 ring radii wide, tips at 0.76) or on the other. The
-shares are products of normal CDFs across (and along) each stroke, read from a table. Hypotheses
-are the cross's rotation and a small shift of its centre; the best is the one whose cross (both bars,
-one coefficient) is the most significant.
+the ink it sees, ``y = white - ring * f_ring - cross * f_cross``, where ``f`` is the share of the pixel
+(blurred by a Gaussian PSF, mapped into the ring's unit frame) that falls on the ring (0.8-1.0 ring
+radii) or on the cross (two bars 0.2 ring radii wide, tips at 0.76). The shares are products of normal
+CDFs across (and along) each stroke, read from a table. Hypotheses are the cross's rotation, a small
+shift of its centre and a scale of the pattern; the best is the one whose cross is the most
+significant. That one is fitted again with each bar's two arms (0.3-0.76 ring radii out) and the
+crossing as separate strokes, and the lag-1 correlation of its residuals between neighbouring pixels
+is measured (sensor noise: about 0; a texture: more).
 """
 
 from __future__ import annotations
