@@ -214,7 +214,7 @@ MODEL_PSF_FIT_PX = (0.2, 0.35, 0.5, 0.7, 0.9)
 #: ... the pixels it fits: within this many ring radii of the ring's centre
 MODEL_EXTENT = 1.35
 #: ... its first search: the cross's rotation in 3 degree steps; then +-1.5 degrees with the centre shifted
-#: by up to 0.08 ring radii in eight directions
+#: by up to 0.08 ring radii in eight directions; then the scale (``_MODEL_SCALES``, of the outline's ellipse)
 _MODEL_THETAS = np.radians(np.arange(0.0, 90.0, 3.0))
 _MODEL_SHIFTS = np.array([(0.0, 0.0)] + [(0.08 * np.cos(t), 0.08 * np.sin(t)) for t in np.linspace(0, 2 * np.pi, 8, endpoint=False)])
 _MODEL_HYPS = np.column_stack([_MODEL_THETAS, np.zeros((len(_MODEL_THETAS), 2)), np.ones(len(_MODEL_THETAS))])
@@ -235,7 +235,7 @@ def _pixels_to_unit(p: Patch, px: np.ndarray) -> np.ndarray:
         return q[:, :2] / q[:, 2:3]
 
 
-def model_pixels(gray: np.ndarray, p: Patch, major_px: float):
+def _model_pixels(gray: np.ndarray, p: Patch, major_px: float):
     """The image pixels near a ring for ``verify_model``: ``(u, y, nbr, JJ)`` with ``u`` their unit coordinates
     (N x 2), ``y`` their gray levels, ``nbr`` each one's right and lower neighbour among them (N x 2 row indices,
     -1: none) and ``JJ`` the covariance in unit coordinates (2 x 2) of an isotropic image blur of 1 px^2
@@ -297,7 +297,7 @@ def verify_model(gray: np.ndarray, p: Patch, params: DetectorParams, *, major_px
     """
     if not p.valid.all():
         return None
-    got = model_pixels(gray, p, major_px)
+    got = _model_pixels(gray, p, major_px)
     if got is None:
         return None
     u, y, nbr, JJ = got
