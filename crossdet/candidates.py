@@ -12,7 +12,7 @@ from ._stats import percentile
 from .ellipse_fit import fit_ellipse
 from .params import DetectorParams
 
-__all__ = ["RingCandidate", "ring_candidates", "find_contours", "fit_residual", "board_blob_candidates",
+__all__ = ["RingCandidate", "ring_candidates", "find_contours", "fit_residual", "board_blob_candidates", "board_hole_candidates",
            "ellipse_points"]
 
 
@@ -325,3 +325,54 @@ def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], para
         out.append(RingCandidate(ellipse_points(ell), ell, 0.0, 0.5, 0))
     out.sort(key=lambda c: -c.major_px)
     return out
+
+
+#: ``board_hole_candidates``: ring hypotheses from this size (major axis, full-resolution px) ...
+_HOLE_RING_PX = (6.0, 24.0)
+#: ... the ring's outer edge beyond the hole's (half-resolution px)
+HOLE_RING_GROW = 1.0
+
+
+def board_hole_candidates(bright: np.ndarray, box: tuple[int, int, int, int], *,
+                          grow: float = HOLE_RING_GROW) -> list[RingCandidate]:
+    """Ring hypotheses from the holes of a small board's bright blob: the dark ring and cross inside it.
+
+    A grey board a few pixels across on a dark car roof is brighter than the roof but not than the ground
+    around the car, and its ring, 8-12 px across, joins the board's edge in the full-resolution binary: no
+    outline of its own. In a narrow-block bright binary at half resolution (``bright``) the board is a blob
+    and its ring and cross a hole: the hole's second moments give its ellipse (a filled ellipse of semi-axis
+    ``a`` has variance ``a**2 / 4`` along it; OpenCV's outline of a hole runs through the centres of the blob's
+    pixels around it, half a pixel outside the hole). The ring's outer edge lies ``grow`` half-resolution pixels
+    beyond the hole's (default ``HOLE_RING_GROW``: at half resolution the ring's edge blurs into the board's white
+    margin by about the blur's width, and the threshold cuts the hole inside it). ``box`` is the region
+    (full-resolution px); rings of 6-24 px (full resolution) are kept, as level-0 candidates, largest first. The
+    caller snaps and verifies them.
+    """
+    x0, y0, x1, y1 = (v // 2 for v in box)
+    crop = np.ascontiguousarray(bright[y0:y1, x0:x1])
+    if crop.size == 0:
+        return []
+    contours, hierarchy = cv2.findContours(crop, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    if hierarchy is None:
+        return []
+    lo, hi = _HOLE_RING_PX
+    out = []
+    for cnt, (_, _, _, parent) in zip(contours, hierarchy[0]):
+        if parent < 0:
+            continue  # an outer outline, not a hole
+        m = cv2.moments(cnt)
+        if m["m00"] < 2:
+            continue
+        sxx, sxy, syy = m["mu20"] / m["m00"], m["mu11"] / m["m00"], m["mu02"] / m["m00"]
+        half, dev = (sxx + syy) / 2, float(np.hypot((sxx - syy) / 2, sxy))
+        a = max(2 * np.sqrt(half + dev) - 0.5, 0.5) + grow  # the ring's semi-axes, half-resolution px
+        b = max(2 * np.sqrt(max(half - dev, 0.0)) - 0.5, 0.5) + grow
+        t = 0.5 * np.degrees(np.arctan2(2 * sxy, sxx - syy))
+        # half-resolution pixel i covers full-resolution pixels 2i and 2i + 1
+        cx, cy = 2 * (m["m10"] / m["m00"] + x0) + 0.5, 2 * (m["m01"] / m["m00"] + y0) + 0.5
+        ell = ((float(cx), float(cy)), (float(4 * a), float(4 * b)), float(t))  # full-resolution diameters
+        if lo <= 4 * a <= hi:
+            out.append(RingCandidate(ellipse_points(ell), ell, 0.0, 0.5, 0))
+    out.sort(key=lambda c: -c.major_px)
+    return out
+

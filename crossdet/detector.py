@@ -13,7 +13,8 @@ import fisheye
 
 from ._kernels import best_fourth_harmonic, ellipse_ring_score, ring_contrast, snap_ring, two_circle_back, two_circle_line
 from .bar_edges import refine_center_edges
-from .candidates import RingCandidate, board_blob_candidates, ellipse_points, find_contours, fit_residual, ring_candidates
+from .candidates import (RingCandidate, board_blob_candidates, board_hole_candidates, ellipse_points, find_contours,
+                         fit_residual, ring_candidates)
 from .detection import Detection
 from ._stats import percentile
 from .ellipse_fit import fit_ellipse
@@ -65,6 +66,8 @@ class Detector:
         self.params = params or DetectorParams()
         fb = self.params.fallback_board_block_size
         self._narrow = replace(self.params, board_block_size=fb) if fb else None  # the fallback's board threshold
+        hb = self.params.hole_board_block_size
+        self._holes = replace(self.params, board_block_size=hb) if hb else None  # the last fallback's
         # the quick look's board threshold at quarter resolution: the same neighbourhood, half the block
         self._quarter = replace(self.params, board_block_size=self.params.board_block_size // 2 | 1)
         lut = None
@@ -203,6 +206,19 @@ class Detector:
                 if det is not None:
                     found.append(det)
                     break
+        if not found and self._holes is not None and 0 in levels and len(pyr) > 1:
+            # still nothing: a grey board a few pixels across on a dark car roof is no brighter than the ground
+            # around the car (no region) and its ring joins the board's edge (no outline): with a narrow block
+            # the board is a blob and its ring and cross a hole, whose moments give the ring
+            t1 = clock()
+            hb = bright_binary(pyr[1], self._holes)
+            regs = [r for r in board_rois(pyr[1], self._holes, gray.shape, bright=hb, size_px=(p.board_min_px, _HOLE_BOARD_MAX_PX))
+                    if r.holed][:_HOLE_MAX_REGIONS]
+            cands = [c for r in regs for c in board_hole_candidates(hb, r.box)]
+            t["candidates"] += clock() - t1
+            det = next((d for d in (self._verify(gray, c, t, snap=True) for c in cands) if d is not None), None)
+            if det is not None:
+                found.append(det)
         found = _nms(found)
         found.sort(key=lambda d: -d.score)
         if timings is not None:
@@ -630,6 +646,8 @@ def _inside(box, outer) -> bool:
     return outer[0] <= cx < outer[2] and outer[1] <= cy < outer[3]
 
 
+_HOLE_BOARD_MAX_PX = 30.0  #: the holes fallback: boards up to this size (full-resolution px; rings to ~20 px)
+_HOLE_MAX_REGIONS = 10     #: ... at most this many holed regions, most likely first
 _SNAP_MAX_AXIS_RATIO = 3.0  #: a snapped ring this oblique is not tried (its bars would be a pixel or less)
 _SNAP_RATIOS = np.array([0.84, 0.92, 1.0, 1.08, 1.16])  #: sizes tried when snapping an outline onto a ring
 _SNAP_COS = np.cos(np.linspace(0, 2 * np.pi, 24, endpoint=False))

@@ -104,6 +104,9 @@ def test_bad_altitude_and_params():
     for bad in (-1.0, "60"):
         with pytest.raises(ValueError, match="wide_min_px"):
             crossdet.DetectorParams(wide_min_px=bad)
+    for bad in (2, 8, -1, 7.0):
+        with pytest.raises(ValueError, match="hole_board_block_size"):
+            crossdet.DetectorParams(hole_board_block_size=bad)
     for bad in (-1.0, "16"):
         with pytest.raises(ValueError, match="model_max_px"):
             crossdet.DetectorParams(model_max_px=bad)
@@ -352,7 +355,7 @@ def test_the_board_blob_last_resort_also_looks_at_board_regions_too_many_to_narr
     """Rendered 12.7 px ring over concrete (the far tuning set, frame 213): the board regions cover more than
     ``max_roi_fraction`` of the frame, so the whole frame is searched instead, and no outline fits the ring.
     The board-blob last resort still looks at those regions: the board's blob gives the ring, within 1 px;
-    without it (``blob_margin=0``) the frame is missed."""
+    without it (``blob_margin=0``) and the holes fallback after it (which finds this ring too) the frame is missed."""
     from crossdet.threshold import pyramid
 
     img, lab = render.render(SceneParams(
@@ -364,7 +367,9 @@ def test_the_board_blob_last_resort_also_looks_at_board_regions_too_many_to_narr
     det = crossdet.Detector(cam)
     regions, _, _, boards = det._fine_regions(img, pyramid(img, 5))
     assert regions == [None] and boards  # the whole frame is searched; the regions are still known
-    assert crossdet.Detector(cam, crossdet.DetectorParams(blob_margin=0)).detect(img) == []
+    assert crossdet.Detector(cam, crossdet.DetectorParams(blob_margin=0, hole_board_block_size=0)).detect(img) == []
+    holes = crossdet.Detector(cam, crossdet.DetectorParams(blob_margin=0)).detect(img)
+    assert holes and np.hypot(holes[0].center[0] - lab["center_px"][0], holes[0].center[1] - lab["center_px"][1]) < 1.5
     found = det.detect(img)
     assert found
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0

@@ -218,3 +218,62 @@ def test_model_test_does_not_take_ground_texture_for_a_pattern(spec, seed, index
     assert away == []
     if centre is not None:
         assert len(found) == 1
+
+
+@pytest.mark.parametrize("a,b,ang", [(2.5, 2.5, 0.0), (2.6, 1.5, 30.0), (3.5, 2.0, 120.0), (5.5, 3.5, 75.0)])
+def test_board_hole_candidates_give_the_hole_as_the_ring(a, b, ang):
+    """A board blob in a half-resolution bright binary with an elliptical hole (semi-axes ``a``, ``b`` half-res px):
+    with ``grow=0`` the candidate is the hole's ellipse in full-resolution pixels (centre within 0.6 px, axes within 25%, the
+    major axis' direction within 12 degrees when the hole is oblique)."""
+    import cv2
+    from crossdet.candidates import board_hole_candidates
+
+    S = 16
+    big = np.zeros((60 * S, 80 * S), np.uint8)
+    c = np.array([37.3, 28.6])  # half-resolution px
+    cv2.rectangle(big, (int((c[0] - 2 * a) * S), int((c[1] - 2 * a) * S)), (int((c[0] + 2 * a) * S), int((c[1] + 2 * a) * S)), 255, -1)
+    cv2.ellipse(big, ((float(c[0] * S + S / 2 - 0.5), float(c[1] * S + S / 2 - 0.5)), (2 * a * S, 2 * b * S), ang), 0, -1)
+    half = (cv2.resize(big, (80, 60), interpolation=cv2.INTER_AREA) > 127).astype(np.uint8) * 255
+    got = board_hole_candidates(half, (0, 0, 160, 120), grow=0.0)
+    if 4 * a > 24:  # a ring over 24 px is not a hole this fallback takes
+        assert got == []
+        return
+    assert len(got) == 1
+    (cx, cy), (w, h), t = got[0].ellipse
+    assert np.hypot(cx - (2 * c[0] + 0.5), cy - (2 * c[1] + 0.5)) < 0.6
+    assert abs(max(w, h) / (4 * a) - 1) < 0.25 and abs(min(w, h) / (4 * b) - 1) < 0.25
+    if a > 1.3 * b:
+        major = t if w >= h else t + 90
+        d = (major - ang) % 180
+        assert min(d, 180 - d) < 12
+
+
+def test_board_hole_candidates_need_a_hole():
+    import cv2
+    from crossdet.candidates import board_hole_candidates
+
+    half = np.zeros((60, 80), np.uint8)
+    cv2.rectangle(half, (30, 20), (40, 30), 255, -1)  # a board blob without a hole
+    assert board_hole_candidates(half, (0, 0, 160, 120)) == []
+
+
+@pytest.mark.parametrize("spec,seed,index", [("default", 5, 29), ("default", 5, 208), ("default", 2, 174)])
+def test_small_grey_boards_on_dark_cars_are_found_from_their_holes(spec, seed, index):
+    """Rendered frames with a 9-10 px ring on a grey board on a dark car roof (a dark frame over sand or concrete):
+    no board region and no ring outline, but a hole in the narrow-block board binary. Found at the labelled centre
+    with the holes fallback; not without it."""
+    import crossdet
+    import fisheye
+
+    image, label = _dataset_frame(spec, seed, index)
+    assert label["has_pattern"] and 8 <= label["ring_diameter_px"] < 12
+    centre = label["center_px"]
+    tol = max(3.0, 0.15 * label["ring_diameter_px"])
+
+    def hits(params):
+        found = crossdet.Detector(fisheye.default_camera(), params).detect(image)
+        return [d for d in found if np.hypot(d.center[0] - centre[0], d.center[1] - centre[1]) <= tol], found
+
+    with_holes, found = hits(crossdet.DetectorParams())
+    assert len(with_holes) == 1 and len(found) == 1
+    assert hits(crossdet.DetectorParams(hole_board_block_size=0))[0] == []
