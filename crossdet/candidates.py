@@ -271,6 +271,14 @@ def ellipse_points(ell) -> np.ndarray:
     return np.column_stack([cx + c * u - s * v, cy + s * u + c * v])
 
 
+def _principal_variances(m: dict) -> tuple[float, float, float]:
+    """Variances along the principal axes of OpenCV moments ``m`` (major, minor) and the major axis' direction
+    (rad): the closed form for a symmetric 2x2."""
+    sxx, sxy, syy = m["mu20"] / m["m00"], m["mu11"] / m["m00"], m["mu02"] / m["m00"]
+    half, dev = (sxx + syy) / 2, float(np.hypot((sxx - syy) / 2, sxy))
+    return half + dev, half - dev, 0.5 * float(np.arctan2(2 * sxy, sxx - syy))
+
+
 def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], params: DetectorParams) -> list[RingCandidate]:
     """Ring hypotheses from the boards themselves: the brightest compact blobs of a region.
 
@@ -305,15 +313,12 @@ def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], para
         m = cv2.moments(hull)
         if m["m00"] <= 0 or cv2.contourArea(cnt) < 0.85 * m["m00"]:
             continue  # not solid: not a board
-        # principal axes of the hull's second moments (closed form for a symmetric 2x2)
-        sxx, sxy, syy = m["mu20"] / m["m00"], m["mu11"] / m["m00"], m["mu02"] / m["m00"]
-        half, dev = (sxx + syy) / 2, float(np.hypot((sxx - syy) / 2, sxy))
-        if half - dev <= 0:
+        var_major, var_minor, t = _principal_variances(m)
+        if var_minor <= 0:
             continue
         # the board's sides (the hull runs through the boundary pixels' centres, half a pixel inside) -> ring semi-axes
-        a = (np.sqrt(3 * (half + dev)) + 0.5) * ratio
-        b_ = (np.sqrt(3 * (half - dev)) + 0.5) * ratio
-        t = 0.5 * np.arctan2(2 * sxy, sxx - syy)  # the major axis' direction
+        a = (np.sqrt(3 * var_major) + 0.5) * ratio
+        b_ = (np.sqrt(3 * var_minor) + 0.5) * ratio
         mx, my = m["m10"] / m["m00"], m["m01"] / m["m00"]
         # the ring and cross cover over half the ring's disk: a blob bright over nine tenths of it is no board
         disk = np.zeros_like(b)
@@ -363,11 +368,10 @@ def board_hole_candidates(bright: np.ndarray, box: tuple[int, int, int, int], *,
         m = cv2.moments(cnt)
         if m["m00"] < 2:
             continue
-        sxx, sxy, syy = m["mu20"] / m["m00"], m["mu11"] / m["m00"], m["mu02"] / m["m00"]
-        half, dev = (sxx + syy) / 2, float(np.hypot((sxx - syy) / 2, sxy))
-        a = max(2 * np.sqrt(half + dev) - 0.5, 0.5) + grow  # the ring's semi-axes, half-resolution px
-        b = max(2 * np.sqrt(max(half - dev, 0.0)) - 0.5, 0.5) + grow
-        t = 0.5 * np.degrees(np.arctan2(2 * sxy, sxx - syy))
+        var_major, var_minor, t = _principal_variances(m)
+        a = max(2 * np.sqrt(var_major) - 0.5, 0.5) + grow  # the ring's semi-axes, half-resolution px
+        b = max(2 * np.sqrt(max(var_minor, 0.0)) - 0.5, 0.5) + grow
+        t = np.degrees(t)
         # half-resolution pixel i covers full-resolution pixels 2i and 2i + 1
         cx, cy = 2 * (m["m10"] / m["m00"] + x0) + 0.5, 2 * (m["m01"] / m["m00"] + y0) + 0.5
         ell = ((float(cx), float(cy)), (float(4 * a), float(4 * b)), float(t))  # full-resolution diameters
