@@ -65,10 +65,10 @@ def _dir_sigma(c00, c01, c11, x, y):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _solve(A, b, k, x, inv_diag):  # pragma: no cover - compiled
+def _solve(A, b, k, x, inv_diag, M):  # pragma: no cover - compiled
     """Solve the ``k`` x ``k`` (at most 5) symmetric system ``A x = b`` (Gauss-Jordan, partial pivoting) and the diagonal of
-    ``A^-1``; False when singular. ``A`` and ``b`` are overwritten."""
-    M = np.zeros((5, 10))
+    ``A^-1``; False when singular. ``b`` is overwritten; ``M`` (5 x 10) is the caller's workspace."""
+    M[:, :] = 0.0
     for i in range(k):
         for j in range(k):
             M[i, j] = A[i, j]
@@ -136,6 +136,7 @@ def pattern_fit(u, y, nbr, c00, c01, c11, hyps, table, out):  # pragma: no cover
     b = np.zeros(5)
     x = np.zeros(5)
     inv = np.zeros(5)
+    work = np.empty((5, 10))  # the solver's, reused by every hypothesis
     ring = np.empty(n)
     sy_ = 0.0
     yy = 0.0
@@ -182,7 +183,7 @@ def pattern_fit(u, y, nbr, c00, c01, c11, hyps, table, out):  # pragma: no cover
         A[2, 0], A[2, 1], A[2, 2] = s_2, s_12, s_22
         b[0], b[1], b[2] = sy_, s_1y, s_2y
         rhs0, rhs1, rhs2 = sy_, s_1y, s_2y
-        if not _solve(A, b, 3, x, inv):
+        if not _solve(A, b, 3, x, inv, work):
             continue
         rss = yy - (x[0] * rhs0 + x[1] * rhs1 + x[2] * rhs2)
         s2 = max(rss, 0.0) / max(n - 3, 1)
@@ -229,7 +230,7 @@ def pattern_fit(u, y, nbr, c00, c01, c11, hyps, table, out):  # pragma: no cover
         for k in range(j):
             A[j, k] = A[k, j]
     bb = b.copy()
-    if not _solve(A, b, 5, x, inv):
+    if not _solve(A, b, 5, x, inv, work):
         return -1
     rss = yy
     for j in range(5):
