@@ -10,10 +10,11 @@ import numpy as np
 from ._kernels import ellipse_residual, outer_contours
 from ._stats import percentile
 from .ellipse_fit import fit_ellipse
+from .level_ring import level_ring_shape
 from .params import DetectorParams
 
 __all__ = ["RingCandidate", "ring_candidates", "find_contours", "fit_residual", "board_blob_candidates", "board_hole_candidates",
-           "ellipse_points"]
+           "board_hull_candidates", "ellipse_points"]
 
 
 @dataclass(frozen=True)
@@ -380,3 +381,66 @@ def board_hole_candidates(bright: np.ndarray, box: tuple[int, int, int, int], *,
     out.sort(key=lambda c: -c.major_px)
     return out
 
+
+
+#: ``board_hull_candidates``: blobs this large (bounding box' longer side, full-resolution px) may be boards
+HULL_BOARD_PX = (8.0, 30.0)
+
+
+def board_hull_candidates(bright: np.ndarray, params: DetectorParams, *, camera=None,
+                          max_blobs: int | None = None) -> list[RingCandidate]:
+    """Ring hypotheses centred on the board-sized blobs of a narrow-block bright binary at half resolution.
+
+    A grey board a few pixels across on a dark car roof is a blob of such a binary, but its white margin
+    is about a pixel wide there: the blob is often open on one side (no hole, ``board_hole_candidates``
+    has nothing) while its convex hull still covers the board. The hull's centroid is the board's centre,
+    hence the ring's; its second moments give the board's sides (a square of side ``s`` has variance
+    ``s**2 / 12`` along each axis; the hull runs through the boundary pixels' centres, half a pixel inside),
+    and the ring is ``params.board_ring_ratio`` of them. Blobs whose bounding box is ``HULL_BOARD_PX``
+    (full-resolution px) and no more oblique than 3:1 are boards; the ``max_blobs`` with the largest hulls
+    (default ``params.hull_max_blobs``) are kept, and rings from ``params.min_ring_px`` to
+    ``params.model_max_px`` (the sizes that leave no outline of their own).
+
+    Each board gives the hull's own ellipse and, with a ``camera``, the shape a level ring has at that
+    pixel under a camera looking straight down (``level_ring.level_ring_shape``): at half resolution a
+    blob a few pixels across says little about its shape, the lens says more, a tilted drone less.
+    In level-0 pixels, largest board first (its hypotheses in that order). The caller snaps and verifies.
+    """
+    n_max = params.hull_max_blobs if max_blobs is None else max_blobs
+    if n_max <= 0 or bright.size == 0:
+        return []
+    contours, _ = cv2.findContours(bright, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if not contours:
+        return []
+    lo, hi = HULL_BOARD_PX[0] / 2, HULL_BOARD_PX[1] / 2  # half-resolution px
+    ratio = params.board_ring_ratio
+    wh = np.array([cv2.boundingRect(c)[2:] for c in contours])
+    side, short = wh.max(axis=1), wh.min(axis=1)
+    boards = []
+    for i in np.flatnonzero((side >= lo) & (side <= hi) & (side <= 3 * short)):  # a cheap first cut: board-sized boxes
+        m = cv2.moments(cv2.convexHull(contours[i]))
+        if m["m00"] <= 0:
+            continue
+        var_major, var_minor, t = _principal_variances(m)
+        # the board's sides, full-resolution px (half-resolution pixel i covers full-resolution 2i and 2i + 1)
+        major = 2 * (np.sqrt(12 * var_major) + 1) * ratio
+        minor = 2 * (np.sqrt(12 * max(var_minor, 0.0)) + 1) * ratio
+        if not params.min_ring_px <= major <= params.model_max_px:
+            continue
+        boards.append((m["m00"], 2 * m["m10"] / m["m00"] + 0.5, 2 * m["m01"] / m["m00"] + 0.5, major, minor,
+                       float(np.degrees(t))))
+    boards.sort(key=lambda b: -b[0])
+    boards = boards[:n_max]
+    if not boards:
+        return []
+    if camera is not None:
+        level = zip(*level_ring_shape(camera, np.array([[b[1], b[2]] for b in boards])))
+    else:
+        level = ((np.nan, np.nan) for _ in boards)
+    out = []
+    for (_, cx, cy, major, minor, ang), (r, a) in zip(boards, level):
+        ells = [((float(cx), float(cy)), (float(major), float(minor)), ang)]
+        if np.isfinite(r):
+            ells.insert(0, ((float(cx), float(cy)), (float(major), float(major * r)), float(a)))
+        out += [RingCandidate(ellipse_points(e), e, 0.0, 0.5, 0) for e in ells]
+    return out

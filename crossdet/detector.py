@@ -13,8 +13,8 @@ import fisheye
 
 from ._kernels import best_fourth_harmonic, ellipse_ring_score, ring_contrast, snap_ring, two_circle_back, two_circle_line
 from .bar_edges import refine_center_edges
-from .candidates import (RingCandidate, board_blob_candidates, board_hole_candidates, ellipse_points, find_contours,
-                         fit_residual, ring_candidates)
+from .candidates import (RingCandidate, board_blob_candidates, board_hole_candidates, board_hull_candidates,
+                         ellipse_points, find_contours, fit_residual, ring_candidates)
 from .detection import Detection
 from ._stats import percentile
 from .ellipse_fit import fit_ellipse
@@ -217,6 +217,13 @@ class Detector:
             cands = [c for r in regs for c in board_hole_candidates(hb, r.box)]
             t["candidates"] += clock() - t1
             det = next((d for d in (self._verify(gray, c, t, snap=True) for c in cands) if d is not None), None)
+            if det is None and p.hull_max_blobs:
+                # and still nothing: the board's white margin, a pixel wide at half resolution, is open on one
+                # side (no hole); the blob's convex hull still covers the board, and its centre is the ring's
+                t1 = clock()
+                cands = board_hull_candidates(hb, p, camera=self.camera)
+                t["candidates"] += clock() - t1
+                det = next((d for d in (self._verify(gray, c, t, snap=True) for c in cands) if d is not None), None)
             if det is not None:
                 found.append(det)
         found = _nms(found)

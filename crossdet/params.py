@@ -28,6 +28,7 @@ class DetectorParams:
     board_offset: float = 8.0     #: a board is this much brighter than its surroundings (gray levels)
     fallback_board_block_size: int = 15  #: nothing found: boards looked for again with this narrower block; 0: off
     hole_board_block_size: int = 7  #: nothing found at all: small boards from this narrower block, their holes as rings; 0: off
+    hull_max_blobs: int = 12      #: then rings on the hulls of this many board-sized blobs of that binary; 0: off
     wide_min_px: float = 60.0    #: still nothing: holed board regions this wide searched at full resolution, coarse block; 0: off
     board_min_px: float = 8.0     #: board size range at full resolution (px) searched at full resolution
     board_max_px: float = 160.0  #: large: a saturated car roof merges with the board
@@ -110,6 +111,8 @@ class DetectorParams:
         hb = self.hole_board_block_size
         if not isinstance(hb, int) or (hb != 0 and (hb < 3 or hb % 2 == 0)):
             raise ValueError(f"hole_board_block_size must be 0 (off) or an odd integer >= 3, got {hb!r}")
+        if not isinstance(self.hull_max_blobs, int) or isinstance(self.hull_max_blobs, bool) or self.hull_max_blobs < 0:
+            raise ValueError(f"hull_max_blobs must be an integer >= 0 (0: off), got {self.hull_max_blobs!r}")
         if not 0 <= self.frame_ratio < 1:
             raise ValueError(f"frame_ratio must be in [0, 1) (0: off), got {self.frame_ratio!r}")
         if not (isinstance(self.wide_min_px, (int, float)) and self.wide_min_px >= 0):

@@ -19,3 +19,21 @@ def searched_stages(detector, img, **kw):
     finally:
         crossdet.detector.ring_candidates = orig
     return found, seen
+
+
+def dataset_frame(spec: str, seed: int, index: int):
+    """Frame ``index`` of a dataset spec and seed, rendered as ``crossdet dataset generate`` renders it:
+    ``(image, label)``. Skips the test when the render extra is not installed."""
+    import os
+    from pathlib import Path
+
+    import pytest
+
+    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+    render = pytest.importorskip("render")
+    import fisheye
+    from crossdet.dataset.spec import load_spec, sample_params
+
+    root = Path(__file__).resolve().parents[1]
+    params = sample_params(load_spec(root / "datasets" / "specs" / f"{spec}.toml"), index, seed=seed)
+    return render.render(params, fisheye.default_camera())

@@ -264,14 +264,15 @@ print({{k: (before[k], after[k]) for k in after if after[k] != before[k]}})
 def test_small_ring_inside_the_board_frame_outline_is_found(scene):
     """Far away the board's dark frame (a square about twice the ring) is often the only clean outline near a
     small ring; the ring inside it, tried at half its size, is the pattern (two frames of the far tuning set
-    that are missed without that try, and without the board-blob last resort, which finds the first too)."""
+    that are missed without that try and without the last resorts: the board blobs find the first too, the
+    board hulls the second)."""
     cam = fisheye.default_camera()
     img, lab = render.render(SceneParams(**scene), cam)
     assert lab["ring_diameter_px"] < 16
     c = lab["center_px"]
-    without = crossdet.Detector(cam, crossdet.DetectorParams(frame_ratio=0, blob_margin=0)).detect(img)
+    without = crossdet.Detector(cam, crossdet.DetectorParams(frame_ratio=0, blob_margin=0, hull_max_blobs=0)).detect(img)
     assert not any(np.hypot(d.center[0] - c[0], d.center[1] - c[1]) < 3 for d in without)
-    for params in (crossdet.DetectorParams(blob_margin=0), crossdet.DetectorParams()):
+    for params in (crossdet.DetectorParams(blob_margin=0, hull_max_blobs=0), crossdet.DetectorParams()):
         found = crossdet.Detector(cam, params).detect(img)
         assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
 
@@ -289,11 +290,11 @@ def test_small_ring_inside_the_board_frame_outline_is_found(scene):
 def test_board_without_a_wide_block_region_is_found_by_the_narrow_fallback(scene):
     """A grey board on a dark car among bright ground is not brighter than the wide board block's mean: no
     board region holds it, and the 8-9 px ring is not found; with nothing found, the narrower block's regions
-    are searched and the ring is."""
+    are searched and the ring is (the board-hull last resort finds both too: off without the narrow block)."""
     cam = fisheye.default_camera()
     img, lab = render.render(SceneParams(**scene), cam)
     c = lab["center_px"]
-    without = crossdet.Detector(cam, crossdet.DetectorParams(fallback_board_block_size=0)).detect(img)
+    without = crossdet.Detector(cam, crossdet.DetectorParams(fallback_board_block_size=0, hull_max_blobs=0)).detect(img)
     assert not any(np.hypot(d.center[0] - c[0], d.center[1] - c[1]) < 3 for d in without)
     found = crossdet.Detector(cam).detect(img)
     assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0

@@ -10,6 +10,7 @@ from crossdet.params import DetectorParams
 from crossdet._pattern_fit import PHI_TABLE, pattern_fit
 from crossdet.rectify import Patch, ViewGeometry
 from crossdet.verify import verify_model
+from .helpers import dataset_frame
 
 WHITE, BLACK = 200.0, 30.0
 
@@ -187,21 +188,6 @@ def test_pattern_fit_matches_numpy_least_squares(seed):
     np.testing.assert_allclose(out, ref, rtol=1e-4, atol=1e-4)
 
 
-def _dataset_frame(spec: str, seed: int, index: int):
-    """Frame ``index`` of a dataset spec and seed, rendered as ``crossdet dataset generate`` renders it."""
-    import os
-    from pathlib import Path
-
-    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
-    render = pytest.importorskip("render")
-    import fisheye
-    from crossdet.dataset.spec import load_spec, sample_params
-
-    root = Path(__file__).resolve().parents[1]
-    params = sample_params(load_spec(root / "datasets" / "specs" / f"{spec}.toml"), index, seed=seed)
-    return render.render(params, fisheye.default_camera())
-
-
 @pytest.mark.parametrize("spec,seed,index", [("default", 0, 133), ("partial", 1, 151)])
 def test_model_test_does_not_take_ground_texture_for_a_pattern(spec, seed, index):
     """Two rendered frames whose ground texture (a noisy car roof, rough asphalt) once passed the model test as a
@@ -211,7 +197,7 @@ def test_model_test_does_not_take_ground_texture_for_a_pattern(spec, seed, index
     import crossdet
     import fisheye
 
-    image, label = _dataset_frame(spec, seed, index)
+    image, label = dataset_frame(spec, seed, index)
     found = crossdet.Detector(fisheye.default_camera()).detect(image)
     centre = label.get("center_px") if label.get("has_pattern") else None
     away = [d for d in found if centre is None or np.hypot(d.center[0] - centre[0], d.center[1] - centre[1]) > 3]
@@ -265,7 +251,7 @@ def test_small_grey_boards_on_dark_cars_are_found_from_their_holes(spec, seed, i
     import crossdet
     import fisheye
 
-    image, label = _dataset_frame(spec, seed, index)
+    image, label = dataset_frame(spec, seed, index)
     assert label["has_pattern"] and 8 <= label["ring_diameter_px"] < 12
     centre = label["center_px"]
     tol = max(3.0, 0.15 * label["ring_diameter_px"])
