@@ -7,6 +7,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+import fisheye
+
 from ._kernels import ellipse_residual, outer_contours
 from ._stats import percentile
 from .ellipse_fit import fit_ellipse
@@ -382,12 +384,11 @@ def board_hole_candidates(bright: np.ndarray, box: tuple[int, int, int, int], *,
     return out
 
 
-
 #: ``board_hull_candidates``: blobs this large (bounding box' longer side, full-resolution px) may be boards
 HULL_BOARD_PX = (8.0, 30.0)
 
 
-def board_hull_candidates(bright: np.ndarray, params: DetectorParams, *, camera=None,
+def board_hull_candidates(bright: np.ndarray, params: DetectorParams, *, camera: fisheye.CameraModel | None = None,
                           max_blobs: int | None = None) -> list[RingCandidate]:
     """Ring hypotheses centred on the board-sized blobs of a narrow-block bright binary at half resolution.
 
