@@ -202,3 +202,25 @@ def test_small_ring_cross_tests(benchmark, test):
           "model": lambda: verify_model(img, patch, p, major_px=10.0)}[test]
     fn()
     benchmark(fn)
+
+
+NO_PATTERN = render.render(render.SceneParams(height_above_board_m=8.0, offset_x_m=2.4, pattern="none",
+                                              distractors=("ring", "tyre_marks"), seed=1), CAM)[0]
+
+
+@pytest.mark.benchmark(group="no-pattern-frame")
+@pytest.mark.parametrize("last_resorts", ["all", "without-board-hulls", "none"])
+def test_frame_without_the_pattern(benchmark, last_resorts):
+    """A frame without the pattern runs every stage and every last resort: with all of them (the default), without
+    the board hulls (session 11's, ``hull_max_blobs=0``) and without any (board blobs, holes, hulls), against ArUco
+    on the same frame."""
+    kw = {"all": {}, "without-board-hulls": {"hull_max_blobs": 0},
+          "none": {"hull_max_blobs": 0, "hole_board_block_size": 0, "blob_margin": 0}}[last_resorts]
+    det = crossdet.Detector(CAM, crossdet.DetectorParams(**kw))
+    det.warmup()
+    assert benchmark(det.detect, NO_PATTERN) == []
+
+
+@pytest.mark.benchmark(group="no-pattern-frame")
+def test_aruco_on_the_frame_without_the_pattern(benchmark):
+    benchmark(ARUCO.detectMarkers, NO_PATTERN)
