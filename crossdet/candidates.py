@@ -282,6 +282,14 @@ def _principal_variances(m: dict) -> tuple[float, float, float]:
     return half + dev, half - dev, 0.5 * float(np.arctan2(2 * sxy, sxx - syy))
 
 
+def _hull_board_sides(m: dict) -> tuple[float, float, float]:
+    """A board's sides (longer, shorter; in the hull's pixels) and the longer one's direction (rad) from the
+    OpenCV moments of its blob's convex hull: a square of side ``s`` has variance ``s**2 / 12`` along each axis,
+    and the hull runs through the boundary pixels' centres, half a pixel inside each side."""
+    var_major, var_minor, t = _principal_variances(m)
+    return float(np.sqrt(12 * var_major) + 1), float(np.sqrt(12 * max(var_minor, 0.0)) + 1), t
+
+
 def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], params: DetectorParams) -> list[RingCandidate]:
     """Ring hypotheses from the boards themselves: the brightest compact blobs of a region.
 
@@ -316,12 +324,10 @@ def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], para
         m = cv2.moments(hull)
         if m["m00"] <= 0 or cv2.contourArea(cnt) < 0.85 * m["m00"]:
             continue  # not solid: not a board
-        var_major, var_minor, t = _principal_variances(m)
-        if var_minor <= 0:
-            continue
-        # the board's sides (the hull runs through the boundary pixels' centres, half a pixel inside) -> ring semi-axes
-        a = (np.sqrt(3 * var_major) + 0.5) * ratio
-        b_ = (np.sqrt(3 * var_minor) + 0.5) * ratio
+        side_major, side_minor, t = _hull_board_sides(m)
+        if side_minor <= 1:
+            continue  # a line of pixels: no width
+        a, b_ = side_major / 2 * ratio, side_minor / 2 * ratio  # the ring's semi-axes
         mx, my = m["m10"] / m["m00"], m["m01"] / m["m00"]
         # the ring and cross cover over half the ring's disk: a blob bright over nine tenths of it is no board
         disk = np.zeros_like(b)
@@ -395,9 +401,8 @@ def board_hull_candidates(bright: np.ndarray, params: DetectorParams, *, camera:
     A grey board a few pixels across on a dark car roof is a blob of such a binary, but its white margin
     is about a pixel wide there: the blob is often open on one side (no hole, ``board_hole_candidates``
     has nothing) while its convex hull still covers the board. The hull's centroid is the board's centre,
-    hence the ring's; its second moments give the board's sides (a square of side ``s`` has variance
-    ``s**2 / 12`` along each axis; the hull runs through the boundary pixels' centres, half a pixel inside),
-    and the ring is ``params.board_ring_ratio`` of them. Blobs whose bounding box is ``HULL_BOARD_PX``
+    hence the ring's; its second moments give the board's sides (as in ``board_blob_candidates``), and the
+    ring is ``params.board_ring_ratio`` of them. Blobs whose bounding box is ``HULL_BOARD_PX``
     (full-resolution px) and no more oblique than 3:1 are boards; the ``max_blobs`` with the largest hulls
     (default ``params.hull_max_blobs``) are kept, and rings from ``params.min_ring_px`` to
     ``params.model_max_px`` (the sizes that leave no outline of their own).
@@ -422,10 +427,9 @@ def board_hull_candidates(bright: np.ndarray, params: DetectorParams, *, camera:
         m = cv2.moments(cv2.convexHull(contours[i]))
         if m["m00"] <= 0:
             continue
-        var_major, var_minor, t = _principal_variances(m)
-        # the board's sides, full-resolution px (half-resolution pixel i covers full-resolution 2i and 2i + 1)
-        major = 2 * (np.sqrt(12 * var_major) + 1) * ratio
-        minor = 2 * (np.sqrt(12 * max(var_minor, 0.0)) + 1) * ratio
+        side_major, side_minor, t = _hull_board_sides(m)
+        # the ring in full-resolution px (half-resolution pixel i covers full-resolution 2i and 2i + 1)
+        major, minor = 2 * side_major * ratio, 2 * side_minor * ratio
         if not params.min_ring_px <= major <= params.model_max_px:
             continue
         boards.append((m["m00"], 2 * m["m10"] / m["m00"] + 0.5, 2 * m["m01"] / m["m00"] + 0.5, major, minor,
