@@ -122,6 +122,11 @@ def _ang_dist(a: np.ndarray, b: float) -> np.ndarray:
 FAINT_SHIFTS = np.array([(0.0, 0.0)] + [(0.1 * np.cos(t), 0.1 * np.sin(t)) for t in np.linspace(0, 2 * np.pi, 8, endpoint=False)])
 
 
+#: ``verify_faint``: beyond the ring (1.06-1.22 radii), along the bars, the board may be darker than its white by at
+#: most this share of the ring's depth (a pattern's bars stop inside the ring: rendered patterns up to 0.53)
+_FAINT_MAX_BEYOND = 0.6
+
+
 def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: float = 1.0) -> CrossEvidence | None:
     """Four-armed cross test for small, faint rings (blurred, noisy or next to a saturated board).
 
@@ -143,7 +148,8 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     xs, ys = _grid(p.n)
     img = p.img.ravel().astype(np.float32)
     r0 = p.radius.ravel()
-    out = img[(r0 > 1.06) & (r0 < 1.22)]
+    out_sel = (r0 > 1.06) & (r0 < 1.22)
+    out = img[out_sel]
     ring_sel = (r0 > 0.84) & (r0 < 0.96)
     white = median(out)
     sigma = max(1.4826 * median(np.abs(out - np.float32(white))), 1.0)
@@ -198,6 +204,13 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
         return None
     if quad_v.min() < white - 0.6 * max(ring_depth, mean_depth):
         return None  # the quadrants are board-white, not a dark blob
+    # the bars stop inside the ring: beyond it, along them, the board is white (a lone cross's arms, longer than
+    # the ring hypothesised around them, go on)
+    a_out = np.arctan2(ys[out_sel] - p.c, xs[out_sel] - p.c)
+    beyond = [out[_ang_dist(a_out, b) < np.radians(12)] for b in arms]
+    if min(len(v) for v in beyond) > 0 and \
+            white - float(np.mean([v.mean() for v in beyond])) > _FAINT_MAX_BEYOND * ring_depth:
+        return None
     centre = img[r < 0.18]
     if centre.size < 4 or quad_v.mean() - float(centre.mean()) < 0.6 * mean_depth:
         return None

@@ -149,8 +149,9 @@ def test_crossdet_never_imports_opengl():
     assert out.stdout.strip() == "False", out.stderr
 
 
-def _small_pattern(*, ring=True, bars=2, contrast=30.0, noise=3.0, seed=0, angle=30.0):
-    """A 10 px pattern drawn at 16x and area-averaged: board 230, the darkest pixel ``contrast`` below it."""
+def _small_pattern(*, ring=True, bars=2, contrast=30.0, noise=3.0, seed=0, angle=30.0, reach=0.76, width=0.2):
+    """A 10 px pattern drawn at 16x and area-averaged: board 230, the darkest pixel ``contrast`` below it; the bars
+    reach ``reach`` ring radii from the centre and are ``width`` ring radii wide (the pattern's: 0.76 and 0.2)."""
     S, n = 16, 40
     big = np.full((n * S, n * S), 1.0, np.float32)
     c = (n * S) // 2
@@ -159,8 +160,8 @@ def _small_pattern(*, ring=True, bars=2, contrast=30.0, noise=3.0, seed=0, angle
         cv2.circle(big, (c, c), int(0.9 * R), 0.0, int(0.2 * R))
     for k in range(bars):
         a = np.radians(angle + 90 * k)
-        d = 0.76 * R * np.array([np.cos(a), np.sin(a)])
-        cv2.line(big, (int(c - d[0]), int(c - d[1])), (int(c + d[0]), int(c + d[1])), 0.0, int(0.2 * R))
+        d = reach * R * np.array([np.cos(a), np.sin(a)])
+        cv2.line(big, (int(c - d[0]), int(c - d[1])), (int(c + d[0]), int(c + d[1])), 0.0, int(width * R))
     small = cv2.resize(big, (n, n), interpolation=cv2.INTER_AREA)
     ink = small.min()
     depth = (1.0 - small) / (1.0 - ink) if ink < 1.0 else np.zeros_like(small)  # nothing drawn: a blank board
@@ -190,15 +191,40 @@ def test_faint_cross_is_found_with_its_bar_directions(seed):
     assert np.hypot(ev.center[0] - patch.c, ev.center[1] - patch.c) < 0.15 * patch.R
 
 
-@pytest.mark.parametrize("kind", ["ring only", "one bar", "cross only", "noise"])
+@pytest.mark.parametrize("kind", ["ring only", "one bar", "cross only", "noise", "bars through the ring"])
 def test_faint_test_rejects_what_is_not_the_pattern(kind):
-    ring, bars, contrast = {"ring only": (True, 0, 30.0), "one bar": (True, 1, 30.0),
-                            "cross only": (False, 2, 30.0), "noise": (False, 0, 0.0)}[kind]
+    """... and a ring with bars that go on beyond it, 1.5 ring radii out (a lone cross larger than the ring
+    hypothesised around it: the bars of the pattern stop inside the ring); the same bars stopping at 0.76 radii pass
+    (``test_faint_bars_as_wide_as_a_larger_cross_pass_when_they_stop_inside``)."""
+    ring, bars, contrast, reach = {"ring only": (True, 0, 30.0, 0.76), "one bar": (True, 1, 30.0, 0.76),
+                                   "cross only": (False, 2, 30.0, 0.76), "noise": (False, 0, 0.0, 0.76),
+                                   "bars through the ring": (True, 2, 30.0, 1.5)}[kind]
+    width = 0.35 if kind == "bars through the ring" else 0.2
     hits = 0
     for seed in range(6):
-        img, ell = _small_pattern(ring=ring, bars=bars, contrast=contrast, seed=seed)
+        img, ell = _small_pattern(ring=ring, bars=bars, contrast=contrast, seed=seed, reach=reach, width=width)
         hits += _faint(img, ell)[0] is not None
     assert hits == 0
+
+
+def test_faint_bars_as_wide_as_a_larger_cross_pass_when_they_stop_inside():
+    """The control for the bars through the ring: the same 0.35-radius-wide bars, stopping at 0.76 ring radii."""
+    assert all(_faint(*_small_pattern(seed=seed, width=0.35))[0] is not None for seed in range(6))
+
+
+def test_a_lone_cross_larger_than_its_ring_hypothesis_is_not_a_pattern():
+    """Rendered frame 93 of the negatives spec, seed 12: a lone cross on a board beside a drone shadow. The board
+    blob's ring hypothesis, tried at the board frame's ratio, is half the cross's size; its annulus cuts the bars
+    and the shadow, and the faint test took it for a 10 px pattern until it checked that the bars stop inside
+    the ring."""
+    import crossdet
+    import fisheye
+
+    from .helpers import dataset_frame
+
+    image, label = dataset_frame("negatives", 12, 93)
+    assert not label["has_pattern"] and any(d["kind"] == "cross" for d in label["distractors"])
+    assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
 
 
 def _draw_pattern(img, c, diameter):
