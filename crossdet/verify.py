@@ -123,7 +123,8 @@ FAINT_SHIFTS = np.array([(0.0, 0.0)] + [(0.1 * np.cos(t), 0.1 * np.sin(t)) for t
 
 
 #: ``verify_faint``: beyond the ring (1.06-1.22 radii), along the bars, the board may be darker than its white by at
-#: most this share of the ring's depth (a pattern's bars stop inside the ring: rendered patterns up to 0.53)
+#: most this share of the ring's depth (a pattern's bars stop inside the ring: up to 0.53 in the 256 faint-test passes
+#: on rendered patterns of the default, far, partial and low-altitude sets)
 _FAINT_MAX_BEYOND = 0.6
 
 
@@ -138,9 +139,12 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     a darkness comparable to the ring's (both are the same black ink, 0.1 m
     wide), a dark crossing point and white quadrants. On a clipped (saturated)
     board a whole bar may fade: one bar, two opposite arms, is enough there if it
-    stops inside the ring (``_one_bar``; the centre is then the ring's). A ring
-    alone, a cross alone or a ring with a line across the board fails one of these. The centre is searched
-    within 0.1 ring radii (the strongest fourth harmonic).
+    stops inside the ring (``_one_bar``; the centre is then the ring's). Beyond
+    the ring, along the bars, the board must be white (``_FAINT_MAX_BEYOND``):
+    the pattern's bars stop inside the ring. A ring alone, a cross alone (also
+    one larger than the ring hypothesised around it) or a ring with a line
+    across the board fails one of these. The centre is searched within 0.1 ring
+    radii (the strongest fourth harmonic).
     ``scale`` is patch pixels per image pixel (for the standard errors).
     """
     if not p.valid.all():
