@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["PHI_TABLE", "PHI_RANGE", "pattern_fit"]
+__all__ = ["PHI_TABLE", "PHI_RANGE", "pattern_fit", "pattern_search"]
 
 #: the standard normal CDF on [-PHI_RANGE, PHI_RANGE], for linear interpolation
 PHI_RANGE = 6.0
@@ -114,30 +114,10 @@ def _ring_shares(u, sx, sy, inv_k, c00, c01, c11, table, ring):  # pragma: no co
         ring[i] = _band(r - 0.5 * (R_IN + R_OUT), 0.5 * (R_OUT - R_IN), s_r, table)
 
 
-@njit(cache=True, nogil=True)
-def pattern_fit(u, y, nbr, c00, c01, c11, hyps, table, out):  # pragma: no cover - compiled
-    """Fit every hypothesis (rows of ``hyps``: theta, shift x, shift y in unit coordinates, scale of the pattern;
-    rows with the same shift and scale best next to each other) to the pixels ``y`` at unit coordinates ``u``; the
-    PSF's covariance in unit coordinates is ``[[c00, c01], [c01, c11]]``; ``nbr`` (N x 2) holds each pixel's right
-    and lower neighbour among them (row index, -1 for none).
-
-    The best hypothesis has the largest t value of the cross (both bars, one coefficient, with the ring and the
-    white). For it, ``out`` (16) receives, from a fit with the bars' arms (0.3-0.76 ring radii out) and their
-    crossing apart: ``theta, shift x, shift y, white, ring depth, arms 1 depth, arms 2 depth, t ring, t arms 1,
-    t arms 2, t cross (the search's), residual sigma, crossing depth, t crossing, scale`` (depths are gray levels of
-    full coverage, positive for ink darker than the board) and, in ``out[15]``, the lag-1 correlation of the
-    final fit's residuals between neighbouring pixels (about 0 for sensor noise; a texture's is larger, and its
-    t values overstate: ``verify_model`` discounts them). Returns the best row, or -1 when no fit is determined.
-    """
+@njit(cache=True, nogil=True, inline="always")
+def _search(u, y, c00, c01, c11, hyps, table, A, b, x, inv, work, ring):  # pragma: no cover - compiled
+    """The hypothesis search of ``pattern_fit``: ``(best row or -1, its cross t value, sum y, sum y^2)``."""
     n = y.shape[0]
-    if n < 8:
-        return -1
-    A = np.zeros((5, 5))
-    b = np.zeros(5)
-    x = np.zeros(5)
-    inv = np.zeros(5)
-    work = np.empty((5, 10))  # the solver's, reused by every hypothesis
-    ring = np.empty(n)
     sy_ = 0.0
     yy = 0.0
     for i in range(n):
@@ -193,6 +173,57 @@ def pattern_fit(u, y, nbr, c00, c01, c11, hyps, table, out):  # pragma: no cover
         if t > best_t:
             best_t = t
             best = h
+    return best, best_t, sy_, yy
+
+
+@njit(cache=True, nogil=True)
+def pattern_search(u, y, c00, c01, c11, hyps, table, out):  # pragma: no cover - compiled
+    """``pattern_fit``'s search alone: the best hypothesis (the largest t value of the cross), without the final
+    fit. ``out[0:3]`` receives its theta and shift, ``out[10]`` its t value, ``out[14]`` its scale (the other entries
+    are left as they were). Returns the best row, or -1 when no fit is determined (or there are fewer than 8 pixels).
+    """
+    n = y.shape[0]
+    if n < 8:
+        return -1
+    A = np.zeros((5, 5))
+    b = np.zeros(5)
+    x = np.zeros(5)
+    inv = np.zeros(5)
+    work = np.empty((5, 10))
+    ring = np.empty(n)
+    best, best_t, _, _ = _search(u, y, c00, c01, c11, hyps, table, A, b, x, inv, work, ring)
+    if best >= 0:
+        out[0], out[1], out[2] = hyps[best, 0], hyps[best, 1], hyps[best, 2]
+        out[10] = best_t
+        out[14] = hyps[best, 3]
+    return best
+
+
+@njit(cache=True, nogil=True)
+def pattern_fit(u, y, nbr, c00, c01, c11, hyps, table, out):  # pragma: no cover - compiled
+    """Fit every hypothesis (rows of ``hyps``: theta, shift x, shift y in unit coordinates, scale of the pattern;
+    rows with the same shift and scale best next to each other) to the pixels ``y`` at unit coordinates ``u``; the
+    PSF's covariance in unit coordinates is ``[[c00, c01], [c01, c11]]``; ``nbr`` (N x 2) holds each pixel's right
+    and lower neighbour among them (row index, -1 for none).
+
+    The best hypothesis has the largest t value of the cross (both bars, one coefficient, with the ring and the
+    white). For it, ``out`` (16) receives, from a fit with the bars' arms (0.3-0.76 ring radii out) and their
+    crossing apart: ``theta, shift x, shift y, white, ring depth, arms 1 depth, arms 2 depth, t ring, t arms 1,
+    t arms 2, t cross (the search's), residual sigma, crossing depth, t crossing, scale`` (depths are gray levels of
+    full coverage, positive for ink darker than the board) and, in ``out[15]``, the lag-1 correlation of the
+    final fit's residuals between neighbouring pixels (about 0 for sensor noise; a texture's is larger, and its
+    t values overstate: ``verify_model`` discounts them). Returns the best row, or -1 when no fit is determined.
+    """
+    n = y.shape[0]
+    if n < 8:
+        return -1
+    A = np.zeros((5, 5))
+    b = np.zeros(5)
+    x = np.zeros(5)
+    inv = np.zeros(5)
+    work = np.empty((5, 10))  # the solver's, reused by every hypothesis
+    ring = np.empty(n)
+    best, best_t, sy_, yy = _search(u, y, c00, c01, c11, hyps, table, A, b, x, inv, work, ring)
     if best < 0:
         return -1
     # the best hypothesis with the bars' arms apart: each bar's two arms (0.3-0.76 ring radii from the centre) and

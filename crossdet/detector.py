@@ -24,7 +24,7 @@ from .rectify import Patch, ViewGeometry, ellipse_affine, ring_edge
 from .roi import search_box
 from .threshold import (BoardRegion, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level,
                         pyramid, ring_level, ring_min_px, threshold)
-from ._pattern_fit import PHI_TABLE, pattern_fit
+from ._pattern_fit import PHI_TABLE, pattern_fit, pattern_search
 from .verify import (FAINT_SHIFTS, PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint, verify_model,
                      verify_lines, verify_thinning)
 
@@ -340,9 +340,10 @@ class Detector:
         snap_ring(img, W / 2, H / 2, 20.0, 20.0, 0.0, _SNAP_RATIOS, 0.3, _SNAP_COS, _SNAP_SIN)
         _smooth_ring_contrast(img, ((W / 2, H / 2), (20.0, 20.0), 0.0))  # the precheck's second look
         best_fourth_harmonic(np.zeros((51, 51), np.uint8), 25.0, 14.0, FAINT_SHIFTS, 0.25, 0.68)  # the faint test's search
-        rng = np.random.default_rng(0)  # the model test's fit (``verify_model``)
-        pattern_fit(rng.uniform(-1, 1, (16, 2)), rng.uniform(0, 255, 16), np.full((16, 2), -1, np.int64), 0.01, 0.0, 0.01,
-                    np.array([[0.0, 0.0, 0.0, 1.0]]), PHI_TABLE, np.empty(16))
+        rng = np.random.default_rng(0)  # the model test's search and fit (``verify_model``)
+        u, y, one = rng.uniform(-1, 1, (16, 2)), rng.uniform(0, 255, 16), np.array([[0.0, 0.0, 0.0, 1.0]])
+        pattern_search(u, y, 0.01, 0.0, 0.01, one, PHI_TABLE, np.empty(16))
+        pattern_fit(u, y, np.full((16, 2), -1, np.int64), 0.01, 0.0, 0.01, one, PHI_TABLE, np.empty(16))
 
     def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray],
                       altitude_m: float | None = None) -> tuple[list, np.ndarray | None, list, list]:

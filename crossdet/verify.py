@@ -15,7 +15,7 @@ import numpy as np
 
 from ._closing import closing_areas
 from ._hough import hough_lines, line_support, parallel_pairs
-from ._pattern_fit import PHI_TABLE, pattern_fit
+from ._pattern_fit import PHI_TABLE, pattern_fit, pattern_search
 from ._kernels import annulus_levels, bar_crossing, best_fourth_harmonic, white_away_from_lines
 from ._stats import median
 from .guo_hall import guo_hall
@@ -323,16 +323,17 @@ def verify_model(gray: np.ndarray, p: Patch, params: DetectorParams, *, major_px
     cov = (MODEL_PSF_PX ** 2 + 1.0 / 12.0) * JJ  # (a pixel's area: a box of variance 1/12)
     c00, c01, c11 = float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])
     out = np.empty(16)
-    if pattern_fit(u, y, nbr, c00, c01, c11, _MODEL_HYPS, PHI_TABLE, out) < 0:
+    # the searches need only their best hypothesis (``pattern_search``); the final fits, with each blur, the rest
+    if pattern_search(u, y, c00, c01, c11, _MODEL_HYPS, PHI_TABLE, out) < 0:
         return None
     # then the centre, the rotation and the scale (the outline's ellipse may be a few percent off the ring)
     th = out[0] + _MODEL_STEPS
     hyps = np.column_stack([np.tile(th, len(_MODEL_SHIFTS)), np.repeat(_MODEL_SHIFTS, 3, axis=0), np.ones(3 * len(_MODEL_SHIFTS))])
-    if pattern_fit(u, y, nbr, c00, c01, c11, hyps, PHI_TABLE, out) < 0:
+    if pattern_search(u, y, c00, c01, c11, hyps, PHI_TABLE, out) < 0:
         return None
     hyps = np.repeat(out[None, :4], len(_MODEL_SCALES), axis=0)
     hyps[:, 3] = _MODEL_SCALES
-    if pattern_fit(u, y, nbr, c00, c01, c11, hyps, PHI_TABLE, out) < 0:
+    if pattern_search(u, y, c00, c01, c11, hyps, PHI_TABLE, out) < 0:
         return None
     # the blur that fits best: the depths (gray levels of full cover) scale with it
     one, fit, best = np.array([[out[0], out[1], out[2], out[14]]]), np.empty(16), None

@@ -7,7 +7,7 @@ import pytest
 from scipy.special import ndtr
 
 from crossdet.params import DetectorParams
-from crossdet._pattern_fit import PHI_TABLE, pattern_fit
+from crossdet._pattern_fit import PHI_TABLE, pattern_fit, pattern_search
 from crossdet.rectify import Patch, ViewGeometry
 from crossdet.verify import verify_model
 from .helpers import dataset_frame
@@ -186,6 +186,11 @@ def test_pattern_fit_matches_numpy_least_squares(seed):
     k_ref, ref = _numpy_fit(u, y, nbr, C, hyps)
     assert k == k_ref
     np.testing.assert_allclose(out, ref, rtol=1e-4, atol=1e-4)
+    # the search alone (``verify_model``'s first three passes) picks the same hypothesis, with its t value
+    found = np.full(16, np.nan)
+    assert pattern_search(u, y, C[0, 0], C[0, 1], C[1, 1], hyps, PHI_TABLE, found) == k_ref
+    np.testing.assert_allclose(found[[0, 1, 2, 10, 14]], ref[[0, 1, 2, 10, 14]], rtol=1e-4, atol=1e-4)
+    assert np.isnan(np.delete(found, [0, 1, 2, 10, 14])).all()  # the rest is the final fit's, not written
 
 
 @pytest.mark.parametrize("spec,seed,index", [("default", 0, 133), ("partial", 1, 151)])
