@@ -115,6 +115,13 @@ def _ring_shares(u, sx, sy, inv_k, c00, c01, c11, table, ring):  # pragma: no co
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _workspace(n):  # pragma: no cover - compiled
+    """The normal equations' matrix, right-hand side, solution, inverse diagonal and solver workspace (reused by
+    every hypothesis), and the ring's shares of ``n`` pixels."""
+    return np.zeros((5, 5)), np.zeros(5), np.zeros(5), np.zeros(5), np.empty((5, 10)), np.empty(n)
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _search(u, y, c00, c01, c11, hyps, table, A, b, x, inv, work, ring):  # pragma: no cover - compiled
     """The hypothesis search of ``pattern_fit``: ``(best row or -1, its cross t value, sum y, sum y^2)``."""
     n = y.shape[0]
@@ -185,12 +192,7 @@ def pattern_search(u, y, c00, c01, c11, hyps, table, out):  # pragma: no cover -
     n = y.shape[0]
     if n < 8:
         return -1
-    A = np.zeros((5, 5))
-    b = np.zeros(5)
-    x = np.zeros(5)
-    inv = np.zeros(5)
-    work = np.empty((5, 10))
-    ring = np.empty(n)
+    A, b, x, inv, work, ring = _workspace(n)
     best, best_t, _, _ = _search(u, y, c00, c01, c11, hyps, table, A, b, x, inv, work, ring)
     if best >= 0:
         out[0], out[1], out[2] = hyps[best, 0], hyps[best, 1], hyps[best, 2]
@@ -217,12 +219,7 @@ def pattern_fit(u, y, nbr, c00, c01, c11, hyps, table, out):  # pragma: no cover
     n = y.shape[0]
     if n < 8:
         return -1
-    A = np.zeros((5, 5))
-    b = np.zeros(5)
-    x = np.zeros(5)
-    inv = np.zeros(5)
-    work = np.empty((5, 10))  # the solver's, reused by every hypothesis
-    ring = np.empty(n)
+    A, b, x, inv, work, ring = _workspace(n)
     best, best_t, sy_, yy = _search(u, y, c00, c01, c11, hyps, table, A, b, x, inv, work, ring)
     if best < 0:
         return -1
