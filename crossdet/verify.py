@@ -152,8 +152,7 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     xs, ys = _grid(p.n)
     img = p.img.ravel().astype(np.float32)
     r0 = p.radius.ravel()
-    out_sel = (r0 > 1.06) & (r0 < 1.22)
-    out = img[out_sel]
+    out = img[(r0 > 1.06) & (r0 < 1.22)]
     ring_sel = (r0 > 0.84) & (r0 < 0.96)
     white = median(out)
     sigma = max(1.4826 * median(np.abs(out - np.float32(white))), 1.0)
@@ -210,10 +209,8 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
         return None  # the quadrants are board-white, not a dark blob
     # the bars stop inside the ring: beyond it, along them, the board is white (a lone cross's arms, longer than
     # the ring hypothesised around them, go on)
-    a_out = np.arctan2(ys[out_sel] - p.c, xs[out_sel] - p.c)
-    beyond = [out[_ang_dist(a_out, b) < np.radians(12)] for b in arms]
-    if min(len(v) for v in beyond) > 0 and \
-            white - float(np.mean([v.mean() for v in beyond])) > _FAINT_MAX_BEYOND * ring_depth:
+    dark, count = _beyond_ring(white, xs, ys, img, r0, p, arms, 1.06, 1.22)
+    if count >= 8 and dark > _FAINT_MAX_BEYOND * ring_depth:
         return None
     centre = img[r < 0.18]
     if centre.size < 4 or quad_v.mean() - float(centre.mean()) < 0.6 * mean_depth:
@@ -381,11 +378,23 @@ def _one_bar(depth: np.ndarray, white: float, se_arm: float, need: float, xs, ys
         return False
     if max(depth[order[2]], depth[order[3]]) > _FADED * min(depth[a], depth[b]):
         return False
-    ang = np.arctan2(ys - p.c, xs - p.c)
-    beyond = (r0 > 1.08) & (r0 < 1.4) & ((_ang_dist(ang, arms[a]) < np.radians(12)) | (_ang_dist(ang, arms[b]) < np.radians(12)))
-    if beyond.sum() < 8:
+    dark, count = _beyond_ring(white, xs, ys, img, r0, p, (arms[a], arms[b]), 1.08, 1.4)
+    if count < 8:
         return False
-    return white - float(img[beyond].mean()) < max(0.25 * min(depth[a], depth[b]), 2 * se_arm)
+    return dark < max(0.25 * min(depth[a], depth[b]), 2 * se_arm)
+
+
+def _beyond_ring(white: float, xs, ys, img, r0, p: Patch, angles, r_lo: float, r_hi: float) -> tuple[float, int]:
+    """How much darker than ``white`` the patch is beyond the ring (``r_lo``-``r_hi`` ring radii) within 12 degrees
+    of the given bar directions, and over how many pixels: a pattern's bars stop inside the ring, so there it is
+    board white."""
+    ang = np.arctan2(ys - p.c, xs - p.c)
+    along = np.zeros(ang.shape, bool)
+    for a in angles:
+        along |= _ang_dist(ang, a) < np.radians(12)
+    sel = (r0 > r_lo) & (r0 < r_hi) & along
+    count = int(sel.sum())
+    return (white - float(img[sel].mean()) if count else 0.0), count
 
 
 def _hough_pairs(lines: np.ndarray, min_sep_deg: float = 55.0):
