@@ -18,7 +18,7 @@ from .candidates import (RingCandidate, board_blob_candidates, board_hole_candid
 from .detection import Detection
 from ._stats import percentile
 from .ellipse_fit import fit_ellipse
-from .image import as_gray
+from .image import as_gray, step_fraction
 from .params import VARIANTS, DetectorParams
 from .rectify import Patch, ViewGeometry, ellipse_affine, ring_edge
 from .roi import search_box
@@ -99,7 +99,8 @@ class Detector:
         Returns
         -------
         list of Detection
-            Best first; empty when there is no pattern (never raises on a valid frame).
+            Best first; empty when there is no pattern, or when the frame is noise rather than a scene
+            (``params.max_step_fraction``); never raises on a valid frame.
         """
         gray = as_gray(image, size=None if self.camera is None else self.camera.size)
         if altitude_m is not None and not (np.isfinite(altitude_m) and altitude_m > 0):
@@ -108,6 +109,11 @@ class Detector:
         clock = time.perf_counter
         p = self.params
         t0 = clock()
+        if p.max_step_fraction < 1 and step_fraction(gray) > p.max_step_fraction:
+            # noise, not a scene (corrupted transmission, impulse noise): patterns "verified" in it are chance
+            if timings is not None:
+                timings.update(t, total=clock() - t0, candidates_n=0)
+            return []
         focal = None if self.camera is None else self.camera.fx
         levels = levels_for_altitude(altitude_m, focal, p)
         pyr = pyramid(gray, max(max(levels) + 1, 2))

@@ -5,7 +5,12 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-__all__ = ["as_gray"]
+__all__ = ["NOISE_STEP", "as_gray", "step_fraction"]
+
+#: a step between neighbouring pixels larger than this (gray levels) is counted by ``step_fraction``
+NOISE_STEP = 40
+#: ... in every this many rows (a sample: the statistic is of the whole frame)
+_ROW_STRIDE = 4
 
 
 def as_gray(image, *, size: tuple[int, int] | None = None) -> np.ndarray:
@@ -49,3 +54,38 @@ def as_gray(image, *, size: tuple[int, int] | None = None) -> np.ndarray:
         raise ValueError(f"image is {gray.shape[1]}x{gray.shape[0]} but the camera is {size[0]}x{size[1]}; "
                          f"pass the matching camera (or Detector(None) for an uncalibrated one)")
     return np.ascontiguousarray(gray)
+
+
+def step_fraction(gray: np.ndarray, *, step: int = NOISE_STEP) -> float:
+    """The share of horizontally neighbouring pixel pairs (every fourth row) that differ by more than ``step``.
+
+    A frame of a scene has smooth areas and edges: its sensor noise (a few gray levels) rarely makes such a
+    step, and edges are a small share of the pixels (rendered and real frames of this project: at most
+    0.12, that one in heavy low-light noise). A corrupted frame is mostly steps: 50% salt-and-pepper noise
+    gives 0.62, uniform random bytes 0.71, Gaussian noise of 42 gray levels 0.5.
+
+    Parameters
+    ----------
+    gray : ndarray
+        HxW uint8 (``as_gray``).
+    step : int
+        Gray levels.
+
+    Returns
+    -------
+    float
+        In [0, 1]; 0 for a frame one pixel wide.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> step_fraction(np.tile(np.uint8([0, 255]), (8, 8)))
+    1.0
+    >>> step_fraction(np.full((8, 16), 128, np.uint8))
+    0.0
+    """
+    rows = gray[::_ROW_STRIDE]
+    if rows.shape[1] < 2:
+        return 0.0
+    d = cv2.absdiff(rows[:, 1:], rows[:, :-1])
+    return float(np.count_nonzero(d > step)) / d.size

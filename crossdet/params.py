@@ -41,6 +41,9 @@ class DetectorParams:
     roi_margin: float = 1.0       #: ``detect(roi=earlier_detection)``: its board grown by this many ring diameters
     #: on each side (the motion between frames: 0.42 m at 15 km/h and 10 Hz, the ring is 1 m) is searched first
     pyramid_levels: int = 3       #: levels searched when the altitude is unknown (x1, x1/2, x1/4)
+    max_step_fraction: float = 0.3  #: a frame where more than this share of neighbouring pixels differ by over
+    #: ``image.NOISE_STEP`` gray levels is noise (a corrupted transmission, a failing sensor: impulse noise, random
+    #: bytes) and gives no detection without a search (rendered and real frames: at most 0.12); 1: off
     # --- stage 2: ring candidates -----------------------------------------------------
     min_ring_px: float = 7.0      #: smallest ring (outer diameter, px) considered
     min_contour_points: int = 14  #: early filter: contours shorter than this are skipped
@@ -91,6 +94,8 @@ class DetectorParams:
             raise ValueError(f"block_size must be an odd integer >= 3, got {self.block_size}")
         if not isinstance(self.max_detections, int) or self.max_detections < 0:
             raise ValueError(f"max_detections must be an integer >= 0 (0: no limit), got {self.max_detections!r}")
+        if not (isinstance(self.max_step_fraction, (int, float)) and 0 < self.max_step_fraction <= 1):
+            raise ValueError(f"max_step_fraction must be in (0, 1] (1: off), got {self.max_step_fraction!r}")
         if not 1 <= self.pyramid_levels <= 5:
             raise ValueError(f"pyramid_levels must be in 1..5, got {self.pyramid_levels}")
         v = tuple(self.variants)

@@ -80,6 +80,59 @@ def test_featureless_frames(value):
     assert det.detect(np.random.default_rng(0).integers(0, 256, (480, 752, 3), dtype=np.uint8)) == []
 
 
+def _impulse_noise(seed: int, density: float) -> np.ndarray:
+    """A frame of one gray level with ``density`` of its pixels black or white at random (salt and pepper)."""
+    rng = np.random.default_rng(seed)
+    g = np.full((480, 752), int(rng.integers(60, 200)), np.uint8)
+    m = rng.random(g.shape)
+    g[m < density / 2] = 0
+    g[m > 1 - density / 2] = 255
+    return g
+
+
+def test_step_fraction_counts_the_large_steps_between_neighbours():
+    """Against a direct count in integers, every fourth row, on noise and on a frame with a few edges."""
+    from crossdet.image import NOISE_STEP, step_fraction
+
+    rng = np.random.default_rng(3)
+    smooth = np.full((480, 752), 100, np.uint8)
+    smooth[:, 300:] = 180  # one edge per row
+    frames = [rng.integers(0, 256, (480, 752), dtype=np.uint8), _impulse_noise(1, 0.3), smooth,
+              rng.integers(0, 256, (37, 5), dtype=np.uint8)]
+    for g in frames:
+        rows = g[::4].astype(int)
+        want = np.mean(np.abs(np.diff(rows, axis=1)) > NOISE_STEP)
+        assert step_fraction(g) == pytest.approx(want, abs=1e-12)
+    assert step_fraction(smooth) == pytest.approx(1 / 751)
+    assert step_fraction(np.zeros((20, 1), np.uint8)) == 0.0
+
+
+def test_noise_frames_give_no_detection():
+    """Salt-and-pepper frames (30% and 50% of the pixels) in which the search "verifies" a tiny pattern by chance
+    (each seed here does with the noise check off): nothing with the default ``max_step_fraction``."""
+    det = crossdet.Detector(fisheye.default_camera())
+    off = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(max_step_fraction=1.0))
+    for seed, density in ((2, 0.3), (7, 0.3), (3, 0.5), (15, 0.5)):
+        g = _impulse_noise(seed, density)
+        assert off.detect(g) != []
+        tm = {}
+        assert det.detect(g, timings=tm) == []
+        assert tm["candidates_n"] == 0 and set(crossdet.STAGES) <= set(tm)
+
+
+def test_noisy_rendered_frames_are_searched():
+    """Rendered frames are far below the noise check: the pattern in heavy sensor noise is found (the check does not
+    stop the search), and the noisiest rendered frame of the sets (a far low-light one) is at 0.12."""
+    from crossdet.image import step_fraction
+
+    rng = np.random.default_rng(0)
+    img, lab = render.render(SceneParams(height_above_board_m=6.0))
+    noisy = np.clip(img.astype(np.float64) + rng.normal(0, 12, img.shape), 0, 255).astype(np.uint8)
+    assert step_fraction(noisy) < crossdet.DetectorParams().max_step_fraction / 2
+    found = crossdet.Detector(fisheye.default_camera()).detect(noisy)
+    assert found and np.hypot(*(np.array(found[0].center) - lab["center_px"])) < 1.5
+
+
 def test_bad_altitude_and_params():
     det = crossdet.Detector(None)
     with pytest.raises(ValueError, match="altitude_m"):
@@ -92,6 +145,9 @@ def test_bad_altitude_and_params():
     for bad in (2, 14, -1):
         with pytest.raises(ValueError, match="fallback_board_block_size"):
             crossdet.DetectorParams(fallback_board_block_size=bad)
+    for bad in (0, -0.1, 1.5, "0.3"):
+        with pytest.raises(ValueError, match="max_step_fraction"):
+            crossdet.DetectorParams(max_step_fraction=bad)
     for bad in (-0.1, 1.5, "0.3"):
         with pytest.raises(ValueError, match="snap_shift"):
             crossdet.DetectorParams(snap_shift=bad)
