@@ -74,7 +74,12 @@ def step_fraction(gray: np.ndarray, *, step: int = NOISE_STEP) -> float:
     Returns
     -------
     float
-        In [0, 1]; 0 for a frame one pixel wide.
+        In [0, 1]; 0 for a frame one pixel wide or empty.
+
+    Raises
+    ------
+    TypeError
+        Not an HxW uint8 array.
 
     Examples
     --------
@@ -84,8 +89,11 @@ def step_fraction(gray: np.ndarray, *, step: int = NOISE_STEP) -> float:
     >>> step_fraction(np.full((8, 16), 128, np.uint8))
     0.0
     """
+    if not isinstance(gray, np.ndarray) or gray.dtype != np.uint8 or gray.ndim != 2:
+        what = type(gray).__name__ if not isinstance(gray, np.ndarray) else f"{gray.dtype} array of shape {gray.shape}"
+        raise TypeError(f"gray must be an HxW uint8 array (crossdet.image.as_gray converts a frame), got {what}")
     rows = gray[::_ROW_STRIDE]
-    if rows.shape[1] < 2:
+    if rows.shape[1] < 2 or rows.shape[0] == 0:
         return 0.0
     d = cv2.absdiff(rows[:, 1:], rows[:, :-1])
     return float(np.count_nonzero(d > step)) / d.size

@@ -105,6 +105,10 @@ def test_step_fraction_counts_the_large_steps_between_neighbours():
         assert step_fraction(g) == pytest.approx(want, abs=1e-12)
     assert step_fraction(smooth) == pytest.approx(1 / 751)
     assert step_fraction(np.zeros((20, 1), np.uint8)) == 0.0
+    assert step_fraction(np.zeros((0, 9), np.uint8)) == 0.0
+    for bad in (np.zeros((20, 20), np.float32), np.zeros((20, 20, 3), np.uint8), [[0, 255]]):
+        with pytest.raises(TypeError, match="HxW uint8"):
+            step_fraction(bad)
 
 
 def test_noise_frames_give_no_detection():
