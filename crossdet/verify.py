@@ -126,6 +126,10 @@ FAINT_SHIFTS = np.array([(0.0, 0.0)] + [(0.1 * np.cos(t), 0.1 * np.sin(t)) for t
 #: most this share of the ring's depth (a pattern's bars stop inside the ring: up to 0.53 in the 256 faint-test passes
 #: on rendered patterns of the default, far, partial and low-altitude sets)
 _FAINT_MAX_BEYOND = 0.6
+#: ... and the ring, away from the bars (over 20 degrees from each), at least this share of its whole depth (a lone
+#: cross darkens the ring's annulus only where its arms cross it: 0.21; the 197 faint-test passes on the patterns of
+#: the default seeds 0-7, far, far tuning and partial seeds 0-2 sets: 0.35 and up, 0.55 and up with both bars)
+_FAINT_MIN_RING_AWAY = 0.25
 
 
 def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: float = 1.0) -> CrossEvidence | None:
@@ -141,8 +145,10 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     board a whole bar may fade: one bar, two opposite arms, is enough there if it
     stops inside the ring (``_one_bar``; the centre is then the ring's). Beyond
     the ring, along the bars, the board must be white (``_FAINT_MAX_BEYOND``):
-    the pattern's bars stop inside the ring. A ring alone, a cross alone (also
-    one larger than the ring hypothesised around it) or a ring with a line
+    the pattern's bars stop inside the ring; and the ring must be dark away from
+    the bars too (``_FAINT_MIN_RING_AWAY``), not only where they cross it. A
+    ring alone, a cross alone (also one larger than the ring hypothesised
+    around it, or one whose arms reach the ring's annulus) or a ring with a line
     across the board fails one of these. The centre is searched within 0.1 ring
     radii (the strongest fourth harmonic).
     ``scale`` is patch pixels per image pixel (for the standard errors).
@@ -214,6 +220,13 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
         return None
     centre = img[r < 0.18]
     if centre.size < 4 or quad_v.mean() - float(centre.mean()) < 0.6 * mean_depth:
+        return None
+    # the ring is dark all around, not only where the bars cross it
+    ring_a = np.arctan2(ys[ring_sel] - p.c, xs[ring_sel] - p.c)
+    away = np.ones(ring_a.shape, np.bool_)
+    for b in arms:
+        away &= _ang_dist(ring_a, b) > np.radians(20)
+    if white - float(img[ring_sel][away].mean()) < _FAINT_MIN_RING_AWAY * ring_depth:
         return None
     evidence = min(1.0, mean_depth / (2 * params.faint_z * se(4 * n_arm)))
     if one_bar:

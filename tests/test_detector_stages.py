@@ -191,18 +191,24 @@ def test_faint_cross_is_found_with_its_bar_directions(seed):
     assert np.hypot(ev.center[0] - patch.c, ev.center[1] - patch.c) < 0.15 * patch.R
 
 
-@pytest.mark.parametrize("kind", ["ring only", "one bar", "cross only", "noise", "bars through the ring"])
+@pytest.mark.parametrize("kind", ["ring only", "one bar", "cross only", "noise", "bars through the ring",
+                                  "cross reaching the ring"])
 def test_faint_test_rejects_what_is_not_the_pattern(kind):
     """... and a ring with bars that go on beyond it, 1.5 ring radii out (a lone cross larger than the ring
     hypothesised around it: the bars of the pattern stop inside the ring); the same bars stopping at 0.76 radii pass
-    (``test_faint_bars_as_wide_as_a_larger_cross_pass_when_they_stop_inside``)."""
+    (``test_faint_bars_as_wide_as_a_larger_cross_pass_when_they_stop_inside``); and a lone cross of wide bars
+    reaching 0.85 radii, into the ring's annulus (dark there only where the arms cross it: without the check that
+    the ring is dark away from the bars, seeds 1, 2 and 5 pass)."""
     ring, bars, contrast, reach = {"ring only": (True, 0, 30.0, 0.76), "one bar": (True, 1, 30.0, 0.76),
                                    "cross only": (False, 2, 30.0, 0.76), "noise": (False, 0, 0.0, 0.76),
-                                   "bars through the ring": (True, 2, 30.0, 1.5)}[kind]
-    width = 0.35 if kind == "bars through the ring" else 0.2
+                                   "bars through the ring": (True, 2, 30.0, 1.5),
+                                   "cross reaching the ring": (False, 2, 30.0, 0.85)}[kind]
+    width = {"bars through the ring": 0.35, "cross reaching the ring": 0.4}.get(kind, 0.2)
+    noise = 2.0 if kind == "cross reaching the ring" else 3.0
     hits = 0
     for seed in range(6):
-        img, ell = _small_pattern(ring=ring, bars=bars, contrast=contrast, seed=seed, reach=reach, width=width)
+        img, ell = _small_pattern(ring=ring, bars=bars, contrast=contrast, seed=seed, reach=reach, width=width,
+                                  noise=noise)
         hits += _faint(img, ell)[0] is not None
     assert hits == 0
 
@@ -224,6 +230,20 @@ def test_a_lone_cross_larger_than_its_ring_hypothesis_is_not_a_pattern():
 
     image, label = dataset_frame("negatives", 12, 93)
     assert not label["has_pattern"] and any(d["kind"] == "cross" for d in label["distractors"])
+    assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
+
+
+def test_a_lone_cross_reaching_its_ring_hypothesis_is_not_a_pattern():
+    """Rendered frame 922 of the negatives spec, seed 14: a lone cross on a board with a shaded corner. A 12 px ring
+    hypothesised around it has the cross's arms in its annulus, dark only where they cross it; the faint test took it
+    for a pattern until it checked that the ring is dark away from the bars too."""
+    import crossdet
+    import fisheye
+
+    from .helpers import dataset_frame
+
+    image, label = dataset_frame("negatives", 14, 922)
+    assert not label["has_pattern"] and [d["kind"] for d in label["distractors"]] == ["cross"]
     assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
 
 
