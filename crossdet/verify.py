@@ -130,6 +130,7 @@ _FAINT_MAX_BEYOND = 0.6
 #: cross darkens the ring's annulus only where its arms cross it: 0.21; the 197 faint-test passes on the patterns of
 #: the default seeds 0-7, far, far tuning and partial seeds 0-2 sets: 0.35 and up, 0.55 and up with both bars)
 _FAINT_MIN_RING_AWAY = 0.25
+_AWAY = np.radians(20.0)
 
 
 def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: float = 1.0) -> CrossEvidence | None:
@@ -221,11 +222,10 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     centre = img[r < 0.18]
     if centre.size < 4 or quad_v.mean() - float(centre.mean()) < 0.6 * mean_depth:
         return None
-    # the ring is dark all around, not only where the bars cross it
-    ring_a = np.arctan2(ys[ring_sel] - p.c, xs[ring_sel] - p.c)
-    away = np.ones(ring_a.shape, np.bool_)
-    for b in arms:
-        away &= _ang_dist(ring_a, b) > np.radians(20)
+    # the ring is dark all around, not only where the bars cross it (the arms are 90 degrees apart: over 20
+    # degrees from each is 20-70 degrees past one, modulo 90)
+    off = np.mod(np.arctan2(ys[ring_sel] - p.c, xs[ring_sel] - p.c) - arms[0], np.pi / 2)
+    away = (off > _AWAY) & (off < np.pi / 2 - _AWAY)
     if white - float(img[ring_sel][away].mean()) < _FAINT_MIN_RING_AWAY * ring_depth:
         return None
     evidence = min(1.0, mean_depth / (2 * params.faint_z * se(4 * n_arm)))
