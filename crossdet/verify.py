@@ -130,7 +130,7 @@ _FAINT_MAX_BEYOND = 0.6
 #: cross darkens the ring's annulus only where its arms cross it: 0.21; the 197 faint-test passes on the patterns of
 #: the default seeds 0-7, far, far tuning and partial seeds 0-2 sets: 0.35 and up, 0.55 and up with both bars)
 _FAINT_MIN_RING_AWAY = 0.25
-_AWAY = np.radians(20.0)
+_AWAY = np.radians(20.0)  #: ... away: more than this from each bar's direction
 
 
 def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: float = 1.0) -> CrossEvidence | None:
@@ -168,7 +168,8 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     def se(count: int) -> float:
         return sigma / np.sqrt(max(count / px_area, 1.0))
 
-    ring_depth = white - float(img[ring_sel].mean())
+    ring_v = img[ring_sel]
+    ring_depth = white - float(ring_v.mean())
     if ring_depth < max(params.faint_z * se(int(ring_sel.sum())), sigma):
         return None
     # the centre shift with the strongest fourth harmonic (compiled), then its annulus
@@ -226,7 +227,7 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     # degrees from each is 20-70 degrees past one, modulo 90)
     off = np.mod(np.arctan2(ys[ring_sel] - p.c, xs[ring_sel] - p.c) - arms[0], np.pi / 2)
     away = (off > _AWAY) & (off < np.pi / 2 - _AWAY)
-    if white - float(img[ring_sel][away].mean()) < _FAINT_MIN_RING_AWAY * ring_depth:
+    if white - float(ring_v[away].mean()) < _FAINT_MIN_RING_AWAY * ring_depth:
         return None
     evidence = min(1.0, mean_depth / (2 * params.faint_z * se(4 * n_arm)))
     if one_bar:

@@ -125,8 +125,8 @@ def test_noise_frames_give_no_detection():
 
 
 def test_noisy_rendered_frames_are_searched():
-    """Rendered frames are far below the noise check: the pattern in heavy sensor noise is found (the check does not
-    stop the search), and the noisiest rendered frame of the sets (a far low-light one) is at 0.12."""
+    """Rendered frames are far below the noise check (the noisiest frame of the rendered sets, a far low-light one,
+    measures 0.12): a rendered pattern in heavy sensor noise (sigma 12) is under half of it and is found."""
     from crossdet.image import step_fraction
 
     rng = np.random.default_rng(0)
