@@ -96,4 +96,5 @@ def step_fraction(gray: np.ndarray, *, step: int = NOISE_STEP) -> float:
     if rows.shape[1] < 2 or rows.shape[0] == 0:
         return 0.0
     d = cv2.absdiff(rows[:, 1:], rows[:, :-1])
-    return cv2.countNonZero(cv2.threshold(d, step, 255, cv2.THRESH_BINARY)[1]) / d.size
+    cv2.threshold(d, step, 255, cv2.THRESH_BINARY, dst=d)  # in place: one temporary a frame
+    return cv2.countNonZero(d) / d.size

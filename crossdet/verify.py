@@ -113,6 +113,16 @@ def _grid(n: int):
     return xx.ravel().astype(np.float32), yy.ravel().astype(np.float32)
 
 
+@lru_cache(maxsize=8)
+def _grid_angle(n: int) -> np.ndarray:
+    """Each pixel's direction (rad) from the centre of an ``n`` x ``n`` patch, raveled (as ``_grid``)."""
+    xs, ys = _grid(n)
+    c = (n - 1) / 2.0
+    out = np.arctan2(ys - c, xs - c)
+    out.setflags(write=False)
+    return out
+
+
 def _ang_dist(a: np.ndarray, b: float) -> np.ndarray:
     return np.abs((a - b + np.pi) % (2 * np.pi) - np.pi)
 
@@ -201,7 +211,7 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
         if strong.min() < max(0.5 * mean_depth, 2 * se(n_arm)):
             # on a clipped board a whole bar may fade (blurred across its width); the other bar, two opposite
             # arms, must stop inside the ring, as a bar does and a line across the board does not
-            if not _one_bar(depth, white, se(n_arm), params.faint_z * se(2 * n_arm), xs, ys, img, r0, p, arms):
+            if not _one_bar(depth, white, se(n_arm), params.faint_z * se(2 * n_arm), img, r0, p, arms):
                 return None
             one_bar = True
             mean_depth = float(np.sort(depth)[-2:].mean())
@@ -217,7 +227,7 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
         return None  # the quadrants are board-white, not a dark blob
     # the bars stop inside the ring: beyond it, along them, the board is white (a lone cross's arms, longer than
     # the ring hypothesised around them, go on)
-    dark, count = _beyond_ring(white, xs, ys, img, r0, p, arms, 1.06, 1.22)
+    dark, count = _beyond_ring(white, img, r0, p, arms, 1.06, 1.22)
     if count >= 8 and dark > _FAINT_MAX_BEYOND * ring_depth:
         return None
     centre = img[r < 0.18]
@@ -225,7 +235,7 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
         return None
     # the ring is dark all around, not only where the bars cross it (the arms are 90 degrees apart: over 20
     # degrees from each is 20-70 degrees past one, modulo 90)
-    off = np.mod(np.arctan2(ys[ring_sel] - p.c, xs[ring_sel] - p.c) - arms[0], np.pi / 2)
+    off = np.mod(_grid_angle(p.n)[ring_sel] - arms[0], np.pi / 2)
     away = (off > _AWAY) & (off < np.pi / 2 - _AWAY)
     if white - float(ring_v[away].mean()) < _FAINT_MIN_RING_AWAY * ring_depth:
         return None
@@ -380,7 +390,7 @@ CLIPPED_WHITE = 240.0
 _FADED = 0.5
 
 
-def _one_bar(depth: np.ndarray, white: float, se_arm: float, need: float, xs, ys, img, r0, p: Patch, arms) -> bool:
+def _one_bar(depth: np.ndarray, white: float, se_arm: float, need: float, img, r0, p: Patch, arms) -> bool:
     """A cross with one bar faded: the board is clipped, the two deepest arms are opposite (one bar) and
     ``need`` deep, the other two faint, and the bar does not go on beyond the ring (1.08-1.4 ring radii along
     it are as white as the board around the ring)."""
@@ -392,17 +402,17 @@ def _one_bar(depth: np.ndarray, white: float, se_arm: float, need: float, xs, ys
         return False
     if max(depth[order[2]], depth[order[3]]) > _FADED * min(depth[a], depth[b]):
         return False
-    dark, count = _beyond_ring(white, xs, ys, img, r0, p, (arms[a], arms[b]), 1.08, 1.4)
+    dark, count = _beyond_ring(white, img, r0, p, (arms[a], arms[b]), 1.08, 1.4)
     if count < 8:
         return False
     return dark < max(0.25 * min(depth[a], depth[b]), 2 * se_arm)
 
 
-def _beyond_ring(white: float, xs, ys, img, r0, p: Patch, angles, r_lo: float, r_hi: float) -> tuple[float, int]:
+def _beyond_ring(white: float, img, r0, p: Patch, angles, r_lo: float, r_hi: float) -> tuple[float, int]:
     """How much darker than ``white`` the patch is beyond the ring (``r_lo``-``r_hi`` ring radii) within 12 degrees
     of the given bar directions, and over how many pixels: a pattern's bars stop inside the ring, so there it is
     board white."""
-    ang = np.arctan2(ys - p.c, xs - p.c)
+    ang = _grid_angle(p.n)
     along = np.zeros(ang.shape, bool)
     for a in angles:
         along |= _ang_dist(ang, a) < np.radians(12)
