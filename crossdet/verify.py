@@ -249,8 +249,12 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
 #: best hypothesis is fitted again with each of ``MODEL_PSF_FIT_PX`` and the one that fits best is judged
 MODEL_PSF_PX = 0.5
 MODEL_PSF_FIT_PX = (0.2, 0.35, 0.5, 0.7, 0.9)
-#: ... the pixels it fits: within this many ring radii of the ring's centre
-MODEL_EXTENT = 1.35
+#: ... the pixels it fits: within this many ring radii of the ring's centre. The board is 1.5 ring diameters
+#: across, and a board may have a dark frame along its edge (PATTERN.md), from 1.33 ring radii out on the
+#: real boards; blurred, it reaches in about a pixel (0.2 ring radii at 10 px). The model has no frame: a
+#: window that takes it in (1.35, before session 13) fits the frame's darkening as residuals, three times the
+#: sensor noise on grey boards, and loses their rings
+MODEL_EXTENT = 1.15
 #: ... its first search: the cross's rotation in 3 degree steps; then +-1.5 degrees with the centre shifted
 #: by up to 0.08 ring radii in eight directions; then the scale (``_MODEL_SCALES``, of the outline's ellipse)
 _MODEL_THETAS = np.radians(np.arange(0.0, 90.0, 3.0))

@@ -247,6 +247,30 @@ def test_a_lone_cross_reaching_its_ring_hypothesis_is_not_a_pattern():
     assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
 
 
+@pytest.mark.parametrize("seed,index", [(3, 106), (7, 89)])
+def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, index):
+    """Rendered frames of the default spec: an 11 px ring on a grey board over bright ground (sand, concrete), whose
+    strokes are too thin for the closing and too noisy for the faint test. The gray-level model finds it within
+    0.5 px when it fits the pixels inside the board's dark frame only; a window reaching the frame (1.35 ring radii)
+    takes its blurred edge for residuals and rejects the ring."""
+    import crossdet.verify as verify
+
+    from .helpers import dataset_frame
+
+    image, label = dataset_frame("default", seed, index)
+    assert label["in_view"] == "full" and 9 < label["ring_diameter_px"] < 12
+    found = crossdet.Detector(fisheye.default_camera()).detect(image)
+    assert found and found[0].variant == "closing"
+    assert np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
+    # the model's window past the frame's inner edge loses it (these rings pass no other test)
+    extent = verify.MODEL_EXTENT
+    try:
+        verify.MODEL_EXTENT = 1.35
+        assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
+    finally:
+        verify.MODEL_EXTENT = extent
+
+
 def _draw_pattern(img, c, diameter):
     """Board, black ring (outer diameter ``diameter``, width 0.1 of it) and X bars, drawn at 8x and shrunk."""
     S = 8
