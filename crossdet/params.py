@@ -71,6 +71,8 @@ class DetectorParams:
     variants: tuple[str, ...] = VARIANTS  #: allowed variants; force one to test its working range
     faint_z: float = 4.0          #: closing fallback for faint small rings: ring and arms this many noise sigmas deep
     faint_min_contrast: float = 6.0  #: ... and at least this ring-board contrast (gray levels)
+    clipped_min_contrast: float = 4.0  #: ... or this much on a clipped board (its white at ``verify.CLIPPED_WHITE``
+    #: or above): its noise is clipped off with it, and a 1 px stroke on it fades to a few gray levels
     model_max_px: float = 16.0    #: rings under this many px across that fail both: the pattern's image fitted
     #: to the gray levels (``verify.verify_model``); 0: off
     model_z: float = 6.0          #: ... the cross (both bars) this many standard errors deep
@@ -132,6 +134,9 @@ class DetectorParams:
             raise ValueError(f"model_max_px must be a size in pixels >= 0 (0: off), got {self.model_max_px!r}")
         if not (isinstance(self.model_z, (int, float)) and self.model_z > 0):
             raise ValueError(f"model_z must be a positive number of standard errors, got {self.model_z!r}")
+        if not (isinstance(self.clipped_min_contrast, (int, float)) and math.isfinite(self.clipped_min_contrast)
+                and self.clipped_min_contrast >= 0):
+            raise ValueError(f"clipped_min_contrast must be a number of gray levels >= 0, got {self.clipped_min_contrast!r}")
         if not (isinstance(self.roi_margin, (int, float)) and math.isfinite(self.roi_margin) and self.roi_margin >= 0):
             raise ValueError(f"roi_margin must be a number of ring diameters >= 0, got {self.roi_margin!r}")
         if not isinstance(self.roi_merge_gap_px, int) or self.roi_merge_gap_px < 0:

@@ -162,6 +162,8 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     around it, or one whose arms reach the ring's annulus) or a ring with a line
     across the board fails one of these. The centre is searched within 0.1 ring
     radii (the strongest fourth harmonic).
+    The arms must be ``params.faint_min_contrast`` deep, or ``params.clipped_min_contrast`` on a clipped board
+    (white at ``CLIPPED_WHITE`` or above), whose noise is clipped off with it.
     ``scale`` is patch pixels per image pixel (for the standard errors).
     """
     if not p.valid.all():
@@ -219,7 +221,8 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
         return None
     q_all = np.concatenate([vi[m] for m in quad_m])
     q_sigma = 1.4826 * median(np.abs(q_all - np.float32(median(q_all))))
-    if mean_depth < max(params.faint_min_contrast, 1.5 * q_sigma, sigma):
+    floor = params.clipped_min_contrast if white >= CLIPPED_WHITE else params.faint_min_contrast
+    if mean_depth < max(floor, 1.5 * q_sigma, sigma):
         return None  # arms no deeper than the quadrants' own scatter: noise, not a cross
     if not 0.3 <= mean_depth / ring_depth <= 3.0:
         return None

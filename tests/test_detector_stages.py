@@ -271,6 +271,40 @@ def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, inde
         verify.MODEL_EXTENT = extent
 
 
+@pytest.mark.parametrize("seed,index", [(3, 7), (4, 156), (4, 243)])
+def test_a_small_ring_on_a_clipped_board_is_judged_from_four_gray_levels(seed, index):
+    """Rendered frames of the default spec: a 9.5-11 px ring on a board clipped white by the auto exposure over fresh
+    asphalt. Its 1 px strokes fade to 4-5 gray levels below the board, under the faint test's 6, but the board's noise
+    is clipped off with it: from ``clipped_min_contrast`` (4) on, the faint test finds the ring within 0.5 px, and
+    with the old floor of 6 it is lost."""
+    from .helpers import dataset_frame
+
+    image, label = dataset_frame("default", seed, index)
+    assert label["in_view"] == "full" and 9 < label["ring_diameter_px"] < 12
+    found = crossdet.Detector(fisheye.default_camera()).detect(image)
+    assert found and found[0].variant == "closing"
+    assert np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
+    old = DetectorParams(clipped_min_contrast=DetectorParams().faint_min_contrast)
+    assert crossdet.Detector(fisheye.default_camera(), old).detect(image) == []
+
+
+def test_the_lower_contrast_floor_is_for_clipped_boards_only():
+    """Rendered frame 126 of the far spec, seed 70: a dark frame (fresh asphalt, low exposure) in heavy sensor noise.
+    A ring hypothesis in the noise, 5.5 gray levels deep on a ground 42 levels bright, passes the faint test when its
+    floor is 4 everywhere; it is not a clipped board, so the floor there stays 6 and nothing but the pattern is
+    found."""
+    from .helpers import dataset_frame
+
+    image, label = dataset_frame("far", 70, 126)
+    cam = fisheye.default_camera()
+
+    def off_pattern(found):
+        return [d for d in found if np.hypot(*np.subtract(d.center, label["center_px"])) > 3]
+
+    assert off_pattern(crossdet.Detector(cam).detect(image)) == []
+    assert off_pattern(crossdet.Detector(cam, DetectorParams(faint_min_contrast=4.0)).detect(image))
+
+
 def _draw_pattern(img, c, diameter):
     """Board, black ring (outer diameter ``diameter``, width 0.1 of it) and X bars, drawn at 8x and shrunk."""
     S = 8
