@@ -72,7 +72,7 @@ class DetectorParams:
     faint_z: float = 4.0          #: closing fallback for faint small rings: ring and arms this many noise sigmas deep
     faint_min_contrast: float = 6.0  #: ... and at least this ring-board contrast (gray levels)
     clipped_min_contrast: float = 4.0  #: ... or this much on a clipped board (its white at ``verify.CLIPPED_WHITE``
-    #: or above): its noise is clipped off with it, and a 1 px stroke on it fades to a few gray levels
+    #: or above): the clipping cuts the upper half of its noise off, and a 1 px stroke on it fades to a few gray levels
     model_max_px: float = 16.0    #: rings under this many px across that fail both: the pattern's image fitted
     #: to the gray levels (``verify.verify_model``); 0: off
     model_z: float = 6.0          #: ... the cross (both bars) this many standard errors deep

@@ -163,7 +163,7 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     across the board fails one of these. The centre is searched within 0.1 ring
     radii (the strongest fourth harmonic).
     The arms must be ``params.faint_min_contrast`` deep, or ``params.clipped_min_contrast`` on a clipped board
-    (white at ``CLIPPED_WHITE`` or above), whose noise is clipped off with it.
+    (white at ``CLIPPED_WHITE`` or above), whose noise the clipping halves (nothing is brighter than its white).
     ``scale`` is patch pixels per image pixel (for the standard errors).
     """
     if not p.valid.all():

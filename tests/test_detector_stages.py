@@ -274,8 +274,8 @@ def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, inde
 @pytest.mark.parametrize("seed,index", [(3, 7), (4, 156), (4, 243)])
 def test_a_small_ring_on_a_clipped_board_is_judged_from_four_gray_levels(seed, index):
     """Rendered frames of the default spec: a 9.5-11 px ring on a board clipped white by the auto exposure over fresh
-    asphalt. Its 1 px strokes fade to 4-5 gray levels below the board, under the faint test's 6, but the board's noise
-    is clipped off with it: from ``clipped_min_contrast`` (4) on, the faint test finds the ring within 0.5 px, and
+    asphalt. Its 1 px strokes fade to about 4 gray levels below the board, under the faint test's 6, but the clipping cuts
+    the upper half of the board's noise off: from ``clipped_min_contrast`` (4) on, the faint test finds the ring within 0.5 px, and
     with the old floor of 6 it is lost."""
     from .helpers import dataset_frame
 
