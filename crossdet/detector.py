@@ -469,7 +469,8 @@ class Detector:
         if det is not None or not (snap and p.snap_shift) or max(w, h) > _SNAP_MAX_AXIS_RATIO * min(w, h):
             return det
         # a small outline is often off the ring by a part of its radius (a hull of broken pieces, the frame's
-        # rounded square): the ellipse of its shape, moved and scaled onto the darkest ring on white nearby
+        # rounded square): the ellipse of its shape, moved and scaled onto the darkest ring on white nearby, then
+        # its shape fitted to the ring
         for base in (1.0, p.frame_ratio) if frame else (1.0,):
             t0 = time.perf_counter()
             sc, x, y, k = snap_ring(gray, float(cx), float(cy), float(w), float(h), float(ang), base * _SNAP_RATIOS,
@@ -478,6 +479,8 @@ class Detector:
             if sc < p.snap_min_contrast or max(w, h) * k < p.min_ring_px:
                 continue
             ell = ((x, y), (w * k, h * k), ang)
+            if max(w, h) * k < p.model_max_px:
+                ell = _snap_shape(gray, ell)  # a tiny ring's shape, fitted (a larger one's outline has it)
             det = self._verify_one(gray, RingCandidate(ellipse_points(ell), ell, cand.residual, cand.hole_fraction,
                                                        cand.level), t)
             if det is not None:
@@ -663,6 +666,32 @@ def _inside(box, outer) -> bool:
 
 _HOLE_BOARD_MAX_PX = 30.0  #: the holes fallback: boards up to this size (full-resolution px; rings to ~20 px)
 _HOLE_MAX_REGIONS = 10     #: ... at most this many holed regions, most likely first
+_SHAPE_TURN = 8.0    #: ``_snap_shape``: the axes turned by this many degrees either way ...
+_SHAPE_SQUEEZE = 0.1  #: ... and the minor axis made this share shorter or longer, twice
+
+
+def _snap_shape(gray: np.ndarray, ell):
+    """A snapped tiny ellipse's shape fitted to the ring: its axes turned by up to twice ``_SHAPE_TURN`` degrees
+    and its minor axis scaled by up to ``1 +- _SHAPE_SQUEEZE`` twice, where the ring (``_smooth_ring_contrast``)
+    is darker against the white outside it. The outline of a ring 8-12 px across is often off in shape by as much
+    (a drone tilted away from level turns and squeezes it), and its strokes, a pixel wide, then fall off the
+    hypothesis' annulus."""
+    best, score = ell, _smooth_ring_contrast(gray, ell)
+    for _ in range(2):
+        (x, y), (w, h), ang = start = best
+        for turn in (-_SHAPE_TURN, 0.0, _SHAPE_TURN):
+            for f in (1.0 - _SHAPE_SQUEEZE, 1.0, 1.0 + _SHAPE_SQUEEZE):
+                if turn == 0.0 and f == 1.0:
+                    continue
+                e = ((x, y), (w * f, h) if w <= h else (w, h * f), ang + turn)
+                sc = _smooth_ring_contrast(gray, e)
+                if sc > score:
+                    best, score = e, sc
+        if best is start:
+            break
+    return best
+
+
 _SNAP_MAX_AXIS_RATIO = 3.0  #: a snapped ring this oblique is not tried (its bars would be a pixel or less)
 _SNAP_RATIOS = np.array([0.84, 0.92, 1.0, 1.08, 1.16])  #: sizes tried when snapping an outline onto a ring
 _SNAP_COS = np.cos(np.linspace(0, 2 * np.pi, 24, endpoint=False))

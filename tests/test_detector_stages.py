@@ -305,6 +305,45 @@ def test_the_lower_contrast_floor_is_for_clipped_boards_only():
     assert off_pattern(crossdet.Detector(cam, DetectorParams(faint_min_contrast=4.0)).detect(image))
 
 
+@pytest.mark.parametrize("seed,index", [(4, 256), (10, 259)])
+def test_a_snapped_small_outline_gets_the_ring_s_shape(seed, index):
+    """Rendered frames of the default spec: a 10-12 px ring whose outline, moved and scaled onto the ring
+    (``snap_ring``), is still off in shape (turned or squeezed by a few degrees or a tenth), so its 1 px strokes
+    fall off the hypothesis' annulus. Fitting the shape too (``_snap_shape``) finds the ring within 0.5 px; without
+    it the frame is lost."""
+    from crossdet import detector
+
+    from .helpers import dataset_frame
+
+    image, label = dataset_frame("default", seed, index)
+    assert label["in_view"] == "full" and 9 < label["ring_diameter_px"] < 12
+    found = crossdet.Detector(fisheye.default_camera()).detect(image)
+    assert found and found[0].variant == "closing"
+    assert np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
+    turn, squeeze = detector._SHAPE_TURN, detector._SHAPE_SQUEEZE
+    try:
+        detector._SHAPE_TURN = detector._SHAPE_SQUEEZE = 0.0
+        assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
+    finally:
+        detector._SHAPE_TURN, detector._SHAPE_SQUEEZE = turn, squeeze
+
+
+def test_snap_shape_moves_a_turned_squeezed_guess_onto_a_drawn_ring():
+    """A drawn ring, outer axes 7.6 x 12.6 px at 30 degrees (a 1.2 px stroke, antialiased), and a guess with its axes
+    turned to 46 degrees and its minor axis 17% short: the fitted shape is within 4 degrees and 5% of the drawn one
+    (two steps of 8 degrees and of 10%), and the ring scores higher on it."""
+    from crossdet.detector import _smooth_ring_contrast, _snap_shape
+
+    S = 8
+    big = np.full((40 * S, 40 * S), 235, np.uint8)
+    cv2.ellipse(big, ((20 * S, 20 * S), (6.4 * S, 11.4 * S), 30.0), 30, int(1.2 * S))
+    img = cv2.resize(big, (40, 40), interpolation=cv2.INTER_AREA)
+    guess = ((19.5, 19.5), (7.6 * 0.83, 12.6), 46.0)
+    (_, (w, h), ang) = got = _snap_shape(img, guess)
+    assert abs(ang - 30.0) <= 4.0 and abs(w / 7.6 - 1) <= 0.05 and h == 12.6
+    assert _smooth_ring_contrast(img, got) > _smooth_ring_contrast(img, guess)
+
+
 def _draw_pattern(img, c, diameter):
     """Board, black ring (outer diameter ``diameter``, width 0.1 of it) and X bars, drawn at 8x and shrunk."""
     S = 8
