@@ -61,7 +61,8 @@ class DetectorParams:
     frame_ratio: float = 0.5      #: a failed outline up to twice the closing band may be the board's dark frame
     #: (a square about twice the ring's size): the ring inside is tried at this fraction of its size; 0: off
     snap_shift: float = 0.3       #: a failed small outline is moved (up to this many radii) and scaled onto a ring; 0: off
-    snap_min_contrast: float = 15.0  #: ... when a ring that much darker than the white around it is found there
+    snap_min_contrast: float = 10.0  #: ... when a ring that much darker than the white around it is found there
+    #: (15 before session 13: a faint grey-board ring of 8-12 px measures 10-15)
     blob_margin: float = 12.0     #: nothing found: a board region's brightest blobs (within this many gray levels of
     #: its 99th percentile, at most 250: a clipped board) are boards, their ring ``board_ring_ratio`` of their size; 0: off
     board_ring_ratio: float = 0.68  #: ring outer diameter / board side (PATTERN.md, measured on real frames)

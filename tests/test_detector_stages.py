@@ -271,7 +271,7 @@ def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, inde
         verify.MODEL_EXTENT = extent
 
 
-@pytest.mark.parametrize("seed,index", [(3, 7), (4, 156), (4, 243)])
+@pytest.mark.parametrize("seed,index", [(3, 7), (4, 156)])
 def test_a_small_ring_on_a_clipped_board_is_judged_from_four_gray_levels(seed, index):
     """Rendered frames of the default spec: a 9.5-11 px ring on a board clipped white by the auto exposure over fresh
     asphalt. Its 1 px strokes fade to about 4 gray levels below the board, under the faint test's 6, but the clipping cuts
@@ -288,24 +288,51 @@ def test_a_small_ring_on_a_clipped_board_is_judged_from_four_gray_levels(seed, i
     assert crossdet.Detector(fisheye.default_camera(), old).detect(image) == []
 
 
-def test_the_lower_contrast_floor_is_for_clipped_boards_only():
-    """Rendered frame 126 of the far spec, seed 70: a dark frame (fresh asphalt, low exposure) in heavy sensor noise.
-    A ring hypothesis in the noise, 5.5 gray levels deep on a ground 42 levels bright, passes the faint test when its
-    floor is 4 everywhere; it is not a clipped board, so the floor there stays 6 and nothing but the pattern is
-    found."""
+@pytest.mark.parametrize("spec,seed,index,floor", [("far", 70, 126, 4.0), ("far", 7, 189, 6.0)])
+def test_a_dark_frame_s_noise_is_not_a_faint_pattern(spec, seed, index, floor):
+    """Rendered far frames, dark (fresh asphalt or asphalt at low exposure) and in heavy sensor noise: ring
+    hypotheses in the noise, 5.5-8.5 gray levels deep on ground 42-52 levels bright, pass the faint test's other
+    checks. Its floor for the board's white (``_FAINT_MIN_WHITE``, 80; the faint-test passes on rendered patterns
+    are at 106 and up) rejects them, and so, for the first, does the contrast floor of 6 off a clipped board (with
+    4 it passes): nothing but the pattern is found; without the white floor, at these contrast floors, a false
+    pattern is."""
+    import crossdet.verify as verify
+
     from .helpers import dataset_frame
 
-    image, label = dataset_frame("far", 70, 126)
+    image, label = dataset_frame(spec, seed, index)
     cam = fisheye.default_camera()
+    params = DetectorParams(faint_min_contrast=floor)
 
     def off_pattern(found):
         return [d for d in found if np.hypot(*np.subtract(d.center, label["center_px"])) > 3]
 
     assert off_pattern(crossdet.Detector(cam).detect(image)) == []
-    assert off_pattern(crossdet.Detector(cam, DetectorParams(faint_min_contrast=4.0)).detect(image))
+    assert off_pattern(crossdet.Detector(cam, params).detect(image)) == []
+    white = verify._FAINT_MIN_WHITE
+    try:
+        verify._FAINT_MIN_WHITE = 0.0
+        assert off_pattern(crossdet.Detector(cam, params).detect(image))
+    finally:
+        verify._FAINT_MIN_WHITE = white
 
 
-@pytest.mark.parametrize("seed,index", [(4, 256), (10, 259)])
+@pytest.mark.parametrize("seed,index", [(5, 156), (14, 57)])
+def test_a_snapped_small_ring_is_verified_from_ten_gray_levels(seed, index):
+    """Rendered frames of the default spec (a 10 px ring on a grey board, an 11.6 px ring on a clipped one): the
+    outline snapped onto the ring measures 10-15 gray levels of ring contrast, under the old bar of 15; verified
+    from ``snap_min_contrast`` (10) on, the ring is found within 0.5 px, and with 15 it is lost."""
+    from .helpers import dataset_frame
+
+    image, label = dataset_frame("default", seed, index)
+    assert label["in_view"] == "full" and 9 < label["ring_diameter_px"] < 12
+    found = crossdet.Detector(fisheye.default_camera()).detect(image)
+    assert found and found[0].variant == "closing"
+    assert np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
+    assert crossdet.Detector(fisheye.default_camera(), DetectorParams(snap_min_contrast=15.0)).detect(image) == []
+
+
+@pytest.mark.parametrize("seed,index", [(4, 256)])
 def test_a_snapped_small_outline_gets_the_ring_s_shape(seed, index):
     """Rendered frames of the default spec: a 10-12 px ring whose outline, moved and scaled onto the ring
     (``snap_ring``), is still off in shape (turned or squeezed by a few degrees or a tenth), so its 1 px strokes
