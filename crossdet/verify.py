@@ -140,11 +140,11 @@ _FAINT_MAX_BEYOND = 0.6
 #: cross darkens the ring's annulus only where its arms cross it: 0.21; the 197 faint-test passes on the patterns of
 #: the default seeds 0-7, far, far tuning and partial seeds 0-2 sets: 0.35 and up, 0.55 and up with both bars)
 _FAINT_MIN_RING_AWAY = 0.25
-_AWAY = np.radians(20.0)
-#: ... and the board's white (the median just beyond the ring) at least this bright: the 203 faint-test passes on
-#: rendered patterns (default seeds 0-7, far, far tuning, partial seeds 0-2, low altitude) are at 106 and up, while
-#: sensor noise in a dark frame (fresh asphalt at low exposure, the ground 42-52 gray levels) passed at 42 and 51
-_FAINT_MIN_WHITE = 80.0  #: ... away: more than this from each bar's direction
+_AWAY = np.radians(20.0)  #: ... away: more than this from each bar's direction
+#: ``verify_faint``: the board's white (the median just beyond the ring) at least this bright: the 203 faint-test
+#: passes on rendered patterns (default seeds 0-7, far, far tuning, partial seeds 0-2, low altitude) are at 106 and
+#: up, while sensor noise in dark frames (asphalt at low exposure, the ground 42-52 gray levels) passed at 42 and 51
+_FAINT_MIN_WHITE = 80.0
 
 
 def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: float = 1.0) -> CrossEvidence | None:
