@@ -25,7 +25,7 @@ from .roi import search_box
 from .threshold import (BoardRegion, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level,
                         pyramid, ring_level, ring_min_px, threshold)
 from ._pattern_fit import PHI_TABLE, pattern_fit, pattern_search
-from .verify import (CLIPPED_WHITE, FAINT_SHIFTS, PATCH_RADIUS, patch_levels, refine_center, verify_closing, verify_faint,
+from .verify import (FAINT_SHIFTS, PATCH_RADIUS, faint_floor, patch_levels, refine_center, verify_closing, verify_faint,
                      verify_model, verify_lines, verify_thinning)
 
 __all__ = ["Detector", "STAGES"]
@@ -548,8 +548,8 @@ class Detector:
                 t["verification"] += clock() - t0
                 return self._verify_view(gray, view, ((float(c_v[0]), float(c_v[1])), axes, ang), variant, residual,
                                          ellipse_px, major_px, partial=True, t=t, t0=clock(), recentre=False)
-        if ev is None and small and major_px < p.closing_max_px and lv is not None and lv.contrast >= \
-                (p.clipped_min_contrast if lv.white >= CLIPPED_WHITE else p.faint_min_contrast):
+        if ev is None and small and major_px < p.closing_max_px and lv is not None \
+                and lv.contrast >= faint_floor(p, lv.white):
             ev = verify_faint(patch, lv, p, scale=2 * patch.R / max(major_px, 1.0))  # faint or blurred small ring
             if ev is None and major_px < p.model_max_px:
                 ev = verify_model(gray, patch, p, major_px=major_px)  # strokes under a pixel: fit the gray levels

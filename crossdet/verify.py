@@ -22,7 +22,7 @@ from .guo_hall import guo_hall
 from .params import DetectorParams
 from .rectify import Patch, _radius
 
-__all__ = ["CrossEvidence", "PatchLevels", "patch_levels", "verify_closing", "verify_faint", "verify_model", "verify_thinning",
+__all__ = ["CrossEvidence", "PatchLevels", "faint_floor", "patch_levels", "verify_closing", "verify_faint", "verify_model", "verify_thinning",
            "verify_lines", "refine_center", "PATCH_RADIUS"]
 
 #: canonical ring radius (px) per variant
@@ -227,8 +227,7 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
         return None
     q_all = np.concatenate([vi[m] for m in quad_m])
     q_sigma = 1.4826 * median(np.abs(q_all - np.float32(median(q_all))))
-    floor = params.clipped_min_contrast if white >= CLIPPED_WHITE else params.faint_min_contrast
-    if mean_depth < max(floor, 1.5 * q_sigma, sigma):
+    if mean_depth < max(faint_floor(params, white), 1.5 * q_sigma, sigma):
         return None  # arms no deeper than the quadrants' own scatter: noise, not a cross
     if not 0.3 <= mean_depth / ring_depth <= 3.0:
         return None
@@ -399,6 +398,13 @@ def verify_model(gray: np.ndarray, p: Patch, params: DetectorParams, *, major_px
 
 #: a board is clipped (saturated) from this gray level on: there a whole bar may fade
 CLIPPED_WHITE = 240.0
+
+
+def faint_floor(params: DetectorParams, white: float) -> float:
+    """The faint test's contrast floor (gray levels) on a board whose white is ``white``: ``params.faint_min_contrast``,
+    or ``params.clipped_min_contrast`` on a clipped board (``CLIPPED_WHITE`` or above), whose noise the clipping
+    halves."""
+    return params.clipped_min_contrast if white >= CLIPPED_WHITE else params.faint_min_contrast
 #: ... a faded bar's arms are at most this deep, relative to the other bar's
 _FADED = 0.5
 

@@ -248,7 +248,7 @@ def test_a_lone_cross_reaching_its_ring_hypothesis_is_not_a_pattern():
 
 
 @pytest.mark.parametrize("seed,index", [(3, 106), (7, 89)])
-def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, index):
+def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, index, monkeypatch):
     """Rendered frames of the default spec: an 11 px ring on a grey board over bright ground (sand, concrete), whose
     strokes are too thin for the closing and too noisy for the faint test. The gray-level model finds it within
     0.5 px when it fits the pixels inside the board's dark frame only; a window reaching the frame (1.35 ring radii)
@@ -263,12 +263,8 @@ def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, inde
     assert found and found[0].variant == "closing"
     assert np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
     # the model's window past the frame's inner edge loses it (these rings pass no other test)
-    extent = verify.MODEL_EXTENT
-    try:
-        verify.MODEL_EXTENT = 1.35
-        assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
-    finally:
-        verify.MODEL_EXTENT = extent
+    monkeypatch.setattr(verify, "MODEL_EXTENT", 1.35)
+    assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
 
 
 @pytest.mark.parametrize("seed,index", [(3, 7), (4, 156)])
@@ -289,7 +285,7 @@ def test_a_small_ring_on_a_clipped_board_is_judged_from_four_gray_levels(seed, i
 
 
 @pytest.mark.parametrize("spec,seed,index,floor", [("far", 70, 126, 4.0), ("far", 7, 189, 6.0)])
-def test_a_dark_frame_s_noise_is_not_a_faint_pattern(spec, seed, index, floor):
+def test_a_dark_frame_s_noise_is_not_a_faint_pattern(spec, seed, index, floor, monkeypatch):
     """Rendered far frames, dark (fresh asphalt or asphalt at low exposure) and in heavy sensor noise: ring
     hypotheses in the noise, 5.5-8.5 gray levels deep on ground 42-52 levels bright, pass the faint test's other
     checks. Its floor for the board's white (``_FAINT_MIN_WHITE``, 80; the faint-test passes on rendered patterns
@@ -309,12 +305,8 @@ def test_a_dark_frame_s_noise_is_not_a_faint_pattern(spec, seed, index, floor):
 
     assert off_pattern(crossdet.Detector(cam).detect(image)) == []
     assert off_pattern(crossdet.Detector(cam, params).detect(image)) == []
-    white = verify._FAINT_MIN_WHITE
-    try:
-        verify._FAINT_MIN_WHITE = 0.0
-        assert off_pattern(crossdet.Detector(cam, params).detect(image))
-    finally:
-        verify._FAINT_MIN_WHITE = white
+    monkeypatch.setattr(verify, "_FAINT_MIN_WHITE", 0.0)
+    assert off_pattern(crossdet.Detector(cam, params).detect(image))
 
 
 @pytest.mark.parametrize("seed,index", [(5, 156), (14, 57)])
@@ -333,7 +325,7 @@ def test_a_snapped_small_ring_is_verified_from_ten_gray_levels(seed, index):
 
 
 @pytest.mark.parametrize("seed,index", [(4, 256)])
-def test_a_snapped_small_outline_gets_the_ring_s_shape(seed, index):
+def test_a_snapped_small_outline_gets_the_ring_s_shape(seed, index, monkeypatch):
     """Rendered frames of the default spec: a 10-12 px ring whose outline, moved and scaled onto the ring
     (``snap_ring``), is still off in shape (turned or squeezed by a few degrees or a tenth), so its 1 px strokes
     fall off the hypothesis' annulus. Fitting the shape too (``_snap_shape``) finds the ring within 0.5 px; without
@@ -347,12 +339,9 @@ def test_a_snapped_small_outline_gets_the_ring_s_shape(seed, index):
     found = crossdet.Detector(fisheye.default_camera()).detect(image)
     assert found and found[0].variant == "closing"
     assert np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
-    turn, squeeze = detector._SHAPE_TURN, detector._SHAPE_SQUEEZE
-    try:
-        detector._SHAPE_TURN = detector._SHAPE_SQUEEZE = 0.0
-        assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
-    finally:
-        detector._SHAPE_TURN, detector._SHAPE_SQUEEZE = turn, squeeze
+    monkeypatch.setattr(detector, "_SHAPE_TURN", 0.0)
+    monkeypatch.setattr(detector, "_SHAPE_SQUEEZE", 0.0)
+    assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
 
 
 def test_snap_shape_moves_a_turned_squeezed_guess_onto_a_drawn_ring():
