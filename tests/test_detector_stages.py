@@ -247,6 +247,19 @@ def test_a_lone_cross_reaching_its_ring_hypothesis_is_not_a_pattern():
     assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
 
 
+def _small_ring_found(spec: str, seed: int, index: int) -> np.ndarray:
+    """Render frame ``index`` of ``spec`` and ``seed``, check that it shows a whole 9-12 px ring, and that the
+    default detector finds it (closing variant) within 0.5 px of the labelled centre; returns the image."""
+    from .helpers import dataset_frame
+
+    image, label = dataset_frame(spec, seed, index)
+    assert label["in_view"] == "full" and 9 < label["ring_diameter_px"] < 12
+    found = crossdet.Detector(fisheye.default_camera()).detect(image)
+    assert found and found[0].variant == "closing"
+    assert np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
+    return image
+
+
 @pytest.mark.parametrize("seed,index", [(3, 106), (7, 89)])
 def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, index, monkeypatch):
     """Rendered frames of the default spec: an 11 px ring on a grey board over bright ground (sand, concrete), whose
@@ -255,13 +268,7 @@ def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, inde
     takes its blurred edge for residuals and rejects the ring."""
     import crossdet.verify as verify
 
-    from .helpers import dataset_frame
-
-    image, label = dataset_frame("default", seed, index)
-    assert label["in_view"] == "full" and 9 < label["ring_diameter_px"] < 12
-    found = crossdet.Detector(fisheye.default_camera()).detect(image)
-    assert found and found[0].variant == "closing"
-    assert np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
+    image = _small_ring_found("default", seed, index)
     # the model's window past the frame's inner edge loses it (these rings pass no other test)
     monkeypatch.setattr(verify, "MODEL_EXTENT", 1.35)
     assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
@@ -273,13 +280,7 @@ def test_a_small_ring_on_a_clipped_board_is_judged_from_four_gray_levels(seed, i
     asphalt. Its 1 px strokes fade to about 4 gray levels below the board, under the faint test's 6, but the clipping cuts
     the upper half of the board's noise off: from ``clipped_min_contrast`` (4) on, the faint test finds the ring within 0.5 px, and
     with the old floor of 6 it is lost."""
-    from .helpers import dataset_frame
-
-    image, label = dataset_frame("default", seed, index)
-    assert label["in_view"] == "full" and 9 < label["ring_diameter_px"] < 12
-    found = crossdet.Detector(fisheye.default_camera()).detect(image)
-    assert found and found[0].variant == "closing"
-    assert np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
+    image = _small_ring_found("default", seed, index)
     old = DetectorParams(clipped_min_contrast=DetectorParams().faint_min_contrast)
     assert crossdet.Detector(fisheye.default_camera(), old).detect(image) == []
 
@@ -314,13 +315,7 @@ def test_a_snapped_small_ring_is_verified_from_ten_gray_levels(seed, index):
     """Rendered frames of the default spec (a 10 px ring on a grey board, an 11.6 px ring on a clipped one): the
     outline snapped onto the ring measures 10-15 gray levels of ring contrast, under the old bar of 15; verified
     from ``snap_min_contrast`` (10) on, the ring is found within 0.5 px, and with 15 it is lost."""
-    from .helpers import dataset_frame
-
-    image, label = dataset_frame("default", seed, index)
-    assert label["in_view"] == "full" and 9 < label["ring_diameter_px"] < 12
-    found = crossdet.Detector(fisheye.default_camera()).detect(image)
-    assert found and found[0].variant == "closing"
-    assert np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
+    image = _small_ring_found("default", seed, index)
     assert crossdet.Detector(fisheye.default_camera(), DetectorParams(snap_min_contrast=15.0)).detect(image) == []
 
 
@@ -332,13 +327,7 @@ def test_a_snapped_small_outline_gets_the_ring_s_shape(seed, index, monkeypatch)
     it the frame is lost."""
     from crossdet import detector
 
-    from .helpers import dataset_frame
-
-    image, label = dataset_frame("default", seed, index)
-    assert label["in_view"] == "full" and 9 < label["ring_diameter_px"] < 12
-    found = crossdet.Detector(fisheye.default_camera()).detect(image)
-    assert found and found[0].variant == "closing"
-    assert np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
+    image = _small_ring_found("default", seed, index)
     monkeypatch.setattr(detector, "_SHAPE_TURN", 0.0)
     monkeypatch.setattr(detector, "_SHAPE_SQUEEZE", 0.0)
     assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
