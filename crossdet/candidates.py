@@ -290,7 +290,8 @@ def _hull_board_sides(m: dict) -> tuple[float, float, float]:
     return float(np.sqrt(12 * var_major) + 1), float(np.sqrt(12 * max(var_minor, 0.0)) + 1), t
 
 
-def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], params: DetectorParams) -> list[RingCandidate]:
+def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], params: DetectorParams, *,
+                          quantile: float = 0.99) -> list[RingCandidate]:
     """Ring hypotheses from the boards themselves: the brightest compact blobs of a region.
 
     A board clipped white over a bright car roof merges with the roof in the board binary, and its small
@@ -308,7 +309,7 @@ def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], para
     if crop.size == 0:
         return []
     hist = np.cumsum(cv2.calcHist([np.ascontiguousarray(crop)], [0], None, [256], [0, 256]).ravel())
-    p99 = int(np.searchsorted(hist, 0.99 * hist[-1]))  # the 99th percentile's gray level
+    p99 = int(np.searchsorted(hist, quantile * hist[-1]))  # the 99th percentile's gray level
     b = (crop >= min(250.0, p99 - params.blob_margin)).astype(np.uint8)
     contours, _ = cv2.findContours(b, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     ratio = params.board_ring_ratio

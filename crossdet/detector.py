@@ -22,7 +22,7 @@ from .image import as_gray, step_fraction
 from .params import VARIANTS, DetectorParams
 from .rectify import Patch, ViewGeometry, ellipse_affine, ring_edge
 from .roi import search_box
-from .threshold import (BoardRegion, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level,
+from .threshold import (BoardRegion, board_rois, bright_binary, roof_blobs, fine_threshold, levels_for_altitude, nadir_level,
                         pyramid, ring_level, ring_min_px, threshold)
 from ._pattern_fit import PHI_TABLE, pattern_fit, pattern_search
 from .verify import (FAINT_SHIFTS, PATCH_RADIUS, faint_floor, patch_levels, refine_center, verify_closing, verify_faint,
@@ -212,6 +212,17 @@ class Detector:
                 if det is not None:
                     found.append(det)
                     break
+            if not found and p.roof_blob_max_px and bright is not None:
+                # and still nothing: a board merged with a bright roof into one blob too large for a region; the
+                # board, clipped whiter than the roof, is its brightest few pixels (a board's worth at most)
+                t1 = clock()
+                boxes = roof_blobs(bright, p, gray.shape)
+                cands = [c for box in boxes for c in board_blob_candidates(
+                    gray, box, p, quantile=max(0.99, 1 - _ROOF_TOP_PX / ((box[2] - box[0]) * (box[3] - box[1]))))]
+                t["candidates"] += clock() - t1
+                det = next((d for d in (self._verify(gray, c, t, snap=True) for c in cands) if d is not None), None)
+                if det is not None:
+                    found.append(det)
         if not found and self._holes is not None and 0 in levels and len(pyr) > 1:
             # still nothing: a grey board a few pixels across on a dark car roof is no brighter than the ground
             # around the car (no region) and its ring joins the board's edge (no outline): with a narrow block
@@ -665,6 +676,8 @@ def _inside(box, outer) -> bool:
 
 
 _HOLE_BOARD_MAX_PX = 30.0  #: the holes fallback: boards up to this size (full-resolution px; rings to ~20 px)
+_ROOF_TOP_PX = 60.0  #: the roof-blob fallback: the board is among a blob box's brightest this many px (the
+#: board of the smallest ring, 7 px, covers about 50 px at 2:1 obliquity)
 _HOLE_MAX_REGIONS = 10     #: ... at most this many holed regions, most likely first
 _SHAPE_TURN = 8.0    #: ``_snap_shape``: the axes turned by this many degrees either way ...
 _SHAPE_SQUEEZE = 0.1  #: ... and the minor axis made this share shorter or longer, twice

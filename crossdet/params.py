@@ -65,6 +65,9 @@ class DetectorParams:
     #: (15 before session 13: a faint grey-board ring of 8-12 px measures 10-15)
     blob_margin: float = 12.0     #: nothing found: a board region's brightest blobs (within this many gray levels of
     #: its 99th percentile, at most 250: a clipped board) are boards, their ring ``board_ring_ratio`` of their size; 0: off
+    roof_blob_max_px: float = 400.0  #: ... and, still nothing, the bright blobs too large for a board region
+    #: (``board_max_px``) up to this size (px; a board merged with a bright car roof): their brightest pixels,
+    #: at most a small board's worth, are the board; 0: off
     board_ring_ratio: float = 0.68  #: ring outer diameter / board side (PATTERN.md, measured on real frames)
     # --- stage 3: cross verification ------------------------------------------------------
     closing_max_px: float = 30.0  #: paper: axis < 30 px -> closing + four areas

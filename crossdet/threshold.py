@@ -11,7 +11,7 @@ import numpy as np
 from ._regions import blob_stats, keep_near_bright, region_boxes
 from .params import DetectorParams
 
-__all__ = ["pyramid", "threshold", "fine_threshold", "bright_binary", "board_rois", "BoardRegion",
+__all__ = ["pyramid", "threshold", "fine_threshold", "bright_binary", "board_rois", "roof_blobs", "BoardRegion",
            "levels_for_altitude", "nadir_level", "ring_level", "ring_min_px"]
 
 
@@ -90,6 +90,34 @@ def bright_blobs(bright: np.ndarray) -> tuple:
         b = np.zeros((H, W + 8 - W % 8), np.uint8)
         b[:, :W] = bright
     return blob_stats(b, b.view(np.uint64), W)
+
+
+#: ``roof_blobs``: at most this many blobs, largest first ...
+ROOF_MAX_BLOBS = 4
+#: ... each box grown by this many full-resolution px on each side
+ROOF_MARGIN_PX = 8
+
+
+def roof_blobs(bright: np.ndarray, params: DetectorParams, shape0: tuple[int, int]) -> list[tuple[int, int, int, int]]:
+    """Boxes (full-resolution ``(x0, y0, x1, y1)``) of the half-resolution bright binary's blobs too large for a
+    board region (longer side over ``params.board_max_px``) and up to ``params.roof_blob_max_px``: a board merged
+    with a bright car roof. Largest first, at most ``ROOF_MAX_BLOBS``.
+
+    >>> b = np.zeros((120, 200), np.uint8); b[10:20, 10:150] = 255; b[50:55, 10:20] = 255
+    >>> roof_blobs(b, DetectorParams(), (240, 400))
+    [(12, 12, 308, 48)]
+    """
+    n, _, stats, _ = cv2.connectedComponentsWithStats(np.ascontiguousarray(bright), connectivity=8)
+    H, W = shape0
+    out = []
+    for x, y, w, h, area in sorted(stats[1:].tolist(), key=lambda r: -r[4]):
+        side = 2 * max(w, h)
+        if params.board_max_px < side <= params.roof_blob_max_px:
+            m = ROOF_MARGIN_PX
+            out.append((max(0, 2 * x - m), max(0, 2 * y - m), min(W, 2 * (x + w) + m), min(H, 2 * (y + h) + m)))
+            if len(out) == ROOF_MAX_BLOBS:
+                break
+    return out
 
 
 def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int], *,

@@ -310,6 +310,25 @@ def test_a_dark_frame_s_noise_is_not_a_faint_pattern(spec, seed, index, floor, m
     assert off_pattern(crossdet.Detector(cam, params).detect(image))
 
 
+@pytest.mark.parametrize("seed,index", [(0, 206)])
+def test_a_board_merged_with_a_bright_roof_is_the_roof_blob_s_brightest_pixels(seed, index):
+    """A rendered frame of the default spec: a 9.5 px ring, seen at nearly 2:1, on a board clipped white on a
+    bright car roof. Board and roof make one bright blob about 240 px long, too large for a board region, and the
+    ring leaves no outline; the blob's 99th percentile (211) is roof, under the board's white (250-254). The
+    roof-blob fallback takes the blob's brightest 60 px for the board and finds the ring within 0.5 px; with it
+    off (``roof_blob_max_px=0``) the frame is lost."""
+    from crossdet.threshold import bright_binary, pyramid, roof_blobs
+
+    from .helpers import dataset_frame
+
+    image = _small_ring_found("default", seed, index)
+    (cx, cy) = dataset_frame("default", seed, index)[1]["center_px"]
+    p = DetectorParams()
+    boxes = roof_blobs(bright_binary(pyramid(image, 2)[1], p), p, image.shape)
+    assert any(x0 < cx < x1 and y0 < cy < y1 for x0, y0, x1, y1 in boxes)  # the ring is inside a roof blob
+    assert crossdet.Detector(fisheye.default_camera(), DetectorParams(roof_blob_max_px=0)).detect(image) == []
+
+
 @pytest.mark.parametrize("seed,index", [(5, 156), (14, 57)])
 def test_a_snapped_small_ring_is_verified_from_ten_gray_levels(seed, index):
     """Rendered frames of the default spec (a 10 px ring on a grey board, an 11.6 px ring on a clipped one): the
