@@ -217,8 +217,11 @@ class Detector:
                 # board, clipped whiter than the roof, is its brightest few pixels (a board's worth at most)
                 t1 = clock()
                 boxes = roof_blobs(bright, p, gray.shape)
-                cands = [c for box in boxes for c in board_blob_candidates(
-                    gray, box, p, quantile=max(0.99, 1 - _ROOF_TOP_PX / ((box[2] - box[0]) * (box[3] - box[1]))))]
+                cands: list = []
+                for box in boxes:  # a blob in another's hole has a box inside the other's: the same boards twice
+                    cands += [c for c in board_blob_candidates(
+                        gray, box, p, quantile=max(0.99, 1 - _ROOF_TOP_PX / ((box[2] - box[0]) * (box[3] - box[1]))))
+                        if not any(math.dist(c.ellipse[0], o.ellipse[0]) < 0.25 * o.major_px for o in cands)]
                 t["candidates"] += clock() - t1
                 det = next((d for d in (self._verify(gray, c, t, snap=True) for c in cands) if d is not None), None)
                 if det is not None:

@@ -101,23 +101,20 @@ ROOF_MARGIN_PX = 8
 def roof_blobs(bright: np.ndarray, params: DetectorParams, shape0: tuple[int, int]) -> list[tuple[int, int, int, int]]:
     """Boxes (full-resolution ``(x0, y0, x1, y1)``) of the half-resolution bright binary's blobs too large for a
     board region (longer side over ``params.board_max_px``) and up to ``params.roof_blob_max_px``: a board merged
-    with a bright car roof. Largest first, at most ``ROOF_MAX_BLOBS``.
+    with a bright car roof. Largest box first, at most ``ROOF_MAX_BLOBS``.
 
     >>> b = np.zeros((120, 200), np.uint8); b[10:20, 10:150] = 255; b[50:55, 10:20] = 255
     >>> roof_blobs(b, DetectorParams(), (240, 400))
     [(12, 12, 308, 48)]
     """
-    n, _, stats, _ = cv2.connectedComponentsWithStats(np.ascontiguousarray(bright), connectivity=8)
+    bx0, by0, bw, bh = bright_blobs(bright)[:4]
+    side = 2 * np.maximum(bw, bh)
+    keep = np.flatnonzero((side > params.board_max_px) & (side <= params.roof_blob_max_px))
+    keep = keep[np.argsort(-(bw[keep] * bh[keep]), kind="stable")][:ROOF_MAX_BLOBS]
     H, W = shape0
-    out = []
-    for x, y, w, h, area in sorted(stats[1:].tolist(), key=lambda r: -r[4]):
-        side = 2 * max(w, h)
-        if params.board_max_px < side <= params.roof_blob_max_px:
-            m = ROOF_MARGIN_PX
-            out.append((max(0, 2 * x - m), max(0, 2 * y - m), min(W, 2 * (x + w) + m), min(H, 2 * (y + h) + m)))
-            if len(out) == ROOF_MAX_BLOBS:
-                break
-    return out
+    m = ROOF_MARGIN_PX
+    return [(max(0, 2 * int(bx0[i]) - m), max(0, 2 * int(by0[i]) - m), min(W, 2 * int(bx0[i] + bw[i]) + m),
+             min(H, 2 * int(by0[i] + bh[i]) + m)) for i in keep]
 
 
 def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int], *,
