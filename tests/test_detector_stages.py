@@ -1450,6 +1450,43 @@ def test_blobs_from_runs_are_opencvs_contours(seed):
             np.testing.assert_array_equal(y, x, err_msg=f"{name}, trial {trial}, {b.shape}")
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_roof_blobs_are_opencvs_components_of_roof_size(seed):
+    """Random half-resolution bright binaries (roofs, boards, strips, specks): ``roof_blobs`` gives the boxes of
+    OpenCV's 8-connected components whose longer side is over ``board_max_px`` and up to ``roof_blob_max_px``
+    at full resolution, grown by ``ROOF_MARGIN_PX`` and clipped to the frame, the largest boxes first, at most
+    ``ROOF_MAX_BLOBS``."""
+    from crossdet.threshold import ROOF_MARGIN_PX, ROOF_MAX_BLOBS, roof_blobs
+
+    rng = np.random.default_rng(seed)
+    params = DetectorParams()
+    m = ROOF_MARGIN_PX
+    n_found = 0
+    for trial in range(20):
+        img = np.zeros((240, 376), np.uint8)
+        for _ in range(int(rng.integers(2, 12))):
+            x, y = int(rng.integers(-20, 376)), int(rng.integers(-20, 240))
+            w, h = int(rng.integers(1, 260)), int(rng.integers(1, 120))
+            cv2.rectangle(img, (x, y), (x + w, y + h), 255, -1)
+            if rng.uniform() < 0.5 and min(w, h) > 8:  # a dark car or a hole in it
+                cv2.rectangle(img, (x + 3, y + 3), (x + w // 2, y + h // 2), 0, -1)
+        img[rng.uniform(size=img.shape) < 0.01] = 255
+        n, _, st, _ = cv2.connectedComponentsWithStats(img, connectivity=8)
+        want = []
+        for x, y, w, h, _a in st[1:]:
+            if params.board_max_px < 2 * max(w, h) <= params.roof_blob_max_px:
+                want.append(((w * h), (max(0, 2 * x - m), max(0, 2 * y - m), min(752, 2 * (x + w) + m), min(480, 2 * (y + h) + m))))
+        got = roof_blobs(img, params, (480, 752))
+        assert len(got) == min(len(want), ROOF_MAX_BLOBS)
+        assert len(set(got)) == len(got) and set(got) <= {b for _, b in want}
+        # the largest boxes: each returned box is as large as every one left out
+        left = [a for a, b in want if b not in got]
+        kept = [a for a, b in want if b in got]
+        assert not left or min(kept) >= max(left), (kept, left)
+        n_found += len(got)
+    assert n_found > 10  # the binaries do hold roof-sized blobs
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_compiled_board_regions_match_the_plain_opencv_version(seed):
     """Random bright blobs (boards with and without holes, merged pairs, long strips, specks) at half and quarter
