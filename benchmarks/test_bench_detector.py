@@ -209,12 +209,12 @@ NO_PATTERN = render.render(render.SceneParams(height_above_board_m=8.0, offset_x
 
 
 @pytest.mark.benchmark(group="no-pattern-frame")
-@pytest.mark.parametrize("last_resorts", ["all", "without-board-hulls", "none"])
+@pytest.mark.parametrize("last_resorts", ["all", "without-roof-blobs", "without-board-hulls", "none"])
 def test_frame_without_the_pattern(benchmark, last_resorts):
     """A frame without the pattern runs every stage and every last resort: with all of them (the default), without
-    the board hulls (session 11's, ``hull_max_blobs=0``) and without any (board blobs, holes, hulls), against ArUco
-    on the same frame."""
-    kw = {"all": {}, "without-board-hulls": {"hull_max_blobs": 0},
+    the roof blobs (session 15's, ``roof_blob_max_px=0``), without the board hulls (session 11's,
+    ``hull_max_blobs=0``) and without any (board and roof blobs, holes, hulls), against ArUco on the same frame."""
+    kw = {"all": {}, "without-roof-blobs": {"roof_blob_max_px": 0}, "without-board-hulls": {"hull_max_blobs": 0},
           "none": {"hull_max_blobs": 0, "hole_board_block_size": 0, "blob_margin": 0}}[last_resorts]
     det = crossdet.Detector(CAM, crossdet.DetectorParams(**kw))
     det.warmup()

@@ -67,7 +67,7 @@ class DetectorParams:
     #: its 99th percentile, at most 250: a clipped board) are boards, their ring ``board_ring_ratio`` of their size; 0: off
     roof_blob_max_px: float = 400.0  #: ... and, still nothing, the bright blobs too large for a board region
     #: (``board_max_px``) up to this size (px; a board merged with a bright car roof): their brightest pixels,
-    #: at most a small board's worth, are the board; 0: off
+    #: at most a small board's worth, are the board (its level within ``blob_margin`` of theirs, so only with it); 0: off
     board_ring_ratio: float = 0.68  #: ring outer diameter / board side (PATTERN.md, measured on real frames)
     # --- stage 3: cross verification ------------------------------------------------------
     closing_max_px: float = 30.0  #: paper: axis < 30 px -> closing + four areas
@@ -132,6 +132,8 @@ class DetectorParams:
             raise ValueError(f"snap_shift must be in [0, 1] ring radii (0: off), got {self.snap_shift!r}")
         if not (isinstance(self.blob_margin, (int, float)) and self.blob_margin >= 0):
             raise ValueError(f"blob_margin must be a number of gray levels >= 0 (0: off), got {self.blob_margin!r}")
+        if not (isinstance(self.roof_blob_max_px, (int, float)) and self.roof_blob_max_px >= 0):
+            raise ValueError(f"roof_blob_max_px must be a size in px >= 0 (0: off), got {self.roof_blob_max_px!r}")
         if not (isinstance(self.board_ring_ratio, (int, float)) and 0 < self.board_ring_ratio < 1):
             raise ValueError(f"board_ring_ratio must be in (0, 1), got {self.board_ring_ratio!r}")
         if not (isinstance(self.model_max_px, (int, float)) and self.model_max_px >= 0):

@@ -158,6 +158,9 @@ def test_bad_altitude_and_params():
     for bad in (-1.0, "12"):
         with pytest.raises(ValueError, match="blob_margin"):
             crossdet.DetectorParams(blob_margin=bad)
+    for bad in (-1.0, float("nan"), "400"):
+        with pytest.raises(ValueError, match="roof_blob_max_px"):
+            crossdet.DetectorParams(roof_blob_max_px=bad)
     for bad in (-1.0, float("nan"), "4"):
         with pytest.raises(ValueError, match="clipped_min_contrast"):
             crossdet.DetectorParams(clipped_min_contrast=bad)
