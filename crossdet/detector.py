@@ -270,7 +270,7 @@ class Detector:
         small: list = []
         large: list = []
         # a board whose hole (the ring) is large: its region at the ring's own pyramid level first (a quarter or
-        # a sixteenth of the pixels and noise contours), then at full resolution with the other holed regions
+        # a sixteenth or a 64th of the pixels and noise contours), then at full resolution with the other holed regions
         early: list = []
         regions_found: list = []
         boards: list = []

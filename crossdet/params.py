@@ -40,7 +40,7 @@ class DetectorParams:
     roi_merge_gap_px: int = 6     #: board regions closer than this (full-resolution px) are searched as one
     roi_margin: float = 1.0       #: ``detect(roi=earlier_detection)``: its board grown by this many ring diameters
     #: on each side (the motion between frames: 0.42 m at 15 km/h and 10 Hz, the ring is 1 m) is searched first
-    pyramid_levels: int = 3       #: levels searched when the altitude is unknown (x1, x1/2, x1/4)
+    pyramid_levels: int = 4       #: levels searched when the altitude is unknown (x1, x1/2, x1/4, x1/8)
     max_step_fraction: float = 0.3  #: a frame where more than this share of neighbouring pixels differ by over
     #: ``image.NOISE_STEP`` gray levels is noise (a corrupted transmission, a failing sensor: impulse noise, random
     #: bytes) and gives no detection without a search (rendered and real frames: at most 0.12); 1: off

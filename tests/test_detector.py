@@ -446,7 +446,9 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
     """Rendered 172 px ring 0.54 m below the camera, 72 deg off-axis and cut by the frame's top edge (the partial
     spec, seed 2, frame 48): squashed 3:1, its two edges are too close in the first fit's frame to be split by
     radius, and the cross joined to it breaks up the inner arc. The outline's longest run off the border is the
-    outer arc: the pattern is found within 1 px; without the runs (``_longest_off_border_runs``) it is missed."""
+    outer arc: searched on levels x1 to x1/4 (``pyramid_levels=3``) the pattern is found at x1/4 within 1 px,
+    by the lines variant; without the runs (``_longest_off_border_runs``) it is missed there. The default search
+    (down to x1/8) finds it within 1 px either way: at x1/8 the ring is a clean whole contour."""
     import crossdet.candidates as C
 
     img, lab = render.render(SceneParams(
@@ -454,7 +456,7 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
         offset_y_m=-1.207141826669668, pitch_deg=4.20654379936461, roll_deg=-4.611001912741864, seed=469692351,
         sun_azimuth_deg=97.46624247049792, sun_elevation_deg=29.036010448140445))
     assert lab["in_view"] == "partial" and lab["off_axis_deg"] > 70
-    det = crossdet.Detector(fisheye.default_camera())
+    det = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(pyramid_levels=3))
     found = det.detect(img)
     assert found and found[0].variant == "lines"
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
@@ -463,6 +465,8 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
         C._longest_off_border_runs = lambda off: []
         assert not any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 10
                        for d in det.detect(img))
+        found = crossdet.Detector(fisheye.default_camera()).detect(img)
+        assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
     finally:
         C._longest_off_border_runs = saved
 
@@ -586,13 +590,13 @@ def test_a_close_board_has_its_ring_searched_before_the_small_bright_blobs():
         found, seen = searched_stages(crossdet.Detector(fisheye.default_camera(), params), img)
         assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 0.5
         stages[flag] = seen
-    assert len(stages[True]) == 1 and stages[True][0][0] == 2 and stages[True][0][1] != (0, 0)
+    assert len(stages[True]) == 1 and stages[True][0][0] == 3 and stages[True][0][1] != (0, 0)  # x1/8: 2.6 px wide
     assert len(stages[False]) > 5 and stages[False][0][0] == 0
 
 
 def test_a_large_ring_is_found_from_the_quick_look_at_quarter_resolution():
     """Rendered 210 px ring at 0.63 m (the default spec, seed 1, frame 110): its board, a holed blob at quarter
-    resolution, sends the ring's level (2) first, on the board's crop; the pattern is found within 0.5 px in that
+    resolution, sends the ring's level (3: 2.6 px wide at x1/8) first, on the board's crop; the pattern is found within 0.5 px in that
     one stage and the half-resolution board regions are never traced (``board_rois`` runs once, at quarter
     resolution). Without ``quick_boards`` they are traced first (``board_rois`` at half resolution)."""
     import crossdet.detector as D
@@ -617,7 +621,7 @@ def test_a_large_ring_is_found_from_the_quick_look_at_quarter_resolution():
                                                             crossdet.DetectorParams(quick_boards=quick)), img)
             assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 0.5
             if quick:
-                assert scales == [4] and len(seen) == 1 and seen[0][0] == 2 and seen[0][1] != (0, 0)
+                assert scales == [4] and len(seen) == 1 and seen[0][0] == 3 and seen[0][1] != (0, 0)
             else:
                 assert scales == [2]
     finally:

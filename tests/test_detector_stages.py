@@ -329,6 +329,33 @@ def test_a_board_merged_with_a_bright_roof_is_the_roof_blob_s_brightest_pixels(s
     assert crossdet.Detector(fisheye.default_camera(), DetectorParams(roof_blob_max_px=0)).detect(image) == []
 
 
+@pytest.mark.parametrize("seed,index", [(20, 161), (26, 261)])
+def test_a_large_ring_joined_to_the_drone_s_shadow_is_a_clean_contour_at_one_eighth_resolution(seed, index):
+    """Rendered frames of the default spec: a whole 182 px / 236 px ring 0.6-0.85 m below the camera, the drone's
+    shadow touching it. At x1/4 (level 2) the ring's contour runs into the shadow and no candidate of the ring's
+    size is left; at x1/8 (level 3) the ring is a clean contour, fitted to within 10% of its labelled diameter. The
+    default search (``pyramid_levels=4``) finds the pattern within 0.5 px; down to x1/4 only, it is missed."""
+    from crossdet.candidates import ring_candidates
+    from crossdet.threshold import pyramid, threshold
+
+    from .helpers import dataset_frame
+
+    image, label = dataset_frame("default", seed, index)
+    d = label["ring_diameter_px"]
+    assert label["in_view"] == "full" and 150 < d < 250 and label["shadow_on_pattern"] > 0
+    p = DetectorParams()
+    pyr = pyramid(image, 4)
+
+    def ring_sized(L):
+        return [c for c in ring_candidates(threshold(pyr[L], p), L, p)
+                if abs(c.major_px - d) < 0.1 * d and np.hypot(*np.subtract(c.ellipse[0], label["center_px"])) < 0.2 * d]
+
+    assert ring_sized(2) == [] and len(ring_sized(3)) == 1
+    found = crossdet.Detector(fisheye.default_camera()).detect(image)
+    assert found and np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
+    assert crossdet.Detector(fisheye.default_camera(), DetectorParams(pyramid_levels=3)).detect(image) == []
+
+
 @pytest.mark.parametrize("seed,index", [(5, 156), (14, 57)])
 def test_a_snapped_small_ring_is_verified_from_ten_gray_levels(seed, index):
     """Rendered frames of the default spec (a 10 px ring on a grey board, an 11.6 px ring on a clipped one): the
@@ -513,8 +540,9 @@ def test_levels_for_altitude_cover_a_range_down_to_off_axis_sizes():
     from crossdet.threshold import levels_for_altitude
 
     p = DetectorParams()
-    assert levels_for_altitude(None, 180.0, p) == [0, 1, 2]
+    assert levels_for_altitude(None, 180.0, p) == [0, 1, 2, 3]  # every level: x1 to x1/8
     assert levels_for_altitude(15.0, 180.0, p) == [0]          # 12 px ring at nadir
+    assert levels_for_altitude(0.3, 180.0, p) == [2, 3]        # 600 px ring: level 4.6, capped at the coarsest
     for h in (0.3, 0.8, 2.3, 3.5, 6.0):
         lv = levels_for_altitude(h, 180.0, p)
         assert lv == list(range(lv[0], lv[-1] + 1))              # contiguous, no level skipped
@@ -648,8 +676,8 @@ def test_nadir_level_closed_form_and_search_order():
         det.detect(img, altitude_m=3.6)      # levels 0..1, best 1.0: level 1 first, then 0 (the whole frame)
         assert order and order[0] == 1 and set(order) == {0, 1}
         order.clear()
-        det.detect(img)                      # no altitude: coarse levels before the whole frame, level 2 first
-        assert order[0] == 2 and order[-1] == 0
+        det.detect(img)                      # no altitude: coarse levels before the whole frame, the coarsest first
+        assert order[0] == p.pyramid_levels - 1 == 3 and order[-1] == 0
     finally:
         crossdet.detector.ring_candidates = orig
 
@@ -680,8 +708,9 @@ def test_a_board_with_a_large_ring_is_searched_first_at_the_ring_level():
     from crossdet.threshold import board_rois, bright_binary, ring_level, ring_min_px
 
     p = DetectorParams()
-    assert [ring_level(d, p) for d in (10, 30, 40, 60, 100, 400)] == [0, 0, 1, 1, 2, 2]  # round(log2(0.1 d / 2.5))
-    for L in (1, 2):  # ring_min_px: the smallest diameter sent to a level
+    assert [ring_level(d, p) for d in (10, 30, 40, 60, 100, 200, 400)] == [0, 0, 1, 1, 2, 3, 3]  # round(log2(0.1 d / 2.5))
+    assert ring_level(400, DetectorParams(pyramid_levels=3)) == 2  # capped at the coarsest level searched
+    for L in (1, 2, 3):  # ring_min_px: the smallest diameter sent to a level
         assert ring_level(ring_min_px(L) * 0.999, p) == L - 1 and ring_level(ring_min_px(L) * 1.001, p) == L
     img = np.full((480, 752), 90, np.uint8)
     c, r = (300, 260), 24                                   # outer radius 24 + half the 5 px stroke: 53 px across
@@ -1038,9 +1067,9 @@ def test_snap_ring_moves_an_offset_outline_onto_a_drawn_ring(seed):
 def test_a_board_too_large_for_a_region_has_its_ring_searched_first_at_the_ring_level():
     """A close board (300 px, above ``board_max_px``) makes no region (in rendered frames the white quadrants
     inside its ring often do, and were searched first): its bright blob's hole (the ring, 0.68 of the side) is
-    reported as a large board (``board_rois(large=...)``), and its ring's level (2) is searched first, on the
-    board's crop; the ring is found in that first stage. Without ``large_boards`` the whole frame's level 2 is
-    searched instead. A bare board gives no detection."""
+    reported as a large board (``board_rois(large=...)``), and its ring's level (3: a 204 px ring is 2.5 px wide at
+    x1/8) is searched first, on the board's crop; the ring is found in that first stage. Without ``large_boards``
+    the whole frame's level 3 is searched instead. A bare board gives no detection."""
     import crossdet
     from crossdet.threshold import board_rois, bright_binary
 
@@ -1071,9 +1100,9 @@ def test_a_board_too_large_for_a_region_has_its_ring_searched_first_at_the_ring_
         found, seen = searched_stages(crossdet.Detector(None, DetectorParams(large_boards=flag, quick_boards=False)), img)
         assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
         if flag:
-            assert seen == [(2, (large[0].box[0] // 4 * 4, large[0].box[1] // 4 * 4))]
+            assert seen == [(3, (large[0].box[0] // 8 * 8, large[0].box[1] // 8 * 8))]  # level 3's crop, on its grid
         else:
-            assert seen[0] == (2, (0, 0))  # the whole frame's level 2, after any full-resolution regions
+            assert seen[0] == (3, (0, 0))  # the whole frame's level 3, after any full-resolution regions
 
 
 def test_compiled_patch_projection_matches_patch_to_pixels():
