@@ -146,7 +146,7 @@ class Detector:
                     traced[key] = (off, b, find_contours(b))
                     t1 = t2
                 off, b, contours = traced[key]
-                kw = _PASSES.get(kind) or {"partial": L > 0 and cut}
+                kw = _PASSES.get(kind) or {"partial": 0 < L <= p.partial_max_level and cut}
                 cands = ring_candidates(b, L, p, offset=off, max_residual=loose, contours=contours, **kw)
                 groups = [g for g in _group(cands) if not _covered(g[0], found)][: p.max_candidates]
                 n_cands += len(groups)

@@ -88,6 +88,9 @@ class DetectorParams:
     min_score: float = 0.35       #: detections below are dropped
     # --- partial views (no whole ring) ---------------------------------------------------
     partial: bool = True          #: also take rings cut by the frame border (ellipse from the visible arc)
+    partial_max_level: int = 3    #: the coarsest pyramid level searched for rings cut by the border (2: x1/4;
+    #: frames without the pattern ~4% faster (median ratio): at x1/8 the horizon's edge, seen by a lens past 90
+    #: degrees, gives cut arcs verified in vain; but one 291 px cut ring of 162 rendered is found only at x1/8)
     nested_search: bool = True    #: a failed border-cut outline: search its undistorted patch for the ring inside
     # --- geometry --------------------------------------------------------------------------
     ring_diameter_m: float = 1.0  #: outer ring diameter (PATTERN.md)
@@ -104,6 +107,10 @@ class DetectorParams:
             raise ValueError(f"max_step_fraction must be in (0, 1] (1: off), got {self.max_step_fraction!r}")
         if not 1 <= self.pyramid_levels <= 5:
             raise ValueError(f"pyramid_levels must be in 1..5, got {self.pyramid_levels}")
+        pm = self.partial_max_level
+        if not isinstance(pm, int) or isinstance(pm, bool) or pm < 0:
+            raise ValueError(f"partial_max_level must be an integer >= 0 (0: cut rings only from the full-resolution "
+                             f"searches), got {pm!r}")
         v = tuple(self.variants)
         object.__setattr__(self, "variants", v)
         bad = [x for x in v if x not in VARIANTS]

@@ -158,6 +158,9 @@ def test_bad_altitude_and_params():
     for bad in (-1.0, "12"):
         with pytest.raises(ValueError, match="blob_margin"):
             crossdet.DetectorParams(blob_margin=bad)
+    for bad in (-1, 2.0, True, "2"):
+        with pytest.raises(ValueError, match="partial_max_level"):
+            crossdet.DetectorParams(partial_max_level=bad)
     for bad in (-1.0, float("nan"), "400"):
         with pytest.raises(ValueError, match="roof_blob_max_px"):
             crossdet.DetectorParams(roof_blob_max_px=bad)
@@ -448,7 +451,8 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
     radius, and the cross joined to it breaks up the inner arc. The outline's longest run off the border is the
     outer arc: searched on levels x1 to x1/4 (``pyramid_levels=3``) the pattern is found at x1/4 within 1 px,
     by the lines variant; without the runs (``_longest_off_border_runs``) it is missed there. The default search
-    (down to x1/8) finds it within 1 px either way: at x1/8 the ring is a clean whole contour."""
+    (cut rings down to x1/8: ``partial_max_level=3``) finds it within 1 px either way: at x1/8 the ring is a clean
+    cut outline; with cut rings looked for down to x1/4 only (``partial_max_level=2``) it needs the runs."""
     import crossdet.candidates as C
 
     img, lab = render.render(SceneParams(
@@ -465,10 +469,15 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
         C._longest_off_border_runs = lambda off: []
         assert not any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 10
                        for d in det.detect(img))
+        det4 = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(partial_max_level=2))
+        assert not any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 10
+                       for d in det4.detect(img))
         found = crossdet.Detector(fisheye.default_camera()).detect(img)
         assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
     finally:
         C._longest_off_border_runs = saved
+    found = det4.detect(img)
+    assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
 
 
 def test_a_cut_ring_whose_inner_arc_fits_small_is_found():
