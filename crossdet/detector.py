@@ -580,7 +580,10 @@ class Detector:
         if ref is None:
             return patch, None
         c_patch, spreads = ref
-        if math.hypot(c_patch[0] - patch.c, c_patch[1] - patch.c) > p.max_center_offset * patch.R:
+        # a cut ring's patch is centred on its outer ellipse's centre (not rectified from two edges), which a
+        # steep tilt close by moves off the pattern's centre: its refined crossing may be farther off
+        reach = p.partial_max_center_offset if partial and variant == "lines" else p.max_center_offset
+        if math.hypot(c_patch[0] - patch.c, c_patch[1] - patch.c) > reach * patch.R:
             return patch, None
         if max(spreads) > 0.13:
             return patch, None  # the "bars" are not bar-like

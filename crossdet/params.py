@@ -91,6 +91,9 @@ class DetectorParams:
     partial_max_level: int = 3    #: the coarsest pyramid level searched for rings cut by the border (2: x1/4;
     #: frames without the pattern ~4% faster (median ratio): at x1/8 the horizon's edge, seen by a lens past 90
     #: degrees, gives cut arcs verified in vain; but one 291 px cut ring of 162 rendered is found only at x1/8)
+    partial_max_center_offset: float = 0.4  #: a cut ring's refined crossing may be this far (patch radii) off its
+    #: patch centre (whole rings: ``max_center_offset``): the patch sits on the outer ellipse fitted to an arc, not
+    #: rectified from two edges, and a ring close by and tilted 75 degrees away has its ellipse's centre 0.25 radii off
     nested_search: bool = True    #: a failed border-cut outline: search its undistorted patch for the ring inside
     # --- geometry --------------------------------------------------------------------------
     ring_diameter_m: float = 1.0  #: outer ring diameter (PATTERN.md)
@@ -107,6 +110,9 @@ class DetectorParams:
             raise ValueError(f"max_step_fraction must be in (0, 1] (1: off), got {self.max_step_fraction!r}")
         if not 1 <= self.pyramid_levels <= 5:
             raise ValueError(f"pyramid_levels must be in 1..5, got {self.pyramid_levels}")
+        pc = self.partial_max_center_offset
+        if not (isinstance(pc, (int, float)) and not isinstance(pc, bool) and 0 < pc <= 1):
+            raise ValueError(f"partial_max_center_offset must be in (0, 1] (patch radii), got {pc!r}")
         pm = self.partial_max_level
         if not isinstance(pm, int) or isinstance(pm, bool) or pm < 0:
             raise ValueError(f"partial_max_level must be an integer >= 0 (0: cut rings only from the full-resolution "

@@ -158,6 +158,9 @@ def test_bad_altitude_and_params():
     for bad in (-1.0, "12"):
         with pytest.raises(ValueError, match="blob_margin"):
             crossdet.DetectorParams(blob_margin=bad)
+    for bad in (0, -0.1, 1.5, float("nan"), "0.4", True):
+        with pytest.raises(ValueError, match="partial_max_center_offset"):
+            crossdet.DetectorParams(partial_max_center_offset=bad)
     for bad in (-1, 2.0, True, "2"):
         with pytest.raises(ValueError, match="partial_max_level"):
             crossdet.DetectorParams(partial_max_level=bad)
@@ -478,6 +481,27 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
         C._longest_off_border_runs = saved
     found = det4.detect(img)
     assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
+
+
+def test_a_steeply_tilted_cut_ring_whose_crossing_is_off_its_ellipse_centre_is_found():
+    """Rendered 97 px ring 0.78 m below the camera, 76 deg off-axis, its centre 3.7 px inside the frame's top edge
+    (the partial spec, ``--seed 0``, frame 171). The cut ring's patch sits on its outer ellipse, whose centre the
+    perspective of a ring this close and this tilted puts 0.25 patch radii off the pattern's: the bars' refined
+    crossing is that far off. Allowed up to ``partial_max_center_offset`` (0.4) the pattern is found within 3 px of
+    its label (0.03 of the ring) by the lines variant; held to the whole rings' 0.2 it is missed."""
+    scene = SceneParams(
+        car_heading_deg=184.52388576299992, ground="asphalt", height_above_board_m=0.7839646791129784,
+        offset_x_m=-0.42187584457566873, offset_y_m=2.392576807477857, pitch_deg=4.804588155392219,
+        roll_deg=-4.770032041700798, seed=352237216, sun_azimuth_deg=266.2999926775818,
+        sun_elevation_deg=50.728119610287095, yaw_deg=180.0)
+    img, lab = render.render(scene)
+    assert lab["in_view"] == "partial" and lab["off_axis_deg"] > 75 and lab["center_px"][1] < 5
+    found = crossdet.Detector(fisheye.default_camera()).detect(img)
+    assert found and found[0].variant == "lines"
+    assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 3.0
+    strict = crossdet.DetectorParams(partial_max_center_offset=crossdet.DetectorParams().max_center_offset)
+    assert not any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 15
+                   for d in crossdet.Detector(fisheye.default_camera(), strict).detect(img))
 
 
 def test_a_cut_ring_whose_inner_arc_fits_small_is_found():
