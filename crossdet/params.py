@@ -90,7 +90,8 @@ class DetectorParams:
     partial: bool = True          #: also take rings cut by the frame border (ellipse from the visible arc)
     partial_max_level: int = 3    #: the coarsest pyramid level searched for rings cut by the border (2: x1/4;
     #: frames without the pattern ~4% faster (median ratio): at x1/8 the horizon's edge, seen by a lens past 90
-    #: degrees, gives cut arcs verified in vain; but one 291 px cut ring of 162 rendered is found only at x1/8)
+    #: degrees, gives cut arcs verified in vain; but one 291 px cut ring of 193 rendered is found only at x1/8;
+    #: 0: no ring cut by the border is looked for)
     partial_max_center_offset: float = 0.4  #: a cut ring's refined crossing may be this far (patch radii) off its
     #: patch centre (whole rings: ``max_center_offset``): the patch sits on the outer ellipse fitted to an arc, not
     #: rectified from two edges, and a ring close by and tilted 75 degrees away has its ellipse's centre 0.25 radii off
@@ -115,8 +116,8 @@ class DetectorParams:
             raise ValueError(f"partial_max_center_offset must be in (0, 1] (patch radii), got {pc!r}")
         pm = self.partial_max_level
         if not isinstance(pm, int) or isinstance(pm, bool) or pm < 0:
-            raise ValueError(f"partial_max_level must be an integer >= 0 (0: cut rings only from the full-resolution "
-                             f"searches), got {pm!r}")
+            raise ValueError(f"partial_max_level must be an integer >= 0 (0: no ring cut by the border is looked "
+                             f"for), got {pm!r}")
         v = tuple(self.variants)
         object.__setattr__(self, "variants", v)
         bad = [x for x in v if x not in VARIANTS]
