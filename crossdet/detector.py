@@ -147,6 +147,12 @@ class Detector:
                     t1 = t2
                 off, b, contours = traced[key]
                 kw = _PASSES.get(kind) or {"partial": 0 < L <= p.partial_max_level and cut}
+                if L == 0 and kind == "clean" and cut and p.partial_in_regions and box is not None \
+                        and _at_border(box, gray.shape):
+                    # a board region reaching the frame's edge: its ring may be cut there, and a ring cut near its
+                    # centre and squeezed far off-axis is a pixel thick, broken up on the coarse levels (the crop's
+                    # other edges count as a border too: a ring the crop cuts is fitted from its arc as well)
+                    kw = {"hull": False, "partial": True}
                 cands = ring_candidates(b, L, p, offset=off, max_residual=loose, contours=contours, **kw)
                 groups = [g for g in _group(cands) if not _covered(g[0], found)][: p.max_candidates]
                 n_cands += len(groups)
@@ -720,6 +726,12 @@ def _scaled(cand: RingCandidate, ratio: float) -> RingCandidate:
     (cx, cy), (w, h), ang = cand.ellipse
     ell = ((cx, cy), (w * ratio, h * ratio), ang)
     return RingCandidate(ellipse_points(ell), ell, cand.residual, cand.hole_fraction, cand.level)
+
+
+def _at_border(box: tuple[int, int, int, int], shape: tuple[int, int]) -> bool:
+    """Whether a full-resolution box ``(x0, y0, x1, y1)`` reaches the edge of a frame of ``shape`` (H, W)."""
+    x0, y0, x1, y1 = box
+    return x0 <= 0 or y0 <= 0 or x1 >= shape[1] or y1 >= shape[0]
 
 
 def _level_binary(img: np.ndarray, level: int, box: tuple[int, int, int, int],

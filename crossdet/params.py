@@ -95,6 +95,9 @@ class DetectorParams:
     partial_max_center_offset: float = 0.4  #: a cut ring's refined crossing may be this far (patch radii) off its
     #: patch centre (whole rings: ``max_center_offset``): the patch sits on the outer ellipse fitted to an arc, not
     #: rectified from two edges, and a ring close by and tilted 75 degrees away has its ellipse's centre 0.25 radii off
+    partial_in_regions: bool = True  #: board regions reaching the frame's edge are searched for cut rings at full
+    #: resolution too (a ring cut near its centre, squeezed 3-4:1 at 75 degrees off-axis, is a pixel thick and broken
+    #: up on the coarse levels)
     nested_search: bool = True    #: a failed border-cut outline: search its undistorted patch for the ring inside
     # --- geometry --------------------------------------------------------------------------
     ring_diameter_m: float = 1.0  #: outer ring diameter (PATTERN.md)

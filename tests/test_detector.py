@@ -455,7 +455,9 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
     outer arc: searched on levels x1 to x1/4 (``pyramid_levels=3``) the pattern is found at x1/4 within 1 px,
     by the lines variant; without the runs (``_longest_off_border_runs``) it is missed there. The default search
     (cut rings down to x1/8: ``partial_max_level=3``) finds it within 1 px either way: at x1/8 the ring is a clean
-    cut outline; with cut rings looked for down to x1/4 only (``partial_max_level=2``) it needs the runs."""
+    cut outline; with cut rings looked for down to x1/4 only (``partial_max_level=2``) it needs the runs. (The
+    counterfactuals leave out the full-resolution cut-ring search in board regions, ``partial_in_regions``, which
+    finds it too.)"""
     import crossdet.candidates as C
 
     img, lab = render.render(SceneParams(
@@ -463,7 +465,8 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
         offset_y_m=-1.207141826669668, pitch_deg=4.20654379936461, roll_deg=-4.611001912741864, seed=469692351,
         sun_azimuth_deg=97.46624247049792, sun_elevation_deg=29.036010448140445))
     assert lab["in_view"] == "partial" and lab["off_axis_deg"] > 70
-    det = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(pyramid_levels=3))
+    det = crossdet.Detector(fisheye.default_camera(),
+                            crossdet.DetectorParams(pyramid_levels=3, partial_in_regions=False))
     found = det.detect(img)
     assert found and found[0].variant == "lines"
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
@@ -472,7 +475,8 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
         C._longest_off_border_runs = lambda off: []
         assert not any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 10
                        for d in det.detect(img))
-        det4 = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(partial_max_level=2))
+        det4 = crossdet.Detector(fisheye.default_camera(),
+                                 crossdet.DetectorParams(partial_max_level=2, partial_in_regions=False))
         assert not any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 10
                        for d in det4.detect(img))
         found = crossdet.Detector(fisheye.default_camera()).detect(img)
@@ -502,6 +506,27 @@ def test_a_steeply_tilted_cut_ring_whose_crossing_is_off_its_ellipse_centre_is_f
     strict = crossdet.DetectorParams(partial_max_center_offset=crossdet.DetectorParams().max_center_offset)
     assert not any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 15
                    for d in crossdet.Detector(fisheye.default_camera(), strict).detect(img))
+
+
+def test_a_thin_cut_ring_on_a_board_at_the_frame_s_edge_is_found_at_full_resolution():
+    """Rendered 61 x 18 px ring 1.1 m below the camera, 76 deg off-axis, its centre 1.2 px inside the frame's top
+    edge (the partial spec's own seed 5, frame 165): half the ring is off the frame and its stroke across the
+    squeeze is a pixel wide, broken up on the coarse levels where cut rings are looked for. Its board region
+    reaches the frame's edge, and there cut rings are looked for at full resolution too
+    (``partial_in_regions``): found within 3 px by the lines variant; without that it is missed."""
+    scene = SceneParams(
+        car_heading_deg=274.1177646472074, drone_shadow=False, ground="concrete",
+        height_above_board_m=1.1130268295883021, offset_x_m=2.3681878021225643e-16, offset_y_m=3.8675441829781274,
+        pitch_deg=-5.891311520887077, roll_deg=-2.074896345552066, seed=657784663,
+        sun_azimuth_deg=241.33430844444172, sun_elevation_deg=77.4704018732325, yaw_deg=180.0)
+    img, lab = render.render(scene)
+    assert lab["in_view"] == "partial" and lab["off_axis_deg"] > 75 and lab["center_px"][1] < 2
+    found = crossdet.Detector(fisheye.default_camera()).detect(img)
+    assert found and found[0].variant == "lines"
+    assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 3.0
+    coarse = crossdet.DetectorParams(partial_in_regions=False)
+    assert not any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 15
+                   for d in crossdet.Detector(fisheye.default_camera(), coarse).detect(img))
 
 
 def test_a_cut_ring_whose_inner_arc_fits_small_is_found():
