@@ -152,7 +152,7 @@ class Detector:
                     # a board region reaching the frame's edge: its ring may be cut there, and a ring cut near its
                     # centre and squeezed far off-axis is a pixel thick, broken up on the coarse levels (the crop's
                     # other edges count as a border too: a ring the crop cuts is fitted from its arc as well)
-                    kw = {"hull": False, "partial": True}
+                    kw = {**kw, "partial": True}
                 cands = ring_candidates(b, L, p, offset=off, max_residual=loose, contours=contours, **kw)
                 groups = [g for g in _group(cands) if not _covered(g[0], found)][: p.max_candidates]
                 n_cands += len(groups)
