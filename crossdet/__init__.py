@@ -4,10 +4,10 @@ Light on purpose (numpy, OpenCV, scikit-image, and :mod:`fisheye`); never import
 """
 
 from .detection import Detection
-from .detector import STAGES, Detector
+from .detector import SEARCH_STAGES, STAGES, Detector
 from .image import step_fraction
 from .params import VARIANTS, DetectorParams
 
 __version__ = "0.1.0"
 
-__all__ = ["Detection", "Detector", "DetectorParams", "STAGES", "VARIANTS", "__version__", "step_fraction"]
+__all__ = ["Detection", "Detector", "DetectorParams", "SEARCH_STAGES", "STAGES", "VARIANTS", "__version__", "step_fraction"]

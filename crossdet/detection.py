@@ -29,6 +29,9 @@ class Detection:
         Camera-to-pattern distance from the ring's apparent size (camera known).
     ray : (float, float, float) or None
         Unit ray to the centre in the camera frame (camera known).
+    stage : str or None
+        The search stage that found it (``"quick_boards"``, ``"regions"``, ``"levels"``, ...; see
+        ``crossdet.SEARCH_STAGES``); None for a detection made outside ``Detector.detect``.
     """
 
     center: tuple[float, float]
@@ -37,6 +40,7 @@ class Detection:
     ellipse: Ellipse | None = None
     distance_m: float | None = None
     ray: tuple[float, float, float] | None = None
+    stage: str | None = None
 
     @property
     def diameter_px(self) -> float | None:
@@ -54,4 +58,5 @@ class Detection:
                                                 "angle_deg": float(e[2])},
             "distance_m": None if self.distance_m is None else float(self.distance_m),
             "ray": None if self.ray is None else [float(v) for v in self.ray],
+            "stage": self.stage,
         }

@@ -15,22 +15,29 @@ from ._kernels import best_fourth_harmonic, ellipse_ring_score, ring_contrast, s
 from .bar_edges import refine_center_edges
 from .candidates import (RingCandidate, board_blob_candidates, board_hole_candidates, board_hull_candidates,
                          ellipse_points, find_contours, fit_residual, ring_candidates)
+from .budget import COST, WorkBudget
 from .detection import Detection
 from ._stats import percentile
 from .ellipse_fit import fit_ellipse
-from .image import as_gray, step_fraction
+from .image import as_altitude, as_gray, step_fraction
 from .params import VARIANTS, DetectorParams
 from .rectify import Patch, ViewGeometry, ellipse_affine, ring_edge
 from .roi import search_box
 from .threshold import (BoardRegion, board_rois, bright_binary, roof_blobs, fine_threshold, levels_for_altitude, nadir_level,
                         pyramid, ring_level, ring_min_px, threshold)
 from ._pattern_fit import PHI_TABLE, pattern_fit, pattern_search
-from .verify import (FAINT_SHIFTS, PATCH_RADIUS, faint_floor, patch_levels, refine_center, verify_closing, verify_faint,
+from .verify import (FAINT_SHIFTS, continued_arms, dark_quadrants, PATCH_RADIUS, faint_floor, patch_levels, refine_center, verify_closing, verify_faint,
                      verify_model, verify_lines, verify_thinning)
 
-__all__ = ["Detector", "STAGES"]
+__all__ = ["Detector", "SEARCH_STAGES", "STAGES"]
 
 STAGES = ("threshold", "candidates", "verification", "refinement")
+#: the search stages, in the order a frame runs them (``Detection.stage`` names the one that found it): the
+#: previous frame's region (``roi=``), boards seen at quarter resolution, boards too large for a region at their
+#: ring's level, the clean rings of the board regions, the coarse levels of the whole frame, the whole frame at
+#: full resolution, the hulls of broken rings in the regions, then the fallbacks run only when nothing is found
+SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "frame", "region_hulls",
+                 "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls")
 _VERIFY = {"closing": verify_closing, "thinning": verify_thinning, "lines": verify_lines}
 #: a hull of fewer than 8 points is verified from its ellipse and must score this much (noise makes such hulls too)
 _SHORT_HULL_MIN_SCORE = 0.5
@@ -103,8 +110,7 @@ class Detector:
             (``params.max_step_fraction``); never raises on a valid frame.
         """
         gray = as_gray(image, size=None if self.camera is None else self.camera.size)
-        if altitude_m is not None and not (np.isfinite(altitude_m) and altitude_m > 0):
-            raise ValueError(f"altitude_m must be a positive number of metres or None, got {altitude_m!r}")
+        altitude_m = as_altitude(altitude_m)
         t = {k: 0.0 for k in STAGES}
         clock = time.perf_counter
         p = self.params
@@ -123,12 +129,17 @@ class Detector:
         loose = None if self.camera is None else max(p.max_fit_residual_image, p.max_fit_residual)
         found: list[Detection] = []
         n_cands = 0
+        work = _Work(WorkBudget(max_work=p.max_work, max_stage_work=p.max_stage_work, deadline_ms=p.deadline_ms))
         traced: dict = {}  # (level, box) -> (offset, binary, contours), shared by a region's two passes
 
-        def search(stage_list, mask) -> bool:
-            """Run the stages (``mask``: the half-resolution bright binary of their regions); True once done."""
+        def search(stage_list, mask, name: str | None = None) -> bool:
+            """Run the stages (``mask``: the half-resolution bright binary of their regions; ``name``: the stage
+            name their detections and work are reported under, else each stage's own); True once done."""
             nonlocal n_cands
             for L, reg, kind in stage_list:
+                work.stage = name or _stage_name(L, reg, kind)
+                if work.budget.exhausted:
+                    return True
                 t1 = clock()
                 box = None if reg is None else reg.box
                 key = (L, box, kind == "wide")
@@ -161,10 +172,12 @@ class Detector:
                 # region or the whole frame, the more hypotheses tested in noise, the more pass by chance)
                 snap = reg is not None and (reg.holed or (reg.box[2] - reg.box[0]) * (reg.box[3] - reg.box[1]) <= p.small_roi_px)
                 for group in groups:
+                    if not work.left():
+                        break
                     for cand in group:  # the same ring from several thresholds: best fit first, stop at the first that verifies
-                        det = self._verify(gray, cand, t, snap=snap)
+                        det = self._verify(gray, cand, t, snap=snap, work=work)
                         if det is not None:
-                            found.append(det)
+                            found.append(replace(det, stage=work.stage))
                             break
                     if det is not None and p.max_detections and len(_nms(found)) >= p.max_detections:
                         return True
@@ -179,11 +192,11 @@ class Detector:
             t1 = clock()
             box = search_box(roi, gray.shape, margin=p.roi_margin)
             t["threshold"] += clock() - t1
-            done = box is not None and search(self._roi_stages(*box, levels, len(pyr)), None)
+            done = box is not None and search(self._roi_stages(*box, levels, len(pyr)), None, "roi")
         quick = [st for st in self._quick_stages(pyr, t) if st[0] in levels] \
             if p.quick_boards and 0 in levels and not done else []
         regions_found, bright, boards, stages = [], None, [], []
-        done = done or (bool(quick) and search(quick, None))
+        done = done or (bool(quick) and search(quick, None, "quick_boards"))
         if not done:
             regions_found, bright, boards, stages = self._plan(gray, pyr, levels, altitude_m, t)
             done = search(stages, bright)
@@ -199,28 +212,32 @@ class Detector:
                      if r.holed and (r.box[2] - r.box[0]) * (r.box[3] - r.box[1]) <= p.small_roi_px
                      and not any(_inside(r.box, d) for d in searched)]
             t["threshold"] += clock() - t1
-            search(_region_stages(extra), narrow)
+            search(_region_stages(extra), narrow, "narrow_boards")
         if not found and p.wide_min_px and 0 in levels:
             # still nothing: a ring whose own level merges it with something dark beside it (the drone's shadow
             # joining it to the board's frame) can be clean at full resolution with the coarse block
             wide = [(0, r, "wide") for r in regions_found if r is not None and r.holed
                     and min(r.box[2] - r.box[0], r.box[3] - r.box[1]) >= p.wide_min_px]
-            search(wide, bright)
+            search(wide, bright, "wide")
         if not found and p.blob_margin and 0 in levels:
             # still nothing: a board clipped white over a bright roof leaves its faint small ring no outline;
             # the board itself, the brightest blob of its region, says where the ring is and how large (every
             # board region, also when they were too many to narrow the search)
+            work.stage = "board_blobs"
             for reg in boards:
+                if not work.left():
+                    break
                 t1 = clock()
                 cands = board_blob_candidates(gray, reg.box, p)
                 t["candidates"] += clock() - t1
-                det = next((d for d in (self._verify(gray, c, t, snap=True) for c in cands) if d is not None), None)
+                det = self._first_verified(gray, cands, t, work)
                 if det is not None:
                     found.append(det)
                     break
             if not found and p.roof_blob_max_px and bright is not None:
                 # and still nothing: a board merged with a bright roof into one blob too large for a region; the
                 # board, clipped whiter than the roof, is its brightest few pixels (a board's worth at most)
+                work.stage = "roof_blobs"
                 t1 = clock()
                 boxes = roof_blobs(bright, p, gray.shape)
                 cands: list = []
@@ -229,27 +246,29 @@ class Detector:
                         gray, box, p, quantile=max(0.99, 1 - _ROOF_TOP_PX / ((box[2] - box[0]) * (box[3] - box[1]))))
                         if not any(math.dist(c.ellipse[0], o.ellipse[0]) < 0.25 * o.major_px for o in cands)]
                 t["candidates"] += clock() - t1
-                det = next((d for d in (self._verify(gray, c, t, snap=True) for c in cands) if d is not None), None)
+                det = self._first_verified(gray, cands, t, work)
                 if det is not None:
                     found.append(det)
         if not found and self._holes is not None and 0 in levels and len(pyr) > 1:
             # still nothing: a grey board a few pixels across on a dark car roof is no brighter than the ground
             # around the car (no region) and its ring joins the board's edge (no outline): with a narrow block
             # the board is a blob and its ring and cross a hole, whose moments give the ring
+            work.stage = "board_holes"
             t1 = clock()
             hb = bright_binary(pyr[1], self._holes)
             regs = [r for r in board_rois(pyr[1], self._holes, gray.shape, bright=hb, size_px=(p.board_min_px, _HOLE_BOARD_MAX_PX))
                     if r.holed][:_HOLE_MAX_REGIONS]
             cands = [c for r in regs for c in board_hole_candidates(hb, r.box)]
             t["candidates"] += clock() - t1
-            det = next((d for d in (self._verify(gray, c, t, snap=True) for c in cands) if d is not None), None)
+            det = self._first_verified(gray, cands, t, work)
             if det is None and p.hull_max_blobs:
                 # and still nothing: the board's white margin, a pixel wide at half resolution, is open on one
                 # side (no hole); the blob's convex hull still covers the board, and its centre is the ring's
+                work.stage = "board_hulls"
                 t1 = clock()
                 cands = board_hull_candidates(hb, p, camera=self.camera)
                 t["candidates"] += clock() - t1
-                det = next((d for d in (self._verify(gray, c, t, snap=True) for c in cands) if d is not None), None)
+                det = self._first_verified(gray, cands, t, work)
             if det is not None:
                 found.append(det)
         found = _nms(found)
@@ -258,6 +277,7 @@ class Detector:
             timings.update(t)
             timings["total"] = clock() - t0
             timings["candidates_n"] = n_cands
+            timings["budget"] = work.budget.report()
         return found[: p.max_detections] if p.max_detections else found
 
     def _plan(self, gray: np.ndarray, pyr: list[np.ndarray], levels: list[int], altitude_m: float | None,
@@ -473,18 +493,30 @@ class Detector:
         patch.outer_ellipse = e_out
         return patch
 
-    def _verify(self, gray: np.ndarray, cand: RingCandidate, t: dict, *, snap: bool = False) -> Detection | None:
+    def _first_verified(self, gray: np.ndarray, cands: list, t: dict, work: "_Work") -> Detection | None:
+        """The first of ``cands`` that verifies (small outlines snapped onto a ring), as found by ``work.stage``;
+        None when none does or the budget runs out."""
+        for c in cands:
+            if not work.left():
+                return None
+            det = self._verify(gray, c, t, snap=True, work=work)
+            if det is not None:
+                return replace(det, stage=work.stage)
+        return None
+
+    def _verify(self, gray: np.ndarray, cand: RingCandidate, t: dict, *, snap: bool = False,
+                work: "_Work | None" = None) -> Detection | None:
         """Verify one candidate; a small outline that fails may be the board's dark frame (real boards have one,
         a square about twice the ring's size): then the ring inside it is tried, ``params.frame_ratio`` its size.
         With ``snap`` (a small or holed board region), a small outline that still fails is moved and scaled onto
         the darkest ring on white nearby (``snap_ring``) and verified once more."""
-        det = self._verify_one(gray, cand, t)
+        det = self._verify_one(gray, cand, t, work)
         p = self.params
         if det is not None or cand.partial or cand.major_px >= 2 * p.closing_max_px:
             return det
         frame = p.frame_ratio and cand.major_px * p.frame_ratio >= p.min_ring_px
         if frame:
-            det = self._verify_one(gray, _scaled(cand, p.frame_ratio), t)
+            det = self._verify_one(gray, _scaled(cand, p.frame_ratio), t, work)
         (cx, cy), (w, h), ang = cand.ellipse
         if det is not None or not (snap and p.snap_shift) or max(w, h) > _SNAP_MAX_AXIS_RATIO * min(w, h):
             return det
@@ -502,12 +534,15 @@ class Detector:
             if max(w, h) * k < p.model_max_px:
                 ell = _snap_shape(gray, ell)  # a tiny ring's shape, fitted (a larger one's outline has it)
             det = self._verify_one(gray, RingCandidate(ellipse_points(ell), ell, cand.residual, cand.hole_fraction,
-                                                       cand.level), t)
+                                                       cand.level), t, work)
             if det is not None:
                 return det
         return None
 
-    def _verify_one(self, gray: np.ndarray, cand: RingCandidate, t: dict) -> Detection | None:
+    def _verify_one(self, gray: np.ndarray, cand: RingCandidate, t: dict, work: "_Work | None" = None) -> Detection | None:
+        """One hypothesis verified, one unit of the frame's work budget (None, unverified, once it is spent)."""
+        if work is not None and not work.budget.spend(work.stage):
+            return None
         p = self.params
         clock = time.perf_counter
         t0 = clock()
@@ -518,6 +553,8 @@ class Detector:
         if not cand.partial and not bent and not _ring_contrast_ok(gray, cand.ellipse, need):
             t["verification"] += clock() - t0
             return None
+        if work is not None:
+            work.charge("patch")
         try:
             view = self.geometry.virtual(cand.ellipse[0])
         except ValueError:
@@ -537,15 +574,15 @@ class Detector:
         if residual > (1.5 if bent else 1.0) * p.max_fit_residual:
             return None
         patch, det = self._verify_view(gray, view, ell_v, variant, residual, cand.ellipse, cand.major_px,
-                                       partial=cand.partial, t=t, t0=t0)
+                                       partial=cand.partial, t=t, t0=t0, work=work)
         if det is None and cand.partial and p.nested_search:
-            det = self._nested(gray, view, patch, t)
+            det = self._nested(gray, view, patch, t, work)
         if det is not None and short and det.score < _SHORT_HULL_MIN_SCORE:
             return None
         return det
 
     def _verify_view(self, gray, view, ell_v, variant: str, residual: float, ellipse_px, major_px: float, *,
-                     partial: bool, t: dict, t0: float, recentre: bool = True):
+                     partial: bool, t: dict, t0: float, recentre: bool = True, work: "_Work | None" = None):
         """Patch, levels, cross variant and centre of a ring hypothesis (ellipse in the virtual view).
 
         A border-cut ring's ellipse comes from a short arc and can sit a good part of the radius
@@ -567,20 +604,34 @@ class Detector:
                 c_v = patch.to_virtual(np.array([far.center]))[0]
                 t["verification"] += clock() - t0
                 return self._verify_view(gray, view, ((float(c_v[0]), float(c_v[1])), axes, ang), variant, residual,
-                                         ellipse_px, major_px, partial=True, t=t, t0=clock(), recentre=False)
+                                         ellipse_px, major_px, partial=True, t=t, t0=clock(), recentre=False,
+                                         work=work)
+        faint = False
         if ev is None and small and major_px < p.closing_max_px and lv is not None \
                 and lv.contrast >= faint_floor(p, lv.white):
+            if work is not None:
+                work.charge("faint")
             ev = verify_faint(patch, lv, p, scale=2 * patch.R / max(major_px, 1.0))  # faint or blurred small ring
-            if ev is None and major_px < p.model_max_px:
-                ev = verify_model(gray, patch, p, major_px=major_px)  # strokes under a pixel: fit the gray levels
+            faint = True
+        if ev is not None and faint and major_px >= p.whole_cross_min_px and ev.bars == 2:
+            # a small cross read from an angular profile alone (another ring's arc, the gap between two boards
+            # read as arms): on a ring large enough, the pattern's image must fit the gray levels too
+            if work is not None:
+                work.charge("model")
+            if verify_model(gray, patch, p, major_px=major_px) is None:
+                ev = None
+        if ev is None and faint and major_px < p.model_max_px:
+            if work is not None:
+                work.charge("model")
+            ev = verify_model(gray, patch, p, major_px=major_px)  # strokes under a pixel: fit the gray levels
         t1 = clock()
         t["verification"] += t1 - t0
         if ev is None:
             return patch, None
         ref = (np.array(ev.center), (0.0, 0.0)) if ev.fitted else refine_center(patch, lv, ev)
         if ref is None and ev.bars == 1:
-            # one bar seen (the other faded on a clipped board): the ring's centre, on a small ring whose
-            # canonical frame was fitted to its outer edge
+            # one bar clear and the other faded on a clipped board (``verify_faint``): the ring's centre, on a
+            # small ring whose canonical frame was fitted to its outer edge
             ref = np.array([patch.c, patch.c]), (0.0, 0.0)
         t["refinement"] += clock() - t1
         if ref is None:
@@ -593,6 +644,9 @@ class Detector:
             return patch, None
         if max(spreads) > 0.13:
             return patch, None  # the "bars" are not bar-like
+        if major_px >= p.whole_cross_min_px and (continued_arms(patch, lv, ev.angles) > p.max_continued_arms
+                                                 or dark_quadrants(patch, lv, c_patch, ev.angles) > p.max_dark_quadrants):
+            return patch, None  # the "bars" go on beyond the ring, or what lies between them is not board: no cross
         if p.edge_min_px and major_px >= p.edge_min_px and ev.bars == 2:
             # a large ring: the bars' edges at full resolution, which a shadow across the pattern does not move
             t2 = clock()
@@ -625,7 +679,7 @@ class Detector:
             ray=None if ray is None else tuple(float(v) for v in ray),
         )
 
-    def _nested(self, gray: np.ndarray, view, patch: Patch, t: dict) -> Detection | None:
+    def _nested(self, gray: np.ndarray, view, patch: Patch, t: dict, work: "_Work | None" = None) -> Detection | None:
         """Search a failed border-cut hypothesis' undistorted patch for a smaller ring inside it.
 
         Near the frame border a fisheye bends and squeezes the pattern; the outline found there is
@@ -648,6 +702,8 @@ class Detector:
         for c in sorted(sub, key=lambda c: -c.major_px):
             if c.major_px > 0.85 * patch.n or c.major_px < 0.15 * patch.n:
                 continue
+            if work is not None and not work.budget.spend(work.stage, COST["nested"]):
+                return None
             t0 = time.perf_counter()
             pts_v = patch.to_virtual(c.contour)
             ell_v = fit_ellipse(pts_v)
@@ -660,16 +716,44 @@ class Detector:
             ell_px = fit_ellipse(px)
             variant = self._candidate_variant(min(ell_px[1]), c.partial)
             _, det = self._verify_view(gray, view, ell_v, variant, c.residual, ell_px, max(ell_px[1]),
-                                       partial=c.partial, t=t, t0=t0)
+                                       partial=c.partial, t=t, t0=t0, work=work)
             if det is not None:
                 return det
         return None
 
 
+class _Work:
+    """One frame's work budget and the name of the search stage now spending it."""
+
+    __slots__ = ("budget", "stage")
+
+    def __init__(self, budget: WorkBudget) -> None:
+        self.budget = budget
+        self.stage = "frame"
+
+    def left(self) -> bool:
+        """The current stage may still verify (neither its cap nor the frame's is reached)."""
+        return self.budget.left(self.stage)
+
+    def charge(self, step: str) -> None:
+        """Charge a step of a verification already started (``budget.COST``)."""
+        self.budget.charge(self.stage, COST[step])
+
+
+def _stage_name(level: int, reg, kind: str) -> str:
+    """The search stage a planned ``(level, board region or None, pass)`` belongs to."""
+    if reg is None:
+        return "levels" if level > 0 else "frame"
+    if level > 0:
+        return "board_levels"
+    return {"clean": "regions", "hulls": "region_hulls", "wide": "wide"}.get(kind, "regions")
+
+
 def _region_stages(regs: list) -> list:
-    """A board region is searched in two passes: its clean rings, then (costlier, many from noise) the hulls of
-    broken ones; the whole frame (None) in one."""
-    return [(0, reg, kind) for reg in regs for kind in (("clean", "hulls") if reg is not None else ("frame",))]
+    """Board regions are searched in two passes: the clean rings of every region, then (costlier, many from
+    noise) the hulls of broken ones, region by region, most likely first; the whole frame (None) in one."""
+    clean = [(0, reg, "clean" if reg is not None else "frame") for reg in regs]
+    return clean + [(0, reg, "hulls") for reg in regs if reg is not None]
 
 
 def _board_sizes(camera, altitude_m: float | None, p: DetectorParams) -> tuple[float, float] | None:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 
-__all__ = ["NOISE_STEP", "as_gray", "step_fraction"]
+__all__ = ["NOISE_STEP", "as_altitude", "as_gray", "step_fraction"]
 
 #: a step between neighbouring pixels larger than this (gray levels) is counted by ``step_fraction``
 NOISE_STEP = 40
@@ -54,6 +56,43 @@ def as_gray(image, *, size: tuple[int, int] | None = None) -> np.ndarray:
         raise ValueError(f"image is {gray.shape[1]}x{gray.shape[0]} but the camera is {size[0]}x{size[1]}; "
                          f"pass the matching camera (or Detector(None) for an uncalibrated one)")
     return np.ascontiguousarray(gray)
+
+
+def as_altitude(value) -> float | None:
+    """Validate ``altitude_m`` and return it as a Python float (or None).
+
+    Any real scalar is accepted: a Python ``int`` or ``float``, a numpy integer or floating scalar of any
+    width (``float16`` included), or a 0-d array of one. Converting once here keeps every later stage on one
+    type, so nothing is compiled after ``Detector.warmup()`` whatever the caller passes.
+
+    Raises
+    ------
+    TypeError
+        Not a real scalar (a string, a list, a 1-element array, a complex number, a bool).
+    ValueError
+        Not finite, or not positive.
+
+    Examples
+    --------
+    >>> as_altitude(np.float16(5))
+    5.0
+    >>> as_altitude(None) is None
+    True
+    """
+    if value is None:
+        return None
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"altitude_m must be a real number of metres or None, got {type(value).__name__}"
+                        + (f" of shape {value.shape}" if isinstance(value, np.ndarray) else ""))
+    try:
+        out = float(value)
+    except OverflowError:
+        out = math.inf
+    if not (math.isfinite(out) and out > 0):
+        raise ValueError(f"altitude_m must be a positive, finite number of metres or None, got {value!r:.40}")
+    return out
 
 
 def step_fraction(gray: np.ndarray, *, step: int = NOISE_STEP) -> float:

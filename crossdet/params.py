@@ -56,6 +56,11 @@ class DetectorParams:
     min_ring_fill: float = 0.7    #: share of the ring annulus darker than the board-ring midpoint
     max_candidates: int = 40      #: verified per search stage, best ellipse fit first
     max_detections: int = 1       #: stop once this many patterns are verified (the arena has one); 0: search everything
+    max_work: int = 1_000_000_000  #: the frame's work budget (``crossdet.budget``; units of about 0.1 ms): once
+    #: spent the search stops and returns what it has
+    max_stage_work: int = 1_000_000_000  #: ... and any one search stage's (``Detection.stage``)
+    deadline_ms: float | None = None  #: wall-clock limit of one ``detect()`` (ms), checked before each verification;
+    #: None: none (results then depend only on the frame, not on the machine's speed)
     edge_min_px: float = 40.0     #: rings this large (px): centre from the bars' edges at full resolution; 0: off
     rectify_min_px: float = 40.0  #: rings this large (px) are rectified projectively from both ring edges
     frame_ratio: float = 0.5      #: a failed outline up to twice the closing band may be the board's dark frame
@@ -86,6 +91,12 @@ class DetectorParams:
     bar_width_range: tuple[float, float] = (0.1, 0.34)  #: lines: bar width in ring radii (nominal 0.2)
     lines_min_angle_deg: float = 40.0  #: lines: least angle between the two bars (90 when rectified; less when cut)
     min_score: float = 0.35       #: detections below are dropped
+    whole_cross_min_px: float = 12.0  #: rings this large (major axis, px) must show a whole cross (below, the
+    #: quadrants of a blurred ring are a pixel or two, and the faint and model tests judge the cross):
+    max_continued_arms: int = 1   #: the bars stop at the ring: at most this many of the four arms may seem to go on
+    #: beyond it (``verify.continued_arms``; the gaps between tiled boards, a line across the board: 2-4)
+    max_dark_quadrants: int = 1   #: the quadrants between the bars are white board: at most this many darker than
+    #: it by 0.4 of the ring's contrast (``verify.dark_quadrants``; a shadow's edge may darken one)
     # --- partial views (no whole ring) ---------------------------------------------------
     partial: bool = True          #: also take rings cut by the frame border (ellipse from the visible arc)
     partial_max_level: int = 3    #: the coarsest pyramid level searched for rings cut by the border (2: x1/4;
@@ -114,6 +125,21 @@ class DetectorParams:
             raise ValueError(f"max_step_fraction must be in (0, 1] (1: off), got {self.max_step_fraction!r}")
         if not 1 <= self.pyramid_levels <= 5:
             raise ValueError(f"pyramid_levels must be in 1..5, got {self.pyramid_levels}")
+        for name in ("max_work", "max_stage_work"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        wc = self.whole_cross_min_px
+        if isinstance(wc, bool) or not isinstance(wc, (int, float)) or not math.isfinite(wc) or wc < 0:
+            raise ValueError(f"whole_cross_min_px must be a size in pixels >= 0, got {wc!r}")
+        for name, most in (("max_continued_arms", 4), ("max_dark_quadrants", 4)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= most:
+                raise ValueError(f"{name} must be an integer in 0..{most}, got {v!r}")
+        dl = self.deadline_ms
+        if dl is not None and (isinstance(dl, bool) or not isinstance(dl, (int, float)) or not math.isfinite(dl)
+                               or dl <= 0):
+            raise ValueError(f"deadline_ms must be None or a positive number of milliseconds, got {dl!r}")
         pc = self.partial_max_center_offset
         if not (isinstance(pc, (int, float)) and not isinstance(pc, bool) and 0 < pc <= 1):
             raise ValueError(f"partial_max_center_offset must be in (0, 1] (patch radii), got {pc!r}")

@@ -22,7 +22,7 @@ from .guo_hall import guo_hall
 from .params import DetectorParams
 from .rectify import Patch, _radius
 
-__all__ = ["CrossEvidence", "PatchLevels", "faint_floor", "patch_levels", "verify_closing", "verify_faint", "verify_model", "verify_thinning",
+__all__ = ["CrossEvidence", "PatchLevels", "continued_arms", "dark_quadrants", "faint_floor", "patch_levels", "verify_closing", "verify_faint", "verify_model", "verify_thinning",
            "verify_lines", "refine_center", "PATCH_RADIUS"]
 
 #: canonical ring radius (px) per variant
@@ -48,7 +48,7 @@ class CrossEvidence:
     angles: tuple[float, float]  #: bar directions (rad) in patch coordinates
     center: tuple[float, float]  #: first centre estimate, patch pixels (x, y)
     evidence: float
-    bars: int = 2                #: bars seen (1: the other faded on a clipped board, ``verify_faint``)
+    bars: int = 2                #: bars seen clearly (1: the other faded on a clipped board, ``verify_faint``)
     fitted: bool = False         #: ``center`` is already the fitted crossing (``verify_model``)
 
 
@@ -157,8 +157,10 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     image pixels averaged; one arm may fade if the other three are clear), with
     a darkness comparable to the ring's (both are the same black ink, 0.1 m
     wide), a dark crossing point and white quadrants. On a clipped (saturated)
-    board a whole bar may fade: one bar, two opposite arms, is enough there if it
-    stops inside the ring (``_one_bar``; the centre is then the ring's). Beyond
+    board a bar may fade: one clear bar, two opposite arms, is enough there if it
+    stops inside the ring and the other bar is still measurably there
+    (``_faded_bar``; the centre is then the ring's); a ring with one bar is never
+    the pattern. Beyond
     the ring, along the bars, the board must be white (``_FAINT_MAX_BEYOND``):
     the pattern's bars stop inside the ring; and the ring must be dark away from
     the bars too (``_FAINT_MIN_RING_AWAY``), not only where they cross it. A
@@ -217,9 +219,10 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     if depth[weak] < max(0.3 * mean_depth, se(n_arm)):
         mean_depth = float(strong.mean())
         if strong.min() < max(0.5 * mean_depth, 2 * se(n_arm)):
-            # on a clipped board a whole bar may fade (blurred across its width); the other bar, two opposite
-            # arms, must stop inside the ring, as a bar does and a line across the board does not
-            if not _one_bar(depth, white, se(n_arm), params.faint_z * se(2 * n_arm), img, r0, p, arms):
+            # on a clipped board a bar may fade (blurred across its width) but not vanish: the other bar, two
+            # opposite arms, must stop inside the ring, and the faded one still be there (a ring with one bar is
+            # never the pattern)
+            if not _faded_bar(depth, white, se(n_arm), params.faint_z * se(2 * n_arm), img, r0, p, arms):
                 return None
             one_bar = True
             mean_depth = float(np.sort(depth)[-2:].mean())
@@ -405,21 +408,25 @@ def faint_floor(params: DetectorParams, white: float) -> float:
     or ``params.clipped_min_contrast`` on a clipped board (``CLIPPED_WHITE`` or above), whose noise the clipping
     halves."""
     return params.clipped_min_contrast if white >= CLIPPED_WHITE else params.faint_min_contrast
-#: ... a faded bar's arms are at most this deep, relative to the other bar's
+#: ``_faded_bar``: a faded bar's arms are at most this deep, relative to the other bar's ...
 _FADED = 0.5
+#: ... and at least this many standard errors deep each (faded, not gone)
+_FADED_MIN_Z = 2.0
 
 
-def _one_bar(depth: np.ndarray, white: float, se_arm: float, need: float, img, r0, p: Patch, arms) -> bool:
+def _faded_bar(depth: np.ndarray, white: float, se_arm: float, need: float, img, r0, p: Patch, arms) -> bool:
     """A cross with one bar faded: the board is clipped, the two deepest arms are opposite (one bar) and
-    ``need`` deep, the other two faint, and the bar does not go on beyond the ring (1.08-1.4 ring radii along
-    it are as white as the board around the ring)."""
+    ``need`` deep, the other two faint but there (each ``_FADED_MIN_Z`` standard errors deep: a ring with one
+    bar has nothing there), and the bar does not go on beyond the ring (1.08-1.4 ring radii along it are as
+    white as the board around the ring)."""
     if white < CLIPPED_WHITE:
         return False
     order = np.argsort(depth)[::-1]
     a, b = int(order[0]), int(order[1])
     if (a - b) % 4 != 2 or min(depth[a], depth[b]) < need:
         return False
-    if max(depth[order[2]], depth[order[3]]) > _FADED * min(depth[a], depth[b]):
+    faded = min(depth[order[2]], depth[order[3]])
+    if max(depth[order[2]], depth[order[3]]) > _FADED * min(depth[a], depth[b]) or faded < _FADED_MIN_Z * se_arm:
         return False
     dark, count = _beyond_ring(white, img, r0, p, (arms[a], arms[b]), 1.08, 1.4)
     if count < 8:
@@ -438,6 +445,128 @@ def _beyond_ring(white: float, img, r0, p: Patch, angles, r_lo: float, r_hi: flo
     sel = (r0 > r_lo) & (r0 < r_hi) & along
     count = int(sel.sum())
     return (white - float(img[sel].mean()) if count else 0.0), count
+
+
+#: ``continued_arms``: beyond the ring (these ring radii out) ...
+_BEYOND = (1.06, 1.25)
+#: ... an arm goes on when its sector (within 12 degrees of the bar) is darker than the sectors between the arms
+#: (45 degrees off) by more than this share of the ring's contrast
+_CONTINUED_DEPTH = 0.4
+
+
+def continued_arms(p: Patch, lv: PatchLevels, angles: tuple[float, float]) -> int:
+    """How many of the cross's four arms go on beyond the ring.
+
+    A pattern's bars stop at the ring's inner edge, and the board around the ring is white: beyond the ring
+    (``_BEYOND`` radii), the sector along each arm is as bright as the sectors between the arms. The dark
+    gaps between tiled boards, a line across the board or a cross larger than the ring hypothesised around it
+    are darker along the arms. Sectors with fewer than 4 valid pixels (a ring cut by the border) count as
+    stopping. ``angles`` are the bars' directions (patch coordinates, radians).
+    """
+    ang = _grid_angle(p.n)
+    r0 = p.radius.ravel()
+    ring = (r0 > _BEYOND[0]) & (r0 < _BEYOND[1]) & p.valid.ravel()
+    img = p.img.ravel()
+    width = np.radians(12.0)
+    n = 0
+    for a in angles:
+        for arm in (a, a + np.pi):
+            on = ring & (_ang_dist(ang, arm) < width)
+            off = ring & (np.abs(_ang_dist(ang, arm) - np.pi / 4) < width)
+            if on.sum() < 4 or off.sum() < 4:
+                continue
+            if float(img[off].mean()) - float(img[on].mean()) > _CONTINUED_DEPTH * lv.contrast:
+                n += 1
+    return n
+
+
+#: ``continued_arms``: beyond the ring (these ring radii out) ...
+_BEYOND = (1.06, 1.25)
+#: ... an arm goes on when its sector (within 12 degrees of the bar) is darker than the sectors between the arms
+#: (45 degrees off) by more than this share of the ring's contrast
+_CONTINUED_DEPTH = 0.4
+
+
+def continued_arms(p: Patch, lv: PatchLevels, angles: tuple[float, float]) -> int:
+    """How many of the cross's four arms go on beyond the ring.
+
+    A pattern's bars stop at the ring's inner edge, and the board around the ring is white: beyond the ring
+    (``_BEYOND`` radii), the sector along each arm is as bright as the sectors between the arms. The dark
+    gaps between tiled boards, a line across the board or a cross larger than the ring hypothesised around it
+    are darker along the arms. Sectors with fewer than 4 valid pixels (a ring cut by the border) count as
+    stopping. ``angles`` are the bars' directions (patch coordinates, radians).
+    """
+    ang = _grid_angle(p.n)
+    r0 = p.radius.ravel()
+    ring = (r0 > _BEYOND[0]) & (r0 < _BEYOND[1]) & p.valid.ravel()
+    img = p.img.ravel()
+    width = np.radians(12.0)
+    n = 0
+    for a in angles:
+        for arm in (a, a + np.pi):
+            on = ring & (_ang_dist(ang, arm) < width)
+            off = ring & (np.abs(_ang_dist(ang, arm) - np.pi / 4) < width)
+            if on.sum() < 4 or off.sum() < 4:
+                continue
+            if float(img[off].mean()) - float(img[on].mean()) > _CONTINUED_DEPTH * lv.contrast:
+                n += 1
+    return n
+
+
+#: ``ring_gaps``: the ring's annulus (0.84-0.96 radii) in this many sectors; a sector is a gap when it is less
+#: than ``_GAP_DEPTH`` of the ring's contrast darker than the board's white
+_SECTORS = 12
+_GAP_DEPTH = 0.3
+
+
+def ring_gaps(p: Patch, lv: PatchLevels) -> int:
+    """How many of the ring's ``_SECTORS`` sectors are not dark: a pattern's ring is whole, dark all around.
+
+    A hypothesis whose annulus runs through a dark gap on one side and white board on the other (an outline
+    between tiled boards, a ring fitted across two rings) has gaps where the pattern has none. Sectors with
+    fewer than 4 valid pixels (a ring cut by the border) do not count.
+    """
+    ang = _grid_angle(p.n)
+    r0 = p.radius.ravel()
+    sel = (r0 > 0.84) & (r0 < 0.96) & p.valid.ravel()
+    img = p.img.ravel()[sel].astype(np.float32)
+    k = np.floor((ang[sel] + np.pi) / (2 * np.pi) * _SECTORS).astype(np.int64) % _SECTORS
+    depth = max(lv.contrast, 1.0)
+    gaps = 0
+    for j in range(_SECTORS):
+        v = img[k == j]
+        if len(v) >= 4 and lv.white - float(v.mean()) < _GAP_DEPTH * depth:
+            gaps += 1
+    return gaps
+
+
+def dark_quadrants(p: Patch, lv: PatchLevels, center, angles: tuple[float, float]) -> int:
+    """How many of the four quadrants between the bars (0.3-0.65 ring radii from the crossing, over 20 degrees
+    from each bar) are not board-white: their mean below the white by more than 0.4 of the ring's contrast.
+
+    A pattern's quadrants are white board (a shadow's edge may darken one); a hypothesis whose "cross" is a
+    dark gap or another ring next to it has dark ones. Quadrants with fewer than 4 valid pixels do not count.
+    ``center`` is the crossing in patch pixels, ``angles`` the bars' directions.
+    """
+    xs, ys = _grid(p.n)
+    cx, cy = float(center[0]), float(center[1])
+    r = np.hypot(xs - cx, ys - cy) / p.R
+    a = np.arctan2(ys - cy, xs - cx)
+    sel = (r > 0.3) & (r < 0.65) & p.valid.ravel()
+    img = p.img.ravel()
+    width = np.radians(25.0)  # half-width around the quadrant's middle: over 20 degrees from each bar at 90
+    a1, a2 = float(angles[0]), float(angles[1])
+    mids = []
+    for b1 in (a1, a1 + np.pi):
+        for b2 in (a2, a2 + np.pi):
+            d = (b2 - b1 + np.pi) % (2 * np.pi) - np.pi
+            mids.append(b1 + d / 2)  # halfway between two neighbouring arms
+    n = 0
+    for m in mids:
+        q = sel & (_ang_dist(a, m) < width)
+        if q.sum() >= 4 and lv.white - float(img[q].mean()) > 0.4 * lv.contrast:
+            n += 1
+    return n
 
 
 def _hough_pairs(lines: np.ndarray, min_sep_deg: float = 55.0):

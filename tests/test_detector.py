@@ -42,7 +42,8 @@ def test_rejects_distractors_only():
 def test_a_car_roof_around_a_blank_board_is_not_a_ring_with_a_cross(monkeypatch):
     """A rendered negative (a dataset frame: blank board on the car, low sun) whose car roof around the board is
     taken for a ring, and whose skeleton in the rectified patch has two lines crossing at its centre: rejected, because
-    the "quadrants" between those lines are dark. Without the white-quadrant test the thinning variant accepts it."""
+    the "quadrants" between those lines are dark (by the thinning's white-quadrant test and by the whole-cross test,
+    each alone). Without both the thinning variant accepts it."""
     import crossdet.verify as V
 
     img, lab = render.render(SceneParams(pattern="none", distractors=("ring",), ground="sand", height_above_board_m=10.2975,
@@ -51,7 +52,9 @@ def test_a_car_roof_around_a_blank_board_is_not_a_ring_with_a_cross(monkeypatch)
     det = crossdet.Detector(fisheye.default_camera())
     assert det.detect(img) == []
     monkeypatch.setattr(V, "MIN_WHITE_QUADRANTS", 0.0)
-    assert [d.variant for d in det.detect(img)] == ["thinning"]
+    assert det.detect(img) == []  # the whole-cross test's dark quadrants reject it too
+    loose = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(max_dark_quadrants=4))
+    assert [d.variant for d in loose.detect(img)] == ["thinning"]
 
 
 def test_forced_variant_is_used():

@@ -1,0 +1,170 @@
+"""The detector's work budget, its inputs, and frames made of parts of a pattern (never a pattern)."""
+
+import cv2
+import numpy as np
+import pytest
+
+import crossdet
+import fisheye
+from crossdet.adversarial import FAMILIES, adversarial_frame
+from crossdet.budget import WorkBudget
+
+CAM = fisheye.default_camera()
+
+
+@pytest.fixture(scope="module")
+def det():
+    d = crossdet.Detector(CAM)
+    d.warmup()
+    return d
+
+
+def _drawn_pattern(r: float = 30.0, *, bars: int = 2, size=(480, 752), ss: int = 8):
+    """A drawn pattern (MBZIRC proportions: ring and bars 0.2 ring radii wide, bars reaching the ring's inner
+    edge, a white board 1.5 ring diameters wide) near the frame's centre, drawn ``ss`` times larger and
+    area-averaged (a pixel's light, as a camera sees it). Returns the frame and the true centre (pixels)."""
+    H, W = size
+    cx, cy = W / 2 + 17.3, H / 2 - 11.6
+    x0, y0 = int(cx - 2 * r) - 2, int(cy - 2 * r) - 2
+    n = int(4 * r) + 5
+    big = np.full((n * ss, n * ss), 90, np.uint8)
+    c = ((cx - x0 + 0.5) * ss - 0.5, (cy - y0 + 0.5) * ss - 0.5)
+    ci = (int(round(c[0])), int(round(c[1])))
+    R, w = r * ss, 0.2 * r * ss
+    cv2.rectangle(big, (int(ci[0] - 1.5 * R), int(ci[1] - 1.5 * R)), (int(ci[0] + 1.5 * R), int(ci[1] + 1.5 * R)), 225, -1)
+    cv2.circle(big, ci, int(round(R - w / 2)), 20, max(1, int(round(w))))
+    d = 0.8 * R / np.sqrt(2)
+    for k in (1, -1)[:bars]:
+        cv2.line(big, (int(ci[0] - d), int(ci[1] - k * d)), (int(ci[0] + d), int(ci[1] + k * d)), 20, max(1, int(round(w))))
+    img = np.full((H, W), 90, np.uint8)
+    img[y0:y0 + n, x0:x0 + n] = cv2.resize(big, (n, n), interpolation=cv2.INTER_AREA)
+    return img, (x0 + (ci[0] + 0.5) / ss - 0.5, y0 + (ci[1] + 0.5) / ss - 0.5)
+
+
+# --- altitude_m ------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("alt", [5, 5.0, np.float64(5), np.float32(5), np.float16(5), np.int32(5), np.array(5.0),
+                                 np.array(5, np.float16)])
+def test_any_real_scalar_altitude_gives_the_same_detections(det, alt):
+    img, _ = _drawn_pattern()
+    ref = det.detect(img, altitude_m=5.0)
+    assert ref
+    assert det.detect(img, altitude_m=alt) == ref
+
+
+@pytest.mark.parametrize("bad", ["5", [5], 5j, np.array([5.0]), True, np.complex64(1), object()])
+def test_altitude_that_is_not_a_real_scalar_is_a_type_error_naming_it(det, bad):
+    with pytest.raises(TypeError, match="altitude_m"):
+        det.detect(np.full((480, 752), 128, np.uint8), altitude_m=bad)
+
+
+@pytest.mark.parametrize("bad", [0, -1.0, float("nan"), float("inf"), np.float16("inf"), 10**400])
+def test_altitude_that_is_not_positive_and_finite_is_a_value_error_naming_it(det, bad):
+    with pytest.raises(ValueError, match="altitude_m"):
+        det.detect(np.full((480, 752), 128, np.uint8), altitude_m=bad)
+
+
+def test_after_warmup_no_altitude_type_compiles_a_kernel(det):
+    """Every compiled kernel's specialisations are the same before and after frames with numpy altitudes."""
+    import crossdet._kernels as K
+
+    kernels = [getattr(K, n) for n in dir(K) if hasattr(getattr(K, n), "signatures")]
+    img, _ = _drawn_pattern(12.0)
+    det.detect(img, altitude_m=5.0)
+    before = {k.__name__: len(k.signatures) for k in kernels}
+    for alt in (np.float32(5), np.float16(5), np.int64(5), np.array(5.0, np.float32)):
+        det.detect(img, altitude_m=alt)
+    assert {k.__name__: len(k.signatures) for k in kernels} == before
+
+
+# --- the work budget -----------------------------------------------------------------------------------
+def test_work_budget_counts_per_frame_and_per_stage():
+    b = WorkBudget(max_work=5, max_stage_work=3)
+    assert [b.spend("a") for _ in range(4)] == [True, True, True, False]
+    assert [b.spend("b") for _ in range(3)] == [True, True, False]
+    assert b.exhausted and b.report() == {"work": 5, "verifications": 5, "per_stage": {"a": 3, "b": 2},
+                                          "cut": {"a": 1, "b": 1}, "deadline_hit": False}
+
+
+def test_a_started_step_is_charged_in_full_and_the_next_refused():
+    b = WorkBudget(max_work=10, max_stage_work=10)
+    assert b.spend("a", 1)
+    b.charge("a", 15)  # a verification once begun is finished
+    assert b.work == 16 and not b.spend("a") and b.report()["cut"] == {"a": 1}
+
+
+@pytest.mark.parametrize("field, bad", [("max_work", 0), ("max_work", 2.5),
+                                        ("max_work", True), ("max_stage_work", -1),
+                                        ("deadline_ms", 0), ("deadline_ms", float("nan")), ("deadline_ms", "5"),
+                                        ("whole_cross_min_px", -1.0), ("max_continued_arms", -1), ("max_dark_quadrants", 5),
+                                        ("max_dark_quadrants", 1.0)])
+def test_bad_budget_and_cross_params_are_value_errors_naming_the_field(field, bad):
+    with pytest.raises(ValueError, match=field):
+        crossdet.DetectorParams(**{field: bad})
+
+
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+def test_adversarial_frames_stay_within_the_work_budget_and_give_no_pattern(det, family):
+    """Frames made of parts of the pattern: never a detection, and the work of one frame never exceeds the
+    frame's budget, nor any stage's its share, by more than one verification (work counted, not time)."""
+    from crossdet.budget import COST
+
+    p = det.params
+    one = sum(COST.values())
+    for seed in range(2):
+        tm: dict = {}
+        assert det.detect(adversarial_frame(family, seed=seed), timings=tm) == [], (family, seed)
+        b = tm["budget"]
+        assert b["work"] <= p.max_work + one
+        assert max(b["per_stage"].values(), default=0) <= p.max_stage_work + one
+        assert b["work"] == sum(b["per_stage"].values())
+
+
+def test_the_budget_cuts_the_tiled_boards_and_reports_it():
+    """On tiled boards with a ring and one bar each, a small budget stops the search within a verification of
+    its cap, the rest is reported as cut, and a larger budget does more."""
+    from crossdet.budget import COST
+
+    one = sum(COST.values())
+    img = adversarial_frame("one_bar_tiles", seed=0)
+    small = crossdet.Detector(CAM, crossdet.DetectorParams(max_work=200, max_stage_work=80))
+    tm: dict = {}
+    assert small.detect(img, timings=tm) == []
+    assert 200 <= tm["budget"]["work"] <= 200 + one and sum(tm["budget"]["cut"].values()) >= 1
+    assert all(v <= 80 + one for v in tm["budget"]["per_stage"].values())
+    big = crossdet.Detector(CAM, crossdet.DetectorParams(max_work=600, max_stage_work=300))
+    tm2: dict = {}
+    big.detect(img, timings=tm2)
+    assert tm2["budget"]["work"] >= 600 and tm2["budget"]["verifications"] > tm["budget"]["verifications"]
+
+
+def test_a_deadline_returns_early_and_says_so():
+    img = adversarial_frame("one_bar_tiles", seed=1)
+    d = crossdet.Detector(CAM, crossdet.DetectorParams(deadline_ms=1e-6, max_work=10**6, max_stage_work=10**6))
+    tm: dict = {}
+    assert d.detect(img, timings=tm) == []
+    assert tm["budget"]["deadline_hit"] and tm["budget"]["verifications"] == 0
+
+
+def test_the_stage_that_found_a_pattern_is_named(det):
+    img, c = _drawn_pattern(30.0)
+    found = det.detect(img)
+    assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
+    assert found[0].stage in crossdet.SEARCH_STAGES
+    assert found[0].to_dict()["stage"] == found[0].stage
+
+
+# --- the cross must be whole ---------------------------------------------------------------------------
+@pytest.mark.parametrize("r", [4.0, 5.0, 7.0, 9.0, 14.0, 30.0, 60.0, 100.0])
+def test_a_ring_with_one_bar_or_none_is_never_a_pattern_at_any_size(det, r):
+    img, c = _drawn_pattern(r)
+    found = det.detect(img)
+    assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < max(1.0, 0.1 * r), r
+    for bars in (1, 0):
+        assert det.detect(_drawn_pattern(r, bars=bars)[0]) == [], (r, bars)
+
+
+@pytest.mark.parametrize("variant", ["closing", "thinning", "lines"])
+def test_no_variant_accepts_a_ring_with_one_bar(variant):
+    d = crossdet.Detector(CAM, crossdet.DetectorParams(variants=(variant,)))
+    for r in (9.0, 30.0, 80.0):
+        assert d.detect(_drawn_pattern(r, bars=1)[0]) == [], (variant, r)
