@@ -480,66 +480,6 @@ def continued_arms(p: Patch, lv: PatchLevels, angles: tuple[float, float]) -> in
     return n
 
 
-#: ``continued_arms``: beyond the ring (these ring radii out) ...
-_BEYOND = (1.06, 1.25)
-#: ... an arm goes on when its sector (within 12 degrees of the bar) is darker than the sectors between the arms
-#: (45 degrees off) by more than this share of the ring's contrast
-_CONTINUED_DEPTH = 0.4
-
-
-def continued_arms(p: Patch, lv: PatchLevels, angles: tuple[float, float]) -> int:
-    """How many of the cross's four arms go on beyond the ring.
-
-    A pattern's bars stop at the ring's inner edge, and the board around the ring is white: beyond the ring
-    (``_BEYOND`` radii), the sector along each arm is as bright as the sectors between the arms. The dark
-    gaps between tiled boards, a line across the board or a cross larger than the ring hypothesised around it
-    are darker along the arms. Sectors with fewer than 4 valid pixels (a ring cut by the border) count as
-    stopping. ``angles`` are the bars' directions (patch coordinates, radians).
-    """
-    ang = _grid_angle(p.n)
-    r0 = p.radius.ravel()
-    ring = (r0 > _BEYOND[0]) & (r0 < _BEYOND[1]) & p.valid.ravel()
-    img = p.img.ravel()
-    width = np.radians(12.0)
-    n = 0
-    for a in angles:
-        for arm in (a, a + np.pi):
-            on = ring & (_ang_dist(ang, arm) < width)
-            off = ring & (np.abs(_ang_dist(ang, arm) - np.pi / 4) < width)
-            if on.sum() < 4 or off.sum() < 4:
-                continue
-            if float(img[off].mean()) - float(img[on].mean()) > _CONTINUED_DEPTH * lv.contrast:
-                n += 1
-    return n
-
-
-#: ``ring_gaps``: the ring's annulus (0.84-0.96 radii) in this many sectors; a sector is a gap when it is less
-#: than ``_GAP_DEPTH`` of the ring's contrast darker than the board's white
-_SECTORS = 12
-_GAP_DEPTH = 0.3
-
-
-def ring_gaps(p: Patch, lv: PatchLevels) -> int:
-    """How many of the ring's ``_SECTORS`` sectors are not dark: a pattern's ring is whole, dark all around.
-
-    A hypothesis whose annulus runs through a dark gap on one side and white board on the other (an outline
-    between tiled boards, a ring fitted across two rings) has gaps where the pattern has none. Sectors with
-    fewer than 4 valid pixels (a ring cut by the border) do not count.
-    """
-    ang = _grid_angle(p.n)
-    r0 = p.radius.ravel()
-    sel = (r0 > 0.84) & (r0 < 0.96) & p.valid.ravel()
-    img = p.img.ravel()[sel].astype(np.float32)
-    k = np.floor((ang[sel] + np.pi) / (2 * np.pi) * _SECTORS).astype(np.int64) % _SECTORS
-    depth = max(lv.contrast, 1.0)
-    gaps = 0
-    for j in range(_SECTORS):
-        v = img[k == j]
-        if len(v) >= 4 and lv.white - float(v.mean()) < _GAP_DEPTH * depth:
-            gaps += 1
-    return gaps
-
-
 def dark_quadrants(p: Patch, lv: PatchLevels, center, angles: tuple[float, float]) -> int:
     """How many of the four quadrants between the bars (0.3-0.65 ring radii from the crossing, over 20 degrees
     from each bar) are not board-white: their mean below the white by more than 0.4 of the ring's contrast.
