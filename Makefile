@@ -23,7 +23,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests
-	$(BIN)/python -m pytest -q --doctest-modules fisheye crossdet/detector.py crossdet/guo_hall.py crossdet/ellipse_fit.py crossdet/level_ring.py crossdet/image.py
+	$(BIN)/python -m pytest -q --doctest-modules fisheye crossdet/detector crossdet/adversarial.py
 
 bench: $(STAMP)
 	mkdir -p benchmarks/results

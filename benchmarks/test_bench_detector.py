@@ -7,9 +7,9 @@ import pytest
 
 import crossdet
 import fisheye
-from crossdet.candidates import ring_candidates
-from crossdet.guo_hall import guo_hall
-from crossdet.threshold import pyramid, threshold
+from crossdet.detector.candidates import ring_candidates
+from crossdet.detector.verify.guo_hall import guo_hall
+from crossdet.detector.threshold import pyramid, threshold
 
 render = pytest.importorskip("render")
 
@@ -107,7 +107,7 @@ def _edge_patch() -> np.ndarray:
 
 @pytest.mark.benchmark(group="hough-lines")
 def test_hough_lines_on_patch(benchmark):
-    from crossdet._hough import hough_lines
+    from crossdet.detector.verify._hough import hough_lines
 
     benchmark(hough_lines, _edge_patch(), 7)
 
@@ -133,7 +133,7 @@ def test_render_frame(benchmark):
 
 def _best_candidate(img):
     """The first candidate (largest ring, best fit) that the detector accepts."""
-    from crossdet.detector import _group
+    from crossdet.detector.detector import _group
 
     cands = []
     for L, g in enumerate(pyramid(img, 3)):
@@ -155,8 +155,10 @@ def test_stage_verification_and_refinement(benchmark):
 
 @pytest.mark.benchmark(group="detector-stage")
 def test_stage_refinement(benchmark):
-    from crossdet.rectify import Patch
-    from crossdet.verify import PATCH_RADIUS, patch_levels, refine_center, verify_thinning
+    from crossdet.detector.rectify import Patch
+    from crossdet.detector.verify.levels import PATCH_RADIUS, patch_levels
+    from crossdet.detector.refine import refine_center
+    from crossdet.detector.verify.thinning import verify_thinning
 
     img = FRAMES[3.0]
     cand = _best_candidate(img)
@@ -172,7 +174,7 @@ def test_stage_refinement(benchmark):
 
 def _tiny_patch():
     """A 10 px pattern squeezed to 0.65 (a tilted board), drawn at 16x and shrunk, with noise: its patch."""
-    from crossdet.rectify import Patch, ViewGeometry
+    from crossdet.detector.rectify import Patch, ViewGeometry
 
     S, n, R = 16, 40, 5.0
     big = np.full((n * S, n * S), 200, np.uint8)
@@ -192,7 +194,10 @@ def _tiny_patch():
 def test_small_ring_cross_tests(benchmark, test):
     """The three cross tests of a ring under 16 px on its patch: the paper's closing (the reference), the faint
     test and the model fit (``verify_model``, run only when both others fail)."""
-    from crossdet.verify import patch_levels, verify_closing, verify_faint, verify_model
+    from crossdet.detector.verify.levels import patch_levels
+    from crossdet.detector.verify.closing import verify_closing
+    from crossdet.detector.verify.faint import verify_faint
+    from crossdet.detector.verify.model import verify_model
 
     img, patch = _tiny_patch()
     lv = patch_levels(patch)

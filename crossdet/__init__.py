@@ -1,13 +1,13 @@
 """crossdet: find the MBZIRC landing pattern (black ring + X cross) in fisheye or perspective frames.
 
-Light on purpose (numpy, OpenCV, scikit-image, and :mod:`fisheye`); never imports :mod:`render`.
+Light on purpose (numpy, OpenCV, numba and :mod:`fisheye`); never imports :mod:`render`. The detector lives in
+:mod:`crossdet.detector`; geometry, calibration, datasets, evaluation, the closed loop and the command line are
+its siblings.
 """
 
-from .detection import Detection
-from .detector import SEARCH_STAGES, STAGES, Detector
-from .image import step_fraction
-from .params import VARIANTS, DetectorParams
+from .detector import SEARCH_STAGES, STAGES, VARIANTS, Detection, Detector, DetectorParams, WorkBudget, step_fraction
 
 __version__ = "0.1.0"
 
-__all__ = ["Detection", "Detector", "DetectorParams", "SEARCH_STAGES", "STAGES", "VARIANTS", "__version__", "step_fraction"]
+__all__ = ["Detection", "Detector", "DetectorParams", "SEARCH_STAGES", "STAGES", "VARIANTS", "WorkBudget",
+           "__version__", "step_fraction"]

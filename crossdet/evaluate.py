@@ -13,7 +13,7 @@ import numpy as np
 import fisheye
 
 from .detector import Detector
-from .params import DetectorParams
+from .detector import DetectorParams
 
 __all__ = ["evaluate", "format_table", "ALT_BANDS", "RING_BANDS", "board_clipped", "write_report"]
 
@@ -117,8 +117,8 @@ class _Baselines:
                                              cv2.aruco.DetectorParameters())
 
     def ellipse_only(self, gray: np.ndarray) -> list:
-        from .candidates import ring_candidates
-        from .threshold import pyramid, threshold
+        from .detector.candidates import ring_candidates
+        from .detector.threshold import pyramid, threshold
 
         pyr = pyramid(gray, self.det.params.pyramid_levels)
         cands = []
@@ -198,7 +198,8 @@ def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, 
         if truth.get("outer_ellipse"):
             groups["board"] = "board clipped" if board_clipped(img, truth["outer_ellipse"]) >= 0.5 else "board not clipped"
         rec = {"image": str(path), "positive": truth["positive"], "hit": hit, "error_px": err, "false_positives": fp,
-               "ms": ms, "stages_ms": {k: v * 1000 for k, v in tm.items() if k != "candidates_n"},
+               "ms": ms, "stages_ms": {k: v * 1000 for k, v in tm.items() if k not in ("candidates_n", "budget")},
+               "work": tm["budget"]["work"], "stage": found[0].stage if found else None,
                "variant": found[0].variant if found else None, "groups": groups, "truth": truth["center"],
                "diameter_px": truth.get("diameter"), "height_m": truth.get("height"),
                "detections": [d.to_dict() for d in found]}

@@ -14,7 +14,7 @@ import numpy as np
 
 import fisheye
 
-from .detection import Detection
+from .detector import Detection
 
 __all__ = ["CameraMount", "Location", "locate", "rotation_zyx", "R_BODY_CAMERA_DOWN"]
 

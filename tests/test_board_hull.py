@@ -7,9 +7,9 @@ import pytest
 
 import crossdet
 import fisheye
-from crossdet.candidates import board_hull_candidates
-from crossdet.level_ring import level_ring_shape
-from crossdet.params import DetectorParams
+from crossdet.detector.candidates import board_hull_candidates
+from crossdet.detector.level_ring import level_ring_shape
+from crossdet.detector.params import DetectorParams
 
 from .helpers import dataset_frame
 
@@ -110,7 +110,7 @@ def test_board_hull_candidates_put_the_ring_on_an_open_board(side, squeeze, ang)
     through the boundary pixels' centres, half a pixel inside an axis-aligned side, less inside an oblique one), its major
     axis along the board's longer side when oblique (each within 15 degrees, on average within 6). Without a camera it is the only
     hypothesis; with one, the level ring's shape at that pixel comes first."""
-    from crossdet.candidates import board_hole_candidates
+    from crossdet.detector.candidates import board_hole_candidates
 
     p = DetectorParams()
     cam = fisheye.default_camera()

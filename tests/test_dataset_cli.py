@@ -97,7 +97,7 @@ def test_cli_detect_track_follows_a_sequence(tmp_path, capsys, monkeypatch):
     import cv2
 
     import render
-    import crossdet.detector as D
+    import crossdet.detector.detector as D
 
     labels = []
     for k in range(3):

@@ -44,14 +44,16 @@ def test_a_car_roof_around_a_blank_board_is_not_a_ring_with_a_cross(monkeypatch)
     taken for a ring, and whose skeleton in the rectified patch has two lines crossing at its centre: rejected, because
     the "quadrants" between those lines are dark (by the thinning's white-quadrant test and by the whole-cross test,
     each alone). Without both the thinning variant accepts it."""
-    import crossdet.verify as V
+    import crossdet.detector.verify.lines as L
+    import crossdet.detector.verify.thinning as T
 
     img, lab = render.render(SceneParams(pattern="none", distractors=("ring",), ground="sand", height_above_board_m=10.2975,
                                          sun_elevation_deg=26.9168, seed=726008745))
     assert lab["center_px"] is None
     det = crossdet.Detector(fisheye.default_camera())
     assert det.detect(img) == []
-    monkeypatch.setattr(V, "MIN_WHITE_QUADRANTS", 0.0)
+    monkeypatch.setattr(T, "MIN_WHITE_QUADRANTS", 0.0)
+    monkeypatch.setattr(L, "MIN_WHITE_QUADRANTS", 0.0)
     assert det.detect(img) == []  # the whole-cross test's dark quadrants reject it too
     loose = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(max_dark_quadrants=4))
     assert [d.variant for d in loose.detect(img)] == ["thinning"]
@@ -95,7 +97,7 @@ def _impulse_noise(seed: int, density: float) -> np.ndarray:
 
 def test_step_fraction_counts_the_large_steps_between_neighbours():
     """Against a direct count in integers, every fourth row, on noise and on a frame with a few edges."""
-    from crossdet.image import NOISE_STEP, step_fraction
+    from crossdet.detector.frame import NOISE_STEP, step_fraction
 
     rng = np.random.default_rng(3)
     smooth = np.full((480, 752), 100, np.uint8)
@@ -130,7 +132,7 @@ def test_noise_frames_give_no_detection():
 def test_noisy_rendered_frames_are_searched():
     """Rendered frames are far below the noise check (the noisiest frame of the rendered sets, a far low-light one,
     measures 0.12): a rendered pattern in heavy sensor noise (sigma 12) is under half of it and is found."""
-    from crossdet.image import step_fraction
+    from crossdet.detector.frame import step_fraction
 
     rng = np.random.default_rng(0)
     img, lab = render.render(SceneParams(height_above_board_m=6.0))
@@ -197,7 +199,7 @@ class TestGuoHall:
         import cv2
         from skimage.morphology import thin
 
-        from crossdet.guo_hall import guo_hall
+        from crossdet.detector.verify.guo_hall import guo_hall
 
         rng = np.random.default_rng(0)
         for k in range(150):
@@ -211,7 +213,7 @@ class TestGuoHall:
 
     def test_table_generation(self):
         """Entries checked by hand against the paper's conditions."""
-        from crossdet.guo_hall import guo_hall_tables
+        from crossdet.detector.verify.guo_hall import guo_hall_tables
 
         t1, t2 = guo_hall_tables()
         E, NE, N, NW, W, SW, S, SE = (1 << i for i in range(8))
@@ -228,7 +230,7 @@ class TestGuoHall:
         np.testing.assert_array_equal(t2, t1[rot])
 
     def test_input_not_modified_and_bad_dim(self):
-        from crossdet.guo_hall import guo_hall
+        from crossdet.detector.verify.guo_hall import guo_hall
 
         m = np.ones((9, 9), bool)
         keep = m.copy()
@@ -309,9 +311,10 @@ def test_warmup_leaves_nothing_to_compile_for_flight_frames(tmp_path):
     np.save(tmp_path / "cut.npy", cut)
     script = f"""
 import numpy as np, numba, crossdet, fisheye
-import crossdet._kernels as K, fisheye._kernels as FK, crossdet.guo_hall as GH
+import sys
 def sigs():
-    return {{(m.__name__, n): len(getattr(m, n).signatures) for m in (K, FK, GH) for n in dir(m)
+    mods = [m for k, m in list(sys.modules.items()) if k.split(".")[0] in ("crossdet", "fisheye")]
+    return {{(m.__name__, n): len(getattr(m, n).signatures) for m in mods for n in dir(m)
              if isinstance(getattr(m, n), numba.core.registry.CPUDispatcher)}}
 det = crossdet.Detector(fisheye.default_camera())
 det.warmup()
@@ -432,7 +435,7 @@ def test_the_board_blob_last_resort_also_looks_at_board_regions_too_many_to_narr
     ``max_roi_fraction`` of the frame, so the whole frame is searched instead, and no outline fits the ring.
     The board-blob last resort still looks at those regions: the board's blob gives the ring, within 1 px;
     without it (``blob_margin=0``) and the holes fallback after it (which finds this ring too) the frame is missed."""
-    from crossdet.threshold import pyramid
+    from crossdet.detector.threshold import pyramid
 
     img, lab = render.render(SceneParams(
         blur_px=1.8808367467498084, car_heading_deg=221.44979056681342, drone_shadow=True, ground="concrete",
@@ -461,7 +464,7 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
     cut outline; with cut rings looked for down to x1/4 only (``partial_max_level=2``) it needs the runs. (The
     counterfactuals leave out the full-resolution cut-ring search in board regions, ``partial_in_regions``, which
     finds it too.)"""
-    import crossdet.candidates as C
+    import crossdet.detector.candidates as C
 
     img, lab = render.render(SceneParams(
         car_heading_deg=150.41560323663305, height_above_board_m=0.5394931351651504, offset_x_m=-0.21285167358356372,
@@ -537,7 +540,7 @@ def test_a_cut_ring_whose_inner_arc_fits_small_is_found():
     seed 3, frame 173): the fit to its inner arc, cut shorter than the outer, is smaller against the outer ellipse
     than 0.8 of the pattern. The cut ring's inner arc may be 0.55-0.92 of the outer: the pattern is found within
     6 px (0.04 of the ring, at the frame's edge); with the whole ring's 0.65 it is missed."""
-    import crossdet.candidates as C
+    import crossdet.detector.candidates as C
 
     img, lab = render.render(SceneParams(
         car_heading_deg=182.48524933490185, ground="concrete", height_above_board_m=0.4553476249882259,
@@ -561,7 +564,7 @@ def test_a_half_faded_bar_on_a_clipped_board_still_counts_as_faded():
     """Rendered 13 px ring on a saturated board over fresh asphalt (the default spec, seed 2, frame 161): one bar
     is clear, the other faded, but not to under 0.3 of the clear one's depth. A faded bar may keep up to half of
     it, so the pattern is found (with the earlier 0.3 it was missed)."""
-    import crossdet.verify as V
+    import crossdet.detector.verify.faint as V
 
     img, lab = render.render(SceneParams(
         blur_px=1.31, car_heading_deg=88.337, drone_shadow=False, ground="fresh_asphalt", height_above_board_m=13.1312,
@@ -660,7 +663,7 @@ def test_a_large_ring_is_found_from_the_quick_look_at_quarter_resolution():
     resolution, sends the ring's level (3: 2.6 px wide at x1/8) first, on the board's crop; the pattern is found within 0.5 px in that
     one stage and the half-resolution board regions are never traced (``board_rois`` runs once, at quarter
     resolution). Without ``quick_boards`` they are traced first (``board_rois`` at half resolution)."""
-    import crossdet.detector as D
+    import crossdet.detector.detector as D
     from .helpers import searched_stages
 
     img, lab = render.render(SceneParams(
@@ -701,7 +704,7 @@ def test_a_faint_small_ring_passes_the_precheck_by_its_bilinear_mean(scene):
     """Rendered 13 px rings on saturated boards over fresh asphalt: the early ring-contrast test's nearest-pixel
     samples (about a pixel apart at this size) reject the ring's outline; the bilinear mean of the ring passes it,
     and the pattern is found within 1 px. With only the nearest-pixel test it is missed."""
-    import crossdet.detector as D
+    import crossdet.detector.precheck as P
 
     img, lab = render.render(SceneParams(**scene))
     assert crossdet.Detector(fisheye.default_camera()).detect(img)
@@ -709,12 +712,12 @@ def test_a_faint_small_ring_passes_the_precheck_by_its_bilinear_mean(scene):
     det = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(blob_margin=0))
     found = det.detect(img)
     assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
-    saved = D._smooth_ring_contrast
+    saved = P._smooth_ring_contrast
     try:
-        D._smooth_ring_contrast = lambda gray, ellipse: -np.inf
+        P._smooth_ring_contrast = lambda gray, ellipse: -np.inf
         assert det.detect(img) == []
     finally:
-        D._smooth_ring_contrast = saved
+        P._smooth_ring_contrast = saved
 
 
 def test_roi_from_the_previous_frame_is_searched_first_and_alone_when_the_pattern_is_there(monkeypatch):
@@ -722,7 +725,7 @@ def test_roi_from_the_previous_frame_is_searched_first_and_alone_when_the_patter
     ``roi`` the second is found within 0.5 px of its label from the board's crop alone (its first stage is a crop,
     and no board region is ever traced), at the same centre as the full search; a box elsewhere, or off the frame,
     changes nothing but the order."""
-    import crossdet.detector as D
+    import crossdet.detector.detector as D
     from .helpers import searched_stages
 
     cam = fisheye.default_camera()
@@ -756,8 +759,8 @@ def test_bad_roi_is_a_clear_error(roi, exc):
 def test_roi_around_a_detection_is_its_board_grown_by_the_margin_and_none_at_the_frame_edge():
     """``search_box``: a 40 px ring's board (1.5 ring diameters) grown by ``roi_margin`` diameters per side, the
     ring size passed on; a board reaching the frame's edge (its ring may be cut next) gives no box."""
-    from crossdet.detection import Detection
-    from crossdet.roi import search_box
+    from crossdet.detector.detection import Detection
+    from crossdet.detector.roi import search_box
 
     d = Detection((300.0, 200.0), "thinning", 0.9, ((300.0, 200.0), (36.0, 40.0), 10.0))
     box, ring = search_box(d, (480, 752), margin=1.0)

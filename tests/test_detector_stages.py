@@ -9,9 +9,9 @@ import pytest
 
 import crossdet
 import fisheye
-from crossdet.candidates import ring_candidates
-from crossdet.params import DetectorParams
-from crossdet.rectify import concentric_rectification, conic, ellipse_affine
+from crossdet.detector.candidates import ring_candidates
+from crossdet.detector.params import DetectorParams
+from crossdet.detector.rectify import concentric_rectification, conic, ellipse_affine
 
 
 def _project(H, pts):
@@ -51,7 +51,7 @@ def test_two_circle_frame_maps_the_unit_circle_onto_the_projected_ring(seed):
     """Edge points of two concentric circles (radii 1 and 0.8) under a random homography, 100 px across: the frame
     from them sends the unit circle onto the outer circle's image and its centre onto the projected centre, up
     to a rotation of the plane (the frame's only freedom)."""
-    from crossdet.detector import _two_circle_frame
+    from crossdet.detector.rectify import _two_circle_frame
 
     rng = np.random.default_rng(seed)
     H = np.array([[50.0, 8.0, 300.0], [-4.0, 42.0, 200.0], [0.0, 0.0, 1.0]]) + rng.normal(0, 2.0, (3, 3)) * [[1, 1, 0], [1, 1, 0], [0, 0, 0]]
@@ -171,8 +171,9 @@ def _small_pattern(*, ring=True, bars=2, contrast=30.0, noise=3.0, seed=0, angle
 
 
 def _faint(img, ell):
-    from crossdet.rectify import Patch, ViewGeometry
-    from crossdet.verify import PatchLevels, verify_faint
+    from crossdet.detector.rectify import Patch, ViewGeometry
+    from crossdet.detector.verify.levels import PatchLevels
+    from crossdet.detector.verify.faint import verify_faint
 
     view = ViewGeometry(None, None).virtual(ell[0])
     patch = Patch(img, view, ell, 16, extent=1.3)
@@ -266,7 +267,7 @@ def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, inde
     strokes are too thin for the closing and too noisy for the faint test. The gray-level model finds it within
     0.5 px when it fits the pixels inside the board's dark frame only; a window reaching the frame (1.35 ring radii)
     takes its blurred edge for residuals and rejects the ring."""
-    import crossdet.verify as verify
+    import crossdet.detector.verify.model as verify
 
     image = _small_ring_found("default", seed, index)
     # the model's window past the frame's inner edge loses it (these rings pass no other test)
@@ -293,7 +294,7 @@ def test_a_dark_frame_s_noise_is_not_a_faint_pattern(spec, seed, index, floor, m
     are at 106 and up) rejects them, and so, for the first, does the contrast floor of 6 off a clipped board (with
     4 it passes): nothing but the pattern is found; without the white floor, at these contrast floors, a false
     pattern is."""
-    import crossdet.verify as verify
+    import crossdet.detector.verify.faint as verify
 
     from .helpers import dataset_frame
 
@@ -317,7 +318,7 @@ def test_a_board_merged_with_a_bright_roof_is_the_roof_blob_s_brightest_pixels(s
     ring leaves no outline; the blob's 99th percentile (211) is roof, under the board's white (250-254). The
     roof-blob fallback takes the blob's brightest 60 px for the board and finds the ring within 0.5 px; with it
     off (``roof_blob_max_px=0``) the frame is lost."""
-    from crossdet.threshold import bright_binary, pyramid, roof_blobs
+    from crossdet.detector.threshold import bright_binary, pyramid, roof_blobs
 
     from .helpers import dataset_frame
 
@@ -335,8 +336,8 @@ def test_a_large_ring_joined_to_the_drone_s_shadow_is_a_clean_contour_at_one_eig
     shadow touching it. At x1/4 (level 2) the ring's contour runs into the shadow and no candidate of the ring's
     size is left; at x1/8 (level 3) the ring is a clean contour, fitted to within 10% of its labelled diameter. The
     default search (``pyramid_levels=4``) finds the pattern within 0.5 px; down to x1/4 only, it is missed."""
-    from crossdet.candidates import ring_candidates
-    from crossdet.threshold import pyramid, threshold
+    from crossdet.detector.candidates import ring_candidates
+    from crossdet.detector.threshold import pyramid, threshold
 
     from .helpers import dataset_frame
 
@@ -371,7 +372,7 @@ def test_a_snapped_small_outline_gets_the_ring_s_shape(seed, index, monkeypatch)
     (``snap_ring``), is still off in shape (turned or squeezed by a few degrees or a tenth), so its 1 px strokes
     fall off the hypothesis' annulus. Fitting the shape too (``_snap_shape``) finds the ring within 0.5 px; without
     it the frame is lost."""
-    from crossdet import detector
+    from crossdet.detector import precheck as detector
 
     image = _small_ring_found("default", seed, index)
     monkeypatch.setattr(detector, "_SHAPE_TURN", 0.0)
@@ -383,7 +384,7 @@ def test_snap_shape_moves_a_turned_squeezed_guess_onto_a_drawn_ring():
     """A drawn ring, outer axes 7.6 x 12.6 px at 30 degrees (a 1.2 px stroke, antialiased), and a guess with its axes
     turned to 46 degrees and its minor axis 17% short: the fitted shape is within 4 degrees and 5% of the drawn one
     (two steps of 8 degrees and of 10%), and the ring scores higher on it."""
-    from crossdet.detector import _smooth_ring_contrast, _snap_shape
+    from crossdet.detector.precheck import _smooth_ring_contrast, _snap_shape
 
     S = 8
     big = np.full((40 * S, 40 * S), 235, np.uint8)
@@ -429,8 +430,8 @@ def test_interpolated_patch_map_matches_the_exact_map(centre):
     """The fisheye patch map is evaluated on a coarse grid and interpolated: within 1.5 times its error bound (0.02 image
     px or 0.05 patch px, whichever is larger) of every pixel's exact value, and valid exactly where the exact map is."""
     import fisheye
-    from crossdet._kernels import patch_map_kb
-    from crossdet.rectify import Patch, ViewGeometry, _kb_map
+    from crossdet.detector._rectify_kernels import patch_map_kb
+    from crossdet.detector.rectify import Patch, ViewGeometry, _kb_map
 
     cam = fisheye.default_camera()
     view = ViewGeometry(cam, fisheye.LutUndistorter(cam)).virtual(np.array(centre))
@@ -500,8 +501,9 @@ def _refine_reference(img, valid, radius, R, inner, center, angles, white, contr
 
 @pytest.mark.parametrize("seed", range(6))
 def test_compiled_bar_crossing_matches_the_numpy_reference(seed):
-    from crossdet.rectify import Patch, ViewGeometry
-    from crossdet.verify import INNER, CrossEvidence, PatchLevels, refine_center
+    from crossdet.detector.rectify import Patch, ViewGeometry
+    from crossdet.detector.verify.levels import INNER, CrossEvidence, PatchLevels
+    from crossdet.detector.refine import refine_center
 
     rng = np.random.default_rng(seed)
     c = rng.uniform(90, 110, 2)
@@ -522,8 +524,9 @@ def test_compiled_bar_crossing_matches_the_numpy_reference(seed):
 
 def test_lines_needs_white_quadrants():
     """The lines variant's quadrant test: about all white on a real cross, about none on a dark area."""
-    from crossdet.rectify import Patch, ViewGeometry
-    from crossdet.verify import PatchLevels, _quadrants_white
+    from crossdet.detector.rectify import Patch, ViewGeometry
+    from crossdet.detector.verify.levels import PatchLevels
+    from crossdet.detector.verify.whole import _quadrants_white
 
     img = _draw_pattern(np.full((200, 200), 90, np.uint8), (100, 100), 120)
     view = ViewGeometry(None, None).virtual(np.array([100.0, 100.0]))
@@ -537,7 +540,7 @@ def test_lines_needs_white_quadrants():
 
 
 def test_levels_for_altitude_cover_a_range_down_to_off_axis_sizes():
-    from crossdet.threshold import levels_for_altitude
+    from crossdet.detector.threshold import levels_for_altitude
 
     p = DetectorParams()
     assert levels_for_altitude(None, 180.0, p) == [0, 1, 2, 3]  # every level: x1 to x1/8
@@ -554,7 +557,7 @@ def test_patch_validity_mask_is_read_only_whether_or_not_the_patch_leaves_the_fr
     """The compiled kernels see one array type for the mask (a writable one would compile, or load, a second
     specialisation of each in mid-flight, ~20 ms on the first border-cut ring)."""
     import fisheye
-    from crossdet.rectify import Patch, ViewGeometry
+    from crossdet.detector.rectify import Patch, ViewGeometry
 
     cam = fisheye.default_camera() if camera == "fisheye" else None
     geo = ViewGeometry(cam, None if cam is None else fisheye.LutUndistorter(cam))
@@ -571,7 +574,7 @@ def test_board_regions_closer_than_the_gap_are_merged():
     """The regions of two bright blobs (the halves of a board split by its ring) whose boxes (blob plus a
     margin of a fifth of its size + 2 half-res px) lie 4 px apart are one with the default gap, two
     without; a blob far away stays apart."""
-    from crossdet.threshold import board_rois
+    from crossdet.detector.threshold import board_rois
 
     half = np.full((240, 376), 60, np.uint8)
     half[100:112, 100:110] = 220            # left half of a board: box x 192..228 (full res)
@@ -600,7 +603,7 @@ def _board_mask_reference(bright, box, margin=3):
 def test_board_mask_covers_bright_pixels_grown_by_the_margin():
     """A bright half-resolution pixel keeps a (2 * (2m + 1))-px square of the full-resolution region around it
     (a region dark everywhere: the mask itself)."""
-    from crossdet._regions import keep_near_bright
+    from crossdet.detector._regions import keep_near_bright
 
     bright = np.zeros((60, 80), np.uint8)
     bright[20, 10] = 255
@@ -625,7 +628,7 @@ def test_board_mask_covers_bright_pixels_grown_by_the_margin():
 def test_fine_threshold_near_the_board_is_opencvs_threshold_denoise_and_mask(seed):
     """The compiled denoise-and-mask pass gives what OpenCV's 3x3 box count and board mask give, on random gray
     regions of odd and even sizes and offsets (one at the frame's corner), with and without the board binary."""
-    from crossdet.threshold import fine_threshold
+    from crossdet.detector.threshold import fine_threshold
 
     rng = np.random.default_rng(seed)
     params = DetectorParams()
@@ -654,9 +657,9 @@ def test_nadir_level_closed_form_and_search_order():
     """The level where a nadir ring is 2.5 px wide: log2(0.1 f D / h / 2.5); with the altitude the detector
     searches that level first, then the finer ones."""
     import crossdet
-    import crossdet.detector
+    import crossdet.detector.detector
     import fisheye
-    from crossdet.threshold import nadir_level
+    from crossdet.detector.threshold import nadir_level
 
     p = DetectorParams()
     assert nadir_level(None, 180.0, p) is None and nadir_level(3.0, None, p) is None
@@ -664,7 +667,7 @@ def test_nadir_level_closed_form_and_search_order():
     assert nadir_level(0.45, 180.0, p) == pytest.approx(4.0)
     det = crossdet.Detector(fisheye.default_camera())
     order = []
-    orig = crossdet.detector.ring_candidates
+    orig = crossdet.detector.detector.ring_candidates
 
     def spy(binary, level, params, **kw):
         order.append(level)
@@ -672,14 +675,14 @@ def test_nadir_level_closed_form_and_search_order():
 
     img = np.full((480, 752), 128, np.uint8)
     try:
-        crossdet.detector.ring_candidates = spy
+        crossdet.detector.detector.ring_candidates = spy
         det.detect(img, altitude_m=3.6)      # levels 0..1, best 1.0: level 1 first, then 0 (the whole frame)
         assert order and order[0] == 1 and set(order) == {0, 1}
         order.clear()
         det.detect(img)                      # no altitude: coarse levels before the whole frame, the coarsest first
         assert order[0] == p.pyramid_levels - 1 == 3 and order[-1] == 0
     finally:
-        crossdet.detector.ring_candidates = orig
+        crossdet.detector.detector.ring_candidates = orig
 
 
 def test_altitude_keeps_a_ring_far_off_axis():
@@ -704,8 +707,8 @@ def test_a_board_with_a_large_ring_is_searched_first_at_the_ring_level():
     pyramid level where the ring is ~2.5 px wide, and the board's region is searched there first, on a
     crop of that level, before any full-resolution search; the ring is found in that first stage."""
     import crossdet
-    import crossdet.detector
-    from crossdet.threshold import board_rois, bright_binary, ring_level, ring_min_px
+    import crossdet.detector.detector
+    from crossdet.detector.threshold import board_rois, bright_binary, ring_level, ring_min_px
 
     p = DetectorParams()
     assert [ring_level(d, p) for d in (10, 30, 40, 60, 100, 200, 400)] == [0, 0, 1, 1, 2, 3, 3]  # round(log2(0.1 d / 2.5))
@@ -724,19 +727,19 @@ def test_a_board_with_a_large_ring_is_searched_first_at_the_ring_level():
     assert len(regs) == 1 and regs[0].holed
     assert 53 <= regs[0].hole_px <= 63                      # the ring's outer diameter, widened by pyrDown's blur
     seen = []
-    orig = crossdet.detector.ring_candidates
+    orig = crossdet.detector.detector.ring_candidates
 
     def spy(binary, level, params, **kw):
         seen.append((level, binary.shape, kw.get("offset")))
         return orig(binary, level, params, **kw)
 
     try:
-        crossdet.detector.ring_candidates = spy
+        crossdet.detector.detector.ring_candidates = spy
         # the half-resolution regions' early stage (the quick look at quarter resolution, on by default, is
         # tested on a rendered frame)
         found = crossdet.Detector(None, DetectorParams(quick_boards=False)).detect(img)
     finally:
-        crossdet.detector.ring_candidates = orig
+        crossdet.detector.detector.ring_candidates = orig
     level, shape, off = seen[0]
     box = regs[0].box
     assert level == 1 and off == (box[0] // 2 * 2, box[1] // 2 * 2)
@@ -750,7 +753,7 @@ def test_virtual_view_from_pixels_compiled_matches_rays_and_exact_inverse_beyond
     rays gives, with the exact inverse at pixels beyond the table (the frame corners, beyond 89.5 deg and
     even 90 deg off-axis) and NaN where a ray points away from the view."""
     import fisheye
-    from crossdet.rectify import ViewGeometry
+    from crossdet.detector.rectify import ViewGeometry
 
     cam = fisheye.default_camera()
     lut = fisheye.LutUndistorter(cam)
@@ -818,7 +821,7 @@ def test_a_hull_of_few_points_is_verified_from_its_ellipse():
     """A small ring's convex hull can have fewer than 8 points (too few for an ellipse fit in the virtual view):
     its image-space ellipse stands in, so the pattern is still verified; on a patternless board it is not."""
     import crossdet
-    from crossdet.candidates import RingCandidate
+    from crossdet.detector.candidates import RingCandidate
 
     det = crossdet.Detector(None)
     img, c = _board_pattern()
@@ -863,8 +866,8 @@ def test_bar_edges_give_the_crossing_where_a_shadow_pulls_the_dark_mass_fit(shad
     centre within 0.1 px, with or without a shadow along one side of a bar; the detector's within 0.15 px.
     Without the edges (``edge_min_px=0``) the shadowed frame's centre is pulled off by more than 1 px."""
     import crossdet
-    from crossdet.bar_edges import refine_center_edges
-    from crossdet.rectify import Patch, ViewGeometry
+    from crossdet.detector.refine import refine_center_edges
+    from crossdet.detector.rectify import Patch, ViewGeometry
 
     img, truth = _drawn_cross(150.0, shadow=shadow)
     view = ViewGeometry(None, None).virtual(truth)
@@ -885,8 +888,8 @@ def test_bar_edges_give_the_crossing_where_a_shadow_pulls_the_dark_mass_fit(shad
 
 def test_bar_edges_leave_narrow_bars_to_the_dark_mass_fit():
     """A 30 px ring's 3 px bars are not resolved: no edge refinement (None)."""
-    from crossdet.bar_edges import refine_center_edges
-    from crossdet.rectify import Patch, ViewGeometry
+    from crossdet.detector.refine import refine_center_edges
+    from crossdet.detector.rectify import Patch, ViewGeometry
 
     img, truth = _drawn_cross(15.0, shadow=False)
     patch = Patch(img, ViewGeometry(None, None).virtual(truth), ((truth[0], truth[1]), (30.0, 30.0), 0.0), 14)
@@ -898,7 +901,7 @@ def test_edge_pair_midpoints_against_drawn_profiles(seed):
     """Compiled edge-pair search on area-sampled bars (edges at random sub-sample positions, a 3-tap blur, a
     weaker shadow step beside the bar on half the rows): the midpoint is the bar's centre within 0.05 samples;
     a lone edge (no bar) gives NaN."""
-    from crossdet._kernels import edge_pair_midpoints
+    from crossdet.detector._refine_kernels import edge_pair_midpoints
 
     rng = np.random.default_rng(seed)
     n, rows = 81, 12
@@ -924,7 +927,7 @@ def test_edge_pair_midpoints_against_drawn_profiles(seed):
 
 def test_outer_contour_filter_matches_the_hierarchy_test():
     """The compiled early filter keeps what the numpy test on OpenCV's hierarchy keeps, in order."""
-    from crossdet._kernels import outer_contours
+    from crossdet.detector._candidates_kernels import outer_contours
 
     rng = np.random.default_rng(8)
     for _ in range(30):
@@ -942,7 +945,7 @@ def test_outer_contour_filter_matches_the_hierarchy_test():
 def test_longest_off_border_runs_are_the_two_longest_of_all_runs():
     """The two longest runs of off-border points along a closed outline, as sorting every run by length gives them
     (stable: of equal runs the later one counts as longer), wrapping around the outline's start."""
-    from crossdet.candidates import _longest_off_border_runs
+    from crossdet.detector.candidates import _longest_off_border_runs
 
     rng = np.random.default_rng(4)
     for _ in range(300):
@@ -970,7 +973,7 @@ def test_longest_off_border_runs_are_the_two_longest_of_all_runs():
 
 def test_bar_profile_nodes_match_numpy():
     """The compiled profile nodes are the broadcast ``c + t * dir + across * normal`` they replaced, bit for bit."""
-    from crossdet._kernels import bar_nodes
+    from crossdet.detector._refine_kernels import bar_nodes
 
     rng = np.random.default_rng(3)
     for _ in range(20):
@@ -1015,7 +1018,7 @@ def _pair_search_reference(prof, k_lo, k_hi):
 def test_edge_pair_search_is_the_plain_search(seed):
     """The pruned search (strongest falling edges first) picks the plain search's pair, ties included: integer
     profiles (many equal sums), noise, several dark bars of different depths."""
-    from crossdet._kernels import edge_pair_midpoints
+    from crossdet.detector._refine_kernels import edge_pair_midpoints
 
     rng = np.random.default_rng(seed)
     rows, n = 300, 61
@@ -1040,7 +1043,7 @@ def test_snap_ring_moves_an_offset_outline_onto_a_drawn_ring(seed):
     """A 14 px ring (drawn 8x supersampled on white, with noise) and an outline of its shape 0.25 radii off and
     12% too large: ``snap_ring`` lands within 0.08 radii of the ring's centre and 6% of its size, and scores
     the ring's contrast; on the plain white board it finds nothing darker than the noise."""
-    from crossdet._kernels import snap_ring
+    from crossdet.detector._precheck_kernels import snap_ring
 
     rng = np.random.default_rng(seed)
     ss, H, W = 8, 64, 64
@@ -1071,7 +1074,7 @@ def test_a_board_too_large_for_a_region_has_its_ring_searched_first_at_the_ring_
     x1/8) is searched first, on the board's crop; the ring is found in that first stage. Without ``large_boards``
     the whole frame's level 3 is searched instead. A bare board gives no detection."""
     import crossdet
-    from crossdet.threshold import board_rois, bright_binary
+    from crossdet.detector.threshold import board_rois, bright_binary
 
     from .helpers import searched_stages
 
@@ -1110,7 +1113,7 @@ def test_compiled_patch_projection_matches_patch_to_pixels():
     virtual view and the camera model (``view.to_pixels(patch.to_virtual(...))``) on random patch points, far
     off-axis included: the same pixels to 1e-9, and NaN exactly where the chain has none finite."""
     import fisheye
-    from crossdet.rectify import Patch, ViewGeometry
+    from crossdet.detector.rectify import Patch, ViewGeometry
 
     cam = fisheye.default_camera()
     geo = ViewGeometry(cam, fisheye.LutUndistorter(cam))
@@ -1134,7 +1137,7 @@ def test_board_blob_candidates_put_the_ring_at_the_clipped_board_and_its_size(an
     (centre within 0.5 px, diameter within 5% of 0.68 of the side, the closed form of a square's second
     moments). A bright L (not solid), a 4 px speck (too small for a ring of ``min_ring_px``) and a plain clipped
     square (nothing darker than the board where its ring would be) give none."""
-    from crossdet.candidates import board_blob_candidates, fit_residual
+    from crossdet.detector.candidates import board_blob_candidates, fit_residual
 
     img = np.full((120, 160), 200, np.uint8)
     c = np.array([60.3, 58.7])
@@ -1169,7 +1172,7 @@ def test_a_squashed_cut_ring_whose_cross_joins_it_is_a_candidate_from_its_outer_
     radius split of its outline fails, and the longest run of the outline off the border (the outer arc) gives a
     cut-ring candidate within 2 px of the outer ellipse, its axes within 2% and 8%; without the runs there is none. A dark bar across
     the border makes such a candidate too, and no detection."""
-    import crossdet.candidates as C
+    import crossdet.detector.candidates as C
 
     b = np.zeros((120, 240), np.uint8)
     cv2.ellipse(b, (120, 8), (90, 30), 0, 0, 360, 255, 6)
@@ -1198,7 +1201,7 @@ def test_a_squashed_cut_ring_whose_cross_joins_it_is_a_candidate_from_its_outer_
 def test_short_array_order_statistics_are_numpys():
     """The detector's short-array median and percentile give ``np.median``'s and ``np.percentile``'s values exactly:
     odd and even lengths, float64 and (the median) float32, every quantile the detector uses and the ends."""
-    from crossdet._stats import median, percentile
+    from crossdet.detector._stats import median, percentile
 
     rng = np.random.default_rng(5)
     for n in range(1, 60):
@@ -1248,7 +1251,7 @@ def test_ring_edge_sampled_in_the_frame_lies_on_the_true_ring_edges(camera, off_
     within 0.005, every point within 0.015), as close as the patch's own edges (``Patch.edge``, resampled from a
     22 px patch) or closer."""
     from .conftest import kb_cameras
-    from crossdet.rectify import Patch, ViewGeometry, ring_edge
+    from crossdet.detector.rectify import Patch, ViewGeometry, ring_edge
 
     cam = kb_cameras()[camera]
     img, P0, a1, a2 = _fisheye_ring(cam, off_axis, ss=2)
@@ -1275,7 +1278,7 @@ def test_ring_edge_sampled_in_the_frame_lies_on_the_true_ring_edges(camera, off_
 
 def test_ring_edge_skips_spokes_off_the_frame():
     """A ring cut by the frame's left edge: the spokes that would leave the frame are dropped, the rest are on the ring."""
-    from crossdet.rectify import ViewGeometry, ring_edge
+    from crossdet.detector.rectify import ViewGeometry, ring_edge
 
     img = np.full((240, 320), 230, np.uint8)
     cv2.circle(img, (20, 120), 45, 25, 10)  # outer radius 50, inner 40: cut by the border at x = 0
@@ -1292,14 +1295,14 @@ def test_ring_edge_skips_spokes_off_the_frame():
 def test_compiled_fourth_harmonic_search_matches_numpy(seed):
     """``best_fourth_harmonic`` (the faint test's centre search, compiled, no trigonometry) against numpy in float64:
     on drawn small crosses with noise and on pure noise, the same amplitude at every shift and the same best one."""
-    from crossdet._kernels import best_fourth_harmonic
-    from crossdet.verify import FAINT_SHIFTS
+    from crossdet.detector.verify._faint_kernels import best_fourth_harmonic
+    from crossdet.detector.verify.faint import FAINT_SHIFTS
 
     rng = np.random.default_rng(seed)
     n, R = 51, 14.0
     c = (n - 1) / 2
     yy, xx = np.mgrid[0:n, 0:n].astype(np.float64)
-    from crossdet.rectify import Patch, ViewGeometry
+    from crossdet.detector.rectify import Patch, ViewGeometry
 
     drawn, ell = _small_pattern(seed=seed, angle=float(rng.uniform(0, 90)))
     cross = Patch(drawn, ViewGeometry(None, None).virtual(np.array(ell[0])), ell, int(R), extent=1.75).img
@@ -1322,7 +1325,7 @@ def test_compiled_fourth_harmonic_search_matches_numpy(seed):
 def test_virtual_view_of_one_pixel_through_the_table_is_the_rays_view():
     """A candidate's virtual view takes its pixel through the compiled table directly: the same rotation as from
     ``ViewGeometry.rays`` (table, or the exact inverse beyond it: the frame's corners)."""
-    from crossdet.rectify import ViewGeometry, _rotation_to
+    from crossdet.detector.rectify import ViewGeometry, _rotation_to
 
     cam = fisheye.default_camera()
     geo = ViewGeometry(cam, fisheye.LutUndistorter(cam))
@@ -1334,8 +1337,8 @@ def test_virtual_view_of_one_pixel_through_the_table_is_the_rays_view():
 @pytest.mark.parametrize("seed", range(4))
 def test_patch_levels_are_numpys_order_statistics(seed):
     """The histogram levels of a patch against numpy's median / 85th percentile over the same annuli."""
-    from crossdet.rectify import _radius
-    from crossdet.verify import INNER, patch_levels
+    from crossdet.detector.rectify import _radius
+    from crossdet.detector.verify.levels import INNER, patch_levels
 
     class _P:  # the three fields patch_levels reads
         pass
@@ -1447,7 +1450,7 @@ def test_blobs_from_runs_are_opencvs_contours(seed):
     boxes, specks (one pixel, one-pixel lines along rows, columns and both diagonals), holes (nested blobs in
     holes, holes open to the edge, diagonal gaps, which 8-connected blobs close) on images of odd and even
     widths, sparse and dense."""
-    from crossdet.threshold import bright_blobs
+    from crossdet.detector.threshold import bright_blobs
 
     rng = np.random.default_rng(seed)
     for trial in range(40):
@@ -1485,7 +1488,7 @@ def test_roof_blobs_are_opencvs_components_of_roof_size(seed):
     OpenCV's 8-connected components whose longer side is over ``board_max_px`` and up to ``roof_blob_max_px``
     at full resolution, grown by ``ROOF_MARGIN_PX`` and clipped to the frame, the largest boxes first, at most
     ``ROOF_MAX_BLOBS``."""
-    from crossdet.threshold import ROOF_MARGIN_PX, ROOF_MAX_BLOBS, roof_blobs
+    from crossdet.detector.threshold import ROOF_MARGIN_PX, ROOF_MAX_BLOBS, roof_blobs
 
     rng = np.random.default_rng(seed)
     params = DetectorParams()
@@ -1520,7 +1523,7 @@ def test_roof_blobs_are_opencvs_components_of_roof_size(seed):
 def test_compiled_board_regions_match_the_plain_opencv_version(seed):
     """Random bright blobs (boards with and without holes, merged pairs, long strips, specks) at half and quarter
     resolution: the same regions, priorities, holes and large boards as the plain loop over OpenCV's contours."""
-    from crossdet.threshold import board_rois
+    from crossdet.detector.threshold import board_rois
 
     rng = np.random.default_rng(seed)
     params = DetectorParams()
@@ -1547,7 +1550,7 @@ def test_compiled_board_regions_match_the_plain_opencv_version(seed):
 
 def _verify_closing_reference(p, lv, params):
     """The closing variant written with OpenCV's morphology and connected components."""
-    from crossdet.verify import INNER, _disk
+    from crossdet.detector.verify.levels import INNER, _disk
 
     dark = (p.img < lv.white - 0.3 * lv.contrast).astype(np.uint8)
     dark = cv2.morphologyEx(dark, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3)))
@@ -1577,8 +1580,9 @@ def _verify_closing_reference(p, lv, params):
 def test_compiled_closing_matches_opencv_morphology_and_labelling(seed):
     """Drawn small patterns (ring and X, blurred, noisy, some with a bar missing or a part off the frame) and plain
     noise: the compiled closing variant gives OpenCV's verdict, bar directions and centre."""
-    from crossdet.rectify import _radius
-    from crossdet.verify import patch_levels, verify_closing
+    from crossdet.detector.rectify import _radius
+    from crossdet.detector.verify.levels import patch_levels
+    from crossdet.detector.verify.closing import verify_closing
 
     class _P:
         pass
@@ -1622,8 +1626,9 @@ def test_compiled_closing_matches_opencv_morphology_and_labelling(seed):
 @pytest.mark.parametrize("seed", range(3))
 def test_compiled_white_quadrants_match_numpy(seed):
     """The share of white pixels away from two lines, compiled, against the same count in numpy."""
-    from crossdet.rectify import _radius
-    from crossdet.verify import INNER, PatchLevels, _quadrants_white
+    from crossdet.detector.rectify import _radius
+    from crossdet.detector.verify.levels import INNER, PatchLevels
+    from crossdet.detector.verify.whole import _quadrants_white
 
     class _P:
         pass

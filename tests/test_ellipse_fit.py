@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from crossdet.ellipse_fit import fit_ellipse
+from crossdet.detector.ellipse_fit import fit_ellipse
 
 
 def _ellipse_points(rng, *, n, a, b, theta, centre, span, noise, integer):

@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from crossdet._hough import hough_lines, parallel_pairs
+from crossdet.detector.verify._hough import hough_lines, parallel_pairs
 
 
 def _cv_lines(img, threshold):
@@ -124,7 +124,7 @@ def test_parallel_pairs_across_the_wrap():
 
 
 def test_line_support_counts_the_pixels_near_the_line_as_numpy_does():
-    from crossdet._hough import line_support
+    from crossdet.detector.verify._hough import line_support
 
     rng = np.random.default_rng(2)
     for _ in range(200):

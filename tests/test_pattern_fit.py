@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy.special import ndtr
 
-from crossdet.params import DetectorParams
-from crossdet._pattern_fit import PHI_TABLE, pattern_fit, pattern_search
-from crossdet.rectify import Patch, ViewGeometry
-from crossdet.verify import verify_model
+from crossdet.detector.params import DetectorParams
+from crossdet.detector.verify._pattern_fit import PHI_TABLE, pattern_fit, pattern_search
+from crossdet.detector.rectify import Patch, ViewGeometry
+from crossdet.detector.verify.model import verify_model
 from .helpers import dataset_frame
 
 WHITE, BLACK = 200.0, 30.0
@@ -217,7 +217,7 @@ def test_board_hole_candidates_give_the_hole_as_the_ring(a, b, ang):
     with ``grow=0`` the candidate is the hole's ellipse in full-resolution pixels (centre within 0.6 px, axes within 25%, the
     major axis' direction within 12 degrees when the hole is oblique)."""
     import cv2
-    from crossdet.candidates import board_hole_candidates
+    from crossdet.detector.candidates import board_hole_candidates
 
     S = 16
     big = np.zeros((60 * S, 80 * S), np.uint8)
@@ -241,7 +241,7 @@ def test_board_hole_candidates_give_the_hole_as_the_ring(a, b, ang):
 
 def test_board_hole_candidates_need_a_hole():
     import cv2
-    from crossdet.candidates import board_hole_candidates
+    from crossdet.detector.candidates import board_hole_candidates
 
     half = np.zeros((60, 80), np.uint8)
     cv2.rectangle(half, (30, 20), (40, 30), 255, -1)  # a board blob without a hole

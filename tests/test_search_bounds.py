@@ -7,7 +7,7 @@ import pytest
 import crossdet
 import fisheye
 from crossdet.adversarial import FAMILIES, adversarial_frame
-from crossdet.budget import WorkBudget
+from crossdet.detector.budget import WorkBudget
 
 CAM = fisheye.default_camera()
 
@@ -65,15 +65,16 @@ def test_altitude_that_is_not_positive_and_finite_is_a_value_error_naming_it(det
 
 def test_after_warmup_no_altitude_type_compiles_a_kernel(det):
     """Every compiled kernel's specialisations are the same before and after frames with numpy altitudes."""
-    import crossdet._kernels as K
+    import sys
 
-    kernels = [getattr(K, n) for n in dir(K) if hasattr(getattr(K, n), "signatures")]
+    mods = [m for k, m in list(sys.modules.items()) if k.split(".")[0] in ("crossdet", "fisheye")]
+    kernels = [getattr(m, n) for m in mods for n in dir(m) if hasattr(getattr(m, n), "signatures")]
     img, _ = _drawn_pattern(12.0)
     det.detect(img, altitude_m=5.0)
-    before = {k.__name__: len(k.signatures) for k in kernels}
+    before = [len(k.signatures) for k in kernels]
     for alt in (np.float32(5), np.float16(5), np.int64(5), np.array(5.0, np.float32)):
         det.detect(img, altitude_m=alt)
-    assert {k.__name__: len(k.signatures) for k in kernels} == before
+    assert [len(k.signatures) for k in kernels] == before
 
 
 # --- the work budget -----------------------------------------------------------------------------------
@@ -106,7 +107,7 @@ def test_bad_budget_and_cross_params_are_value_errors_naming_the_field(field, ba
 def test_adversarial_frames_stay_within_the_work_budget_and_give_no_pattern(det, family):
     """Frames made of parts of the pattern: never a detection, and the work of one frame never exceeds the
     frame's budget, nor any stage's its share, by more than one verification (work counted, not time)."""
-    from crossdet.budget import COST
+    from crossdet.detector.budget import COST
 
     p = det.params
     one = sum(COST.values())
@@ -122,7 +123,7 @@ def test_adversarial_frames_stay_within_the_work_budget_and_give_no_pattern(det,
 def test_the_budget_cuts_the_tiled_boards_and_reports_it():
     """On tiled boards with a ring and one bar each, a small budget stops the search within a verification of
     its cap, the rest is reported as cut, and a larger budget does more."""
-    from crossdet.budget import COST
+    from crossdet.detector.budget import COST
 
     one = sum(COST.values())
     img = adversarial_frame("one_bar_tiles", seed=0)

@@ -16,6 +16,8 @@ import cv2
 import numpy as np
 from numba import njit
 
+from ..threshold import threshold
+
 __all__ = ["hough_lines", "parallel_pairs", "line_support"]
 
 _NUM_ANGLE = 180

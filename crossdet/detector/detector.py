@@ -11,23 +11,28 @@ import numpy as np
 
 import fisheye
 
-from ._kernels import best_fourth_harmonic, ellipse_ring_score, ring_contrast, snap_ring, two_circle_back, two_circle_line
-from .bar_edges import refine_center_edges
-from .candidates import (RingCandidate, board_blob_candidates, board_hole_candidates, board_hull_candidates,
-                         ellipse_points, find_contours, fit_residual, ring_candidates)
-from .budget import COST, WorkBudget
-from .detection import Detection
+from ._precheck_kernels import snap_ring
 from ._stats import percentile
+from .budget import COST, WorkBudget
+from .candidates import RingCandidate, board_blob_candidates, board_hole_candidates, board_hull_candidates, ellipse_points, find_contours, fit_residual, ring_candidates
+from .detection import Detection
 from .ellipse_fit import fit_ellipse
-from .image import as_altitude, as_gray, step_fraction
-from .params import VARIANTS, DetectorParams
-from .rectify import Patch, ViewGeometry, ellipse_affine, ring_edge
+from .frame import as_altitude, as_gray, step_fraction
+from .params import DetectorParams, VARIANTS
+from .precheck import _SNAP_COS, _SNAP_MAX_AXIS_RATIO, _SNAP_RATIOS, _SNAP_SIN, _ring_contrast_ok, _scaled, _smooth_ring_contrast, _snap_shape
+from .rectify import Patch, ViewGeometry, _circle_through, _two_circle_frame, ellipse_affine, ring_edge
+from .refine import refine_center, refine_center_edges
 from .roi import search_box
-from .threshold import (BoardRegion, board_rois, bright_binary, roof_blobs, fine_threshold, levels_for_altitude, nadir_level,
-                        pyramid, ring_level, ring_min_px, threshold)
-from ._pattern_fit import PHI_TABLE, pattern_fit, pattern_search
-from .verify import (FAINT_SHIFTS, continued_arms, dark_quadrants, PATCH_RADIUS, faint_floor, patch_levels, refine_center, verify_closing, verify_faint,
-                     verify_model, verify_lines, verify_thinning)
+from .threshold import BoardRegion, board_rois, bright_binary, fine_threshold, levels_for_altitude, nadir_level, pyramid, ring_level, ring_min_px, roof_blobs, threshold
+from .verify._faint_kernels import best_fourth_harmonic
+from .verify._pattern_fit import PHI_TABLE, pattern_fit, pattern_search
+from .verify.closing import verify_closing
+from .verify.faint import FAINT_SHIFTS, verify_faint
+from .verify.levels import PATCH_RADIUS, faint_floor, patch_levels
+from .verify.lines import verify_lines
+from .verify.model import verify_model
+from .verify.thinning import verify_thinning
+from .verify.whole import continued_arms, dark_quadrants
 
 __all__ = ["Detector", "SEARCH_STAGES", "STAGES"]
 
@@ -775,43 +780,6 @@ _HOLE_BOARD_MAX_PX = 30.0  #: the holes fallback: boards up to this size (full-r
 _ROOF_TOP_PX = 60.0  #: the roof-blob fallback: the board is among a blob box's brightest this many px (the
 #: board of the smallest ring, 7 px, covers about 50 px at 2:1 obliquity)
 _HOLE_MAX_REGIONS = 10     #: ... at most this many holed regions, most likely first
-_SHAPE_TURN = 8.0    #: ``_snap_shape``: the axes turned by this many degrees either way ...
-_SHAPE_SQUEEZE = 0.1  #: ... and the minor axis made this share shorter or longer, twice
-
-
-def _snap_shape(gray: np.ndarray, ell):
-    """A snapped tiny ellipse's shape fitted to the ring: its axes turned by up to twice ``_SHAPE_TURN`` degrees
-    and its minor axis scaled by up to ``1 +- _SHAPE_SQUEEZE`` twice, where the ring (``_smooth_ring_contrast``)
-    is darker against the white outside it. The outline of a ring 8-12 px across is often off in shape by as much
-    (a drone tilted away from level turns and squeezes it), and its strokes, a pixel wide, then fall off the
-    hypothesis' annulus."""
-    best, score = ell, _smooth_ring_contrast(gray, ell)
-    for _ in range(2):
-        (x, y), (w, h), ang = start = best
-        for turn in (-_SHAPE_TURN, 0.0, _SHAPE_TURN):
-            for f in (1.0 - _SHAPE_SQUEEZE, 1.0, 1.0 + _SHAPE_SQUEEZE):
-                if turn == 0.0 and f == 1.0:
-                    continue
-                e = ((x, y), (w * f, h) if w <= h else (w, h * f), ang + turn)
-                sc = _smooth_ring_contrast(gray, e)
-                if sc > score:
-                    best, score = e, sc
-        if best is start:
-            break
-    return best
-
-
-_SNAP_MAX_AXIS_RATIO = 3.0  #: a snapped ring this oblique is not tried (its bars would be a pixel or less)
-_SNAP_RATIOS = np.array([0.84, 0.92, 1.0, 1.08, 1.16])  #: sizes tried when snapping an outline onto a ring
-_SNAP_COS = np.cos(np.linspace(0, 2 * np.pi, 24, endpoint=False))
-_SNAP_SIN = np.sin(np.linspace(0, 2 * np.pi, 24, endpoint=False))
-def _scaled(cand: RingCandidate, ratio: float) -> RingCandidate:
-    """The candidate's ellipse scaled about its centre by ``ratio``, its outline 32 points on that ellipse."""
-    (cx, cy), (w, h), ang = cand.ellipse
-    ell = ((cx, cy), (w * ratio, h * ratio), ang)
-    return RingCandidate(ellipse_points(ell), ell, cand.residual, cand.hole_fraction, cand.level)
-
-
 def _at_border(box: tuple[int, int, int, int], shape: tuple[int, int]) -> bool:
     """Whether a full-resolution box ``(x0, y0, x1, y1)`` reaches the edge of a frame of ``shape`` (H, W)."""
     x0, y0, x1, y1 = box
@@ -828,64 +796,6 @@ def _level_binary(img: np.ndarray, level: int, box: tuple[int, int, int, int],
     if min(crop.shape) < 3:
         return (0, 0), np.zeros((1, 1), np.uint8)
     return (x0 * s, y0 * s), threshold(crop, params)
-
-
-_SPOKES = np.linspace(0, 2 * np.pi, 24, endpoint=False)
-_RADII = np.array([0.92, 0.97, 1.12, 1.2])
-_UC = np.outer(_RADII, np.cos(_SPOKES))  # (4, 24) unit-circle samples at the four radii
-_US = np.outer(_RADII, np.sin(_SPOKES))
-
-
-def _smooth_ring_contrast(gray, ellipse) -> float:
-    """``ring_score`` of the ellipse itself: the mean over 24 spokes, sampled bilinearly."""
-    (cx, cy), (w, h), ang = ellipse
-    return float(ellipse_ring_score(gray, float(cx), float(cy), float(w), float(h), float(ang), _SNAP_COS, _SNAP_SIN))
-
-
-def _ring_contrast_ok(gray: np.ndarray, ellipse, need: float) -> bool:
-    """Cheap early test in image pixels: dark on the contour's ellipse, brighter just outside (24 spokes; for
-    rings up to 40 px the bilinear ``ring_score`` may pass it instead), and, for small rings, a dark centre where
-    the bars cross."""
-    (cx, cy), (w, h), ang = ellipse
-    ring_c, centre_c = ring_contrast(gray, float(cx), float(cy), float(w), float(h), float(ang), _UC, _US)
-    # a small ring's nearest-pixel samples are a pixel or so apart: at 10-15 px a shift of the ellipse by a third of
-    # a pixel can fail them where the bilinear mean of the ring still shows it
-    if ring_c < need and not (max(w, h) <= 40 and _smooth_ring_contrast(gray, ellipse) >= need):
-        return False
-    if max(w, h) > 40:
-        return True  # large rings: perspective moves the ellipse centre off the crossing; verified later
-    # the bars cross at the centre: it is dark too (a lone ring, a tyre or a blob of noise mostly is not)
-    return centre_c >= need
-
-
-_CIRCLE = np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 16, endpoint=False)),
-                           np.sin(np.linspace(0, 2 * np.pi, 16, endpoint=False)), np.ones(16)])
-
-
-def _circle_through(G: np.ndarray) -> np.ndarray:
-    """The unit circle mapped by ``G`` (16 points, virtual-view pixels)."""
-    q = _CIRCLE @ G.T
-    return q[:, :2] / q[:, 2:3]
-
-
-def _two_circle_frame(outer: np.ndarray, inner: np.ndarray) -> np.ndarray | None:
-    """Unit-circle -> virtual-view homography from edge points of the ring's outer and inner circles: the vanishing
-    line of the two circles' images (``rectify.concentric_rectification``), the outer edge sent through it and
-    fitted again (an affinity of a circle), mapped back."""
-    e_out = cv2.fitEllipseDirect(outer.astype(np.float32))
-    e_in = cv2.fitEllipseDirect(inner.astype(np.float32))
-    if min(e_out[1]) <= 0 or min(e_in[1]) <= 0:
-        return None
-    if not 0.6 < max(e_in[1]) / max(e_out[1]) < 0.95:
-        return None
-    (ox, oy), (ow, oh), oa = e_out
-    (ix, iy), (iw, ih), ia = e_in
-    pts = np.empty((len(outer), 2), np.float32)
-    ok, line, s = two_circle_line(np.array([ox, oy, ow, oh, oa]), np.array([ix, iy, iw, ih, ia]), outer, pts)
-    if not ok:
-        return None
-    (rx, ry), (rw, rh), ra = cv2.fitEllipseDirect(pts)
-    return two_circle_back(np.array([rx, ry, rw, rh, ra]), float(ox), float(oy), s, line)
 
 
 def _group(cands: list[RingCandidate]) -> list[list[RingCandidate]]:

@@ -130,7 +130,7 @@ def step_fraction(gray: np.ndarray, *, step: int = NOISE_STEP) -> float:
     """
     if not isinstance(gray, np.ndarray) or gray.dtype != np.uint8 or gray.ndim != 2:
         what = type(gray).__name__ if not isinstance(gray, np.ndarray) else f"{gray.dtype} array of shape {gray.shape}"
-        raise TypeError(f"gray must be an HxW uint8 array (crossdet.image.as_gray converts a frame), got {what}")
+        raise TypeError(f"gray must be an HxW uint8 array (crossdet.detector.as_gray converts a frame), got {what}")
     rows = gray[::_ROW_STRIDE]
     if rows.shape[1] < 2 or rows.shape[0] == 0:
         return 0.0

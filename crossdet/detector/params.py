@@ -56,7 +56,7 @@ class DetectorParams:
     min_ring_fill: float = 0.7    #: share of the ring annulus darker than the board-ring midpoint
     max_candidates: int = 40      #: verified per search stage, best ellipse fit first
     max_detections: int = 1       #: stop once this many patterns are verified (the arena has one); 0: search everything
-    max_work: int = 1_000_000_000  #: the frame's work budget (``crossdet.budget``; units of about 0.1 ms): once
+    max_work: int = 1_000_000_000  #: the frame's work budget (``crossdet.detector.budget``; units of about 0.1 ms): once
     #: spent the search stops and returns what it has
     max_stage_work: int = 1_000_000_000  #: ... and any one search stage's (``Detection.stage``)
     deadline_ms: float | None = None  #: wall-clock limit of one ``detect()`` (ms), checked before each verification;

@@ -9,7 +9,7 @@ import numpy as np
 
 import fisheye
 
-from ._kernels import ellipse_residual, outer_contours
+from ._candidates_kernels import ellipse_residual, outer_contours
 from ._stats import percentile
 from .ellipse_fit import fit_ellipse
 from .level_ring import level_ring_shape

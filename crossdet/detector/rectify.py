@@ -18,8 +18,7 @@ import numpy as np
 import fisheye
 from fisheye.kernels import lut_point
 
-from ._kernels import (conic_of, patch_map_kb, patch_map_kb_coarse, project_patch_points, radial_edges, radial_edges_mapped,
-                       vanishing_line, virtual_from_lut)
+from ._rectify_kernels import conic_of, patch_map_kb, patch_map_kb_coarse, project_patch_points, radial_edges, radial_edges_mapped, two_circle_back, two_circle_line, vanishing_line, virtual_from_lut
 
 __all__ = ["ViewGeometry", "Patch", "ring_edge", "conic", "concentric_rectification", "ellipse_affine"]
 
@@ -340,3 +339,33 @@ def ring_edge(gray: np.ndarray, view: VirtualView, G, R: int, *, rising: bool = 
         return Patch(gray, view, G, R, extent=r_hi + 0.05).edge(rising=rising, rays=rays, r_lo=r_lo, r_hi=r_hi)
     pts = radial_edges_mapped(gray, G, *lens, float(R), float(r_lo), float(r_hi), int(rays), 48, bool(rising))
     return pts if len(pts) >= 12 else None
+
+
+_CIRCLE = np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 16, endpoint=False)),
+                           np.sin(np.linspace(0, 2 * np.pi, 16, endpoint=False)), np.ones(16)])
+
+
+def _circle_through(G: np.ndarray) -> np.ndarray:
+    """The unit circle mapped by ``G`` (16 points, virtual-view pixels)."""
+    q = _CIRCLE @ G.T
+    return q[:, :2] / q[:, 2:3]
+
+
+def _two_circle_frame(outer: np.ndarray, inner: np.ndarray) -> np.ndarray | None:
+    """Unit-circle -> virtual-view homography from edge points of the ring's outer and inner circles: the vanishing
+    line of the two circles' images (``rectify.concentric_rectification``), the outer edge sent through it and
+    fitted again (an affinity of a circle), mapped back."""
+    e_out = cv2.fitEllipseDirect(outer.astype(np.float32))
+    e_in = cv2.fitEllipseDirect(inner.astype(np.float32))
+    if min(e_out[1]) <= 0 or min(e_in[1]) <= 0:
+        return None
+    if not 0.6 < max(e_in[1]) / max(e_out[1]) < 0.95:
+        return None
+    (ox, oy), (ow, oh), oa = e_out
+    (ix, iy), (iw, ih), ia = e_in
+    pts = np.empty((len(outer), 2), np.float32)
+    ok, line, s = two_circle_line(np.array([ox, oy, ow, oh, oa]), np.array([ix, iy, iw, ih, ia]), outer, pts)
+    if not ok:
+        return None
+    (rx, ry), (rw, rh), ra = cv2.fitEllipseDirect(pts)
+    return two_circle_back(np.array([rx, ry, rw, rh, ra]), float(ox), float(oy), s, line)

@@ -14,8 +14,9 @@ import math
 
 import numpy as np
 
-from ._kernels import bar_edge_line, bar_nodes
+from ._refine_kernels import bar_crossing, bar_edge_line, bar_nodes
 from .rectify import Patch
+from .verify.levels import CrossEvidence, INNER, PatchLevels
 
 __all__ = ["refine_center_edges"]
 
@@ -86,3 +87,18 @@ def refine_center_edges(gray: np.ndarray, patch: Patch, center, angles, *, max_s
     if math.hypot(x - cx, y - cy) > max_shift * R:
         return None
     return np.array([x, y])
+
+
+def refine_center(p: Patch, lv: PatchLevels, ev: CrossEvidence, *, iterations: int = 3):
+    """Sub-pixel centre: intersection of the two bar centre lines fitted to the dark-pixel weights.
+
+    Returns ``(center_xy, bar_spread)`` in patch pixels, or None if a bar is missing.
+    ``bar_spread`` is each bar's weighted perpendicular standard deviation in ring radii
+    (a 0.2-radius bar gives about 0.058).
+    """
+    ok, x, y, s1, s2 = bar_crossing(p.img, p.radius, p.valid, INNER, float(ev.center[0]), float(ev.center[1]),
+                                    float(ev.angles[0]), float(ev.angles[1]), float(lv.white), float(lv.contrast),
+                                    float(p.R), int(iterations))
+    if not ok:
+        return None
+    return np.array([x, y]), (float(s1), float(s2))

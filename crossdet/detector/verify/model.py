@@ -1,0 +1,156 @@
+"""The pattern-model test for rings a few pixels across: the pattern's blurred image fitted to the gray levels."""
+
+from __future__ import annotations
+
+import math
+import numpy as np
+
+from ..params import DetectorParams
+from ..rectify import Patch
+from ._pattern_fit import PHI_TABLE, pattern_fit, pattern_search
+from .levels import CrossEvidence
+
+__all__ = ["MODEL_EXTENT", "MODEL_PSF_FIT_PX", "MODEL_PSF_PX", "verify_model"]
+
+
+#: the image's blur (Gaussian sigma, px) that ``verify_model`` searches with, besides each pixel's own area; the
+#: best hypothesis is fitted again with each of ``MODEL_PSF_FIT_PX`` and the one that fits best is judged
+MODEL_PSF_PX = 0.5
+MODEL_PSF_FIT_PX = (0.2, 0.35, 0.5, 0.7, 0.9)
+#: ... the pixels it fits: within this many ring radii of the ring's centre. The board is 1.5 ring diameters
+#: across, and a board may have a dark frame along its edge (PATTERN.md), from 1.33 ring radii out on the
+#: real boards; blurred, it reaches in about a pixel (0.2 ring radii at 10 px). The model has no frame: a
+#: window that takes it in (1.35, before session 13) fits the frame's darkening as residuals, three times the
+#: sensor noise on grey boards, and loses their rings
+MODEL_EXTENT = 1.15
+#: ... its first search: the cross's rotation in 3 degree steps; then +-1.5 degrees with the centre shifted
+#: by up to 0.08 ring radii in eight directions; then the scale (``_MODEL_SCALES``, of the outline's ellipse)
+_MODEL_THETAS = np.radians(np.arange(0.0, 90.0, 3.0))
+_MODEL_SHIFTS = np.array([(0.0, 0.0)] + [(0.08 * np.cos(t), 0.08 * np.sin(t)) for t in np.linspace(0, 2 * np.pi, 8, endpoint=False)])
+_MODEL_HYPS = np.column_stack([_MODEL_THETAS, np.zeros((len(_MODEL_THETAS), 2)), np.ones(len(_MODEL_THETAS))])
+_MODEL_SCALES = np.array([0.92, 0.96, 1.0, 1.04, 1.08])
+_MODEL_STEPS = np.radians([-1.5, 0.0, 1.5])
+_MODEL_Z_RING = 5.0    #: the ring's own t value
+_MODEL_Z_BAR = 3.0     #: ... each bar's arms' (0.3-0.76 ring radii out; the crossing is fitted apart)
+_MODEL_INK = (0.5, 2.0)  #: each bar's arms' depth over the ring's (the same black ink)
+_MODEL_MIN_INK = 0.3   #: the ring's depth over the board's white
+_MODEL_MAX_INK = 1.25  #: no depth beyond the white (black is 0), but for the model's blur (a Gaussian for a pixel's box)
+
+
+def _pixels_to_unit(p: Patch, px: np.ndarray) -> np.ndarray:
+    """Image pixels -> the patch's unit coordinates (ring radius 1); NaN where invalid."""
+    v = p.view.from_pixels(px)
+    q = np.column_stack([v, np.ones(len(v))]) @ np.linalg.inv(p.G).T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return q[:, :2] / q[:, 2:3]
+
+
+def _model_pixels(gray: np.ndarray, p: Patch, major_px: float):
+    """The image pixels near a ring for ``verify_model``: ``(u, y, nbr, JJ)`` with ``u`` their unit coordinates
+    (N x 2), ``y`` their gray levels, ``nbr`` each one's right and lower neighbour among them (N x 2 row indices,
+    -1: none) and ``JJ`` the covariance in unit coordinates (2 x 2) of an isotropic image blur of 1 px^2
+    (``J J^T``, ``J`` the unit coordinates' Jacobian at the centre); None when the ring's centre is off the lens'
+    field."""
+    ctr = p.to_pixels(np.array([[p.c, p.c]]))[0]
+    if not np.isfinite(ctr).all():
+        return None
+    H, W = gray.shape
+    h = int(math.ceil(0.5 * major_px * MODEL_EXTENT)) + 1
+    x0, y0 = int(round(ctr[0])), int(round(ctr[1]))
+    xa, xb, ya, yb = max(x0 - h, 0), min(x0 + h + 1, W), max(y0 - h, 0), min(y0 + h + 1, H)
+    if xb - xa < 3 or yb - ya < 3:
+        return None
+    jj, ii = np.meshgrid(np.arange(xa, xb, dtype=np.float64), np.arange(ya, yb, dtype=np.float64))
+    e = 0.5
+    probe = ctr + np.array([[e, 0.0], [-e, 0.0], [0.0, e], [0.0, -e]])
+    u = _pixels_to_unit(p, np.vstack([np.column_stack([jj.ravel(), ii.ravel()]), probe]))
+    up, u = u[-4:], u[:-4]
+    if not np.isfinite(up).all():
+        return None
+    J = np.column_stack([(up[0] - up[1]) / (2 * e), (up[2] - up[3]) / (2 * e)])  # unit coordinates per pixel
+    with np.errstate(invalid="ignore"):
+        sel = np.hypot(u[:, 0], u[:, 1]) < MODEL_EXTENT
+    y = gray[ya:yb, xa:xb].ravel()[sel].astype(np.float64)
+    idx = np.full(sel.shape, -1, np.int64)
+    idx[sel] = np.arange(int(sel.sum()))
+    idx = idx.reshape(jj.shape)
+    right = np.full(idx.shape, -1, np.int64)
+    right[:, :-1] = idx[:, 1:]
+    down = np.full(idx.shape, -1, np.int64)
+    down[:-1, :] = idx[1:, :]
+    nbr = np.column_stack([right.ravel()[sel], down.ravel()[sel]])
+    return np.ascontiguousarray(u[sel]), y, nbr, J @ J.T
+
+
+def verify_model(gray: np.ndarray, p: Patch, params: DetectorParams, *, major_px: float) -> CrossEvidence | None:
+    """Cross test for rings a few pixels across: the pattern's blurred image fitted to the gray levels.
+
+    Where a ring 8-12 px across has strokes under a pixel wide, the closing's areas and the faint test's
+    angular profile break up, most of all when the ring is foreshortened (one bar's width then falls along
+    the squeezed axis and fades). Here every image pixel within ``MODEL_EXTENT`` ring radii of the ring's centre
+    is fitted by least squares as the board's white minus the ring's and the bars' ink, each weighted by the
+    share of the pixel it covers (``_pattern_fit``: the pattern's geometry mapped through the patch's frame into
+    the image, a Gaussian blur of ``MODEL_PSF_PX`` with each pixel's area). Searched: the cross's rotation (3
+    degree steps, then +-1.5), a centre shift of up to 0.08 ring radii and a scale of 0.92-1.08 (the outline's
+    ellipse is often a few percent off); the best hypothesis is the one whose two bars together are the most
+    significant. It is fitted again with each blur of ``MODEL_PSF_FIT_PX`` and judged with the one that fits
+    best, the bars' arms (0.3-0.76 ring radii out) and their crossing fitted apart, so that a blob in the middle
+    is not taken for two bars.
+
+    A cross needs: the bars together ``params.model_z`` standard errors deep, the ring 5 and each bar's arms 3
+    (each discounted for residuals correlated between neighbouring pixels, as a texture's are and sensor noise's
+    are not); each bar's arms 0.5-2 times as deep as the ring (the same ink); the ring at least 0.3 of the board's
+    white deep and no stroke deeper than 1.25 times the white (black ink on a white board). A ring alone, a ring
+    with one line through it or a blob inside, a cross alone, strokes of two inks or a shade, and ground texture
+    fail one of these. ``major_px`` is the ring's major axis in image pixels (the fitted window). The evidence's
+    centre is the fitted crossing (patch pixels).
+    """
+    if not p.valid.all():
+        return None
+    got = _model_pixels(gray, p, major_px)
+    if got is None:
+        return None
+    u, y, nbr, JJ = got
+    if len(y) < 24:
+        return None
+    cov = (MODEL_PSF_PX ** 2 + 1.0 / 12.0) * JJ  # (a pixel's area: a box of variance 1/12)
+    c00, c01, c11 = float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])
+    out = np.empty(16)
+    # the searches need only their best hypothesis (``pattern_search``); the final fits, with each blur, the rest
+    if pattern_search(u, y, c00, c01, c11, _MODEL_HYPS, PHI_TABLE, out) < 0:
+        return None
+    # then the centre, the rotation and the scale (the outline's ellipse may be a few percent off the ring)
+    th = out[0] + _MODEL_STEPS
+    hyps = np.column_stack([np.tile(th, len(_MODEL_SHIFTS)), np.repeat(_MODEL_SHIFTS, 3, axis=0), np.ones(3 * len(_MODEL_SHIFTS))])
+    if pattern_search(u, y, c00, c01, c11, hyps, PHI_TABLE, out) < 0:
+        return None
+    hyps = np.repeat(out[None, :4], len(_MODEL_SCALES), axis=0)
+    hyps[:, 3] = _MODEL_SCALES
+    if pattern_search(u, y, c00, c01, c11, hyps, PHI_TABLE, out) < 0:
+        return None
+    # the blur that fits best: the depths (gray levels of full cover) scale with it
+    one, fit, best = np.array([[out[0], out[1], out[2], out[14]]]), np.empty(16), None
+    for psf in MODEL_PSF_FIT_PX:
+        cov = (psf ** 2 + 1.0 / 12.0) * JJ
+        if pattern_fit(u, y, nbr, float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1]), one, PHI_TABLE, fit) >= 0 \
+                and (best is None or fit[11] < best[11]):
+            best = fit.copy()
+    if best is None:
+        return None
+    out = best
+    theta, sx, sy, white, ring, arms1, arms2, t_ring, t1, t2, t_cross, _, _, _, _, rho = (float(v) for v in out)
+    # residuals correlated between neighbours (a texture, not sensor noise): fewer independent pixels, smaller
+    # t values (an AR(1) series' effective sample size, n (1 - rho) / (1 + rho))
+    rho = min(max(rho, 0.0), 0.99)
+    k = math.sqrt((1.0 - rho) / (1.0 + rho))
+    t_ring, t1, t2, t_cross = k * t_ring, k * t1, k * t2, k * t_cross
+    if t_cross < params.model_z or t_ring < _MODEL_Z_RING or min(t1, t2) < _MODEL_Z_BAR:
+        return None
+    lo, hi = _MODEL_INK
+    if ring <= 0 or not (lo * ring <= min(arms1, arms2) and max(arms1, arms2) <= hi * ring):
+        return None
+    if ring < _MODEL_MIN_INK * white or max(ring, arms1, arms2) > _MODEL_MAX_INK * white:
+        return None  # ink is black on the white board: far darker than it (a texture's shade is not), never below 0
+    evidence = min(1.0, t_cross / (2 * params.model_z))
+    center = (float(p.c + sx * p.R), float(p.c + sy * p.R))
+    return CrossEvidence((theta, theta + np.pi / 2), center, 0.5 + 0.3 * evidence, fitted=True)

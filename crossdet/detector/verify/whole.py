@@ -1,0 +1,87 @@
+"""The whole-cross tests every variant shares: white quadrants between the bars, bars that stop at the ring."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..rectify import Patch
+from ._whole_kernels import white_away_from_lines
+from .levels import INNER, PatchLevels, _ang_dist, _grid, _grid_angle
+
+__all__ = ["MIN_WHITE_QUADRANTS", "continued_arms", "dark_quadrants"]
+
+
+#: share of the inner disk away from both bars that must be white (about 0.9 on a real pattern; a dark blob
+#: inside an outline, e.g. a car's roof around a blank board, skeletonises to crossing lines too, at 0.2-0.45)
+MIN_WHITE_QUADRANTS = 0.6
+
+
+def _quadrants_white(p: Patch, lv: PatchLevels, bars) -> float:
+    """Share of the inner disk's valid pixels away from both bar lines (``(rho, theta)``) brighter than the
+    ring/board midpoint: the white quadrants of the cross (about 0.9 on a real pattern). One compiled pass."""
+    (rho1, t1), (rho2, t2) = bars[0], bars[1]
+    white, count = white_away_from_lines(p.img, p.radius, p.valid, INNER, float(np.cos(t1)), float(np.sin(t1)), float(rho1),
+                                         float(np.cos(t2)), float(np.sin(t2)), float(rho2), 0.2 * p.R, float(lv.threshold))
+    return white / count if count >= 8 else 0.0
+
+
+#: ``continued_arms``: beyond the ring (these ring radii out) ...
+_BEYOND = (1.06, 1.25)
+#: ... an arm goes on when its sector (within 12 degrees of the bar) is darker than the sectors between the arms
+#: (45 degrees off) by more than this share of the ring's contrast
+_CONTINUED_DEPTH = 0.4
+
+
+def continued_arms(p: Patch, lv: PatchLevels, angles: tuple[float, float]) -> int:
+    """How many of the cross's four arms go on beyond the ring.
+
+    A pattern's bars stop at the ring's inner edge, and the board around the ring is white: beyond the ring
+    (``_BEYOND`` radii), the sector along each arm is as bright as the sectors between the arms. The dark
+    gaps between tiled boards, a line across the board or a cross larger than the ring hypothesised around it
+    are darker along the arms. Sectors with fewer than 4 valid pixels (a ring cut by the border) count as
+    stopping. ``angles`` are the bars' directions (patch coordinates, radians).
+    """
+    ang = _grid_angle(p.n)
+    r0 = p.radius.ravel()
+    ring = (r0 > _BEYOND[0]) & (r0 < _BEYOND[1]) & p.valid.ravel()
+    img = p.img.ravel()
+    width = np.radians(12.0)
+    n = 0
+    for a in angles:
+        for arm in (a, a + np.pi):
+            on = ring & (_ang_dist(ang, arm) < width)
+            off = ring & (np.abs(_ang_dist(ang, arm) - np.pi / 4) < width)
+            if on.sum() < 4 or off.sum() < 4:
+                continue
+            if float(img[off].mean()) - float(img[on].mean()) > _CONTINUED_DEPTH * lv.contrast:
+                n += 1
+    return n
+
+
+def dark_quadrants(p: Patch, lv: PatchLevels, center, angles: tuple[float, float]) -> int:
+    """How many of the four quadrants between the bars (0.3-0.65 ring radii from the crossing, over 20 degrees
+    from each bar) are not board-white: their mean below the white by more than 0.4 of the ring's contrast.
+
+    A pattern's quadrants are white board (a shadow's edge may darken one); a hypothesis whose "cross" is a
+    dark gap or another ring next to it has dark ones. Quadrants with fewer than 4 valid pixels do not count.
+    ``center`` is the crossing in patch pixels, ``angles`` the bars' directions.
+    """
+    xs, ys = _grid(p.n)
+    cx, cy = float(center[0]), float(center[1])
+    r = np.hypot(xs - cx, ys - cy) / p.R
+    a = np.arctan2(ys - cy, xs - cx)
+    sel = (r > 0.3) & (r < 0.65) & p.valid.ravel()
+    img = p.img.ravel()
+    width = np.radians(25.0)  # half-width around the quadrant's middle: over 20 degrees from each bar at 90
+    a1, a2 = float(angles[0]), float(angles[1])
+    mids = []
+    for b1 in (a1, a1 + np.pi):
+        for b2 in (a2, a2 + np.pi):
+            d = (b2 - b1 + np.pi) % (2 * np.pi) - np.pi
+            mids.append(b1 + d / 2)  # halfway between two neighbouring arms
+    n = 0
+    for m in mids:
+        q = sel & (_ang_dist(a, m) < width)
+        if q.sum() >= 4 and lv.white - float(img[q].mean()) > 0.4 * lv.contrast:
+            n += 1
+    return n
