@@ -133,7 +133,7 @@ def test_render_frame(benchmark):
 
 def _best_candidate(img):
     """The first candidate (largest ring, best fit) that the detector accepts."""
-    from crossdet.detector.detector import _group
+    from crossdet.detector.search import _group
 
     cands = []
     for L, g in enumerate(pyramid(img, 3)):
@@ -216,12 +216,12 @@ NO_PATTERN = render.render(render.SceneParams(height_above_board_m=8.0, offset_x
 @pytest.mark.benchmark(group="no-pattern-frame")
 @pytest.mark.parametrize("last_resorts", ["all", "without-roof-blobs", "without-board-hulls", "none"])
 def test_frame_without_the_pattern(benchmark, last_resorts):
-    """A frame without the pattern runs every stage and every last resort: with all of them (the default), without
-    the roof blobs (session 15's, ``roof_blob_max_px=0``), without the board hulls (session 11's,
-    ``hull_max_blobs=0``) and without any (board and roof blobs, holes, hulls), against ArUco on the same frame."""
-    kw = {"all": {}, "without-roof-blobs": {"roof_blob_max_px": 0}, "without-board-hulls": {"hull_max_blobs": 0},
-          "none": {"hull_max_blobs": 0, "hole_board_block_size": 0, "blob_margin": 0}}[last_resorts]
-    det = crossdet.Detector(CAM, crossdet.DetectorParams(**kw))
+    """A frame without the pattern runs every stage and every fallback: with all of them (the default), without
+    the roof blobs, without the board hulls and without any fallback (board and roof blobs, holes, hulls),
+    against ArUco on the same frame."""
+    off = {"all": (), "without-roof-blobs": ("roof_blobs",), "without-board-hulls": ("board_hulls",),
+           "none": ("board_hulls", "board_holes", "board_blobs", "roof_blobs")}[last_resorts]
+    det = crossdet.Detector(CAM, crossdet.DetectorParams().without(*off))
     det.warmup()
     assert benchmark(det.detect, NO_PATTERN) == []
 

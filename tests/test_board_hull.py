@@ -152,7 +152,7 @@ def test_board_hull_candidates_keep_board_sized_blobs_largest_first():
     assert len(got) == 2 and np.allclose(centres[0], (40.5, 40.5), atol=1) and np.allclose(centres[1], (120.5, 60.5), atol=1)
     assert len(board_hull_candidates(half, p, max_blobs=1)) == 1
     from dataclasses import replace
-    assert board_hull_candidates(half, replace(p, hull_max_blobs=0)) == []
+    assert board_hull_candidates(half, p, max_blobs=0) == []
     assert board_hull_candidates(np.zeros((0, 0), np.uint8), p) == []
 
 
@@ -160,14 +160,14 @@ def test_board_hull_candidates_keep_board_sized_blobs_largest_first():
 def test_small_grey_boards_without_a_hole_are_found_from_their_hulls(seed, index):
     """Rendered frames (the default spec) with a 9-11 px ring on a grey board on a dark car over concrete or sand:
     no board region, no ring outline, no hole in the narrow-block binary. Found within 0.5 px of the labelled centre
-    with the hull hypotheses; nothing is found without them (``hull_max_blobs=0``)."""
+    with the hull hypotheses; nothing is found without them (``without("board_hulls")``)."""
     image, label = dataset_frame("default", seed, index)
     assert label["has_pattern"] and 8 <= label["ring_diameter_px"] < 12
     cam = fisheye.default_camera()
     found = crossdet.Detector(cam).detect(image)
     assert len(found) == 1
     assert np.hypot(found[0].center[0] - label["center_px"][0], found[0].center[1] - label["center_px"][1]) < 0.5
-    assert crossdet.Detector(cam, DetectorParams(hull_max_blobs=0)).detect(image) == []
+    assert crossdet.Detector(cam, DetectorParams().without("board_hulls")).detect(image) == []
 
 
 def test_hull_max_blobs_is_validated():

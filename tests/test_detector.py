@@ -348,9 +348,9 @@ def test_small_ring_inside_the_board_frame_outline_is_found(scene):
     img, lab = render.render(SceneParams(**scene), cam)
     assert lab["ring_diameter_px"] < 16
     c = lab["center_px"]
-    without = crossdet.Detector(cam, crossdet.DetectorParams(frame_ratio=0, blob_margin=0, hull_max_blobs=0)).detect(img)
+    without = crossdet.Detector(cam, crossdet.DetectorParams().without("board_frame", "board_blobs", "board_hulls")).detect(img)
     assert not any(np.hypot(d.center[0] - c[0], d.center[1] - c[1]) < 3 for d in without)
-    for params in (crossdet.DetectorParams(blob_margin=0, hull_max_blobs=0), crossdet.DetectorParams()):
+    for params in (crossdet.DetectorParams().without("board_blobs", "board_hulls"), crossdet.DetectorParams()):
         found = crossdet.Detector(cam, params).detect(img)
         assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
 
@@ -372,7 +372,7 @@ def test_board_without_a_wide_block_region_is_found_by_the_narrow_fallback(scene
     cam = fisheye.default_camera()
     img, lab = render.render(SceneParams(**scene), cam)
     c = lab["center_px"]
-    without = crossdet.Detector(cam, crossdet.DetectorParams(fallback_board_block_size=0, hull_max_blobs=0)).detect(img)
+    without = crossdet.Detector(cam, crossdet.DetectorParams().without("narrow_boards", "board_hulls")).detect(img)
     assert not any(np.hypot(d.center[0] - c[0], d.center[1] - c[1]) < 3 for d in without)
     found = crossdet.Detector(cam).detect(img)
     assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
@@ -388,7 +388,7 @@ def test_drone_shadow_across_the_cross_does_not_move_the_centre():
     assert lab["shadow_on_pattern"] > 0.05 and lab["ring_diameter_px"] > 150
     err = {}
     for e in (0.0, 40.0):
-        found = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(edge_min_px=e)).detect(img)
+        found = crossdet.Detector(fisheye.default_camera(), (crossdet.DetectorParams() if e else crossdet.DetectorParams().without("edge_refine"))).detect(img)
         assert found and found[0].variant == "lines"
         err[e] = np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1])
     assert err[40.0] < 0.3
@@ -397,7 +397,7 @@ def test_drone_shadow_across_the_cross_does_not_move_the_centre():
 
 def test_a_small_ring_whose_outline_is_off_is_snapped_onto_it():
     """Rendered 12 px ring on a board over fresh asphalt (the default spec, seed 2, frame 82): no outline found
-    fits the ring, and without snapping (``snap_shift=0``) the frame is missed; moved and scaled onto the darkest
+    fits the ring, and without snapping (``without("snap")``) the frame is missed; moved and scaled onto the darkest
     ring nearby, an outline verifies, within 1 px of the labelled centre."""
     img, lab = render.render(SceneParams(
         blur_px=0.504, car_heading_deg=217.2001, drone_shadow=False, ground="fresh_asphalt",
@@ -406,8 +406,8 @@ def test_a_small_ring_whose_outline_is_off_is_snapped_onto_it():
     assert 10 < lab["ring_diameter_px"] < 14
     cam = fisheye.default_camera()
     # the board-blob last resort (``blob_margin``) finds this frame too: off, so that the snap alone is tested
-    assert crossdet.Detector(cam, crossdet.DetectorParams(snap_shift=0.0, blob_margin=0)).detect(img) == []
-    for params in (crossdet.DetectorParams(blob_margin=0), crossdet.DetectorParams()):
+    assert crossdet.Detector(cam, crossdet.DetectorParams().without("snap", "board_blobs")).detect(img) == []
+    for params in (crossdet.DetectorParams().without("board_blobs"), crossdet.DetectorParams()):
         found = crossdet.Detector(cam, params).detect(img)
         assert found
         assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
@@ -417,14 +417,14 @@ def test_a_faint_small_ring_on_a_clipped_board_is_found_from_the_board_blob():
     """Rendered 13 px ring on a board clipped white over a bright car roof (the default spec, seed 2, frame 141):
     the ring is blurred into the white and leaves no outline, and the board merges with the roof in the board
     binary. The board is its region's brightest solid blob: its moment ellipse, scaled to the ring, snaps and
-    verifies within 1 px of the labelled centre; without it (``blob_margin=0``) the frame is missed."""
+    verifies within 1 px of the labelled centre; without it (``without("board_blobs")``) the frame is missed."""
     img, lab = render.render(SceneParams(
         blur_px=1.6139, car_heading_deg=77.5714, drone_shadow=False, ground="fresh_asphalt",
         height_above_board_m=13.5415, noise=0.0078, offset_x_m=0.6046, offset_y_m=-0.3018, pitch_deg=-7.7224,
         roll_deg=-13.9054, seed=1007421105, sun_azimuth_deg=264.6409, sun_elevation_deg=58.0583, yaw_deg=191.1725))
     assert 12 < lab["ring_diameter_px"] < 15
     cam = fisheye.default_camera()
-    assert crossdet.Detector(cam, crossdet.DetectorParams(blob_margin=0)).detect(img) == []
+    assert crossdet.Detector(cam, crossdet.DetectorParams().without("board_blobs")).detect(img) == []
     found = crossdet.Detector(cam).detect(img)
     assert found
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
@@ -434,7 +434,7 @@ def test_the_board_blob_last_resort_also_looks_at_board_regions_too_many_to_narr
     """Rendered 12.7 px ring over concrete (the far tuning set, frame 213): the board regions cover more than
     ``max_roi_fraction`` of the frame, so the whole frame is searched instead, and no outline fits the ring.
     The board-blob last resort still looks at those regions: the board's blob gives the ring, within 1 px;
-    without it (``blob_margin=0``) and the holes fallback after it (which finds this ring too) the frame is missed."""
+    without it (``without("board_blobs")``) and the holes fallback after it (which finds this ring too) the frame is missed."""
     from crossdet.detector.threshold import pyramid
 
     img, lab = render.render(SceneParams(
@@ -446,8 +446,8 @@ def test_the_board_blob_last_resort_also_looks_at_board_regions_too_many_to_narr
     det = crossdet.Detector(cam)
     regions, _, _, boards = det._fine_regions(img, pyramid(img, 5))
     assert regions == [None] and boards  # the whole frame is searched; the regions are still known
-    assert crossdet.Detector(cam, crossdet.DetectorParams(blob_margin=0, hole_board_block_size=0)).detect(img) == []
-    holes = crossdet.Detector(cam, crossdet.DetectorParams(blob_margin=0)).detect(img)
+    assert crossdet.Detector(cam, crossdet.DetectorParams().without("board_blobs", "board_holes", "board_hulls")).detect(img) == []
+    holes = crossdet.Detector(cam, crossdet.DetectorParams().without("board_blobs")).detect(img)
     assert holes and np.hypot(holes[0].center[0] - lab["center_px"][0], holes[0].center[1] - lab["center_px"][1]) < 1.5
     found = det.detect(img)
     assert found
@@ -572,7 +572,7 @@ def test_a_half_faded_bar_on_a_clipped_board_still_counts_as_faded():
         sun_azimuth_deg=75.8217, sun_elevation_deg=26.3216, yaw_deg=8.323))
     assert crossdet.Detector(fisheye.default_camera()).detect(img)
     # the board-blob last resort (``blob_margin``) finds this frame too: off, so that the faded bar alone is tested
-    det = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(blob_margin=0))
+    det = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams().without("board_blobs"))
     found = det.detect(img)
     assert found
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 2.0
@@ -595,7 +595,7 @@ def test_a_ring_joined_to_the_board_frame_by_the_drone_shadow_is_found_at_full_r
         sun_azimuth_deg=176.4408, sun_elevation_deg=70.2338, yaw_deg=194.5361))
     assert lab["shadow_on_pattern"] > 0.01 and 50 < lab["ring_diameter_px"] < 70
     cam = fisheye.default_camera()
-    assert crossdet.Detector(cam, crossdet.DetectorParams(wide_min_px=0)).detect(img) == []
+    assert crossdet.Detector(cam, crossdet.DetectorParams().without("wide")).detect(img) == []
     found = crossdet.Detector(cam).detect(img)
     assert found
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 0.5
@@ -638,7 +638,7 @@ def test_a_detection_of_a_pattern_whose_centre_is_just_off_the_frame_is_not_a_fa
 
 
 def test_a_close_board_has_its_ring_searched_before_the_small_bright_blobs():
-    """Rendered 210 px ring at 0.63 m (the default spec, seed 1, frame 110): without ``large_boards`` ten
+    """Rendered 210 px ring at 0.63 m (the default spec, seed 1, frame 110): without ``board_levels`` ten
     full-resolution stages over small bright blobs run before the coarse level that holds the ring; with it,
     the board's ring level is searched first, on the board's crop, and the ring is found in that one stage."""
     from .helpers import searched_stages
@@ -650,7 +650,7 @@ def test_a_close_board_has_its_ring_searched_before_the_small_bright_blobs():
     stages = {}
     for flag in (True, False):
         # the quick look at quarter resolution (``quick_boards``) finds this board too: off, to test the other alone
-        params = crossdet.DetectorParams(large_boards=flag, quick_boards=False)
+        params = (crossdet.DetectorParams() if flag else crossdet.DetectorParams().without("board_levels")).without("quick_boards")
         found, seen = searched_stages(crossdet.Detector(fisheye.default_camera(), params), img)
         assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 0.5
         stages[flag] = seen
@@ -682,7 +682,7 @@ def test_a_large_ring_is_found_from_the_quick_look_at_quarter_resolution():
         for quick in (True, False):
             scales.clear()
             found, seen = searched_stages(crossdet.Detector(fisheye.default_camera(),
-                                                            crossdet.DetectorParams(quick_boards=quick)), img)
+                                                            (crossdet.DetectorParams() if quick else crossdet.DetectorParams().without("quick_boards"))), img)
             assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 0.5
             if quick:
                 assert scales == [4] and len(seen) == 1 and seen[0][0] == 3 and seen[0][1] != (0, 0)
@@ -709,7 +709,7 @@ def test_a_faint_small_ring_passes_the_precheck_by_its_bilinear_mean(scene):
     img, lab = render.render(SceneParams(**scene))
     assert crossdet.Detector(fisheye.default_camera()).detect(img)
     # the board-blob last resort (``blob_margin``) finds these frames too: off, so that the precheck alone is tested
-    det = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(blob_margin=0))
+    det = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams().without("board_blobs"))
     found = det.detect(img)
     assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
     saved = P._smooth_ring_contrast

@@ -317,7 +317,7 @@ def test_a_board_merged_with_a_bright_roof_is_the_roof_blob_s_brightest_pixels(s
     bright car roof. Board and roof make one bright blob about 240 px long, too large for a board region, and the
     ring leaves no outline; the blob's 99th percentile (211) is roof, under the board's white (250-254). The
     roof-blob fallback takes the blob's brightest 60 px for the board and finds the ring within 0.5 px; with it
-    off (``roof_blob_max_px=0``) the frame is lost."""
+    off (``without("roof_blobs")``) the frame is lost."""
     from crossdet.detector.threshold import bright_binary, pyramid, roof_blobs
 
     from .helpers import dataset_frame
@@ -327,7 +327,7 @@ def test_a_board_merged_with_a_bright_roof_is_the_roof_blob_s_brightest_pixels(s
     p = DetectorParams()
     boxes = roof_blobs(bright_binary(pyramid(image, 2)[1], p), p, image.shape)
     assert any(x0 < cx < x1 and y0 < cy < y1 for x0, y0, x1, y1 in boxes)  # the ring is inside a roof blob
-    assert crossdet.Detector(fisheye.default_camera(), DetectorParams(roof_blob_max_px=0)).detect(image) == []
+    assert crossdet.Detector(fisheye.default_camera(), DetectorParams().without("roof_blobs")).detect(image) == []
 
 
 @pytest.mark.parametrize("seed,index", [(20, 161), (26, 261)])
@@ -657,7 +657,7 @@ def test_nadir_level_closed_form_and_search_order():
     """The level where a nadir ring is 2.5 px wide: log2(0.1 f D / h / 2.5); with the altitude the detector
     searches that level first, then the finer ones."""
     import crossdet
-    import crossdet.detector.detector
+    import crossdet.detector.search
     import fisheye
     from crossdet.detector.threshold import nadir_level
 
@@ -667,7 +667,7 @@ def test_nadir_level_closed_form_and_search_order():
     assert nadir_level(0.45, 180.0, p) == pytest.approx(4.0)
     det = crossdet.Detector(fisheye.default_camera())
     order = []
-    orig = crossdet.detector.detector.ring_candidates
+    orig = crossdet.detector.search.ring_candidates
 
     def spy(binary, level, params, **kw):
         order.append(level)
@@ -675,14 +675,14 @@ def test_nadir_level_closed_form_and_search_order():
 
     img = np.full((480, 752), 128, np.uint8)
     try:
-        crossdet.detector.detector.ring_candidates = spy
+        crossdet.detector.search.ring_candidates = spy
         det.detect(img, altitude_m=3.6)      # levels 0..1, best 1.0: level 1 first, then 0 (the whole frame)
         assert order and order[0] == 1 and set(order) == {0, 1}
         order.clear()
         det.detect(img)                      # no altitude: coarse levels before the whole frame, the coarsest first
         assert order[0] == p.pyramid_levels - 1 == 3 and order[-1] == 0
     finally:
-        crossdet.detector.detector.ring_candidates = orig
+        crossdet.detector.search.ring_candidates = orig
 
 
 def test_altitude_keeps_a_ring_far_off_axis():
@@ -707,7 +707,7 @@ def test_a_board_with_a_large_ring_is_searched_first_at_the_ring_level():
     pyramid level where the ring is ~2.5 px wide, and the board's region is searched there first, on a
     crop of that level, before any full-resolution search; the ring is found in that first stage."""
     import crossdet
-    import crossdet.detector.detector
+    import crossdet.detector.search
     from crossdet.detector.threshold import board_rois, bright_binary, ring_level, ring_min_px
 
     p = DetectorParams()
@@ -727,19 +727,19 @@ def test_a_board_with_a_large_ring_is_searched_first_at_the_ring_level():
     assert len(regs) == 1 and regs[0].holed
     assert 53 <= regs[0].hole_px <= 63                      # the ring's outer diameter, widened by pyrDown's blur
     seen = []
-    orig = crossdet.detector.detector.ring_candidates
+    orig = crossdet.detector.search.ring_candidates
 
     def spy(binary, level, params, **kw):
         seen.append((level, binary.shape, kw.get("offset")))
         return orig(binary, level, params, **kw)
 
     try:
-        crossdet.detector.detector.ring_candidates = spy
+        crossdet.detector.search.ring_candidates = spy
         # the half-resolution regions' early stage (the quick look at quarter resolution, on by default, is
         # tested on a rendered frame)
-        found = crossdet.Detector(None, DetectorParams(quick_boards=False)).detect(img)
+        found = crossdet.Detector(None, DetectorParams().without("quick_boards")).detect(img)
     finally:
-        crossdet.detector.detector.ring_candidates = orig
+        crossdet.detector.search.ring_candidates = orig
     level, shape, off = seen[0]
     box = regs[0].box
     assert level == 1 and off == (box[0] // 2 * 2, box[1] // 2 * 2)
@@ -864,7 +864,7 @@ def _drawn_cross(radius: float, *, shadow: bool, size=(480, 752), ss: int = 4):
 def test_bar_edges_give_the_crossing_where_a_shadow_pulls_the_dark_mass_fit(shadow):
     """Against the drawn crossing: from a guess 2 px off with bar angles 2 deg off, the bars' edges give the
     centre within 0.1 px, with or without a shadow along one side of a bar; the detector's within 0.15 px.
-    Without the edges (``edge_min_px=0``) the shadowed frame's centre is pulled off by more than 1 px."""
+    Without the edges (``without("edge_refine")``) the shadowed frame's centre is pulled off by more than 1 px."""
     import crossdet
     from crossdet.detector.refine import refine_center_edges
     from crossdet.detector.rectify import Patch, ViewGeometry
@@ -878,7 +878,7 @@ def test_bar_edges_give_the_crossing_where_a_shadow_pulls_the_dark_mass_fit(shad
     assert np.hypot(*(patch.to_pixels(got[None])[0] - truth)) < 0.1
     err = {}
     for e in (0.0, 40.0):
-        found = crossdet.Detector(None, crossdet.DetectorParams(edge_min_px=e)).detect(img)
+        found = crossdet.Detector(None, (crossdet.DetectorParams() if e else crossdet.DetectorParams().without("edge_refine"))).detect(img)
         assert found
         err[e] = np.hypot(*(np.array(found[0].center) - truth))
     assert err[40.0] < 0.15  # the drawing itself rounds bar ends to a quarter pixel
@@ -1071,7 +1071,7 @@ def test_a_board_too_large_for_a_region_has_its_ring_searched_first_at_the_ring_
     """A close board (300 px, above ``board_max_px``) makes no region (in rendered frames the white quadrants
     inside its ring often do, and were searched first): its bright blob's hole (the ring, 0.68 of the side) is
     reported as a large board (``board_rois(large=...)``), and its ring's level (3: a 204 px ring is 2.5 px wide at
-    x1/8) is searched first, on the board's crop; the ring is found in that first stage. Without ``large_boards``
+    x1/8) is searched first, on the board's crop; the ring is found in that first stage. Without ``board_levels``
     the whole frame's level 3 is searched instead. A bare board gives no detection."""
     import crossdet
     from crossdet.detector.threshold import board_rois, bright_binary
@@ -1100,7 +1100,7 @@ def test_a_board_too_large_for_a_region_has_its_ring_searched_first_at_the_ring_
     assert len(large) == 1 and 0.95 * 204 <= large[0].hole_px <= 1.1 * 204  # the ring's outer diameter
     assert crossdet.Detector(None).detect(drawn(False)[0]) == []  # a bare board (its rim is a holed bright blob too)
     for flag in (True, False):
-        found, seen = searched_stages(crossdet.Detector(None, DetectorParams(large_boards=flag, quick_boards=False)), img)
+        found, seen = searched_stages(crossdet.Detector(None, (DetectorParams() if flag else DetectorParams().without("board_levels")).without("quick_boards")), img)
         assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
         if flag:
             assert seen == [(3, (large[0].box[0] // 8 * 8, large[0].box[1] // 8 * 8))]  # level 3's crop, on its grid

@@ -267,4 +267,4 @@ def test_small_grey_boards_on_dark_cars_are_found_from_their_holes(spec, seed, i
 
     with_holes, found = hits(crossdet.DetectorParams())
     assert len(with_holes) == 1 and len(found) == 1
-    assert hits(crossdet.DetectorParams(hole_board_block_size=0))[0] == []
+    assert hits(crossdet.DetectorParams().without("board_holes", "board_hulls"))[0] == []

@@ -1,14 +1,22 @@
-"""Every threshold of the detector in one frozen dataclass."""
+"""Every threshold of the detector, the search stages and rescues it runs, and its work budget, in one frozen
+dataclass whose fields are grouped by stage (their names carry the stage, as OpenCV ArUco's do)."""
 
 from __future__ import annotations
 
 import math
 
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 
-__all__ = ["DetectorParams", "VARIANTS"]
+__all__ = ["DetectorParams", "FALLBACKS", "RESCUES", "SEARCH_STAGES", "VARIANTS"]
 
 VARIANTS = ("closing", "thinning", "lines")
+#: the search stages, in the order a frame runs them (``crossdet.detector.search``; ``Detection.stage``)
+SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "frame", "region_hulls",
+                 "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls")
+#: the stages run only when the stages before them found nothing
+FALLBACKS = ("narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls")
+#: the rescues the verification chain may give a failed hypothesis (``crossdet.detector.chain``)
+RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "faint", "model", "edge_refine")
 
 
 @dataclass(frozen=True)
@@ -17,7 +25,20 @@ class DetectorParams:
 
     Size bands (paper): ring axis < ``closing_max_px`` -> closing, up to
     ``thinning_max_px`` -> Guo-Hall thinning, above (or ring not whole) -> lines.
+
+    What runs is explicit: ``stages`` (the search stages, ``SEARCH_STAGES``) and ``rescues`` (the chain's
+    second chances, ``RESCUES``) are the enabled sets; ``without`` returns a copy with some turned off.
+
+    Examples
+    --------
+    >>> p = DetectorParams().without("board_blobs", "snap")
+    >>> "board_blobs" in p.stages, "snap" in p.rescues
+    (False, False)
     """
+
+    # --- what runs ---------------------------------------------------------------------------------
+    stages: frozenset = frozenset(SEARCH_STAGES)  #: the search stages run (``SEARCH_STAGES``)
+    rescues: frozenset = frozenset(RESCUES)  #: the verification chain's rescues run (``RESCUES``)
 
     # --- stage 1: adaptive threshold --------------------------------------------------
     block_size: int = 11          #: adaptive-threshold block (paper: 5 and 11 px), applied per pyramid level
@@ -26,16 +47,15 @@ class DetectorParams:
     fine_offset: float = 6.0      #: offset C at full resolution
     board_block_size: int = 31    #: half-resolution block for the bright-board regions of small rings
     board_offset: float = 8.0     #: a board is this much brighter than its surroundings (gray levels)
-    fallback_board_block_size: int = 15  #: nothing found: boards looked for again with this narrower block; 0: off
-    hole_board_block_size: int = 7  #: nothing found at all: small boards from this narrower block, their holes as rings; 0: off
-    hull_max_blobs: int = 12      #: then rings on the hulls of this many board-sized blobs of that binary; 0: off
-    wide_min_px: float = 60.0    #: still nothing: holed board regions this wide searched at full resolution, coarse block; 0: off
+    fallback_board_block_size: int = 15  #: ``narrow_boards``: boards looked for again with this narrower block
+    hole_board_block_size: int = 7  #: ``board_holes``: small boards from this narrower block, their holes as rings
+    hole_board_max_px: float = 30.0  #: ... boards up to this size (full-resolution px; rings to ~20 px)
+    hole_max_regions: int = 10    #: ... at most this many holed regions, most likely first
+    hull_max_blobs: int = 12      #: ``board_hulls``: rings on the hulls of this many board-sized blobs of that binary
+    wide_min_px: float = 60.0    #: ``wide``: holed board regions this wide searched at full resolution, coarse block
     board_min_px: float = 8.0     #: board size range at full resolution (px) searched at full resolution
     board_max_px: float = 160.0  #: large: a saturated car roof merges with the board
     small_roi_px: int = 20000     #: board regions up to this area (px) are searched before the coarse levels
-    large_boards: bool = True     #: boards too large for a region, with a large hole: their ring's level searched first
-    quick_boards: bool = True     #: boards with a ring of ~35 px or more are looked for first at
-    #: quarter resolution and their rings searched at their levels, before the half-resolution board regions are traced
     max_roi_fraction: float = 0.3  #: above this share of the frame, skip the region search
     roi_merge_gap_px: int = 6     #: board regions closer than this (full-resolution px) are searched as one
     roi_margin: float = 1.0       #: ``detect(roi=earlier_detection)``: its board grown by this many ring diameters
@@ -61,18 +81,20 @@ class DetectorParams:
     max_stage_work: int = 1_000_000_000  #: ... and any one search stage's (``Detection.stage``)
     deadline_ms: float | None = None  #: wall-clock limit of one ``detect()`` (ms), checked before each verification;
     #: None: none (results then depend only on the frame, not on the machine's speed)
-    edge_min_px: float = 40.0     #: rings this large (px): centre from the bars' edges at full resolution; 0: off
+    edge_min_px: float = 40.0     #: ``edge_refine``: rings this large (px): centre from the bars' edges at full resolution
     rectify_min_px: float = 40.0  #: rings this large (px) are rectified projectively from both ring edges
-    frame_ratio: float = 0.5      #: a failed outline up to twice the closing band may be the board's dark frame
-    #: (a square about twice the ring's size): the ring inside is tried at this fraction of its size; 0: off
-    snap_shift: float = 0.3       #: a failed small outline is moved (up to this many radii) and scaled onto a ring; 0: off
+    frame_ratio: float = 0.5      #: ``board_frame``: a failed outline up to twice the closing band may be the board's
+    #: dark frame (a square about twice the ring's size): the ring inside is tried at this fraction of its size
+    snap_shift: float = 0.3       #: ``snap``: a failed small outline is moved (up to this many radii) and scaled onto a ring
     snap_min_contrast: float = 10.0  #: ... when a ring that much darker than the white around it is found there
     #: (15 before session 13: a faint grey-board ring of 8-12 px measures 10-15)
-    blob_margin: float = 12.0     #: nothing found: a board region's brightest blobs (within this many gray levels of
-    #: its 99th percentile, at most 250: a clipped board) are boards, their ring ``board_ring_ratio`` of their size; 0: off
-    roof_blob_max_px: float = 400.0  #: ... and, still nothing, the bright blobs too large for a board region
+    blob_margin: float = 12.0     #: ``board_blobs``: a board region's brightest blobs (within this many gray levels of
+    #: its 99th percentile, at most 250: a clipped board) are boards, their ring ``board_ring_ratio`` of their size
+    roof_blob_max_px: float = 400.0  #: ``roof_blobs``: the bright blobs too large for a board region
     #: (``board_max_px``) up to this size (px; a board merged with a bright car roof): their brightest pixels,
-    #: at most a small board's worth, are the board (its level within ``blob_margin`` of theirs, so only with it); 0: off
+    #: at most ``roof_top_px``, are the board (its level within ``blob_margin`` of theirs, so only with ``board_blobs``)
+    roof_top_px: float = 60.0     #: ... the board is among a blob box's brightest this many px (the board of the
+    #: smallest ring, 7 px, covers about 50 px at 2:1 obliquity)
     board_ring_ratio: float = 0.68  #: ring outer diameter / board side (PATTERN.md, measured on real frames)
     # --- stage 3: cross verification ------------------------------------------------------
     closing_max_px: float = 30.0  #: paper: axis < 30 px -> closing + four areas
@@ -82,8 +104,8 @@ class DetectorParams:
     faint_min_contrast: float = 6.0  #: ... and at least this ring-board contrast (gray levels)
     clipped_min_contrast: float = 4.0  #: ... or this much on a clipped board (its white at ``verify.CLIPPED_WHITE``
     #: or above): the clipping cuts the upper half of its noise off, and a 1 px stroke on it fades to a few gray levels
-    model_max_px: float = 16.0    #: rings under this many px across that fail both: the pattern's image fitted
-    #: to the gray levels (``verify.verify_model``); 0: off
+    model_max_px: float = 16.0    #: ``model``: rings under this many px across that fail both: the pattern's image
+    #: fitted to the gray levels (``verify.model``)
     model_z: float = 6.0          #: ... the cross (both bars) this many standard errors deep
     max_area_ratio: float = 3.0   #: closing: largest / smallest of the four areas
     max_center_offset: float = 0.2  #: crossing point to ellipse centre, in ring radii
@@ -91,6 +113,8 @@ class DetectorParams:
     bar_width_range: tuple[float, float] = (0.1, 0.34)  #: lines: bar width in ring radii (nominal 0.2)
     lines_min_angle_deg: float = 40.0  #: lines: least angle between the two bars (90 when rectified; less when cut)
     min_score: float = 0.35       #: detections below are dropped
+    short_hull_min_score: float = 0.5  #: a hull of fewer than 8 points is verified from its ellipse and must score
+    #: this much (noise makes such hulls too)
     whole_cross_min_px: float = 12.0  #: rings this large (major axis, px) must show a whole cross (below, the
     #: quadrants of a blurred ring are a pixel or two, and the faint and model tests judge the cross):
     max_continued_arms: int = 1   #: the bars stop at the ring: at most this many of the four arms may seem to go on
@@ -109,7 +133,6 @@ class DetectorParams:
     partial_in_regions: bool = True  #: board regions reaching the frame's edge are searched for cut rings at full
     #: resolution too (a ring cut near its centre, squeezed 3-4:1 at 75 degrees off-axis, is a pixel thick and broken
     #: up on the coarse levels)
-    nested_search: bool = True    #: a failed border-cut outline: search its undistorted patch for the ring inside
     # --- geometry --------------------------------------------------------------------------
     ring_diameter_m: float = 1.0  #: outer ring diameter (PATTERN.md)
     lut_bins: int = 1000          #: LUT undistorter table size (paper)
@@ -159,28 +182,37 @@ class DetectorParams:
             raise ValueError(f"bar_width_range must be (lo, hi) with 0 < lo < hi, got {self.bar_width_range}")
         if self.ring_diameter_m <= 0:
             raise ValueError(f"ring_diameter_m must be positive, got {self.ring_diameter_m}")
-        fb = self.fallback_board_block_size
-        if not isinstance(fb, int) or (fb != 0 and (fb < 3 or fb % 2 == 0)):
-            raise ValueError(f"fallback_board_block_size must be 0 (off) or an odd integer >= 3, got {fb!r}")
-        hb = self.hole_board_block_size
-        if not isinstance(hb, int) or (hb != 0 and (hb < 3 or hb % 2 == 0)):
-            raise ValueError(f"hole_board_block_size must be 0 (off) or an odd integer >= 3, got {hb!r}")
-        if not isinstance(self.hull_max_blobs, int) or isinstance(self.hull_max_blobs, bool) or self.hull_max_blobs < 0:
-            raise ValueError(f"hull_max_blobs must be an integer >= 0 (0: off), got {self.hull_max_blobs!r}")
-        if not 0 <= self.frame_ratio < 1:
-            raise ValueError(f"frame_ratio must be in [0, 1) (0: off), got {self.frame_ratio!r}")
-        if not (isinstance(self.wide_min_px, (int, float)) and self.wide_min_px >= 0):
-            raise ValueError(f"wide_min_px must be a size in pixels >= 0 (0: off), got {self.wide_min_px!r}")
-        if not (isinstance(self.snap_shift, (int, float)) and 0 <= self.snap_shift <= 1):
-            raise ValueError(f"snap_shift must be in [0, 1] ring radii (0: off), got {self.snap_shift!r}")
-        if not (isinstance(self.blob_margin, (int, float)) and self.blob_margin >= 0):
-            raise ValueError(f"blob_margin must be a number of gray levels >= 0 (0: off), got {self.blob_margin!r}")
-        if not (isinstance(self.roof_blob_max_px, (int, float)) and self.roof_blob_max_px >= 0):
-            raise ValueError(f"roof_blob_max_px must be a size in px >= 0 (0: off), got {self.roof_blob_max_px!r}")
+        for name in ("fallback_board_block_size", "hole_board_block_size"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 3 or v % 2 == 0:
+                raise ValueError(f"{name} must be an odd integer >= 3 (turn its stage off in stages), got {v!r}")
+        for name in ("hull_max_blobs", "hole_max_regions"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be an integer >= 1 (turn its stage off in stages), got {v!r}")
+        for name in ("wide_min_px", "blob_margin", "roof_blob_max_px", "roof_top_px", "model_max_px", "edge_min_px",
+                     "hole_board_max_px"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ValueError(f"{name} must be a positive number (turn its stage or rescue off in stages or "
+                                 f"rescues), got {v!r}")
+        for name, names in (("stages", SEARCH_STAGES), ("rescues", RESCUES)):
+            v = getattr(self, name)
+            if isinstance(v, str) or not hasattr(v, "__iter__"):
+                raise ValueError(f"{name} must be a set of names from {names}, got {v!r}")
+            v = frozenset(v)
+            bad = sorted(str(x) for x in v if x not in names)
+            if bad:
+                raise ValueError(f"{name}: unknown {bad}; known: {names}")
+            object.__setattr__(self, name, v)
+        if not 0 <= self.short_hull_min_score <= 1:
+            raise ValueError(f"short_hull_min_score must be in [0, 1], got {self.short_hull_min_score!r}")
+        if not (isinstance(self.frame_ratio, (int, float)) and 0 < self.frame_ratio < 1):
+            raise ValueError(f"frame_ratio must be in (0, 1) (turn board_frame off in rescues), got {self.frame_ratio!r}")
+        if not (isinstance(self.snap_shift, (int, float)) and 0 < self.snap_shift <= 1):
+            raise ValueError(f"snap_shift must be in (0, 1] ring radii (turn snap off in rescues), got {self.snap_shift!r}")
         if not (isinstance(self.board_ring_ratio, (int, float)) and 0 < self.board_ring_ratio < 1):
             raise ValueError(f"board_ring_ratio must be in (0, 1), got {self.board_ring_ratio!r}")
-        if not (isinstance(self.model_max_px, (int, float)) and self.model_max_px >= 0):
-            raise ValueError(f"model_max_px must be a size in pixels >= 0 (0: off), got {self.model_max_px!r}")
         if not (isinstance(self.model_z, (int, float)) and self.model_z > 0):
             raise ValueError(f"model_z must be a positive number of standard errors, got {self.model_z!r}")
         if not (isinstance(self.clipped_min_contrast, (int, float)) and math.isfinite(self.clipped_min_contrast)
@@ -191,8 +223,19 @@ class DetectorParams:
         if not isinstance(self.roi_merge_gap_px, int) or self.roi_merge_gap_px < 0:
             raise ValueError(f"roi_merge_gap_px must be an integer >= 0, got {self.roi_merge_gap_px!r}")
 
+    def without(self, *names: str) -> "DetectorParams":
+        """A copy with the named search stages and rescues turned off (``"board_blobs"``, ``"snap"``, ...)."""
+        bad = sorted(n for n in names if n not in SEARCH_STAGES and n not in RESCUES)
+        if bad:
+            raise ValueError(f"without: unknown stages or rescues {bad}; known: {SEARCH_STAGES + RESCUES}")
+        return replace(self, stages=self.stages - set(names), rescues=self.rescues - set(names))
+
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The fields as JSON-ready values (the enabled sets as sorted lists)."""
+        d = asdict(self)
+        d["stages"] = [n for n in SEARCH_STAGES if n in self.stages]
+        d["rescues"] = [n for n in RESCUES if n in self.rescues]
+        return d
 
     @classmethod
     def from_dict(cls, data: dict) -> "DetectorParams":

@@ -1,0 +1,347 @@
+"""The verification chain: one ring hypothesis from its outline to a Detection, or None.
+
+For each candidate the chain runs, in order: the cheap contrast precheck in image pixels (``precheck``), the
+ellipse in the undistorted view, the rectified patch (``rectify``), the ring and board levels, the cross test
+of the candidate's size band (``verify.closing``, ``verify.thinning`` or ``verify.lines``), the small-ring
+tests when that fails (``verify.faint``, ``verify.model``), the whole-cross tests (``verify.whole``) and the
+sub-pixel centre (``refine``). The rescues a failed hypothesis may get are named entries of
+``DetectorParams.rescues``: ``board_frame`` (a small outline may be the board's dark frame: the ring inside),
+``snap`` and ``snap_shape`` (a small outline moved, scaled and shaped onto the ring nearby), ``recentre`` (a cut
+ring moved onto the bars' crossing and verified again), ``nested`` (a cut outline's patch searched for a ring
+inside), ``faint`` and ``model`` (the small-ring tests) and ``edge_refine`` (a large ring's centre from the bars'
+edges). Every verification is charged to the frame's work budget.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+
+import cv2
+import numpy as np
+
+from ._precheck_kernels import snap_ring
+from ._stats import percentile
+from .budget import COST
+from .candidates import RingCandidate, ellipse_points, fit_residual, ring_candidates
+from .detection import Detection
+from .ellipse_fit import fit_ellipse
+from .params import RESCUES, VARIANTS, DetectorParams
+from .precheck import _SNAP_COS, _SNAP_MAX_AXIS_RATIO, _SNAP_RATIOS, _SNAP_SIN, _ring_contrast_ok, _scaled, _snap_shape
+from .rectify import Patch, ViewGeometry, _circle_through, _two_circle_frame, ellipse_affine, ring_edge
+from .refine import refine_center, refine_center_edges
+from .verify.closing import verify_closing
+from .verify.faint import verify_faint
+from .verify.levels import PATCH_RADIUS, faint_floor, patch_levels
+from .verify.lines import verify_lines
+from .verify.model import verify_model
+from .verify.thinning import verify_thinning
+from .verify.whole import continued_arms, dark_quadrants
+
+__all__ = ["RESCUES", "Verifier"]
+
+#: the rescues a failed hypothesis may get, in the order the chain tries them (``DetectorParams.rescues``)
+_VERIFY = {"closing": verify_closing, "thinning": verify_thinning, "lines": verify_lines}
+
+
+class Verifier:
+    """The verification chain of a detector's parameters and view geometry.
+
+    Parameters
+    ----------
+    params : DetectorParams
+    geometry : ViewGeometry
+        The camera's undistortion (virtual pinhole views).
+    camera : fisheye.CameraModel or None
+    """
+
+    def __init__(self, params: DetectorParams, geometry: ViewGeometry, camera) -> None:
+        self.params = params
+        self.geometry = geometry
+        self.camera = camera
+
+    def candidate_variant(self, minor_px: float, partial: bool) -> str:
+        """A ring cut by the border goes to ``lines`` (when allowed), any other by its size."""
+        return "lines" if partial and "lines" in self.params.variants else self.choose_variant(minor_px)
+
+    def choose_variant(self, minor_px: float) -> str:
+        """The paper's size bands (axis < 30 px closing, 30-150 thinning, else lines), within ``params.variants``."""
+        p = self.params
+        band = "closing" if minor_px < p.closing_max_px else "thinning" if minor_px < p.thinning_max_px else "lines"
+        if band in p.variants:
+            return band
+        order = {v: i for i, v in enumerate(VARIANTS)}
+        return min(p.variants, key=lambda v: abs(order[v] - order[band]))
+
+    def rectified_patch(self, gray: np.ndarray, view, ell_v, R: int, *, partial: bool = False) -> Patch:
+        """Canonical patch of a ring: ellipse moved onto the ring's real outer edge, then (large rings)
+        rectified projectively from the outer and inner edges (two concentric circles), twice.
+
+        A ring cut by the frame border (``partial``) starts from an ellipse fitted to a short arc,
+        often off by a good part of the radius: its outer edge is searched wider, up to three times.
+        """
+        if partial:
+            for _ in range(3):
+                edge = ring_edge(gray, view, ell_v, R, rising=True, r_lo=0.55, r_hi=1.5)
+                if edge is None:
+                    break
+                e_new = fit_ellipse(edge)
+                if not (min(e_new[1]) > 0 and 0.5 < max(e_new[1]) / max(ell_v[1]) < 2.0):
+                    break
+                moved = np.hypot(e_new[0][0] - ell_v[0][0], e_new[0][1] - ell_v[0][1]) / (max(ell_v[1]) / 2)
+                ell_v = e_new
+                if moved < 0.03:
+                    break
+        small = max(ell_v[1]) < self.params.closing_max_px
+        # a small ring's hypothesis (convex hull of a broken ring) can be well inside the ring: search wider.
+        # A larger whole ring's first look (contrast, outer edge) needs only half the patch resolution:
+        # the edges are measured again, at full resolution, in the patches that follow.
+        extent = 1.75 if small else 1.3
+        half = not small and not partial
+        patch = Patch(gray, view, ell_v, R // 2 if half else R, extent=extent)
+        lv0 = patch_levels(patch)
+        if lv0 is None or lv0.contrast < 0.5 * self.params.min_contrast:
+            return patch  # no ring-on-white here: rejected by the caller, skip the refits
+        edge = patch.edge(rising=True, r_hi=1.65 if small else 1.27)
+        if edge is None:
+            return Patch(gray, view, ell_v, R, extent=extent) if half else patch
+        e_out = fit_ellipse(edge)
+        if not (min(e_out[1]) > 0 and 0.7 < max(e_out[1]) / max(ell_v[1]) < (1.7 if small else 1.3)):
+            return Patch(gray, view, ell_v, R, extent=extent) if half else patch
+        G = best = ellipse_affine(e_out)  # unit circle -> virtual view
+        if max(e_out[1]) >= self.params.rectify_min_px:
+            # the edges of each frame are sampled in the image (``ring_edge``): only the last frame's patch is built
+            for _ in range(2):
+                outer = ring_edge(gray, view, G, R, rising=True)
+                inner = ring_edge(gray, view, G, R, rising=False, r_lo=0.4, r_hi=0.95)
+                if outer is None or inner is None:
+                    break
+                G_new = _two_circle_frame(outer, inner)
+                if G_new is None:
+                    break
+                if G[2, 0] or G[2, 1]:
+                    # already rectified: stop when the new frame moves the ring by < 0.2 px
+                    if np.max(np.abs(_circle_through(G_new) - _circle_through(G))) < 0.2:
+                        break
+                G = best = G_new
+        patch = Patch(gray, view, best, R)
+        patch.outer_ellipse = e_out
+        return patch
+
+    def verify(self, gray: np.ndarray, cand: RingCandidate, t: dict, *, snap: bool = False,
+                work: "_Work | None" = None) -> Detection | None:
+        """Verify one candidate; a small outline that fails may be the board's dark frame (real boards have one,
+        a square about twice the ring's size): then the ring inside it is tried, ``params.frame_ratio`` its size.
+        With ``snap`` (a small or holed board region), a small outline that still fails is moved and scaled onto
+        the darkest ring on white nearby (``snap_ring``) and verified once more."""
+        det = self.verify_one(gray, cand, t, work)
+        p = self.params
+        if det is not None or cand.partial or cand.major_px >= 2 * p.closing_max_px:
+            return det
+        frame = "board_frame" in p.rescues and cand.major_px * p.frame_ratio >= p.min_ring_px
+        if frame:
+            det = self.verify_one(gray, _scaled(cand, p.frame_ratio), t, work)
+        (cx, cy), (w, h), ang = cand.ellipse
+        if det is not None or not (snap and "snap" in p.rescues) or max(w, h) > _SNAP_MAX_AXIS_RATIO * min(w, h):
+            return det
+        # a small outline is often off the ring by a part of its radius (a hull of broken pieces, the frame's
+        # rounded square): the ellipse of its shape, moved and scaled onto the darkest ring on white nearby, then
+        # its shape fitted to the ring
+        for base in (1.0, p.frame_ratio) if frame else (1.0,):
+            t0 = time.perf_counter()
+            sc, x, y, k = snap_ring(gray, float(cx), float(cy), float(w), float(h), float(ang), base * _SNAP_RATIOS,
+                                    float(p.snap_shift), _SNAP_COS, _SNAP_SIN)
+            t["verification"] += time.perf_counter() - t0
+            if sc < p.snap_min_contrast or max(w, h) * k < p.min_ring_px:
+                continue
+            ell = ((x, y), (w * k, h * k), ang)
+            if max(w, h) * k < p.model_max_px and "snap_shape" in p.rescues:
+                ell = _snap_shape(gray, ell)  # a tiny ring's shape, fitted (a larger one's outline has it)
+            det = self.verify_one(gray, RingCandidate(ellipse_points(ell), ell, cand.residual, cand.hole_fraction,
+                                                       cand.level), t, work)
+            if det is not None:
+                return det
+        return None
+
+    def verify_one(self, gray: np.ndarray, cand: RingCandidate, t: dict, work: "_Work | None" = None) -> Detection | None:
+        """One hypothesis verified, one unit of the frame's work budget (None, unverified, once it is spent)."""
+        if work is not None and not work.budget.spend(work.stage):
+            return None
+        p = self.params
+        clock = time.perf_counter
+        t0 = clock()
+        variant = self.candidate_variant(cand.minor_px, cand.partial)
+        small = variant == "closing"
+        need = p.faint_min_contrast if small else 0.5 * p.min_contrast
+        bent = cand.residual > p.max_fit_residual  # not an ellipse in the image: the precheck's samples would miss it
+        if not cand.partial and not bent and not _ring_contrast_ok(gray, cand.ellipse, need):
+            t["verification"] += clock() - t0
+            return None
+        if work is not None:
+            work.charge("patch")
+        try:
+            view = self.geometry.virtual(cand.ellipse[0])
+        except ValueError:
+            return None
+        # a small ring's convex hull can have only a handful of points: then its image-space ellipse stands in,
+        # and the pattern must score higher (such hulls come from noise too)
+        short = len(cand.contour) < 8
+        outline = ellipse_points(cand.ellipse) if short else cand.contour
+        pts_v = view.from_pixels(outline)
+        pts_v = pts_v[np.isfinite(pts_v).all(axis=1)]
+        if len(pts_v) < 8:
+            return None
+        ell_v = fit_ellipse(pts_v)
+        if min(ell_v[1]) <= 0:
+            return None
+        residual = fit_residual(pts_v, ell_v) if bent else cand.residual
+        if residual > (1.5 if bent else 1.0) * p.max_fit_residual:
+            return None
+        patch, det = self.verify_view(gray, view, ell_v, variant, residual, cand.ellipse, cand.major_px,
+                                       partial=cand.partial, t=t, t0=t0, work=work)
+        if det is None and cand.partial and "nested" in p.rescues:
+            det = self.nested(gray, view, patch, t, work)
+        if det is not None and short and det.score < p.short_hull_min_score:
+            return None
+        return det
+
+    def verify_view(self, gray, view, ell_v, variant: str, residual: float, ellipse_px, major_px: float, *,
+                     partial: bool, t: dict, t0: float, recentre: bool = True, work: "_Work | None" = None):
+        """Patch, levels, cross variant and centre of a ring hypothesis (ellipse in the virtual view).
+
+        A border-cut ring's ellipse comes from a short arc and can sit a good part of the radius
+        off: there the bars may cross up to twice as far from the patch centre, and the
+        hypothesis is moved onto the crossing and verified once more from the start.
+        Returns ``(patch, detection or None)``.
+        """
+        p = self.params
+        clock = time.perf_counter
+        small = variant == "closing"
+        patch = self.rectified_patch(gray, view, ell_v, PATCH_RADIUS[variant], partial=partial)
+        lv = patch_levels(patch)
+        ok = lv is not None and lv.contrast >= p.min_contrast and lv.ring_fill >= p.min_ring_fill
+        ev = _VERIFY[variant](patch, lv, p) if ok else None
+        if ev is None and ok and partial and recentre and variant == "lines" and "recentre" in p.rescues:
+            far = _VERIFY[variant](patch, lv, replace(p, max_center_offset=2 * p.max_center_offset))
+            if far is not None:
+                _, axes, ang = ell_v
+                c_v = patch.to_virtual(np.array([far.center]))[0]
+                t["verification"] += clock() - t0
+                return self.verify_view(gray, view, ((float(c_v[0]), float(c_v[1])), axes, ang), variant, residual,
+                                         ellipse_px, major_px, partial=True, t=t, t0=clock(), recentre=False,
+                                         work=work)
+        # a small ring that fails its variant: the small-ring tests, when its patch shows a ring on white at all
+        small_ok = ev is None and small and major_px < p.closing_max_px and lv is not None \
+            and lv.contrast >= faint_floor(p, lv.white)
+        if small_ok and "faint" in p.rescues:
+            if work is not None:
+                work.charge("faint")
+            ev = verify_faint(patch, lv, p, scale=2 * patch.R / max(major_px, 1.0))  # faint or blurred small ring
+            if ev is not None and major_px >= p.whole_cross_min_px and ev.bars == 2:
+                # a small cross read from an angular profile alone (another ring's arc, the gap between two boards
+                # read as arms): on a ring large enough, the pattern's image must fit the gray levels too
+                if work is not None:
+                    work.charge("model")
+                if verify_model(gray, patch, p, major_px=major_px) is None:
+                    ev = None
+        if small_ok and ev is None and major_px < p.model_max_px and "model" in p.rescues:
+            if work is not None:
+                work.charge("model")
+            ev = verify_model(gray, patch, p, major_px=major_px)  # strokes under a pixel: fit the gray levels
+        t1 = clock()
+        t["verification"] += t1 - t0
+        if ev is None:
+            return patch, None
+        ref = (np.array(ev.center), (0.0, 0.0)) if ev.fitted else refine_center(patch, lv, ev)
+        if ref is None and ev.bars == 1:
+            # one bar clear and the other faded on a clipped board (``verify_faint``): the ring's centre, on a
+            # small ring whose canonical frame was fitted to its outer edge
+            ref = np.array([patch.c, patch.c]), (0.0, 0.0)
+        t["refinement"] += clock() - t1
+        if ref is None:
+            return patch, None
+        c_patch, spreads = ref
+        # a cut ring's patch is centred on its outer ellipse's centre (not rectified from two edges), which a
+        # steep tilt close by moves off the pattern's centre: its refined crossing may be farther off
+        reach = p.partial_max_center_offset if partial and variant == "lines" else p.max_center_offset
+        if math.hypot(c_patch[0] - patch.c, c_patch[1] - patch.c) > reach * patch.R:
+            return patch, None
+        if max(spreads) > 0.13:
+            return patch, None  # the "bars" are not bar-like
+        if major_px >= p.whole_cross_min_px and (continued_arms(patch, lv, ev.angles) > p.max_continued_arms
+                                                 or dark_quadrants(patch, lv, c_patch, ev.angles) > p.max_dark_quadrants):
+            return patch, None  # the "bars" go on beyond the ring, or what lies between them is not board: no cross
+        if "edge_refine" in p.rescues and major_px >= p.edge_min_px and ev.bars == 2:
+            # a large ring: the bars' edges at full resolution, which a shadow across the pattern does not move
+            t2 = clock()
+            sharp = refine_center_edges(gray, patch, c_patch, ev.angles)
+            if sharp is not None:
+                c_patch = sharp
+            t["refinement"] += clock() - t2
+        cu, cv = (float(v) for v in patch.to_pixels(c_patch[None, :])[0])
+        H, W = gray.shape
+        if not (-0.5 <= cu <= W - 0.5 and -0.5 <= cv <= H - 0.5):  # (False for NaN too)
+            return patch, None  # the crossing is off the frame: nothing to report in image pixels
+        fit_q = max(0.0, 1.0 - residual / p.max_fit_residual)
+        contrast_q = min(1.0, lv.contrast / 80.0)
+        score = min(max(0.25 * fit_q + 0.25 * contrast_q + 0.5 * float(ev.evidence), 0.0), 1.0)
+        if score < p.min_score:
+            return patch, None
+        distance = None
+        ray = patch.ray(c_patch)
+        if self.camera is not None:
+            # the major semi-axis in the virtual pinhole view is the least foreshortened
+            outer = getattr(patch, "outer_ellipse", ell_v)
+            distance = float(view.f * (p.ring_diameter_m / 2) / (max(outer[1]) / 2))
+        (ex, ey), (ew, eh), ea = ellipse_px
+        return patch, Detection(
+            center=(cu, cv),
+            variant=variant,
+            score=score,
+            ellipse=((float(ex), float(ey)), (float(ew), float(eh)), float(ea)),
+            distance_m=distance,
+            ray=None if ray is None else tuple(float(v) for v in ray),
+        )
+
+    def nested(self, gray: np.ndarray, view, patch: Patch, t: dict, work: "_Work | None" = None) -> Detection | None:
+        """Search a failed border-cut hypothesis' undistorted patch for a smaller ring inside it.
+
+        Near the frame border a fisheye bends and squeezes the pattern; the outline found there is
+        often the board's or the car's, cut by the border, with the ring inside. In the patch (a
+        perspective view) that ring is an ordinary ellipse: the patch is thresholded and searched
+        like a frame (border-cut rings included), and each ring found is verified from the start.
+        """
+        p = self.params
+        t0 = time.perf_counter()
+        img = patch.img.copy()
+        if not patch.valid.any():
+            return None
+        white = percentile(img[patch.valid], 90)
+        img[~patch.valid] = int(white)  # off the frame: board-white, so it adds no dark edges
+        block = max(11, 2 * (patch.n // 16) + 1)
+        b = cv2.adaptiveThreshold(img, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY_INV, block, p.offset)
+        b[~patch.valid] = 0
+        sub = ring_candidates(b, 0, p, partial=True)
+        t["verification"] += time.perf_counter() - t0
+        for c in sorted(sub, key=lambda c: -c.major_px):
+            if c.major_px > 0.85 * patch.n or c.major_px < 0.15 * patch.n:
+                continue
+            if work is not None and not work.budget.spend(work.stage, COST["nested"]):
+                return None
+            t0 = time.perf_counter()
+            pts_v = patch.to_virtual(c.contour)
+            ell_v = fit_ellipse(pts_v)
+            if min(ell_v[1]) <= 0:
+                continue
+            px = view.to_pixels(pts_v)
+            px = px[np.isfinite(px).all(axis=1)]
+            if len(px) < 8:
+                continue
+            ell_px = fit_ellipse(px)
+            variant = self.candidate_variant(min(ell_px[1]), c.partial)
+            _, det = self.verify_view(gray, view, ell_v, variant, c.residual, ell_px, max(ell_px[1]),
+                                       partial=c.partial, t=t, t0=t0, work=work)
+            if det is not None:
+                return det
+        return None

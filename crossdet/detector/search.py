@@ -1,0 +1,486 @@
+"""The search: named stages in a fixed order, and the one loop that runs them within the frame's work budget.
+
+A stage yields groups of ring candidates, most likely first (the same ring from several thresholds is one
+group); the loop verifies each group's members until one verifies (``Verifier.verify``), charges the frame's
+budget for every verification, and stops once ``max_detections`` patterns are found or the budget is spent.
+A fallback is a stage like any other, run only when the stages before it found nothing. The plan is built
+lazily (``plan``): the board regions are traced only when the stages that need them are reached.
+
+The stages, in the order a frame runs them (``SEARCH_STAGES``):
+
+- ``roi``: the previous frame's region (``detect(roi=...)``), at the ring's own levels, then full resolution.
+- ``quick_boards``: boards seen at quarter resolution whose hole is a ring of about 35 px or more, at its level.
+- ``board_levels``: boards too large for a region (close by) with a large hole, at the ring's level.
+- ``regions``: the clean rings of the half-resolution board regions, at full resolution.
+- ``levels``: the coarse pyramid levels of the whole frame.
+- ``frame``: the whole frame at full resolution (when the regions do not narrow the search).
+- ``region_hulls``: the convex hulls of broken rings in the board regions.
+- fallbacks, with nothing found: ``narrow_boards`` (boards from a narrower block), ``wide`` (large holed
+  regions, coarse block at full resolution), ``board_blobs`` (a region's brightest blob is the board),
+  ``roof_blobs`` (a board merged with a bright roof), ``board_holes`` (a small board's hole is its ring) and
+  ``board_hulls`` (the hull of a small board open on one side).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Iterator
+
+import numpy as np
+
+from .budget import WorkBudget
+from .candidates import (RingCandidate, board_blob_candidates, board_hole_candidates, board_hull_candidates,
+                         find_contours, ring_candidates)
+from .detection import Detection
+from .params import FALLBACKS, SEARCH_STAGES, DetectorParams
+from .roi import search_box
+from .threshold import (BoardRegion, board_rois, bright_binary, levels_for_altitude, nadir_level, pyramid, ring_level,
+                        ring_min_px, roof_blobs, threshold)
+
+__all__ = ["FALLBACKS", "SEARCH_STAGES", "BlobStage", "Frame", "HoleStage", "HullStage", "RoofBlobStage", "Stage",
+           "TraceStage", "plan", "run"]
+
+#: a board region's candidate passes: its clean rings, the hulls of broken ones, and the coarse block at full
+#: resolution (``wide``)
+_PASSES = {"clean": {"hull": False}, "hulls": {"hull": True, "hollow": False}, "wide": {"hull": False}}
+
+
+class _Work:
+    """One frame's work budget and the name of the search stage now spending it."""
+
+    __slots__ = ("budget", "stage")
+
+    def __init__(self, budget: WorkBudget) -> None:
+        self.budget = budget
+        self.stage = "frame"
+
+    def left(self) -> bool:
+        """The current stage may still verify (neither its cap nor the frame's is reached)."""
+        return self.budget.left(self.stage)
+
+    def charge(self, step: str) -> None:
+        """Charge a step of a verification already started (``budget.COST``)."""
+        from .budget import COST
+
+        self.budget.charge(self.stage, COST[step])
+
+
+@dataclass
+class Frame:
+    """One frame's state shared by the stages: the image, its pyramid, what has been traced and found."""
+
+    gray: np.ndarray
+    params: DetectorParams
+    camera: object
+    altitude_m: float | None
+    levels: list
+    pyr: list
+    work: _Work
+    t: dict
+    found: list = field(default_factory=list)
+    traced: dict = field(default_factory=dict)  #: (level, box, wide) -> (offset, binary, contours)
+    candidates_n: int = 0
+    #: the board regions (``Detector.fine_regions``), computed when a stage first needs them
+    regions: list | None = None
+    bright: np.ndarray | None = None
+    big_boards: list = field(default_factory=list)
+    boards: list = field(default_factory=list)
+
+    @property
+    def cut(self) -> bool:
+        """Rings cut by the border are looked for."""
+        return self.params.partial and "lines" in self.params.variants
+
+    @property
+    def loose(self) -> float | None:
+        """The image-space fit residual allowed before the ellipse is tested in the undistorted view."""
+        p = self.params
+        return None if self.camera is None else max(p.max_fit_residual_image, p.max_fit_residual)
+
+
+class Stage:
+    """A named search stage: ``groups(detector, frame)`` yields groups of ring candidates, most likely first,
+    each as ``(candidates, snap)`` (``snap``: a small outline that fails may be snapped onto a ring nearby)."""
+
+    name: str = "frame"
+
+    def groups(self, det, fr: Frame) -> Iterator[tuple[list[RingCandidate], bool]]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    @property
+    def fallback(self) -> bool:
+        return self.name in FALLBACKS
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r})"
+
+
+class TraceStage(Stage):
+    """Threshold, trace and fit: ring candidates from binaries of ``entries`` ``(level, region or None, pass)``
+    (a region's crop at a pyramid level, or the whole frame), each binary's groups best fit first, at most
+    ``params.max_candidates`` per binary."""
+
+    def __init__(self, name: str, entries: list, *, mask: str | None = None) -> None:
+        self.name = name
+        self.entries = list(entries)
+        self.mask = mask  #: ``"bright"`` or ``"narrow"``: the half-resolution board binary kept near at full resolution
+        self.narrow: np.ndarray | None = None
+
+    def groups(self, det, fr: Frame):
+        p, clock, t = fr.params, time.perf_counter, fr.t
+        mask = fr.bright if self.mask == "bright" else self.narrow
+        for L, reg, kind in self.entries:
+            if not fr.work.left():
+                return  # the stage's share or the frame's budget is spent: trace nothing more
+            t1 = clock()
+            box = None if reg is None else reg.box
+            key = (L, box, kind == "wide")
+            if key not in fr.traced:
+                if kind == "wide":
+                    off, b = (box[0], box[1]), threshold(fr.gray[box[1]:box[3], box[0]:box[2]], p, prefilter=True)
+                elif L == 0:
+                    off, b = det.fine_binary(fr.gray, reg, mask)
+                elif reg is None:
+                    off, b = (0, 0), threshold(fr.pyr[L], p)
+                else:
+                    off, b = _level_binary(fr.pyr[L], L, reg.box, p)
+                t2 = clock()
+                t["threshold"] += t2 - t1
+                fr.traced[key] = (off, b, find_contours(b))
+                t1 = t2
+            off, b, contours = fr.traced[key]
+            kw = _PASSES.get(kind) or {"partial": 0 < L <= p.partial_max_level and fr.cut}
+            if L == 0 and kind == "clean" and fr.cut and p.partial_in_regions and box is not None \
+                    and _at_border(box, fr.gray.shape):
+                # a board region reaching the frame's edge: its ring may be cut there, and a ring cut near its
+                # centre and squeezed far off-axis is a pixel thick, broken up on the coarse levels (the crop's
+                # other edges count as a border too: a ring the crop cuts is fitted from its arc as well)
+                kw = {**kw, "partial": True}
+            cands = ring_candidates(b, L, p, offset=off, max_residual=fr.loose, contours=contours, **kw)
+            groups = [g for g in _group(cands) if not _covered(g[0], fr.found)][: p.max_candidates]
+            fr.candidates_n += len(groups)
+            t["candidates"] += clock() - t1
+            # snapping a failed outline onto a ring nearby: on a small or holed board only (in a large
+            # region or the whole frame, the more hypotheses tested in noise, the more pass by chance)
+            snap = reg is not None and (reg.holed or _area(reg.box) <= p.small_roi_px)
+            for g in groups:
+                yield g, snap
+
+
+class BlobStage(Stage):
+    """``board_blobs``: a board clipped white over a bright roof leaves its faint small ring no outline; the
+    board itself, the brightest blob of its region, says where the ring is and how large (every board region,
+    also when they were too many to narrow the search)."""
+
+    name = "board_blobs"
+
+    def groups(self, det, fr: Frame):
+        for reg in fr.boards:
+            t1 = time.perf_counter()
+            cands = board_blob_candidates(fr.gray, reg.box, fr.params)
+            fr.t["candidates"] += time.perf_counter() - t1
+            for c in cands:
+                yield [c], True
+
+
+class RoofBlobStage(Stage):
+    """``roof_blobs``: a board merged with a bright roof into one blob too large for a region; the board,
+    clipped whiter than the roof, is its brightest few pixels (a board's worth at most)."""
+
+    name = "roof_blobs"
+
+    def groups(self, det, fr: Frame):
+        p = fr.params
+        t1 = time.perf_counter()
+        cands: list = []
+        for box in roof_blobs(fr.bright, p, fr.gray.shape):  # a blob in another's hole: the same boards twice
+            q = max(0.99, 1 - p.roof_top_px / _area(box))
+            cands += [c for c in board_blob_candidates(fr.gray, box, p, quantile=q)
+                      if not any(math.dist(c.ellipse[0], o.ellipse[0]) < 0.25 * o.major_px for o in cands)]
+        fr.t["candidates"] += time.perf_counter() - t1
+        for c in cands:
+            yield [c], True
+
+
+class HoleStage(Stage):
+    """``board_holes``: a grey board a few pixels across on a dark car roof is no brighter than the ground
+    around the car (no region) and its ring joins the board's edge (no outline): with a narrow block the
+    board is a blob and its ring and cross a hole, whose moments give the ring."""
+
+    name = "board_holes"
+
+    def groups(self, det, fr: Frame):
+        p, hp = fr.params, det.holes_params
+        t1 = time.perf_counter()
+        hb = det.hole_binary(fr)
+        regs = [r for r in board_rois(fr.pyr[1], hp, fr.gray.shape, bright=hb,
+                                      size_px=(p.board_min_px, p.hole_board_max_px)) if r.holed][: p.hole_max_regions]
+        cands = [c for r in regs for c in board_hole_candidates(hb, r.box)]
+        fr.t["candidates"] += time.perf_counter() - t1
+        for c in cands:
+            yield [c], True
+
+
+class HullStage(Stage):
+    """``board_hulls``: the board's white margin, a pixel wide at half resolution, is open on one side (no
+    hole); the blob's convex hull still covers the board, and its centre is the ring's."""
+
+    name = "board_hulls"
+
+    def groups(self, det, fr: Frame):
+        t1 = time.perf_counter()
+        cands = board_hull_candidates(det.hole_binary(fr), fr.params, camera=det.camera)
+        fr.t["candidates"] += time.perf_counter() - t1
+        for c in cands:
+            yield [c], True
+
+
+def plan(det, fr: Frame, roi=None) -> Iterator[Stage]:
+    """The frame's stages in order (``SEARCH_STAGES``), built as the search reaches them: the board regions
+    are traced only when a stage after ``quick_boards`` is needed."""
+    p, t, clock = fr.params, fr.t, time.perf_counter
+    if roi is not None:
+        t1 = clock()
+        got = search_box(roi, fr.gray.shape, margin=p.roi_margin)
+        t["threshold"] += clock() - t1
+        if got is not None and "roi" in p.stages:
+            box, ring_px = got
+            yield TraceStage("roi", roi_entries(box, ring_px, fr.levels, len(fr.pyr), p))
+    if "quick_boards" in p.stages and 0 in fr.levels:
+        quick = [e for e in det.quick_entries(fr.pyr, t) if e[0] in fr.levels]
+        if quick:
+            yield TraceStage("quick_boards", quick)
+    # the board regions, then the planned stages: consecutive entries of one stage name are one stage
+    entries = det.planned_entries(fr)
+    run_: list = []
+    for e in entries:
+        name = _stage_name(*e)
+        if run_ and run_[0] != name:
+            yield TraceStage(run_[0], run_[1], mask="bright")
+            run_ = []
+        if not run_:
+            run_ = [name, []]
+        run_[1].append(e)
+    if run_:
+        yield TraceStage(run_[0], run_[1], mask="bright")
+    levels0 = 0 in fr.levels
+    if "narrow_boards" in p.stages and fr.bright is not None and fr.regions and None not in fr.regions:
+        # a board darker than a wide neighbourhood (grey on a dark car in bright sand) makes no region with the
+        # wide block; look again with a narrower one, in the small regions not searched yet
+        t1 = clock()
+        narrow = bright_binary(fr.pyr[1], det.narrow_params)
+        searched = [r.box for r in fr.regions if r is not None]
+        extra = [r for r in board_rois(fr.pyr[1], p, fr.gray.shape, size_px=board_sizes(det.camera, fr.altitude_m, p),
+                                       bright=narrow)
+                 if r.holed and _area(r.box) <= p.small_roi_px and not any(_inside(r.box, d) for d in searched)]
+        t["threshold"] += clock() - t1
+        st = TraceStage("narrow_boards", region_entries(extra), mask="narrow")
+        st.narrow = narrow
+        yield st
+    if "wide" in p.stages and levels0 and fr.regions:
+        # a ring whose own level merges it with something dark beside it (the drone's shadow joining it to the
+        # board's frame) can be clean at full resolution with the coarse block
+        wide = [(0, r, "wide") for r in fr.regions if r is not None and r.holed
+                and min(r.box[2] - r.box[0], r.box[3] - r.box[1]) >= p.wide_min_px]
+        yield TraceStage("wide", wide, mask="bright")
+    if levels0 and "board_blobs" in p.stages:
+        yield BlobStage()
+        if "roof_blobs" in p.stages and fr.bright is not None:
+            yield RoofBlobStage()
+    if levels0 and len(fr.pyr) > 1:
+        if "board_holes" in p.stages:
+            yield HoleStage()
+        if "board_hulls" in p.stages:
+            yield HullStage()
+
+
+def run(det, fr: Frame, stages) -> list[Detection]:
+    """Run the stages through one verification chain (``det.verifier``) within the frame's budget; the
+    detections found, one per pattern, best first."""
+    p, work = fr.params, fr.work
+    for stage in stages:
+        if stage.fallback and fr.found:
+            break  # the fallbacks run only when nothing was found (they come last)
+        if work.budget.exhausted:
+            break
+        work.stage = stage.name
+        done = False
+        for group, snap in stage.groups(det, fr):
+            if not work.left():
+                break
+            for cand in group:  # the same ring from several thresholds: best fit first, the first that verifies
+                d = det.verifier.verify(fr.gray, cand, fr.t, snap=snap, work=work)
+                if d is not None:
+                    fr.found.append(replace(d, stage=stage.name))
+                    break
+            if fr.found and p.max_detections and len(nms(fr.found)) >= p.max_detections:
+                done = True
+                break
+            if stage.fallback and fr.found:
+                break  # a fallback gives one pattern
+        if done:
+            break
+    out = nms(fr.found)
+    out.sort(key=lambda d: -d.score)
+    return out[: p.max_detections] if p.max_detections else out
+
+
+def new_frame(det, gray: np.ndarray, altitude_m: float | None, t: dict) -> Frame:
+    """The frame's state: its pyramid for the levels searched (from the altitude, when known)."""
+    p = det.params
+    focal = None if det.camera is None else det.camera.fx
+    levels = levels_for_altitude(altitude_m, focal, p)
+    pyr = pyramid(gray, max(max(levels) + 1, 2))
+    work = _Work(WorkBudget(max_work=p.max_work, max_stage_work=p.max_stage_work, deadline_ms=p.deadline_ms))
+    return Frame(gray, p, det.camera, altitude_m, levels, pyr, work, t)
+
+
+def planned_stages(regions: list, levels: list[int], n_levels: int, early: list, altitude_m: float | None,
+                   focal: float | None, params: DetectorParams, frame_size: int) -> list:
+    """The entries after the quick look, cheapest way to the most likely pattern first: boards too large for a
+    region at their ring's level (``early``), board regions with a hole (whatever their size: a board merged
+    with a bright roof is large), small regions without, the coarser levels, then large regions and the whole
+    frame, the costliest; with the altitude, the level that fits a ring at nadir first, then the finer ones
+    (off-axis rings look smaller; the full-resolution regions count as level 0)."""
+    p = params
+    holed, small, large = [], [], []
+    if 0 in levels:
+        for reg in regions:
+            area = frame_size if reg is None else _area(reg.box)
+            (holed if reg is not None and reg.holed else small if area <= p.small_roi_px else large).append(reg)
+    coarse = [(L, None, "frame") for L in sorted(levels, reverse=True) if 0 < L < n_levels]
+    best = nadir_level(altitude_m, focal, p)
+    if best is None:
+        return early + region_entries(holed + small) + coarse + region_entries(large)
+    groups = [(st[0], [st]) for st in coarse] + ([(0, region_entries(holed + small + large))] if 0 in levels else [])
+    groups.sort(key=lambda g: (abs(g[0] - best), -g[0]))
+    return early + [s for _, grp in groups for s in grp]
+
+
+def early_entries(boards: list, levels: list[int], n_levels: int, params: DetectorParams) -> list:
+    """A board too large for a region (close by) whose hole is a large ring, and each holed region whose ring is:
+    that ring's level, on the board's crop, before every full-resolution region (their blobs may be the ring's
+    white quadrants)."""
+    out = []
+    for reg in boards:
+        L = ring_level(reg.hole_px, params)
+        if 0 < L < n_levels and L in levels:
+            out.append((L, reg, "clean"))
+    return out
+
+
+def roi_entries(box: tuple[int, int, int, int], ring_px: float | None, levels: list[int], n_levels: int,
+                params: DetectorParams) -> list:
+    """Entries for a region to look at first (``detect(roi=...)``): the ring's own pyramid level and its
+    neighbours' when its size is known (it changes between frames), else every coarse level the box can hold a
+    ring for; then full resolution, clean rings and hulls."""
+    reg = BoardRegion(box, True, float(ring_px or 0.0))
+    if ring_px:
+        coarse = sorted({ring_level(ring_px * k, params) for k in (1 / 1.3, 1.0, 1.3)}, reverse=True)
+    else:
+        side = min(box[2] - box[0], box[3] - box[1])
+        coarse = [L for L in range(n_levels - 1, 0, -1) if ring_min_px(L) <= side]
+    entries = [(L, reg, "clean") for L in coarse if 0 < L < n_levels and L in levels]
+    if 0 in levels:
+        entries += [(0, reg, "clean"), (0, reg, "hulls")]
+    return entries
+
+
+def region_entries(regs: list) -> list:
+    """Board regions are searched in two passes: the clean rings of every region, then (costlier, many from
+    noise) the hulls of broken ones, region by region, most likely first; the whole frame (None) in one."""
+    clean = [(0, reg, "clean" if reg is not None else "frame") for reg in regs]
+    return clean + [(0, reg, "hulls") for reg in regs if reg is not None]
+
+
+def _stage_name(level: int, reg, kind: str) -> str:
+    """The search stage a planned ``(level, board region or None, pass)`` belongs to."""
+    if reg is None:
+        return "levels" if level > 0 else "frame"
+    if level > 0:
+        return "board_levels"
+    return {"clean": "regions", "hulls": "region_hulls", "wide": "wide"}.get(kind, "regions")
+
+
+def board_sizes(camera, altitude_m: float | None, p: DetectorParams) -> tuple[float, float] | None:
+    """Board sizes (full-resolution px) searched given the altitude: 0.15 to 3.5 times the board at nadir
+    (off-axis and tilted boards look smaller, a board merged with a bright roof larger); None: all."""
+    if altitude_m is None or camera is None:
+        return None
+    board = 1.5 * camera.fx * p.ring_diameter_m / altitude_m
+    return max(p.board_min_px, 0.15 * board), min(p.board_max_px, 3.5 * board)
+
+
+def _area(box) -> int:
+    return (box[2] - box[0]) * (box[3] - box[1])
+
+
+def _inside(box, outer) -> bool:
+    """``box``'s centre lies in ``outer`` (both (x0, y0, x1, y1))."""
+    cx, cy = (box[0] + box[2]) / 2, (box[1] + box[3]) / 2
+    return outer[0] <= cx < outer[2] and outer[1] <= cy < outer[3]
+
+
+def _at_border(box: tuple[int, int, int, int], shape: tuple[int, int]) -> bool:
+    """Whether a full-resolution box ``(x0, y0, x1, y1)`` reaches the edge of a frame of ``shape`` (H, W)."""
+    x0, y0, x1, y1 = box
+    return x0 <= 0 or y0 <= 0 or x1 >= shape[1] or y1 >= shape[0]
+
+
+def _level_binary(img: np.ndarray, level: int, box: tuple[int, int, int, int],
+                  params: DetectorParams) -> tuple[tuple[int, int], np.ndarray]:
+    """``(offset, binary)``: the coarse threshold of pyramid level ``level`` (``img``) over a full-resolution box."""
+    s = 2**level
+    x0, y0 = box[0] // s, box[1] // s
+    x1, y1 = -(-box[2] // s), -(-box[3] // s)
+    crop = img[y0:y1, x0:x1]
+    if min(crop.shape) < 3:
+        return (0, 0), np.zeros((1, 1), np.uint8)
+    return (x0 * s, y0 * s), threshold(crop, params)
+
+
+def _group(cands: list[RingCandidate]) -> list[list[RingCandidate]]:
+    """Group candidates of the same ring (centre within 0.2 radii, size within 15 %).
+
+    Best ellipse fit first, within a group and among groups (the verification order: a clean
+    ring is the likeliest pattern and the search stops at the first that verifies).
+    """
+    groups: list[list[RingCandidate]] = []
+    for c in sorted(cands, key=lambda c: c.residual):
+        (x, y), r = c.ellipse[0], c.major_px / 2
+        for g in groups:
+            k = g[0]
+            if np.hypot(x - k.ellipse[0][0], y - k.ellipse[0][1]) < 0.2 * r and abs(k.major_px - c.major_px) < 0.15 * c.major_px:
+                g.append(c)
+                break
+        else:
+            groups.append([c])
+    return groups  # built in residual order: each group's first member, and the groups, best fit first
+
+
+def _covered(cand: RingCandidate, found: list[Detection]) -> bool:
+    """The candidate's ring is one already verified (centre inside it, similar size)."""
+    (x, y), d = cand.ellipse[0], cand.major_px
+    for k in found:
+        kd = k.diameter_px or 0.0
+        if np.hypot(x - k.center[0], y - k.center[1]) < 0.3 * max(kd, d) and 0.6 < d / max(kd, 1e-6) < 1.6:
+            return True
+    return False
+
+
+def nms(dets: list[Detection]) -> list[Detection]:
+    """One detection per pattern: suppress lower scores whose centre lies inside a better one's ring."""
+    dets = sorted(dets, key=lambda d: -d.score)
+    keep: list[Detection] = []
+    for d in dets:
+        clash = False
+        for k in keep:
+            r = 0.5 * max(k.diameter_px or 0.0, d.diameter_px or 0.0, 20.0)
+            if np.hypot(d.center[0] - k.center[0], d.center[1] - k.center[1]) < r:
+                clash = True
+                break
+        if not clash:
+            keep.append(d)
+    return keep
