@@ -1,5 +1,7 @@
 """Detector against rendered ground truth, several cameras, and bad input."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -39,23 +41,20 @@ def test_rejects_distractors_only():
         assert det.detect(img) == [], dist
 
 
-def test_a_car_roof_around_a_blank_board_is_not_a_ring_with_a_cross(monkeypatch):
+def test_a_car_roof_around_a_blank_board_is_not_a_ring_with_a_cross():
     """A rendered negative (a dataset frame: blank board on the car, low sun) whose car roof around the board is
     taken for a ring, and whose skeleton in the rectified patch has two lines crossing at its centre: rejected, because
     the "quadrants" between those lines are dark (by the thinning's white-quadrant test and by the whole-cross test,
     each alone). Without both the thinning variant accepts it."""
-    import crossdet.detector.verify.lines as L
-    import crossdet.detector.verify.thinning as T
-
     img, lab = render.render(SceneParams(pattern="none", distractors=("ring",), ground="sand", height_above_board_m=10.2975,
                                          sun_elevation_deg=26.9168, seed=726008745))
     assert lab["center_px"] is None
-    det = crossdet.Detector(fisheye.default_camera())
-    assert det.detect(img) == []
-    monkeypatch.setattr(T, "MIN_WHITE_QUADRANTS", 0.0)
-    monkeypatch.setattr(L, "MIN_WHITE_QUADRANTS", 0.0)
-    assert det.detect(img) == []  # the whole-cross test's dark quadrants reject it too
-    loose = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(max_dark_quadrants=4))
+    cam = fisheye.default_camera()
+    assert crossdet.Detector(cam).detect(img) == []
+    no_white = crossdet.DetectorParams(min_white_quadrants=0.0)
+    assert crossdet.Detector(cam, no_white).detect(img) == []  # the whole-cross test's dark quadrants reject it too
+    assert crossdet.Detector(cam, crossdet.DetectorParams(max_dark_quadrants=4)).detect(img) == []  # and the white test
+    loose = crossdet.Detector(cam, replace(no_white, max_dark_quadrants=4))
     assert [d.variant for d in loose.detect(img)] == ["thinning"]
 
 
@@ -540,8 +539,6 @@ def test_a_cut_ring_whose_inner_arc_fits_small_is_found():
     seed 3, frame 173): the fit to its inner arc, cut shorter than the outer, is smaller against the outer ellipse
     than 0.8 of the pattern. The cut ring's inner arc may be 0.55-0.92 of the outer: the pattern is found within
     6 px (0.04 of the ring, at the frame's edge); with the whole ring's 0.65 it is missed."""
-    import crossdet.detector.candidates as C
-
     img, lab = render.render(SceneParams(
         car_heading_deg=182.48524933490185, ground="concrete", height_above_board_m=0.4553476249882259,
         offset_x_m=-0.25426330108852074, offset_y_m=-1.4419988368593117, pitch_deg=7.2751576559288935,
@@ -551,21 +548,15 @@ def test_a_cut_ring_whose_inner_arc_fits_small_is_found():
     det = crossdet.Detector(fisheye.default_camera())
     found = det.detect(img)
     assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 6.0
-    saved = C._CUT_INNER_RATIO
-    try:
-        C._CUT_INNER_RATIO = (0.65, 0.92)
-        assert not any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 19
-                       for d in det.detect(img))
-    finally:
-        C._CUT_INNER_RATIO = saved
+    narrow = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(cut_inner_ratio=(0.65, 0.92)))
+    assert not any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 19
+                   for d in narrow.detect(img))
 
 
 def test_a_half_faded_bar_on_a_clipped_board_still_counts_as_faded():
     """Rendered 13 px ring on a saturated board over fresh asphalt (the default spec, seed 2, frame 161): one bar
     is clear, the other faded, but not to under 0.3 of the clear one's depth. A faded bar may keep up to half of
     it, so the pattern is found (with the earlier 0.3 it was missed)."""
-    import crossdet.detector.verify.faint as V
-
     img, lab = render.render(SceneParams(
         blur_px=1.31, car_heading_deg=88.337, drone_shadow=False, ground="fresh_asphalt", height_above_board_m=13.1312,
         noise=0.0126, offset_x_m=4.8129, offset_y_m=1.6471, pitch_deg=-8.9499, roll_deg=7.7958, seed=240531748,
@@ -576,12 +567,8 @@ def test_a_half_faded_bar_on_a_clipped_board_still_counts_as_faded():
     found = det.detect(img)
     assert found
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 2.0
-    saved = V._FADED
-    try:
-        V._FADED = 0.3
-        assert det.detect(img) == []
-    finally:
-        V._FADED = saved
+    old = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(faded_bar_max=0.3).without("board_blobs"))
+    assert old.detect(img) == []
 
 
 def test_a_ring_joined_to_the_board_frame_by_the_drone_shadow_is_found_at_full_resolution():

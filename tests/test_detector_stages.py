@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -267,12 +268,9 @@ def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, inde
     strokes are too thin for the closing and too noisy for the faint test. The gray-level model finds it within
     0.5 px when it fits the pixels inside the board's dark frame only; a window reaching the frame (1.35 ring radii)
     takes its blurred edge for residuals and rejects the ring."""
-    import crossdet.detector.verify.model as verify
-
     image = _small_ring_found("default", seed, index)
     # the model's window past the frame's inner edge loses it (these rings pass no other test)
-    monkeypatch.setattr(verify, "MODEL_EXTENT", 1.35)
-    assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
+    assert crossdet.Detector(fisheye.default_camera(), DetectorParams(model_extent=1.35)).detect(image) == []
 
 
 @pytest.mark.parametrize("seed,index", [(3, 7), (4, 156)])
@@ -290,12 +288,10 @@ def test_a_small_ring_on_a_clipped_board_is_judged_from_four_gray_levels(seed, i
 def test_a_dark_frame_s_noise_is_not_a_faint_pattern(spec, seed, index, floor, monkeypatch):
     """Rendered far frames, dark (fresh asphalt or asphalt at low exposure) and in heavy sensor noise: ring
     hypotheses in the noise, 5.5-8.5 gray levels deep on ground 42-52 levels bright, pass the faint test's other
-    checks. Its floor for the board's white (``_FAINT_MIN_WHITE``, 80; the faint-test passes on rendered patterns
+    checks. Its floor for the board's white (``faint_min_white``, 80; the faint-test passes on rendered patterns
     are at 106 and up) rejects them, and so, for the first, does the contrast floor of 6 off a clipped board (with
     4 it passes): nothing but the pattern is found; without the white floor, at these contrast floors, a false
     pattern is."""
-    import crossdet.detector.verify.faint as verify
-
     from .helpers import dataset_frame
 
     image, label = dataset_frame(spec, seed, index)
@@ -307,8 +303,7 @@ def test_a_dark_frame_s_noise_is_not_a_faint_pattern(spec, seed, index, floor, m
 
     assert off_pattern(crossdet.Detector(cam).detect(image)) == []
     assert off_pattern(crossdet.Detector(cam, params).detect(image)) == []
-    monkeypatch.setattr(verify, "_FAINT_MIN_WHITE", 0.0)
-    assert off_pattern(crossdet.Detector(cam, params).detect(image))
+    assert off_pattern(crossdet.Detector(cam, replace(params, faint_min_white=0.0)).detect(image))
 
 
 @pytest.mark.parametrize("seed,index", [(0, 206)])
@@ -372,12 +367,9 @@ def test_a_snapped_small_outline_gets_the_ring_s_shape(seed, index, monkeypatch)
     (``snap_ring``), is still off in shape (turned or squeezed by a few degrees or a tenth), so its 1 px strokes
     fall off the hypothesis' annulus. Fitting the shape too (``_snap_shape``) finds the ring within 0.5 px; without
     it the frame is lost."""
-    from crossdet.detector import precheck as detector
-
     image = _small_ring_found("default", seed, index)
-    monkeypatch.setattr(detector, "_SHAPE_TURN", 0.0)
-    monkeypatch.setattr(detector, "_SHAPE_SQUEEZE", 0.0)
-    assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
+    fixed = DetectorParams(snap_shape_turn_deg=0.0, snap_shape_squeeze=0.0)
+    assert crossdet.Detector(fisheye.default_camera(), fixed).detect(image) == []
 
 
 def test_snap_shape_moves_a_turned_squeezed_guess_onto_a_drawn_ring():

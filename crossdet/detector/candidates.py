@@ -77,13 +77,14 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     lo, hi = percentile(rho, 20), percentile(rho, 80)
     if hi - lo < 0.08:
         return None  # one edge only: not a ring
-    got = _ring_arcs(q[rho > 0.5 * (lo + hi)], q[rho <= 0.5 * (lo + hi)], max_res, 0.35)
+    got = _ring_arcs(q[rho > 0.5 * (lo + hi)], q[rho <= 0.5 * (lo + hi)], max_res, 0.35,
+                     inner_ratio=params.cut_inner_ratio)
     if got is not None:
         return got
     runs = _longest_off_border_runs(off)
     if len(runs) >= 2 and len(runs[-2]) >= 12:
         # the outer arc is the longer one (on a ring cut by the border, the inner arc is cut shorter)
-        got = _ring_arcs(pts[runs[-1]], pts[runs[-2]], max_res, 0.35)
+        got = _ring_arcs(pts[runs[-1]], pts[runs[-2]], max_res, 0.35, inner_ratio=params.cut_inner_ratio)
     if got is None and runs and len(runs[-1]) >= 40:
         got = _ring_arcs(pts[runs[-1]], None, max_res, 0.5, max_axis_ratio=params.max_axis_ratio)
     return got
@@ -101,14 +102,11 @@ def _longest_off_border_runs(off: np.ndarray) -> list[np.ndarray]:
     return [(np.arange(starts[i], ends[i]) + k) % n for i in longest]
 
 
-#: inner / outer arc size of a cut ring (0.8 on the pattern; a fit to the shorter inner arc comes out smaller)
-_CUT_INNER_RATIO = (0.55, 0.92)
-
-
 def _ring_arcs(outer: np.ndarray, inner: np.ndarray | None, max_res: float, min_coverage: float, *,
-               max_axis_ratio: float | None = None):
+               max_axis_ratio: float | None = None, inner_ratio: tuple[float, float] = (0.55, 0.92)):
     """``(outer, ellipse, residual)`` if the outer arc of a cut ring is an ellipse covering ``min_coverage`` of its
-    circumference and the inner arc (unless None) a nested one ``_CUT_INNER_RATIO`` of its size, else None."""
+    circumference and the inner arc (unless None) a nested one ``inner_ratio`` of its size (``params.cut_inner_ratio``),
+    else None."""
     if len(outer) < 20 or (inner is not None and len(inner) < 12):
         return None
     e_out = fit_ellipse(outer)
@@ -119,7 +117,7 @@ def _ring_arcs(outer: np.ndarray, inner: np.ndarray | None, max_res: float, min_
         return None
     if inner is not None:
         e_in = fit_ellipse(inner)
-        lo, hi = _CUT_INNER_RATIO
+        lo, hi = inner_ratio
         if min(e_in[1]) <= 1 or not lo <= max(e_in[1]) / max(e_out[1]) <= hi:
             return None
         if np.hypot(e_in[0][0] - e_out[0][0], e_in[0][1] - e_out[0][1]) > 0.25 * max(e_out[1]) / 2:

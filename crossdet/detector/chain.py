@@ -157,7 +157,7 @@ class Verifier:
                 continue
             ell = ((x, y), (w * k, h * k), ang)
             if max(w, h) * k < p.model_max_px and "snap_shape" in p.rescues:
-                ell = _snap_shape(gray, ell)  # a tiny ring's shape, fitted (a larger one's outline has it)
+                ell = _snap_shape(gray, ell, turn_deg=p.snap_shape_turn_deg, squeeze=p.snap_shape_squeeze)  # a tiny ring's shape, fitted (a larger one's outline has it)
             det = self.verify_one(gray, RingCandidate(ellipse_points(ell), ell, cand.residual, cand.hole_fraction,
                                                        cand.level), t, work)
             if det is not None:
@@ -269,8 +269,9 @@ class Verifier:
             return patch, None
         if max(spreads) > 0.13:
             return patch, None  # the "bars" are not bar-like
-        if major_px >= p.whole_cross_min_px and (continued_arms(patch, lv, ev.angles) > p.max_continued_arms
-                                                 or dark_quadrants(patch, lv, c_patch, ev.angles) > p.max_dark_quadrants):
+        if major_px >= p.whole_cross_min_px and (
+                continued_arms(patch, lv, ev.angles, depth=p.continued_arm_depth) > p.max_continued_arms
+                or dark_quadrants(patch, lv, c_patch, ev.angles, depth=p.dark_quadrant_depth) > p.max_dark_quadrants):
             return patch, None  # the "bars" go on beyond the ring, or what lies between them is not board: no cross
         if "edge_refine" in p.rescues and major_px >= p.edge_min_px and ev.bars == 2:
             # a large ring: the bars' edges at full resolution, which a shadow across the pattern does not move

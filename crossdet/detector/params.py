@@ -86,6 +86,9 @@ class DetectorParams:
     frame_ratio: float = 0.5      #: ``board_frame``: a failed outline up to twice the closing band may be the board's
     #: dark frame (a square about twice the ring's size): the ring inside is tried at this fraction of its size
     snap_shift: float = 0.3       #: ``snap``: a failed small outline is moved (up to this many radii) and scaled onto a ring
+    snap_shape_turn_deg: float = 8.0  #: ``snap_shape``: the snapped ellipse's axes turned by this many degrees
+    #: either way ...
+    snap_shape_squeeze: float = 0.1  #: ... and its minor axis made this share shorter or longer, twice
     snap_min_contrast: float = 10.0  #: ... when a ring that much darker than the white around it is found there
     #: (15 before session 13: a faint grey-board ring of 8-12 px measures 10-15)
     blob_margin: float = 12.0     #: ``board_blobs``: a board region's brightest blobs (within this many gray levels of
@@ -113,6 +116,17 @@ class DetectorParams:
     bar_width_range: tuple[float, float] = (0.1, 0.34)  #: lines: bar width in ring radii (nominal 0.2)
     lines_min_angle_deg: float = 40.0  #: lines: least angle between the two bars (90 when rectified; less when cut)
     min_score: float = 0.35       #: detections below are dropped
+    min_white_quadrants: float = 0.6  #: thinning, lines: share of the inner disk away from both bars that must be
+    #: white (about 0.9 on a real pattern; a dark blob inside an outline, e.g. a car's roof around a blank board,
+    #: skeletonises to crossing lines too, at 0.2-0.45)
+    faint_min_white: float = 80.0  #: faint test: the board's white (the median just beyond the ring) at least this
+    #: bright (its passes on rendered patterns are at 106 and up; sensor noise in dark frames passed at 42-51)
+    faded_bar_max: float = 0.5    #: faint test on a clipped board: a faded bar's arms at most this deep, relative
+    #: to the clear bar's ...
+    faded_bar_min_z: float = 2.0  #: ... and at least this many standard errors deep each (faded, not gone: a ring
+    #: with one bar is never the pattern)
+    model_extent: float = 1.15    #: model test: the pixels within this many ring radii are fitted (the board's dark
+    #: frame starts at 1.33 on real boards; blurred, it reaches in about a pixel)
     short_hull_min_score: float = 0.5  #: a hull of fewer than 8 points is verified from its ellipse and must score
     #: this much (noise makes such hulls too)
     whole_cross_min_px: float = 12.0  #: rings this large (major axis, px) must show a whole cross (below, the
@@ -120,13 +134,19 @@ class DetectorParams:
     max_continued_arms: int = 1   #: the bars stop at the ring: at most this many of the four arms may seem to go on
     #: beyond it (``verify.continued_arms``; the gaps between tiled boards, a line across the board: 2-4)
     max_dark_quadrants: int = 1   #: the quadrants between the bars are white board: at most this many darker than
-    #: it by 0.4 of the ring's contrast (``verify.dark_quadrants``; a shadow's edge may darken one)
+    #: it by ``dark_quadrant_depth`` of the ring's contrast (``verify.whole.dark_quadrants``; a shadow's edge may
+    #: darken one)
+    dark_quadrant_depth: float = 0.4
+    continued_arm_depth: float = 0.4  #: an arm goes on beyond the ring when its sector there is darker than the
+    #: sectors between the arms by this share of the ring's contrast (``verify.whole.continued_arms``)
     # --- partial views (no whole ring) ---------------------------------------------------
     partial: bool = True          #: also take rings cut by the frame border (ellipse from the visible arc)
     partial_max_level: int = 3    #: the coarsest pyramid level searched for rings cut by the border (2: x1/4;
     #: frames without the pattern ~4% faster (median ratio): at x1/8 the horizon's edge, seen by a lens past 90
     #: degrees, gives cut arcs verified in vain; but one 291 px cut ring of 193 rendered is found only at x1/8;
     #: 0: no ring cut by the border is looked for)
+    cut_inner_ratio: tuple[float, float] = (0.55, 0.92)  #: a cut ring's inner arc over its outer arc in size
+    #: (0.8 on the pattern; a fit to the shorter inner arc comes out smaller)
     partial_max_center_offset: float = 0.4  #: a cut ring's refined crossing may be this far (patch radii) off its
     #: patch centre (whole rings: ``max_center_offset``): the patch sits on the outer ellipse fitted to an arc, not
     #: rectified from two edges, and a ring close by and tilted 75 degrees away has its ellipse's centre 0.25 radii off
@@ -244,7 +264,7 @@ class DetectorParams:
         if unknown:
             raise ValueError(f"unknown DetectorParams keys: {unknown}")
         d = dict(data)
-        for k in ("variants", "bar_width_range"):
+        for k in ("variants", "bar_width_range", "cut_inner_ratio"):
             if k in d:
                 d[k] = tuple(d[k])
         return cls(**d)

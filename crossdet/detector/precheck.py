@@ -10,21 +10,20 @@ from .candidates import RingCandidate, ellipse_points
 __all__ = []
 
 
-_SHAPE_TURN = 8.0    #: ``_snap_shape``: the axes turned by this many degrees either way ...
-_SHAPE_SQUEEZE = 0.1  #: ... and the minor axis made this share shorter or longer, twice
 
 
-def _snap_shape(gray: np.ndarray, ell):
-    """A snapped tiny ellipse's shape fitted to the ring: its axes turned by up to twice ``_SHAPE_TURN`` degrees
-    and its minor axis scaled by up to ``1 +- _SHAPE_SQUEEZE`` twice, where the ring (``_smooth_ring_contrast``)
+def _snap_shape(gray: np.ndarray, ell, *, turn_deg: float = 8.0, squeeze: float = 0.1):
+    """A snapped tiny ellipse's shape fitted to the ring: its axes turned by up to twice ``turn_deg`` degrees
+    and its minor axis scaled by up to ``1 +- squeeze`` twice (``DetectorParams.snap_shape_turn_deg``,
+    ``snap_shape_squeeze``), where the ring (``_smooth_ring_contrast``)
     is darker against the white outside it. The outline of a ring 8-12 px across is often off in shape by as much
     (a drone tilted away from level turns and squeezes it), and its strokes, a pixel wide, then fall off the
     hypothesis' annulus."""
     best, score = ell, _smooth_ring_contrast(gray, ell)
     for _ in range(2):
         (x, y), (w, h), ang = start = best
-        for turn in (-_SHAPE_TURN, 0.0, _SHAPE_TURN):
-            for f in (1.0 - _SHAPE_SQUEEZE, 1.0, 1.0 + _SHAPE_SQUEEZE):
+        for turn in (-turn_deg, 0.0, turn_deg):
+            for f in (1.0 - squeeze, 1.0, 1.0 + squeeze):
                 if turn == 0.0 and f == 1.0:
                     continue
                 e = ((x, y), (w * f, h) if w <= h else (w, h * f), ang + turn)

@@ -27,12 +27,6 @@ _FAINT_MAX_BEYOND = 0.6
 #: the default seeds 0-7, far, far tuning and partial seeds 0-2 sets: 0.35 and up, 0.55 and up with both bars)
 _FAINT_MIN_RING_AWAY = 0.25
 _AWAY = np.radians(20.0)  #: ... away: more than this from each bar's direction
-#: ``verify_faint``: the board's white (the median just beyond the ring) at least this bright: the 203 faint-test
-#: passes on rendered patterns (default seeds 0-7, far, far tuning, partial seeds 0-2, low altitude) are at 106 and
-#: up, while sensor noise in dark frames (asphalt at low exposure, the ground 42-52 gray levels) passed at 42 and 51
-_FAINT_MIN_WHITE = 80.0
-
-
 def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: float = 1.0) -> CrossEvidence | None:
     """Four-armed cross test for small, faint rings (blurred, noisy or next to a saturated board).
 
@@ -66,7 +60,7 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     out = img[(r0 > 1.06) & (r0 < 1.22)]
     ring_sel = (r0 > 0.84) & (r0 < 0.96)
     white = median(out)
-    if white < _FAINT_MIN_WHITE:
+    if white < params.faint_min_white:
         return None
     sigma = max(1.4826 * median(np.abs(out - np.float32(white))), 1.0)
     px_area = scale * scale  # patch pixels per image pixel
@@ -108,7 +102,7 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
             # on a clipped board a bar may fade (blurred across its width) but not vanish: the other bar, two
             # opposite arms, must stop inside the ring, and the faded one still be there (a ring with one bar is
             # never the pattern)
-            if not _faded_bar(depth, white, se(n_arm), params.faint_z * se(2 * n_arm), img, r0, p, arms):
+            if not _faded_bar(depth, white, se(n_arm), params.faint_z * se(2 * n_arm), img, r0, p, arms, params):
                 return None
             one_bar = True
             mean_depth = float(np.sort(depth)[-2:].mean())
@@ -142,15 +136,11 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     return CrossEvidence((float(arms[0]), float(arms[1])), (float(cx), float(cy)), 0.5 + 0.3 * evidence)
 
 
-#: ``_faded_bar``: a faded bar's arms are at most this deep, relative to the other bar's ...
-_FADED = 0.5
-#: ... and at least this many standard errors deep each (faded, not gone)
-_FADED_MIN_Z = 2.0
-
-
-def _faded_bar(depth: np.ndarray, white: float, se_arm: float, need: float, img, r0, p: Patch, arms) -> bool:
+def _faded_bar(depth: np.ndarray, white: float, se_arm: float, need: float, img, r0, p: Patch, arms,
+               params: DetectorParams) -> bool:
     """A cross with one bar faded: the board is clipped, the two deepest arms are opposite (one bar) and
-    ``need`` deep, the other two faint but there (each ``_FADED_MIN_Z`` standard errors deep: a ring with one
+    ``need`` deep, the other two faint (``params.faded_bar_max`` of it at most) but there (each
+    ``params.faded_bar_min_z`` standard errors deep: a ring with one
     bar has nothing there), and the bar does not go on beyond the ring (1.08-1.4 ring radii along it are as
     white as the board around the ring)."""
     if white < CLIPPED_WHITE:
@@ -160,7 +150,8 @@ def _faded_bar(depth: np.ndarray, white: float, se_arm: float, need: float, img,
     if (a - b) % 4 != 2 or min(depth[a], depth[b]) < need:
         return False
     faded = min(depth[order[2]], depth[order[3]])
-    if max(depth[order[2]], depth[order[3]]) > _FADED * min(depth[a], depth[b]) or faded < _FADED_MIN_Z * se_arm:
+    if max(depth[order[2]], depth[order[3]]) > params.faded_bar_max * min(depth[a], depth[b]) \
+            or faded < params.faded_bar_min_z * se_arm:
         return False
     dark, count = _beyond_ring(white, img, r0, p, (arms[a], arms[b]), 1.08, 1.4)
     if count < 8:

@@ -10,7 +10,7 @@ from ..rectify import Patch
 from ._hough import hough_lines, parallel_pairs
 from .levels import CrossEvidence, INNER, PatchLevels, _disk
 from .thinning import _intersect
-from .whole import MIN_WHITE_QUADRANTS, _quadrants_white
+from .whole import _quadrants_white
 
 __all__ = ["verify_lines"]
 
@@ -37,7 +37,7 @@ def verify_lines(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvid
             x = _intersect(first, b)
             if x is None or np.hypot(x[0] - p.c, x[1] - p.c) > params.max_center_offset * p.R:
                 continue
-            if _quadrants_white(p, lv, (first, b)) < MIN_WHITE_QUADRANTS:
+            if _quadrants_white(p, lv, (first, b)) < params.min_white_quadrants:
                 continue  # dark between the "bars": edges of some dark area, not a cross on a white board
             angles = (first[1] + np.pi / 2, b[1] + np.pi / 2)
             return CrossEvidence(angles, (float(x[0]), float(x[1])), 0.9)

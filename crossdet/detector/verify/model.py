@@ -10,19 +10,13 @@ from ..rectify import Patch
 from ._pattern_fit import PHI_TABLE, pattern_fit, pattern_search
 from .levels import CrossEvidence
 
-__all__ = ["MODEL_EXTENT", "MODEL_PSF_FIT_PX", "MODEL_PSF_PX", "verify_model"]
+__all__ = ["MODEL_PSF_FIT_PX", "MODEL_PSF_PX", "verify_model"]
 
 
 #: the image's blur (Gaussian sigma, px) that ``verify_model`` searches with, besides each pixel's own area; the
 #: best hypothesis is fitted again with each of ``MODEL_PSF_FIT_PX`` and the one that fits best is judged
 MODEL_PSF_PX = 0.5
 MODEL_PSF_FIT_PX = (0.2, 0.35, 0.5, 0.7, 0.9)
-#: ... the pixels it fits: within this many ring radii of the ring's centre. The board is 1.5 ring diameters
-#: across, and a board may have a dark frame along its edge (PATTERN.md), from 1.33 ring radii out on the
-#: real boards; blurred, it reaches in about a pixel (0.2 ring radii at 10 px). The model has no frame: a
-#: window that takes it in (1.35, before session 13) fits the frame's darkening as residuals, three times the
-#: sensor noise on grey boards, and loses their rings
-MODEL_EXTENT = 1.15
 #: ... its first search: the cross's rotation in 3 degree steps; then +-1.5 degrees with the centre shifted
 #: by up to 0.08 ring radii in eight directions; then the scale (``_MODEL_SCALES``, of the outline's ellipse)
 _MODEL_THETAS = np.radians(np.arange(0.0, 90.0, 3.0))
@@ -45,7 +39,7 @@ def _pixels_to_unit(p: Patch, px: np.ndarray) -> np.ndarray:
         return q[:, :2] / q[:, 2:3]
 
 
-def _model_pixels(gray: np.ndarray, p: Patch, major_px: float):
+def _model_pixels(gray: np.ndarray, p: Patch, major_px: float, extent: float = 1.15):
     """The image pixels near a ring for ``verify_model``: ``(u, y, nbr, JJ)`` with ``u`` their unit coordinates
     (N x 2), ``y`` their gray levels, ``nbr`` each one's right and lower neighbour among them (N x 2 row indices,
     -1: none) and ``JJ`` the covariance in unit coordinates (2 x 2) of an isotropic image blur of 1 px^2
@@ -55,7 +49,7 @@ def _model_pixels(gray: np.ndarray, p: Patch, major_px: float):
     if not np.isfinite(ctr).all():
         return None
     H, W = gray.shape
-    h = int(math.ceil(0.5 * major_px * MODEL_EXTENT)) + 1
+    h = int(math.ceil(0.5 * major_px * extent)) + 1
     x0, y0 = int(round(ctr[0])), int(round(ctr[1]))
     xa, xb, ya, yb = max(x0 - h, 0), min(x0 + h + 1, W), max(y0 - h, 0), min(y0 + h + 1, H)
     if xb - xa < 3 or yb - ya < 3:
@@ -69,7 +63,7 @@ def _model_pixels(gray: np.ndarray, p: Patch, major_px: float):
         return None
     J = np.column_stack([(up[0] - up[1]) / (2 * e), (up[2] - up[3]) / (2 * e)])  # unit coordinates per pixel
     with np.errstate(invalid="ignore"):
-        sel = np.hypot(u[:, 0], u[:, 1]) < MODEL_EXTENT
+        sel = np.hypot(u[:, 0], u[:, 1]) < extent
     y = gray[ya:yb, xa:xb].ravel()[sel].astype(np.float64)
     idx = np.full(sel.shape, -1, np.int64)
     idx[sel] = np.arange(int(sel.sum()))
@@ -87,7 +81,7 @@ def verify_model(gray: np.ndarray, p: Patch, params: DetectorParams, *, major_px
 
     Where a ring 8-12 px across has strokes under a pixel wide, the closing's areas and the faint test's
     angular profile break up, most of all when the ring is foreshortened (one bar's width then falls along
-    the squeezed axis and fades). Here every image pixel within ``MODEL_EXTENT`` ring radii of the ring's centre
+    the squeezed axis and fades). Here every image pixel within ``params.model_extent`` ring radii of the ring's centre
     is fitted by least squares as the board's white minus the ring's and the bars' ink, each weighted by the
     share of the pixel it covers (``_pattern_fit``: the pattern's geometry mapped through the patch's frame into
     the image, a Gaussian blur of ``MODEL_PSF_PX`` with each pixel's area). Searched: the cross's rotation (3
@@ -107,7 +101,7 @@ def verify_model(gray: np.ndarray, p: Patch, params: DetectorParams, *, major_px
     """
     if not p.valid.all():
         return None
-    got = _model_pixels(gray, p, major_px)
+    got = _model_pixels(gray, p, major_px, params.model_extent)
     if got is None:
         return None
     u, y, nbr, JJ = got

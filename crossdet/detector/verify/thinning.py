@@ -10,7 +10,7 @@ from ..rectify import Patch
 from ._hough import hough_lines, line_support
 from .guo_hall import guo_hall
 from .levels import CrossEvidence, INNER, PatchLevels, _disk
-from .whole import MIN_WHITE_QUADRANTS, _quadrants_white
+from .whole import _quadrants_white
 
 __all__ = ["verify_thinning"]
 
@@ -40,7 +40,7 @@ def _intersect(l1, l2):
 
 def verify_thinning(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvidence | None:
     """Guo-Hall skeleton of the dark pixels inside the ring: its two longest lines cross at the centre, with white
-    between them (``MIN_WHITE_QUADRANTS``)."""
+    between them (``params.min_white_quadrants``)."""
     dark = (p.img < lv.threshold) & _disk(p, INNER)
     skel = guo_hall(dark)
     if skel.sum() < params.min_line_length * p.R:
@@ -54,7 +54,7 @@ def verify_thinning(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossE
     support = [line_support(skel, math.cos(th), math.sin(th), rho, 1.5) for rho, th in pair]
     if min(support) < params.min_line_length * p.R:
         return None
-    if _quadrants_white(p, lv, pair) < MIN_WHITE_QUADRANTS:
+    if _quadrants_white(p, lv, pair) < params.min_white_quadrants:
         return None  # the lines are the skeleton of a dark blob, not of two bars on white
     # a Hough normal angle th means direction th + 90 deg
     angles = (pair[0][1] + np.pi / 2, pair[1][1] + np.pi / 2)

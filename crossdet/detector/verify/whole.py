@@ -13,7 +13,7 @@ __all__ = ["MIN_WHITE_QUADRANTS", "continued_arms", "dark_quadrants"]
 
 #: share of the inner disk away from both bars that must be white (about 0.9 on a real pattern; a dark blob
 #: inside an outline, e.g. a car's roof around a blank board, skeletonises to crossing lines too, at 0.2-0.45)
-MIN_WHITE_QUADRANTS = 0.6
+MIN_WHITE_QUADRANTS = 0.6  # the default of DetectorParams.min_white_quadrants, for the doctests below
 
 
 def _quadrants_white(p: Patch, lv: PatchLevels, bars) -> float:
@@ -25,14 +25,12 @@ def _quadrants_white(p: Patch, lv: PatchLevels, bars) -> float:
     return white / count if count >= 8 else 0.0
 
 
-#: ``continued_arms``: beyond the ring (these ring radii out) ...
+#: ``continued_arms``: beyond the ring, these ring radii out (the board's white margin: the ring's outer edge is
+#: at 1, the board's edge or dark frame from 1.33)
 _BEYOND = (1.06, 1.25)
-#: ... an arm goes on when its sector (within 12 degrees of the bar) is darker than the sectors between the arms
-#: (45 degrees off) by more than this share of the ring's contrast
-_CONTINUED_DEPTH = 0.4
 
 
-def continued_arms(p: Patch, lv: PatchLevels, angles: tuple[float, float]) -> int:
+def continued_arms(p: Patch, lv: PatchLevels, angles: tuple[float, float], *, depth: float = 0.4) -> int:
     """How many of the cross's four arms go on beyond the ring.
 
     A pattern's bars stop at the ring's inner edge, and the board around the ring is white: beyond the ring
@@ -53,12 +51,12 @@ def continued_arms(p: Patch, lv: PatchLevels, angles: tuple[float, float]) -> in
             off = ring & (np.abs(_ang_dist(ang, arm) - np.pi / 4) < width)
             if on.sum() < 4 or off.sum() < 4:
                 continue
-            if float(img[off].mean()) - float(img[on].mean()) > _CONTINUED_DEPTH * lv.contrast:
+            if float(img[off].mean()) - float(img[on].mean()) > depth * lv.contrast:
                 n += 1
     return n
 
 
-def dark_quadrants(p: Patch, lv: PatchLevels, center, angles: tuple[float, float]) -> int:
+def dark_quadrants(p: Patch, lv: PatchLevels, center, angles: tuple[float, float], *, depth: float = 0.4) -> int:
     """How many of the four quadrants between the bars (0.3-0.65 ring radii from the crossing, over 20 degrees
     from each bar) are not board-white: their mean below the white by more than 0.4 of the ring's contrast.
 
@@ -82,6 +80,6 @@ def dark_quadrants(p: Patch, lv: PatchLevels, center, angles: tuple[float, float
     n = 0
     for m in mids:
         q = sel & (_ang_dist(a, m) < width)
-        if q.sum() >= 4 and lv.white - float(img[q].mean()) > 0.4 * lv.contrast:
+        if q.sum() >= 4 and lv.white - float(img[q].mean()) > depth * lv.contrast:
             n += 1
     return n
