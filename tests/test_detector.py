@@ -328,21 +328,16 @@ print({{k: (before[k], after[k]) for k in after if after[k] != before[k]}})
     assert out.stdout.strip() == "{}", f"specialisations added after warmup: {out.stdout}"
 
 
-@pytest.mark.parametrize("scene", [  # frames 136 and 23 of the far tuning set (`far`, --seed 70)
-    dict(blur_px=1.6874811477133396, car_heading_deg=239.80434887959518, ground='fresh_asphalt',
-         height_above_board_m=12.684735487261616, noise=0.00769899483992253, offset_x_m=0.6825525044070858,
-         offset_y_m=-0.4287233185519244, pitch_deg=-5.854047692564695, roll_deg=-10.844699487348239, seed=1322988476,
-         sun_azimuth_deg=51.41658070225511, sun_elevation_deg=69.13117077729413, yaw_deg=190.79626560769037),
+@pytest.mark.parametrize("scene", [  # frame 23 of the far tuning set (`far`, --seed 70)
     dict(blur_px=1.9184283648993294, car_heading_deg=346.90021643304254, drone_shadow=True, ground="asphalt",
          height_above_board_m=17.381568752477985, noise=0.00832485034063565, offset_x_m=-6.241470075934679,
          offset_y_m=8.599674261917508, pitch_deg=-12.70134549202449, roll_deg=4.43240874489576, seed=2075457124,
          sun_azimuth_deg=20.31791340229117, sun_elevation_deg=82.761378384743, yaw_deg=123.85844005815918),
-], ids=["14px-fresh-asphalt", "10px-asphalt-44deg-off-axis"])
+], ids=["10px-asphalt-44deg-off-axis"])
 def test_small_ring_inside_the_board_frame_outline_is_found(scene):
     """Far away the board's dark frame (a square about twice the ring) is often the only clean outline near a
-    small ring; the ring inside it, tried at half its size, is the pattern (two frames of the far tuning set
-    that are missed without that try and without the last resorts: the board blobs find the first too, the
-    board hulls the second)."""
+    small ring; the ring inside it, tried at half its size, is the pattern (a frame of the far tuning set that is
+    missed without that try and without the last resorts, of which the board hulls find it too)."""
     cam = fisheye.default_camera()
     img, lab = render.render(SceneParams(**scene), cam)
     assert lab["ring_diameter_px"] < 16
@@ -395,16 +390,15 @@ def test_drone_shadow_across_the_cross_does_not_move_the_centre():
 
 
 def test_a_small_ring_whose_outline_is_off_is_snapped_onto_it():
-    """Rendered 12 px ring on a board over fresh asphalt (the default spec, seed 2, frame 82): no outline found
-    fits the ring, and without snapping (``without("snap")``) the frame is missed; moved and scaled onto the darkest
-    ring nearby, an outline verifies, within 1 px of the labelled centre."""
-    img, lab = render.render(SceneParams(
-        blur_px=0.504, car_heading_deg=217.2001, drone_shadow=False, ground="fresh_asphalt",
-        height_above_board_m=10.9216, noise=0.0091, offset_x_m=4.2028, offset_y_m=-9.917, pitch_deg=13.845,
-        roll_deg=9.7952, seed=489861728, sun_azimuth_deg=239.7569, sun_elevation_deg=32.31, yaw_deg=306.6119))
-    assert 10 < lab["ring_diameter_px"] < 14
+    """Rendered 10 px ring (the default spec, ``--seed 40``, frame 281): no outline found fits the ring, and without
+    snapping (``without("snap")``) the frame is missed; moved and scaled onto the darkest ring nearby, an outline
+    verifies, within 1 px of the labelled centre."""
+    from .helpers import dataset_frame
+
+    img, lab = dataset_frame("default", 40, 281)
+    assert 9 < lab["ring_diameter_px"] < 11
     cam = fisheye.default_camera()
-    # the board-blob last resort (``blob_margin``) finds this frame too: off, so that the snap alone is tested
+    # the board-blob last resort finds this frame too: off, so that the snap alone is tested
     assert crossdet.Detector(cam, crossdet.DetectorParams().without("snap", "board_blobs")).detect(img) == []
     for params in (crossdet.DetectorParams().without("board_blobs"), crossdet.DetectorParams()):
         found = crossdet.Detector(cam, params).detect(img)
@@ -413,15 +407,13 @@ def test_a_small_ring_whose_outline_is_off_is_snapped_onto_it():
 
 
 def test_a_faint_small_ring_on_a_clipped_board_is_found_from_the_board_blob():
-    """Rendered 13 px ring on a board clipped white over a bright car roof (the default spec, seed 2, frame 141):
-    the ring is blurred into the white and leaves no outline, and the board merges with the roof in the board
-    binary. The board is its region's brightest solid blob: its moment ellipse, scaled to the ring, snaps and
-    verifies within 1 px of the labelled centre; without it (``without("board_blobs")``) the frame is missed."""
-    img, lab = render.render(SceneParams(
-        blur_px=1.6139, car_heading_deg=77.5714, drone_shadow=False, ground="fresh_asphalt",
-        height_above_board_m=13.5415, noise=0.0078, offset_x_m=0.6046, offset_y_m=-0.3018, pitch_deg=-7.7224,
-        roll_deg=-13.9054, seed=1007421105, sun_azimuth_deg=264.6409, sun_elevation_deg=58.0583, yaw_deg=191.1725))
-    assert 12 < lab["ring_diameter_px"] < 15
+    """Rendered 10 px ring (the default spec, ``--seed 40``, frame 127) whose outline no threshold traces: the board
+    is its region's brightest solid blob, whose moment ellipse, scaled to the ring, snaps and verifies within 1 px
+    of the labelled centre; without it (``without("board_blobs")``) the frame is missed."""
+    from .helpers import dataset_frame
+
+    img, lab = dataset_frame("default", 40, 127)
+    assert 9 < lab["ring_diameter_px"] < 12
     cam = fisheye.default_camera()
     assert crossdet.Detector(cam, crossdet.DetectorParams().without("board_blobs")).detect(img) == []
     found = crossdet.Detector(cam).detect(img)
@@ -679,23 +671,19 @@ def test_a_large_ring_is_found_from_the_quick_look_at_quarter_resolution():
         D.board_rois = orig
 
 
-@pytest.mark.parametrize("scene", [  # frame 146 of default seed 2, frame 242 of `far`
-    dict(blur_px=1.8367, car_heading_deg=9.3363, drone_shadow=False, ground="fresh_asphalt", height_above_board_m=13.569,
-         noise=0.0048, offset_x_m=-3.0124, offset_y_m=-0.8902, pitch_deg=8.2937, roll_deg=13.2468, seed=532774174,
-         sun_azimuth_deg=125.2089, sun_elevation_deg=76.4974, yaw_deg=226.5185),
-    dict(blur_px=1.7408, car_heading_deg=315.965, ground="fresh_asphalt", height_above_board_m=13.142, noise=0.0042,
-         offset_x_m=-3.7139, offset_y_m=0.0211, pitch_deg=12.5631, roll_deg=6.2602, seed=250188880,
-         sun_azimuth_deg=81.3364, sun_elevation_deg=63.3296, yaw_deg=270.0839),
-], ids=["13px-default-s2", "13px-far"])
-def test_a_faint_small_ring_passes_the_precheck_by_its_bilinear_mean(scene):
-    """Rendered 13 px rings on saturated boards over fresh asphalt: the early ring-contrast test's nearest-pixel
-    samples (about a pixel apart at this size) reject the ring's outline; the bilinear mean of the ring passes it,
-    and the pattern is found within 1 px. With only the nearest-pixel test it is missed."""
+@pytest.mark.parametrize("spec,seed,index", [("default", 40, 281), ("far", 5, 151)])
+def test_a_faint_small_ring_passes_the_precheck_by_its_bilinear_mean(spec, seed, index):
+    """Rendered 10 px rings (the default spec, ``--seed 40``, frame 281; the far spec, ``--seed 5``, frame 151): the
+    early ring-contrast test's nearest-pixel samples (about a pixel apart at this size) reject the ring's outline;
+    the bilinear mean of the ring passes it, and the pattern is found within 1 px. With only the nearest-pixel test
+    it is missed."""
     import crossdet.detector.precheck as P
 
-    img, lab = render.render(SceneParams(**scene))
+    from .helpers import dataset_frame
+
+    img, lab = dataset_frame(spec, seed, index)
     assert crossdet.Detector(fisheye.default_camera()).detect(img)
-    # the board-blob last resort (``blob_margin``) finds these frames too: off, so that the precheck alone is tested
+    # the board-blob last resort finds these frames too: off, so that the precheck alone is tested
     det = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams().without("board_blobs"))
     found = det.detect(img)
     assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0

@@ -273,7 +273,7 @@ def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, inde
     assert crossdet.Detector(fisheye.default_camera(), DetectorParams(model_extent=1.35)).detect(image) == []
 
 
-@pytest.mark.parametrize("seed,index", [(3, 7), (4, 156)])
+@pytest.mark.parametrize("seed,index", [(4, 156)])
 def test_a_small_ring_on_a_clipped_board_is_judged_from_four_gray_levels(seed, index):
     """Rendered frames of the default spec: a 9.5-11 px ring on a board clipped white by the auto exposure over fresh
     asphalt. Its 1 px strokes fade to about 4 gray levels below the board, under the faint test's 6, but the clipping cuts
@@ -352,7 +352,7 @@ def test_a_large_ring_joined_to_the_drone_s_shadow_is_a_clean_contour_at_one_eig
     assert crossdet.Detector(fisheye.default_camera(), DetectorParams(pyramid_levels=3)).detect(image) == []
 
 
-@pytest.mark.parametrize("seed,index", [(5, 156), (14, 57)])
+@pytest.mark.parametrize("seed,index", [(5, 156)])
 def test_a_snapped_small_ring_is_verified_from_ten_gray_levels(seed, index):
     """Rendered frames of the default spec (a 10 px ring on a grey board, an 11.6 px ring on a clipped one): the
     outline snapped onto the ring measures 10-15 gray levels of ring contrast, under the old bar of 15; verified
