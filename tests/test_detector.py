@@ -117,9 +117,11 @@ def test_step_fraction_counts_the_large_steps_between_neighbours():
 
 def test_noise_frames_give_no_detection():
     """Salt-and-pepper frames (30% and 50% of the pixels) in which the search "verifies" a tiny pattern by chance
-    (each seed here does with the noise check off): nothing with the default ``max_step_fraction``."""
+    (each seed here does with the noise check off and no work budget; the default budget stops two of them first):
+    nothing with the default ``max_step_fraction``."""
     det = crossdet.Detector(fisheye.default_camera())
-    off = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(max_step_fraction=1.0))
+    off = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(max_step_fraction=1.0, max_work=10**9,
+                                                                              max_stage_work=10**9))
     for seed, density in ((2, 0.3), (7, 0.3), (3, 0.5), (15, 0.5)):
         g = _impulse_noise(seed, density)
         assert off.detect(g) != []

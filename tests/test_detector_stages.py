@@ -303,7 +303,9 @@ def test_a_dark_frame_s_noise_is_not_a_faint_pattern(spec, seed, index, floor, m
 
     assert off_pattern(crossdet.Detector(cam).detect(image)) == []
     assert off_pattern(crossdet.Detector(cam, params).detect(image)) == []
-    assert off_pattern(crossdet.Detector(cam, replace(params, faint_min_white=0.0)).detect(image))
+    # (with the default work budget the search of the first frame ends before it reaches the false pattern)
+    unbounded = replace(params, faint_min_white=0.0, max_work=10**9, max_stage_work=10**9)
+    assert off_pattern(crossdet.Detector(cam, unbounded).detect(image))
 
 
 @pytest.mark.parametrize("seed,index", [(0, 206)])

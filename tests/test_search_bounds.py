@@ -79,11 +79,12 @@ def test_after_warmup_no_altitude_type_compiles_a_kernel(det):
 
 # --- the work budget -----------------------------------------------------------------------------------
 def test_work_budget_counts_per_frame_and_per_stage():
-    b = WorkBudget(max_work=5, max_stage_work=3)
-    assert [b.spend("a") for _ in range(4)] == [True, True, True, False]
-    assert [b.spend("b") for _ in range(3)] == [True, True, False]
-    assert b.exhausted and b.report() == {"work": 5, "verifications": 5, "per_stage": {"a": 3, "b": 2},
-                                          "cut": {"a": 1, "b": 1}, "deadline_hit": False}
+    b = WorkBudget(max_work=6, max_stage_work=3)
+    assert [b.verify("a") for _ in range(4)] == [True, True, True, False]
+    assert [b.verify("b") for _ in range(2)] == [True, True]
+    assert b.spend("c", 1) and not b.spend("c", 1)  # a step of another kind: counted as work, not as a verification
+    assert b.exhausted and b.report() == {"work": 6, "verifications": 5, "per_stage": {"a": 3, "b": 2, "c": 1},
+                                          "cut": {"a": 1, "c": 1}, "deadline_hit": False}
 
 
 def test_a_started_step_is_charged_in_full_and_the_next_refused():

@@ -18,7 +18,7 @@ __all__ = ["COST", "WorkBudget"]
 #: work units charged per step of a verification (about 0.1 ms each; measured on tiled adversarial frames and
 #: the rendered sets): the cheap contrast precheck every hypothesis gets, the rectified patch and cross test of
 #: one that passes it, the faint small-ring test, the pattern-model fit, and each ring tried inside a border-cut
-#: patch
+#: patch. Tracing a binary is charged by its size (``search.trace_cost``)
 COST = {"precheck": 1, "patch": 5, "faint": 10, "model": 15, "nested": 5}
 
 
@@ -74,8 +74,14 @@ class WorkBudget:
             return False
         self.work += units
         self.per_stage[stage] += units
-        self.verifications += units == COST["precheck"]
         return True
+
+    def verify(self, stage: str) -> bool:
+        """Start a verification (its precheck) for ``stage``; False once a cap or the deadline is reached."""
+        if self.spend(stage, COST["precheck"]):
+            self.verifications += 1
+            return True
+        return False
 
     def charge(self, stage: str, units: int) -> None:
         """Add the cost of a step inside a verification already started."""

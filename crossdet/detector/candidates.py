@@ -329,10 +329,14 @@ def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], para
         a, b_ = side_major / 2 * ratio, side_minor / 2 * ratio  # the ring's semi-axes
         mx, my = m["m10"] / m["m00"], m["m01"] / m["m00"]
         # the ring and cross cover over half the ring's disk: a blob bright over nine tenths of it is no board
-        disk = np.zeros_like(b)
-        cv2.ellipse(disk, ((mx, my), (2 * a, 2 * b_), np.degrees(t)), 1, -1)
+        # (drawn in a window around it: the crop may be the whole frame, with hundreds of blobs)
+        r = int(np.ceil(max(a, b_))) + 2
+        wx0, wy0 = max(int(mx) - r, 0), max(int(my) - r, 0)
+        wx1, wy1 = min(int(mx) + r + 2, b.shape[1]), min(int(my) + r + 2, b.shape[0])
+        disk = np.zeros((wy1 - wy0, wx1 - wx0), np.uint8)
+        cv2.ellipse(disk, ((mx - wx0, my - wy0), (2 * a, 2 * b_), np.degrees(t)), 1, -1)
         n = cv2.countNonZero(disk)
-        if n == 0 or cv2.countNonZero(cv2.bitwise_and(b, disk)) > _BLOB_MAX_FILL * n:
+        if n == 0 or cv2.countNonZero(cv2.bitwise_and(b[wy0:wy1, wx0:wx1], disk)) > _BLOB_MAX_FILL * n:
             continue
         ell = ((float(mx + x0), float(my + y0)), (float(2 * a), float(2 * b_)), float(np.degrees(t)))
         out.append(RingCandidate(ellipse_points(ell), ell, 0.0, 0.5, 0))

@@ -166,7 +166,7 @@ class Verifier:
 
     def verify_one(self, gray: np.ndarray, cand: RingCandidate, t: dict, work: "_Work | None" = None) -> Detection | None:
         """One hypothesis verified, one unit of the frame's work budget (None, unverified, once it is spent)."""
-        if work is not None and not work.budget.spend(work.stage):
+        if work is not None and not work.budget.verify(work.stage):
             return None
         p = self.params
         clock = time.perf_counter

@@ -74,11 +74,13 @@ class DetectorParams:
     max_hole_fraction: float = 0.85
     min_contrast: float = 18.0    #: white board vs black ring, gray levels
     min_ring_fill: float = 0.7    #: share of the ring annulus darker than the board-ring midpoint
-    max_candidates: int = 40      #: verified per search stage, best ellipse fit first
+    max_candidates: int = 40      #: ring groups verified per traced binary, best ellipse fit first
+    max_ring_candidates: int = 320  #: ring candidates grouped per traced binary, best ellipse fit first (a frame of
+    #: tiled boards traces thousands, and grouping them is quadratic)
     max_detections: int = 1       #: stop once this many patterns are verified (the arena has one); 0: search everything
-    max_work: int = 1_000_000_000  #: the frame's work budget (``crossdet.detector.budget``; units of about 0.1 ms): once
+    max_work: int = 800           #: the frame's work budget (``crossdet.detector.budget``; units of about 0.1 ms): once
     #: spent the search stops and returns what it has
-    max_stage_work: int = 1_000_000_000  #: ... and any one search stage's (``Detection.stage``)
+    max_stage_work: int = 500     #: ... and any one search stage's (``Detection.stage``)
     deadline_ms: float | None = None  #: wall-clock limit of one ``detect()`` (ms), checked before each verification;
     #: None: none (results then depend only on the frame, not on the machine's speed)
     edge_min_px: float = 40.0     #: ``edge_refine``: rings this large (px): centre from the bars' edges at full resolution
@@ -168,7 +170,7 @@ class DetectorParams:
             raise ValueError(f"max_step_fraction must be in (0, 1] (1: off), got {self.max_step_fraction!r}")
         if not 1 <= self.pyramid_levels <= 5:
             raise ValueError(f"pyramid_levels must be in 1..5, got {self.pyramid_levels}")
-        for name in ("max_work", "max_stage_work"):
+        for name in ("max_work", "max_stage_work", "max_candidates", "max_ring_candidates"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {v!r}")

@@ -34,6 +34,7 @@ from .budget import WorkBudget
 from .candidates import (RingCandidate, board_blob_candidates, board_hole_candidates, board_hull_candidates,
                          find_contours, ring_candidates)
 from .detection import Detection
+from .precheck import _smooth_ring_contrast
 from .params import FALLBACKS, SEARCH_STAGES, DetectorParams
 from .roi import search_box
 from .threshold import (BoardRegion, board_rois, bright_binary, levels_for_altitude, nadir_level, pyramid, ring_level,
@@ -44,6 +45,8 @@ __all__ = ["FALLBACKS", "SEARCH_STAGES", "BlobStage", "Frame", "HoleStage", "Hul
 
 #: a board region's candidate passes: its clean rings, the hulls of broken ones, and the coarse block at full
 #: resolution (``wide``)
+#: the stages whose groups, from all their binaries, are verified in one order, darkest ring first
+_RANKED = {"region_hulls"}
 _PASSES = {"clean": {"hull": False}, "hulls": {"hull": True, "hollow": False}, "wide": {"hull": False}}
 
 
@@ -127,10 +130,13 @@ class TraceStage(Stage):
         self.entries = list(entries)
         self.mask = mask  #: ``"bright"`` or ``"narrow"``: the half-resolution board binary kept near at full resolution
         self.narrow: np.ndarray | None = None
+        #: the groups of all its binaries verified in one order, darkest ring first (``region_hulls``)
+        self.ranked = name in _RANKED
 
     def groups(self, det, fr: Frame):
         p, clock, t = fr.params, time.perf_counter, fr.t
         mask = fr.bright if self.mask == "bright" else self.narrow
+        pool: list = []
         for L, reg, kind in self.entries:
             if not fr.work.left():
                 return  # the stage's share or the frame's budget is spent: trace nothing more
@@ -138,6 +144,8 @@ class TraceStage(Stage):
             box = None if reg is None else reg.box
             key = (L, box, kind == "wide")
             if key not in fr.traced:
+                if not fr.work.budget.spend(self.name, trace_cost(box, fr.gray.shape, L)):
+                    return
                 if kind == "wide":
                     off, b = (box[0], box[1]), threshold(fr.gray[box[1]:box[3], box[0]:box[2]], p, prefilter=True)
                 elif L == 0:
@@ -148,7 +156,9 @@ class TraceStage(Stage):
                     off, b = _level_binary(fr.pyr[L], L, reg.box, p)
                 t2 = clock()
                 t["threshold"] += t2 - t1
-                fr.traced[key] = (off, b, find_contours(b))
+                contours = find_contours(b)
+                fr.traced[key] = (off, b, contours)
+                fr.work.budget.charge(self.name, len(contours[0]) // CONTOURS_PER_UNIT)  # the ring fits to come
                 t1 = t2
             off, b, contours = fr.traced[key]
             kw = _PASSES.get(kind) or {"partial": 0 < L <= p.partial_max_level and fr.cut}
@@ -159,14 +169,28 @@ class TraceStage(Stage):
                 # other edges count as a border too: a ring the crop cuts is fitted from its arc as well)
                 kw = {**kw, "partial": True}
             cands = ring_candidates(b, L, p, offset=off, max_residual=fr.loose, contours=contours, **kw)
+            if len(cands) > p.max_ring_candidates:  # best fit first: the grouping below is quadratic in their number
+                cands = sorted(cands, key=lambda c: c.residual)[: p.max_ring_candidates]
             groups = [g for g in _group(cands) if not _covered(g[0], fr.found)][: p.max_candidates]
             fr.candidates_n += len(groups)
             t["candidates"] += clock() - t1
             # snapping a failed outline onto a ring nearby: on a small or holed board only (in a large
             # region or the whole frame, the more hypotheses tested in noise, the more pass by chance)
             snap = reg is not None and (reg.holed or _area(reg.box) <= p.small_roi_px)
+            if self.ranked:
+                pool += [(g, snap) for g in groups]
+                continue
             for g in groups:
                 yield g, snap
+        if self.ranked and pool:
+            # most likely first across the stage's binaries: the darkest ring on white (the bilinear ring contrast
+            # of each group's best fit), not region by region
+            t1 = clock()
+            score = [_smooth_ring_contrast(fr.gray, g[0].ellipse) for g, _ in pool]
+            order = sorted(range(len(pool)), key=lambda k: -score[k])
+            t["candidates"] += clock() - t1
+            for k in order:
+                yield pool[k]
 
 
 class BlobStage(Stage):
@@ -178,6 +202,8 @@ class BlobStage(Stage):
 
     def groups(self, det, fr: Frame):
         for reg in fr.boards:
+            if not fr.work.budget.spend(self.name, trace_cost(reg.box, fr.gray.shape, 0)):
+                return
             t1 = time.perf_counter()
             cands = board_blob_candidates(fr.gray, reg.box, fr.params)
             fr.t["candidates"] += time.perf_counter() - t1
@@ -413,6 +439,17 @@ def board_sizes(camera, altitude_m: float | None, p: DetectorParams) -> tuple[fl
     return max(p.board_min_px, 0.15 * board), min(p.board_max_px, 3.5 * board)
 
 
+#: the ring candidates' fits of a traced binary cost a work unit per this many contours
+CONTOURS_PER_UNIT = 40
+
+
+def trace_cost(box, shape: tuple[int, int], level: int) -> int:
+    """Work units of thresholding and tracing a full-resolution box (None: the whole frame) at a pyramid level:
+    one, and one more per 20 000 pixels traced (``budget.COST``'s unit, about 0.1 ms)."""
+    area = shape[0] * shape[1] if box is None else _area(box)
+    return 1 + int(area / 4**level) // 20000
+
+
 def _area(box) -> int:
     return (box[2] - box[0]) * (box[3] - box[1])
 
@@ -445,18 +482,23 @@ def _group(cands: list[RingCandidate]) -> list[list[RingCandidate]]:
     """Group candidates of the same ring (centre within 0.2 radii, size within 15 %).
 
     Best ellipse fit first, within a group and among groups (the verification order: a clean
-    ring is the likeliest pattern and the search stops at the first that verifies).
+    ring is the likeliest pattern and the search stops at the first that verifies); each candidate joins the
+    first group whose first member it matches.
     """
     groups: list[list[RingCandidate]] = []
+    hx = np.empty(len(cands))
+    hy = np.empty(len(cands))
+    hd = np.empty(len(cands))
     for c in sorted(cands, key=lambda c: c.residual):
-        (x, y), r = c.ellipse[0], c.major_px / 2
-        for g in groups:
-            k = g[0]
-            if np.hypot(x - k.ellipse[0][0], y - k.ellipse[0][1]) < 0.2 * r and abs(k.major_px - c.major_px) < 0.15 * c.major_px:
-                g.append(c)
-                break
-        else:
-            groups.append([c])
+        (x, y), d = c.ellipse[0], c.major_px
+        n = len(groups)
+        if n:
+            hit = np.flatnonzero((np.hypot(x - hx[:n], y - hy[:n]) < 0.1 * d) & (np.abs(hd[:n] - d) < 0.15 * d))
+            if len(hit):
+                groups[hit[0]].append(c)
+                continue
+        hx[n], hy[n], hd[n] = x, y, d
+        groups.append([c])
     return groups  # built in residual order: each group's first member, and the groups, best fit first
 
 
