@@ -78,8 +78,8 @@ def _lone_rings(rng: np.random.Generator) -> np.ndarray:
     return img
 
 
-def _one_bar_rings(rng: np.random.Generator) -> np.ndarray:
-    """Rings of radius 8-60 px on boards, each with one bar through its centre."""
+def _rings_on_boards(rng: np.random.Generator, draw) -> np.ndarray:
+    """Eight rings of radius 8-60 px, each on its board, ``draw(img, centre, radius, width, rng)`` inside each."""
     img = np.full((_H, _W), int(rng.integers(70, 110)), np.uint8)
     for _ in range(8):
         r = float(rng.uniform(8, 60))
@@ -87,26 +87,25 @@ def _one_bar_rings(rng: np.random.Generator) -> np.ndarray:
         w = max(1, int(round(0.2 * r)))
         _board(img, c, r)
         _ring(img, c, r, w)
-        _bar(img, c, r, rng.uniform(0, np.pi), w)
+        draw(img, c, r, w, rng)
     return img
+
+
+def _one_bar_rings(rng: np.random.Generator) -> np.ndarray:
+    """Rings of radius 8-60 px on boards, each with one bar through its centre."""
+    return _rings_on_boards(rng, lambda img, c, r, w, rng: _bar(img, c, r, rng.uniform(0, np.pi), w))
 
 
 def _off_centre_bars(rng: np.random.Generator) -> np.ndarray:
     """Rings of radius 8-60 px with two bars crossing at right angles half a radius off the ring's centre."""
-    img = np.full((_H, _W), int(rng.integers(70, 110)), np.uint8)
-    for _ in range(8):
-        r = float(rng.uniform(8, 60))
-        c = (int(rng.uniform(1.6 * r, _W - 1.6 * r)), int(rng.uniform(1.6 * r, _H - 1.6 * r)))
-        w = max(1, int(round(0.2 * r)))
-        _board(img, c, r)
-        _ring(img, c, r, w)
+    def draw(img, c, r, w, rng):
         a = rng.uniform(0, np.pi)
         off = 0.5 * r * np.array([np.cos(a + 0.8), np.sin(a + 0.8)])
         for ang in (a, a + np.pi / 2):
             _bar(img, np.asarray(c) + off, 0.6 * r, ang, w)
         cv2.circle(img, c, int(round(r)) + w, 225, w)  # keep the bars inside the ring's outer edge
         _ring(img, c, r, w)
-    return img
+    return _rings_on_boards(rng, draw)
 
 
 def _mosaic(rng: np.random.Generator, block: int = 3) -> np.ndarray:

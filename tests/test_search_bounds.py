@@ -170,3 +170,26 @@ def test_no_variant_accepts_a_ring_with_one_bar(variant):
     d = crossdet.Detector(CAM, crossdet.DetectorParams(variants=(variant,)))
     for r in (9.0, 30.0, 80.0):
         assert d.detect(_drawn_pattern(r, bars=1)[0]) == [], (variant, r)
+
+
+@pytest.mark.parametrize("h", [1.2, 3.0, 6.0, 9.0])
+def test_a_rendered_pattern_with_one_bar_painted_out_is_not_a_pattern(h):
+    """Rendered patterns (rings of about 20-150 px): found as rendered; with one bar painted over in the board's
+    white (the label's bar, widened by the blur), never a detection near the ring."""
+    render = pytest.importorskip("render")
+    img, lab = render.render(render.SceneParams(height_above_board_m=h, offset_x_m=0.2 * h, seed=int(10 * h)), CAM)
+    det = crossdet.Detector(CAM)
+    c = lab["center_px"]
+    found = det.detect(img)
+    assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 2.0
+    d = lab["ring_diameter_px"]
+    (x0, y0), (x1, y1) = lab["cross_bars_px"][0]
+    # the board's white: the brightest tenth of the ring's inner disk (its quadrants)
+    yy, xx = np.mgrid[: img.shape[0], : img.shape[1]]
+    disk = np.hypot(xx - c[0], yy - c[1]) < 0.35 * d
+    white = int(np.percentile(img[disk], 90))
+    painted = img.copy()
+    cv2.line(painted, (int(round(x0)), int(round(y0))), (int(round(x1)), int(round(y1))), white,
+             max(3, int(round(0.16 * d))), cv2.LINE_AA)
+    near = [f for f in det.detect(painted) if np.hypot(f.center[0] - c[0], f.center[1] - c[1]) < d]
+    assert near == [], (h, near)

@@ -92,7 +92,7 @@ class DetectorParams:
     #: either way ...
     snap_shape_squeeze: float = 0.1  #: ... and its minor axis made this share shorter or longer, twice
     snap_min_contrast: float = 10.0  #: ... when a ring that much darker than the white around it is found there
-    #: (15 before session 13: a faint grey-board ring of 8-12 px measures 10-15)
+    #: (a faint grey-board ring of 8-12 px measures 10-15)
     blob_margin: float = 12.0     #: ``board_blobs``: a board region's brightest blobs (within this many gray levels of
     #: its 99th percentile, at most 250: a clipped board) are boards, their ring ``board_ring_ratio`` of their size
     roof_blob_max_px: float = 400.0  #: ``roof_blobs``: the bright blobs too large for a board region
