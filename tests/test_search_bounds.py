@@ -98,7 +98,7 @@ def test_a_started_step_is_charged_in_full_and_the_next_refused():
                                         ("max_work", True), ("max_stage_work", -1),
                                         ("deadline_ms", 0), ("deadline_ms", float("nan")), ("deadline_ms", "5"),
                                         ("whole_cross_min_px", -1.0), ("max_continued_arms", -1), ("max_dark_quadrants", 5),
-                                        ("max_dark_quadrants", 1.0)])
+                                        ("max_dark_quadrants", 1.0), ("max_broken_arms", 5)])
 def test_bad_budget_and_cross_params_are_value_errors_naming_the_field(field, bad):
     with pytest.raises(ValueError, match=field):
         crossdet.DetectorParams(**{field: bad})
@@ -193,3 +193,15 @@ def test_a_rendered_pattern_with_one_bar_painted_out_is_not_a_pattern(h):
              max(3, int(round(0.16 * d))), cv2.LINE_AA)
     near = [f for f in det.detect(painted) if np.hypot(f.center[0] - c[0], f.center[1] - c[1]) < d]
     assert near == [], (h, near)
+
+
+@pytest.mark.parametrize("camera", ["fisheye", "none"])
+def test_rings_inside_rings_cut_by_the_border_are_not_a_cross(camera):
+    """Overlapping rings without bars (``many_rings``): the arcs of a ring inside another, cut by the frame's edge,
+    give the lines variant two pairs of parallel edges; the arms along them are not dark all the way to the ring
+    (``broken_arms``), so nothing is found. With the arms test off (``max_broken_arms=4``) a false pattern is."""
+    cam = CAM if camera == "fisheye" else None
+    seed = 12 if camera == "fisheye" else 19
+    img = adversarial_frame("many_rings", seed=seed)
+    assert crossdet.Detector(cam).detect(img) == []
+    assert crossdet.Detector(cam, crossdet.DetectorParams(max_broken_arms=4)).detect(img) != []

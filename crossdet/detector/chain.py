@@ -37,7 +37,7 @@ from .verify.levels import PATCH_RADIUS, faint_floor, patch_levels
 from .verify.lines import verify_lines
 from .verify.model import verify_model
 from .verify.thinning import verify_thinning
-from .verify.whole import continued_arms, dark_quadrants
+from .verify.whole import broken_arms, continued_arms, dark_quadrants
 
 __all__ = ["RESCUES", "Verifier"]
 
@@ -271,7 +271,9 @@ class Verifier:
             return patch, None  # the "bars" are not bar-like
         if major_px >= p.whole_cross_min_px and (
                 continued_arms(patch, lv, ev.angles, depth=p.continued_arm_depth) > p.max_continued_arms
-                or dark_quadrants(patch, lv, c_patch, ev.angles, depth=p.dark_quadrant_depth) > p.max_dark_quadrants):
+                or dark_quadrants(patch, lv, c_patch, ev.angles, depth=p.dark_quadrant_depth) > p.max_dark_quadrants
+                or (variant != "closing"
+                    and broken_arms(patch, lv, c_patch, ev.angles, depth=p.broken_arm_depth) > p.max_broken_arms)):
             return patch, None  # the "bars" go on beyond the ring, or what lies between them is not board: no cross
         if "edge_refine" in p.rescues and major_px >= p.edge_min_px and ev.bars == 2:
             # a large ring: the bars' edges at full resolution, which a shadow across the pattern does not move

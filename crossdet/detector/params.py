@@ -141,6 +141,11 @@ class DetectorParams:
     dark_quadrant_depth: float = 0.4
     continued_arm_depth: float = 0.4  #: an arm goes on beyond the ring when its sector there is darker than the
     #: sectors between the arms by this share of the ring's contrast (``verify.whole.continued_arms``)
+    max_broken_arms: int = 1      #: thinning and lines: the bars are ink from the crossing to the ring; at most this
+    #: many of the four arms may be less than ``broken_arm_depth`` of the ring's contrast dark somewhere along them
+    #: (``verify.whole.broken_arms``; one may be, by the frame's edge or a shadow; "bars" read from the arcs of other
+    #: rings inside the ring have two or more)
+    broken_arm_depth: float = 0.3
     # --- partial views (no whole ring) ---------------------------------------------------
     partial: bool = True          #: also take rings cut by the frame border (ellipse from the visible arc)
     partial_max_level: int = 3    #: the coarsest pyramid level searched for rings cut by the border (2: x1/4;
@@ -177,7 +182,7 @@ class DetectorParams:
         wc = self.whole_cross_min_px
         if isinstance(wc, bool) or not isinstance(wc, (int, float)) or not math.isfinite(wc) or wc < 0:
             raise ValueError(f"whole_cross_min_px must be a size in pixels >= 0, got {wc!r}")
-        for name, most in (("max_continued_arms", 4), ("max_dark_quadrants", 4)):
+        for name, most in (("max_continued_arms", 4), ("max_dark_quadrants", 4), ("max_broken_arms", 4)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= most:
                 raise ValueError(f"{name} must be an integer in 0..{most}, got {v!r}")

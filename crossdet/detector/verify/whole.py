@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..rectify import Patch
 from ._whole_kernels import white_away_from_lines
 from .levels import INNER, PatchLevels, _ang_dist, _grid, _grid_angle
 
-__all__ = ["MIN_WHITE_QUADRANTS", "continued_arms", "dark_quadrants"]
+__all__ = ["MIN_WHITE_QUADRANTS", "broken_arms", "continued_arms", "dark_quadrants"]
 
 
 #: share of the inner disk away from both bars that must be white (about 0.9 on a real pattern; a dark blob
@@ -83,3 +85,39 @@ def dark_quadrants(p: Patch, lv: PatchLevels, center, angles: tuple[float, float
         if q.sum() >= 4 and lv.white - float(img[q].mean()) > depth * lv.contrast:
             n += 1
     return n
+
+
+#: ``broken_arms``: each arm in these bins of distance from the crossing (ring radii), within ``_ARM_HALF_WIDTH``
+#: of the bar's centre line (the bar is 0.2 wide)
+_ARM_BINS = ((0.2, 0.4), (0.4, 0.58), (0.58, 0.72))
+_ARM_HALF_WIDTH = 0.08
+
+
+def broken_arms(p: Patch, lv: PatchLevels, center, angles: tuple[float, float], *, depth: float = 0.3) -> int:
+    """How many of the cross's four arms are not dark all along, from the crossing to the ring.
+
+    A pattern's bars are ink from the crossing to the ring's inner edge; "bars" read from other edges (the arcs
+    of other rings inside or across the ring, the gap between two boards) are dark only where those are. Each
+    arm is cut into ``_ARM_BINS``; an arm is broken when one bin with at least 3 valid pixels is less than
+    ``depth`` of the ring's contrast darker than the white. Meant for rings large enough that the bar angles
+    are measured to a few degrees (the thinning and lines variants).
+    """
+    xs, ys = _grid(p.n)
+    dx, dy = (xs - float(center[0])) / p.R, (ys - float(center[1])) / p.R
+    valid = p.valid.ravel()
+    img = p.img.ravel()
+    need = depth * max(lv.contrast, 1.0)
+    n = 0
+    for a in angles:
+        ca, sa = math.cos(a), math.sin(a)
+        along = dx * ca + dy * sa
+        near = np.abs(-dx * sa + dy * ca) < _ARM_HALF_WIDTH
+        for sign in (1.0, -1.0):
+            t = sign * along
+            for lo, hi in _ARM_BINS:
+                sel = near & (t > lo) & (t < hi) & valid
+                if sel.sum() >= 3 and lv.white - float(img[sel].mean()) < need:
+                    n += 1
+                    break
+    return n
+
