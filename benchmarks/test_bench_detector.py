@@ -221,7 +221,9 @@ def test_frame_without_the_pattern(benchmark, last_resorts):
     against ArUco on the same frame."""
     off = {"all": (), "without-roof-blobs": ("roof_blobs",), "without-board-hulls": ("board_hulls",),
            "none": ("board_hulls", "board_holes", "board_blobs", "roof_blobs")}[last_resorts]
-    det = crossdet.Detector(CAM, crossdet.DetectorParams().without(*off))
+    from crossdet.detector.params import SEARCH_STAGES
+
+    det = crossdet.Detector(CAM, crossdet.DetectorParams(stages=SEARCH_STAGES).without(*off))
     det.warmup()
     assert benchmark(det.detect, NO_PATTERN) == []
 

@@ -249,14 +249,14 @@ def test_a_lone_cross_reaching_its_ring_hypothesis_is_not_a_pattern():
     assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
 
 
-def _small_ring_found(spec: str, seed: int, index: int) -> np.ndarray:
+def _small_ring_found(spec: str, seed: int, index: int, params: DetectorParams | None = None) -> np.ndarray:
     """Render frame ``index`` of ``spec`` and ``seed``, check that it shows a whole 9-12 px ring, and that the
-    default detector finds it (closing variant) within 0.5 px of the labelled centre; returns the image."""
+    detector (default ``params``) finds it (closing variant) within 0.5 px of the labelled centre; returns the image."""
     from .helpers import dataset_frame
 
     image, label = dataset_frame(spec, seed, index)
     assert label["in_view"] == "full" and 9 < label["ring_diameter_px"] < 12
-    found = crossdet.Detector(fisheye.default_camera()).detect(image)
+    found = crossdet.Detector(fisheye.default_camera(), params).detect(image)
     assert found and found[0].variant == "closing"
     assert np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
     return image
@@ -313,18 +313,20 @@ def test_a_board_merged_with_a_bright_roof_is_the_roof_blob_s_brightest_pixels(s
     """A rendered frame of the default spec: a 9.5 px ring, seen at nearly 2:1, on a board clipped white on a
     bright car roof. Board and roof make one bright blob about 240 px long, too large for a board region, and the
     ring leaves no outline; the blob's 99th percentile (211) is roof, under the board's white (250-254). The
-    roof-blob fallback takes the blob's brightest 60 px for the board and finds the ring within 0.5 px; with it
-    off (``without("roof_blobs")``) the frame is lost."""
+    roof-blob fallback (off by default: it found none of the fresh positive frames it was measured on) takes the
+    blob's brightest 60 px for the board and finds the ring within 0.5 px; with it off, as by default, the frame is
+    lost."""
+    from crossdet.detector.params import SEARCH_STAGES
     from crossdet.detector.threshold import bright_binary, pyramid, roof_blobs
 
     from .helpers import dataset_frame
 
-    image = _small_ring_found("default", seed, index)
+    image = _small_ring_found("default", seed, index, DetectorParams(stages=SEARCH_STAGES))
     (cx, cy) = dataset_frame("default", seed, index)[1]["center_px"]
     p = DetectorParams()
     boxes = roof_blobs(bright_binary(pyramid(image, 2)[1], p), p, image.shape)
     assert any(x0 < cx < x1 and y0 < cy < y1 for x0, y0, x1, y1 in boxes)  # the ring is inside a roof blob
-    assert crossdet.Detector(fisheye.default_camera(), DetectorParams().without("roof_blobs")).detect(image) == []
+    assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
 
 
 @pytest.mark.parametrize("seed,index", [(20, 161), (26, 261)])

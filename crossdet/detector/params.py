@@ -7,12 +7,16 @@ import math
 
 from dataclasses import asdict, dataclass, field, fields, replace
 
-__all__ = ["DetectorParams", "FALLBACKS", "RESCUES", "SEARCH_STAGES", "VARIANTS"]
+__all__ = ["DEFAULT_STAGES", "DetectorParams", "FALLBACKS", "RESCUES", "SEARCH_STAGES", "VARIANTS"]
 
 VARIANTS = ("closing", "thinning", "lines")
 #: the search stages, in the order a frame runs them (``crossdet.detector.search``; ``Detection.stage``)
 SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "frame", "region_hulls",
                  "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls")
+#: the stages run by default: all but ``roof_blobs``, which found none of the 1,900 positive frames rendered for
+#: its measurement (default, partial, low-altitude and far seeds never seen before; the CMU photos) and costs 7.5%
+#: on frames without the pattern (``docs/results.md``, *What each stage finds*)
+DEFAULT_STAGES = tuple(s for s in SEARCH_STAGES if s != "roof_blobs")
 #: the stages run only when the stages before them found nothing
 FALLBACKS = ("narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls")
 #: the rescues the verification chain may give a failed hypothesis (``crossdet.detector.chain``)
@@ -37,7 +41,7 @@ class DetectorParams:
     """
 
     # --- what runs ---------------------------------------------------------------------------------
-    stages: frozenset = frozenset(SEARCH_STAGES)  #: the search stages run (``SEARCH_STAGES``)
+    stages: frozenset = frozenset(DEFAULT_STAGES)  #: the search stages run (of ``SEARCH_STAGES``)
     rescues: frozenset = frozenset(RESCUES)  #: the verification chain's rescues run (``RESCUES``)
 
     # --- stage 1: adaptive threshold --------------------------------------------------
@@ -97,7 +101,8 @@ class DetectorParams:
     #: its 99th percentile, at most 250: a clipped board) are boards, their ring ``board_ring_ratio`` of their size
     roof_blob_max_px: float = 400.0  #: ``roof_blobs``: the bright blobs too large for a board region
     #: (``board_max_px``) up to this size (px; a board merged with a bright car roof): their brightest pixels,
-    #: at most ``roof_top_px``, are the board (its level within ``blob_margin`` of theirs, so only with ``board_blobs``)
+    #: at most ``roof_top_px``, are the board (its level within ``blob_margin`` of theirs, so only with
+    #: ``board_blobs``); off by default (``DEFAULT_STAGES``)
     roof_top_px: float = 60.0     #: ... the board is among a blob box's brightest this many px (the board of the
     #: smallest ring, 7 px, covers about 50 px at 2:1 obliquity)
     board_ring_ratio: float = 0.68  #: ring outer diameter / board side (PATTERN.md, measured on real frames)
