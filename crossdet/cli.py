@@ -184,6 +184,9 @@ def _set_names(paths: list[str]) -> list[str]:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="crossdet", description="MBZIRC landing-pattern detector and tools",
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
+    from . import __version__
+
+    p.add_argument("--version", action="version", version=f"crossdet {__version__}")
     sub = p.add_subparsers(dest="cmd", required=True)
     d = sub.add_parser("detect", help="detect the pattern in images, one JSON line each")
     d.add_argument("images", nargs="+")

@@ -299,3 +299,13 @@ def test_eval_cli_pools_several_datasets(tmp_path, capsys):
         alone = [json.loads(l) for l in (tmp_path / name / "labels.jsonl").read_text().splitlines()]
         assert sum(r["groups"]["set"] == name for r in res) == len(alone)
     assert main(["eval", str(tmp_path / "a"), str(tmp_path / "missing")]) == 2
+
+
+def test_cli_version_prints_the_package_version(capsys):
+    import crossdet
+
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.strip() == f"crossdet {crossdet.__version__}"
+
