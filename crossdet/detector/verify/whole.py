@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -32,6 +33,20 @@ def _quadrants_white(p: Patch, lv: PatchLevels, bars) -> float:
 _BEYOND = (1.06, 1.25)
 
 
+@lru_cache(maxsize=32)
+def _annulus(n: int, R: int, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """The flat indices of an ``n`` x ``n`` patch's pixels ``lo``-``hi`` ring radii (``R`` px) from its centre, and
+    their directions from it (read-only)."""
+    xs, ys = _grid(n)
+    c = (n - 1) / 2.0
+    r = np.hypot(xs - c, ys - c) / R
+    idx = np.flatnonzero((r > lo) & (r < hi))
+    ang = np.arctan2(ys[idx] - c, xs[idx] - c)
+    idx.setflags(write=False)
+    ang.setflags(write=False)
+    return idx, ang
+
+
 def continued_arms(p: Patch, lv: PatchLevels, angles: tuple[float, float], *, depth: float = 0.4) -> int:
     """How many of the cross's four arms go on beyond the ring.
 
@@ -41,16 +56,18 @@ def continued_arms(p: Patch, lv: PatchLevels, angles: tuple[float, float], *, de
     are darker along the arms. Sectors with fewer than 4 valid pixels (a ring cut by the border) count as
     stopping. ``angles`` are the bars' directions (patch coordinates, radians).
     """
-    ang = _grid_angle(p.n)
-    r0 = p.radius.ravel()
-    ring = (r0 > _BEYOND[0]) & (r0 < _BEYOND[1]) & p.valid.ravel()
-    img = p.img.ravel()
+    idx, ang = _annulus(p.n, p.R, *_BEYOND)  # only the annulus' pixels (a tenth of the patch)
+    if not p.valid.all():
+        keep = p.valid.ravel()[idx]
+        idx, ang = idx[keep], ang[keep]
+    img = p.img.ravel()[idx]
     width = np.radians(12.0)
     n = 0
     for a in angles:
         for arm in (a, a + np.pi):
-            on = ring & (_ang_dist(ang, arm) < width)
-            off = ring & (np.abs(_ang_dist(ang, arm) - np.pi / 4) < width)
+            dist = _ang_dist(ang, arm)
+            on = dist < width
+            off = np.abs(dist - np.pi / 4) < width
             if on.sum() < 4 or off.sum() < 4:
                 continue
             if float(img[off].mean()) - float(img[on].mean()) > depth * lv.contrast:
@@ -68,10 +85,13 @@ def dark_quadrants(p: Patch, lv: PatchLevels, center, angles: tuple[float, float
     """
     xs, ys = _grid(p.n)
     cx, cy = float(center[0]), float(center[1])
-    r = np.hypot(xs - cx, ys - cy) / p.R
-    a = np.arctan2(ys - cy, xs - cx)
-    sel = (r > 0.3) & (r < 0.65) & p.valid.ravel()
-    img = p.img.ravel()
+    # the pixels that can lie 0.3-0.65 radii from a crossing up to 0.45 radii off the patch centre, then exactly
+    near, _ = _annulus(p.n, p.R, 0.0, 1.1)
+    r = np.hypot(xs[near] - cx, ys[near] - cy) / p.R
+    sel = (r > 0.3) & (r < 0.65) & p.valid.ravel()[near]
+    idx = near[sel]
+    a = np.arctan2(ys[idx] - cy, xs[idx] - cx)
+    img = p.img.ravel()[idx]
     width = np.radians(25.0)  # half-width around the quadrant's middle: over 20 degrees from each bar at 90
     a1, a2 = float(angles[0]), float(angles[1])
     mids = []
@@ -81,7 +101,7 @@ def dark_quadrants(p: Patch, lv: PatchLevels, center, angles: tuple[float, float
             mids.append(b1 + d / 2)  # halfway between two neighbouring arms
     n = 0
     for m in mids:
-        q = sel & (_ang_dist(a, m) < width)
+        q = _ang_dist(a, m) < width
         if q.sum() >= 4 and lv.white - float(img[q].mean()) > depth * lv.contrast:
             n += 1
     return n
@@ -104,8 +124,10 @@ def broken_arms(p: Patch, lv: PatchLevels, center, angles: tuple[float, float], 
     """
     xs, ys = _grid(p.n)
     dx, dy = (xs - float(center[0])) / p.R, (ys - float(center[1])) / p.R
-    valid = p.valid.ravel()
-    img = p.img.ravel()
+    disk = (np.abs(dx) < 0.75) & (np.abs(dy) < 0.75) & p.valid.ravel()  # only the pixels the bins can hold
+    dx, dy = dx[disk], dy[disk]
+    img = p.img.ravel()[disk]
+    valid = np.ones(len(img), bool)
     need = depth * max(lv.contrast, 1.0)
     n = 0
     for a in angles:
