@@ -22,7 +22,6 @@ CLASS_GROUND, CLASS_BOARD, CLASS_CAR, CLASS_SKY = 0, 1, 2, 3
 CLASS_STEP = 60
 GROUND_TILE_M = 8.0
 GROUND_EXTENT_M = 140.0
-CAR_UNDERSIDE_M = 0.01  #: the car box's bottom face, above the ground (no coplanar faces: see ``build_scene``)
 
 
 def encode(albedo: np.ndarray, cls: int) -> np.ndarray:
@@ -152,11 +151,7 @@ def build_scene(p: SceneParams):
     if p.lane_lines:
         _lane_lines(scene)
     Rc = rot_z(np.radians(p.car_heading_deg))
-    # the car's underside 1 cm above the ground: a face coplanar with the ground quad would win or lose the depth
-    # test by pyrender's draw order (a set of nodes iterated by memory address), so the bytes of a frame would
-    # differ from run to run (the lane lines are at 2 cm, the distractors at 3 cm and up)
-    scene.add(_box((p.car_x_m, p.car_y_m), Rc, CAR_SIZE_M, CAR_UNDERSIDE_M, p.board_height_m - 0.05,
-                   _flat_color(0.25, CLASS_CAR)))
+    scene.add(_box((p.car_x_m, p.car_y_m), Rc, CAR_SIZE_M, 0.0, p.board_height_m - 0.05, _flat_color(0.25, CLASS_CAR)))
     scene.add(_quad((p.car_x_m, p.car_y_m), Rc, BOARD_M, BOARD_M, p.board_height_m, _board_tex(p.pattern, p.board_frame)))
     placed = _distractors(scene, p, rng)
     return scene, placed
