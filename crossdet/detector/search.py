@@ -30,7 +30,7 @@ from typing import Iterator
 
 import numpy as np
 
-from .budget import WorkBudget
+from .budget import COST, WorkBudget
 from .candidates import (RingCandidate, board_blob_candidates, board_hole_candidates, board_hull_candidates,
                          find_contours, ring_candidates)
 from .detection import Detection
@@ -65,8 +65,6 @@ class _Work:
 
     def charge(self, step: str) -> None:
         """Charge a step of a verification already started (``budget.COST``)."""
-        from .budget import COST
-
         self.budget.charge(self.stage, COST[step])
 
 
