@@ -6,7 +6,6 @@ Read the groups as ratios: ``adversarial-<family>`` holds our detector and ArUco
 """
 
 import cv2
-import numpy as np
 import pytest
 
 import crossdet

@@ -11,6 +11,7 @@ import numpy as np
 import fisheye
 
 from ._precheck_kernels import snap_ring
+from .budget import WorkBudget
 from .chain import Verifier
 from .detection import Detection
 from .frame import as_altitude, as_gray, step_fraction
@@ -109,8 +110,8 @@ class Detector:
         if p.max_step_fraction < 1 and step_fraction(gray) > p.max_step_fraction:
             # noise, not a scene (corrupted transmission, impulse noise): patterns "verified" in it are chance
             if timings is not None:
-                timings.update(t, total=clock() - t0, candidates_n=0,
-                               budget={"work": 0, "verifications": 0, "per_stage": {}, "cut": {}, "deadline_hit": False})
+                nothing = WorkBudget(max_work=p.max_work, max_stage_work=p.max_stage_work).report()
+                timings.update(t, total=clock() - t0, candidates_n=0, budget=nothing)
             return []
         fr = new_frame(self, gray, altitude_m, t)
         t["threshold"] += clock() - t0

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..rectify import Patch
 from ._whole_kernels import white_away_from_lines
-from .levels import INNER, PatchLevels, _ang_dist, _grid, _grid_angle
+from .levels import INNER, PatchLevels, _ang_dist, _grid
 
 __all__ = ["MIN_WHITE_QUADRANTS", "broken_arms", "continued_arms", "dark_quadrants"]
 
