@@ -8,7 +8,13 @@ import numpy as np
 
 from ._validate import as_matrix3, as_points, restore_shape
 
-__all__ = ["CameraModel"]
+__all__ = ["CameraModel", "MIN_SIDE_PX", "MAX_SIDE_PX", "MAX_PIXELS", "FOCAL_RATIO", "MIN_HALF_FOV_DEG"]
+
+MIN_SIDE_PX = 8            #: smallest image side a camera may have
+MAX_SIDE_PX = 32768        #: largest image side
+MAX_PIXELS = 250_000_000   #: largest image (250 Mpx)
+FOCAL_RATIO = (0.01, 1000.0)  #: focal lengths in units of the image's longer side
+MIN_HALF_FOV_DEG = 0.1     #: off-axis angle the rays must reach over half the principal point's nearest border
 
 
 @dataclass(frozen=True, eq=False)
@@ -30,11 +36,55 @@ class CameraModel:
             w, h = (int(v) for v in self.size)
         except (TypeError, ValueError):
             raise ValueError(f"size must be (width, height), got {self.size!r}") from None
-        if w <= 0 or h <= 0:
-            raise ValueError(f"size must be positive (width, height), got {self.size!r}")
+        if any(isinstance(v, (bool, np.bool_)) for v in self.size) or (w, h) != tuple(self.size):
+            raise ValueError(f"size must be two integers (width, height), got {self.size!r}")
+        if not (MIN_SIDE_PX <= w <= MAX_SIDE_PX and MIN_SIDE_PX <= h <= MAX_SIDE_PX) or w * h > MAX_PIXELS:
+            raise ValueError(f"size {w} x {h} is not a camera image: each side must be {MIN_SIDE_PX}-{MAX_SIDE_PX} px "
+                             f"and the image at most {MAX_PIXELS / 1e6:g} Mpx")
         object.__setattr__(self, "size", (w, h))
+        self._check_intrinsics()
+        self._validate_model()
         self.K.setflags(write=False)
         self.D.setflags(write=False)
+        self._check_image()
+
+    def _validate_model(self) -> None:
+        """Model-specific checks of ``D`` (overridden by the models)."""
+
+    def _check_intrinsics(self) -> None:
+        K, (w, h) = self.K, self.size
+        if K[1, 0] != 0 or K[2, 0] != 0 or K[2, 1] != 0 or K[2, 2] != 1:
+            raise ValueError(f"K must be upper triangular with last row [0, 0, 1], got {K.tolist()}")
+        side = max(w, h)
+        for name, f in (("fx", K[0, 0]), ("fy", K[1, 1])):
+            if not FOCAL_RATIO[0] * side <= f <= FOCAL_RATIO[1] * side:
+                raise ValueError(f"K: {name} = {f:g} px is not a focal length for a {w} x {h} image "
+                                 f"(expected {FOCAL_RATIO[0]:g}-{FOCAL_RATIO[1]:g} x {side} px)")
+        if not (-w <= K[0, 2] <= 2 * w and -h <= K[1, 2] <= 2 * h):
+            raise ValueError(f"K: principal point ({K[0, 2]:g}, {K[1, 2]:g}) is far outside the {w} x {h} image")
+        if abs(K[0, 1]) > 0.5 * K[0, 0]:
+            raise ValueError(f"K: skew K[0, 1] = {K[0, 1]:g} exceeds half of fx = {K[0, 0]:g}")
+
+    def _check_image(self) -> None:
+        """The model must map the image one-to-one: along the four half-axes from the principal point to half
+        of the nearest border's distance, every pixel has a ray, the rays' off-axis angle increases, and it
+        reaches ``MIN_HALF_FOV_DEG`` (so a distortion that folds back, or coefficients that squeeze the whole
+        image onto the axis, are refused)."""
+        w, h = self.size
+        cx = min(max(self.cx, 0.0), w - 1.0)
+        cy = min(max(self.cy, 0.0), h - 1.0)
+        reach = 0.5 * max(min(cx, w - 1 - cx, cy, h - 1 - cy), 2.0)
+        t = np.linspace(0.0, reach, 33)[1:]
+        for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            px = np.column_stack([self.cx + dx * t, self.cy + dy * t])
+            with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+                ang = np.arccos(np.clip(self.unproject(px)[:, 2], -1.0, 1.0))
+            if not np.all(np.isfinite(ang)) or np.any(np.diff(ang) <= 0):
+                raise ValueError(f"the {self.model} model with D = {self.D.tolist()} is not one-to-one over the "
+                                 f"image: pixels within {reach:.0f} px of the principal point have no ray or fold back")
+            if np.degrees(ang[-1]) < MIN_HALF_FOV_DEG:
+                raise ValueError(f"the {self.model} model with K = {self.K.tolist()}, D = {self.D.tolist()} sees "
+                                 f"only {np.degrees(ang[-1]):.3g} deg within {reach:.0f} px of the principal point")
 
     # --- intrinsics ---------------------------------------------------------------
     @property

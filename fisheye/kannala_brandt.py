@@ -50,8 +50,7 @@ class KannalaBrandt(CameraModel):
 
     model: str = field(init=False, default="kannala_brandt")
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
+    def _validate_model(self) -> None:
         if self.D.shape != (4,):
             raise ValueError(f"D must hold 4 coefficients k1..k4 for KannalaBrandt, got {self.D.size}")
 

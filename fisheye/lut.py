@@ -25,9 +25,9 @@ class LutUndistorter:
 
     Parameters
     ----------
-    camera : KannalaBrandt or Pinhole
-        The camera; a :class:`Pinhole` must have no tangential distortion
-        (``p1 = p2 = 0``), since the table is radial.
+    camera : CameraModel
+        Any of the models; a :class:`Pinhole` or :class:`Unified` must have no
+        tangential distortion (``p1 = p2 = 0``), since the table is radial.
     bins : int, optional
         Number of table intervals over the squared distorted radius (default 1000,
         as in the paper).
@@ -52,11 +52,11 @@ class LutUndistorter:
     """
 
     def __init__(self, camera: CameraModel, *, bins: int = 1000, theta_max_deg: float | None = None) -> None:
-        if not isinstance(camera, (KannalaBrandt, Pinhole)):
-            raise TypeError(f"camera must be a fisheye.KannalaBrandt or fisheye.Pinhole, got {type(camera).__name__}")
-        if isinstance(camera, Pinhole) and camera.has_tangential:
-            raise ValueError("LutUndistorter needs a radially symmetric model: this Pinhole has tangential terms p1/p2 != 0; "
-                             "use camera.undistort_points instead")
+        if not isinstance(camera, CameraModel):
+            raise TypeError(f"camera must be a fisheye camera model, got {type(camera).__name__}")
+        if getattr(camera, "has_tangential", False):
+            raise ValueError(f"LutUndistorter needs a radially symmetric model: this {type(camera).__name__} has "
+                             "tangential terms p1/p2 != 0; use camera.undistort_points instead")
         if int(bins) != bins or bins < 2:
             raise ValueError(f"bins must be an integer >= 2, got {bins!r}")
         lim = DEFAULT_LUT_THETA_DEG if theta_max_deg is None else float(theta_max_deg)
@@ -81,7 +81,8 @@ class LutUndistorter:
         """``scale_k = tan(theta_k) / rho_k`` at ``rho_k^2 = k * rho2_max / bins``, k = 0..bins.
 
         ``theta_k`` solves the model's exact inverse; ``scale_0`` is the limit
-        ``1 / (d theta_d / d theta)(0) = 1``.
+        ``1 / (d theta_d / d theta)(0)`` (1 for Kannala-Brandt and pinhole, ``1 + xi`` for
+        the unified and double-sphere models).
         """
         rho2 = np.linspace(0.0, rho2_max, bins + 1)
         rho = np.sqrt(rho2)
@@ -89,11 +90,20 @@ class LutUndistorter:
             theta = camera._solve_theta(rho)
             with np.errstate(invalid="ignore", divide="ignore"):
                 scale = np.tan(theta) / rho
-        else:
+        elif isinstance(camera, Pinhole):
             xs, _, _ = camera._undistort_normalized(rho, np.zeros_like(rho))
             with np.errstate(invalid="ignore", divide="ignore"):
                 scale = xs / rho
-        scale[0] = 1.0
+        else:  # any other radial model: the angle of the ray through (rho, 0)
+            K = camera.K
+            rays = camera.unproject(np.column_stack([K[0, 0] * rho + K[0, 2], np.full_like(rho, K[1, 2])]))
+            theta = np.arctan2(np.hypot(rays[:, 0], rays[:, 1]), rays[:, 2])
+            with np.errstate(invalid="ignore", divide="ignore"):
+                scale = np.tan(theta) / rho
+        if isinstance(camera, (KannalaBrandt, Pinhole)):
+            scale[0] = 1.0
+        else:  # 1 / (d theta_d / d theta)(0)
+            scale[0] = 1e-7 / float(camera._distort_radius(np.array(1e-7)))
         if not np.all(np.isfinite(scale)):
             raise ValueError("the camera's inverse did not converge over the table's range")
         return scale

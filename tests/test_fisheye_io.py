@@ -69,7 +69,7 @@ def _ros(tmp_path, **override):
 
 @pytest.mark.parametrize("override, field", [
     ({"camera_matrix": None}, "camera_matrix"),
-    ({"distortion_model": None}, "distortion_model"),
+    ({"distortion_model": None, "fisheye": "yes_please"}, "fisheye"),
     ({"image_width": None}, "image_width"),
     ({"camera_matrix": {"rows": 2, "cols": 3, "data": [1, 0, 0, 0, 1, 0]}}, "camera_matrix"),
     ({"camera_matrix": {"rows": 3, "cols": 3, "data": [float("nan"), 0, 376, 0, 180, 240, 0, 0, 1]}}, "camera_matrix"),
