@@ -1,9 +1,15 @@
-"""``crossdet`` command line: detect, dataset generate/show, eval. Bad input -> one line on stderr, exit 2."""
+"""``crossdet`` command line: detect, dataset generate/show, eval. Bad input -> one line on stderr, exit 2.
+
+Every error ends in one line naming the file, line or field and exit code 2, whatever its exception class;
+``CROSSDET_DEBUG=1`` in the environment gives the traceback instead.
+"""
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -22,6 +28,35 @@ EPILOG = """examples:
 """
 
 
+class MissingExtra(RuntimeError):
+    """A command needs an optional extra that is not installed (checked before any work is done)."""
+
+
+def require_extra(extra: str, *modules: str) -> None:
+    """Raise :class:`MissingExtra` naming ``pip install 'crossdet[extra]'`` if one of ``modules`` is missing."""
+    for m in modules:
+        if importlib.util.find_spec(m) is None:
+            raise MissingExtra(f"this command needs the '{extra}' extra (module '{m}' is missing): "
+                               f"pip install 'crossdet[{extra}]'")
+
+
+def _read_image(path: str):
+    """An 8-bit image from ``path``; ValueError naming the file otherwise."""
+    import cv2
+
+    p = Path(path)
+    if not p.exists():
+        raise FileNotFoundError(f"image not found: {path}")
+    if not p.is_file():
+        raise ValueError(f"{path}: not a regular file")
+    img = cv2.imread(path, cv2.IMREAD_UNCHANGED)
+    if img is None:
+        raise ValueError(f"{path}: not an image OpenCV can decode")
+    if img.dtype != "uint8":
+        raise ValueError(f"{path}: expected an 8-bit image, got {img.dtype}")
+    return img
+
+
 def _detect(a) -> int:
     import cv2
 
@@ -29,29 +64,38 @@ def _detect(a) -> int:
 
     from .detector import Detector
 
-    cam = fisheye.load_camera(a.camera) if a.camera else None
+    cam = fisheye.load_camera(a.camera, camera=a.camera_name) if a.camera else None
+    if a.camera_name and not a.camera:
+        raise ValueError("--camera-name needs --camera FILE")
     det = Detector(cam)
-    det.warmup()  # so that each image's "ms" is the detector's, not the compiled kernels' loading
     if a.draw:
-        Path(a.draw).mkdir(parents=True, exist_ok=True)
-    last = None
+        out = Path(a.draw)
+        if out.exists() and not out.is_dir():
+            raise ValueError(f"--draw {a.draw}: exists and is not a folder")
+        out.mkdir(parents=True, exist_ok=True)
+    det.warmup()  # so that each image's "ms" is the detector's, not the compiled kernels' loading
+    last, bad = None, 0
     for path in a.images:
-        if not Path(path).exists():
-            raise FileNotFoundError(f"image not found: {path}")
-        img = cv2.imread(path, cv2.IMREAD_UNCHANGED)
-        if img is None:
-            raise ValueError(f"cannot read image {path} (not an image OpenCV can decode)")
-        if img.dtype != "uint8":
-            raise ValueError(f"{path}: expected an 8-bit image, got {img.dtype}")
-        t = time.perf_counter()
-        found = det.detect(img, altitude_m=a.altitude_m, roi=last if a.track else None)
-        ms = (time.perf_counter() - t) * 1000
+        try:
+            img = _read_image(path)
+            t = time.perf_counter()
+            found = det.detect(img, altitude_m=a.altitude_m, roi=last if a.track else None)
+            ms = (time.perf_counter() - t) * 1000
+        except (OSError, ValueError, TypeError) as exc:  # one bad file: say so and go on with the others
+            print(f"crossdet: error: {_message(exc)}", file=sys.stderr)
+            bad += 1
+            continue
         last = found[0] if found else None
         print(json.dumps({"image": path, "detections": [d.to_dict() for d in found], "ms": round(ms, 3)}))
         if a.draw:
             from .draw import draw_detections
 
-            cv2.imwrite(str(Path(a.draw) / Path(path).name), draw_detections(img, found))
+            target = Path(a.draw) / Path(path).name
+            if not cv2.imwrite(str(target), draw_detections(img, found)):
+                raise OSError(f"{target}: could not be written")
+    if bad:
+        print(f"crossdet: {bad} of {len(a.images)} images could not be processed", file=sys.stderr)
+        return 2
     return 0
 
 
@@ -68,6 +112,10 @@ def _generate(a) -> int:
     from .dataset.spec import load_spec
 
     spec = load_spec(a.spec)
+    require_extra("render", "pyrender", "trimesh", "OpenGL")
+    from render import check_rendering
+
+    check_rendering()  # OpenGL works here: checked before any folder is made
     t = time.perf_counter()
     m = generate(spec, a.out, count=a.count, seed=a.seed, workers=a.workers, shard=a.shard, resume=a.resume,
                  executor=a.executor, scheduler=a.scheduler)
@@ -79,6 +127,7 @@ def _generate(a) -> int:
 def _show(a) -> int:
     import cv2
 
+    require_extra("render", "pyrender")
     from render.contact import contact_sheet
 
     from .dataset.generate import read_labels
@@ -105,6 +154,7 @@ def _show(a) -> int:
 
 
 def _calibrate(a) -> int:
+    require_extra("fly", "scipy")
     from .calibrate import calibrate, load_flight_log
 
     cal = calibrate(load_flight_log(a.log))
@@ -113,6 +163,11 @@ def _calibrate(a) -> int:
 
 
 def _fly(a) -> int:
+    require_extra("fly", "filterpy", "osqp", "scipy")
+    if a.detector == "render":
+        require_extra("render", "pyrender", "trimesh", "OpenGL")
+    if a.out:
+        require_extra("eval", "matplotlib")
     from .fly import FlyConfig, fly
 
     res = fly(FlyConfig(seed=a.seed, detector=a.detector), out=a.out)
@@ -145,6 +200,10 @@ def _eval(a) -> int:
     from .evaluate import evaluate, format_table, write_report
 
     variants = a.variants.split(",") if a.variants else None
+    if a.report:
+        require_extra("eval", "matplotlib")
+        if Path(a.report).exists() and not Path(a.report).is_dir():
+            raise ValueError(f"--report {a.report}: exists and is not a folder")
     missing = [d for d in a.dataset if not Path(d).is_dir()]
     if missing:
         raise FileNotFoundError(f"dataset folder not found: {missing[0]}")
@@ -191,6 +250,7 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("detect", help="detect the pattern in images, one JSON line each")
     d.add_argument("images", nargs="+")
     d.add_argument("--camera", help="camera file (ROS/Kalibr/OpenCV/crossdet); default: uncalibrated")
+    d.add_argument("--camera-name", help="which camera of a multi-camera file (a Kalibr camchain's cam1)")
     d.add_argument("--altitude-m", type=float, default=None, help="camera height above the board")
     d.add_argument("--draw", metavar="OUT_DIR", help="write images with detections drawn")
     d.add_argument("--track", action="store_true",
@@ -245,17 +305,32 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _message(exc: BaseException) -> str:
+    """One line for any exception: OS errors name their file, a missing key is named as a field."""
+    if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
+        text = f"{exc.filename}: {exc.strerror}"
+    elif isinstance(exc, KeyError):
+        text = f"missing field {exc.args[0]!r}" if exc.args else "missing field"
+    else:
+        text = str(exc) or type(exc).__name__
+        if not isinstance(exc, (ValueError, TypeError, OSError, MissingExtra)):
+            text = f"{type(exc).__name__}: {text}"
+    return " ".join(text.split())
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the ``crossdet`` command line; returns the exit code (2 on bad input)."""
+    """Run the ``crossdet`` command line; returns the exit code (2 on bad input, any error)."""
     args = build_parser().parse_args(argv)
     try:
         return args.fn(args)
-    except (ValueError, TypeError, FileNotFoundError) as exc:
-        print(f"crossdet: error: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print("crossdet: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # one line and exit 2 whatever the class (CROSSDET_DEBUG=1: the traceback)
+        if os.environ.get("CROSSDET_DEBUG"):
+            raise
+        print(f"crossdet: error: {_message(exc)}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -41,6 +41,33 @@ def board_clipped(gray: np.ndarray, outer_ellipse: dict, *, level: int = 255) ->
     return float(np.mean(np.concatenate(vals) >= level))
 
 
+LABEL_KEYS = ("image", "has_pattern", "height_above_board_m", "sun_elevation_deg")  #: what evaluation reads
+
+
+def read_label_lines(path: Path) -> list[dict]:
+    """The records of a ``labels.jsonl``, checked before any is used: every line one JSON object with
+    :data:`LABEL_KEYS`, its image inside the dataset folder; a ValueError names the file and the line otherwise."""
+    root = path.parent.resolve()
+    out = []
+    for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+        where = f"{path}, line {n}"
+        if not line.strip():
+            raise ValueError(f"{where}: blank line")
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{where}: torn or malformed JSON ({exc.msg})") from None
+        if not isinstance(rec, dict):
+            raise ValueError(f"{where}: expected a JSON object, got {type(rec).__name__}")
+        missing = [k for k in LABEL_KEYS if k not in rec]
+        if missing:
+            raise ValueError(f"{where}: missing key {missing[0]!r}")
+        if not isinstance(rec["image"], str) or not (root / rec["image"]).resolve().is_relative_to(root):
+            raise ValueError(f"{where}: image {rec['image']!r} is outside the dataset folder {root}")
+        out.append(rec)
+    return out
+
+
 def _load(dataset: Path, fmt: str):
     """Yield (image path, truth dict) where truth has center, tol, positive, and grouping keys."""
     if fmt == "cmu":
@@ -54,8 +81,7 @@ def _load(dataset: Path, fmt: str):
     if not labels.exists():
         raise FileNotFoundError(f"{labels} not found (generate the dataset first, or use --format cmu)")
     camera = None
-    for line in labels.read_text().splitlines():
-        rec = json.loads(line)
+    for rec in read_label_lines(labels):
         c = rec.get("center_px")
         pos = bool(rec.get("has_pattern")) and c is not None and rec.get("in_view") != "none"
         beside = None

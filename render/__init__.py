@@ -6,6 +6,7 @@ OpenGL; :func:`render` then raises :class:`RenderUnavailable` saying what to ins
 
 from .contact import contact_sheet
 from .params import DISTRACTORS, GROUND_TYPES, SceneParams
-from .renderer import RenderUnavailable, Renderer, render
+from .renderer import RenderUnavailable, Renderer, check_rendering, render
 
-__all__ = ["DISTRACTORS", "GROUND_TYPES", "RenderUnavailable", "Renderer", "SceneParams", "contact_sheet", "render"]
+__all__ = ["DISTRACTORS", "GROUND_TYPES", "RenderUnavailable", "Renderer", "SceneParams", "check_rendering", "contact_sheet",
+           "render"]

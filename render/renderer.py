@@ -13,11 +13,11 @@ from .effects import apply_camera
 from .labels import make_label
 from .params import SceneParams
 from .rig import FACES, rig_for
-from .scene import CLASS_STEP, build_scene
+from .scene import build_scene, decode_classes
 from .geometry import T_world_camera
 from .shade import shade_rays
 
-__all__ = ["Renderer", "render", "RenderUnavailable"]
+__all__ = ["Renderer", "render", "RenderUnavailable", "check_rendering"]
 
 _GL_HINT = ("rendering needs OpenGL through EGL: install the Debian packages libegl1 libgl1 libgl1-mesa-dri "
             "(apt-get install -y libegl1 libgl1-mesa-dri) and set PYOPENGL_PLATFORM=egl; "
@@ -86,8 +86,7 @@ class Renderer:
         color, depth = self._faces(scene, T, rig)
         albedo = cv2.remap(color[..., 0], rig.map_x, rig.map_y, cv2.INTER_LINEAR).astype(np.float32) / 255.0
         albedo = albedo ** 2.2
-        cls = cv2.remap(color[..., 2], rig.map_x, rig.map_y, cv2.INTER_NEAREST)
-        cls = np.rint(cls.astype(np.float32) / CLASS_STEP).astype(np.int8)
+        cls = cv2.remap(decode_classes(color[..., 1:3]), rig.map_x, rig.map_y, cv2.INTER_NEAREST)
         zf = cv2.remap(depth, rig.map_x, rig.map_y, cv2.INTER_NEAREST)
         Hs, Ws = albedo.shape
         L = shade_rays(p, albedo.ravel(), cls.ravel(), rig.rays.reshape(-1, 3), zf.ravel(), rig.axis_cos)
@@ -127,6 +126,20 @@ def motion_blur(p: SceneParams, camera) -> tuple[float, float]:
 
 
 _RENDERER: Renderer | None = None
+
+
+def check_rendering() -> None:
+    """Open this process's shared OpenGL context now (the one :func:`render` uses), so that a missing OpenGL/EGL
+    is reported before any work.
+
+    Raises
+    ------
+    RenderUnavailable
+        No OpenGL/EGL; the message names the Debian packages to install.
+    """
+    global _RENDERER
+    if _RENDERER is None:
+        _RENDERER = Renderer()
 
 
 def render(params: SceneParams | None = None, camera: fisheye.CameraModel | None = None):

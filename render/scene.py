@@ -1,8 +1,8 @@
 """pyrender scene of the arena: textured ground, lane lines, car with the board, distractors.
 
 Everything is drawn unlit (``RenderFlags.FLAT``): the faces carry albedo
-(stored as ``albedo ** (1/2.2)`` for dark precision) in R and G and a surface
-class in B. Lighting and shadows are added per sample in :mod:`render.shade`,
+(stored as ``albedo ** (1/2.2)`` for dark precision) in R and a surface class
+in G and B, as a corner of the (G, B) square (:data:`CLASS_CODES`). Lighting and shadows are added per sample in :mod:`render.shade`,
 where the geometry is known exactly.
 """
 
@@ -16,23 +16,57 @@ from .geometry import CAR_SIZE_M, rot_z
 from .params import SceneParams
 from .textures import BOARD_M, cross_texture, ground_texture, pattern_texture, ring_texture
 
-__all__ = ["CLASS_GROUND", "CLASS_BOARD", "CLASS_CAR", "CLASS_SKY", "CLASS_STEP", "build_scene", "encode"]
+__all__ = ["CLASS_GROUND", "CLASS_BOARD", "CLASS_CAR", "CLASS_SKY", "CLASS_CODES", "build_scene", "decode_classes", "encode"]
 
 CLASS_GROUND, CLASS_BOARD, CLASS_CAR, CLASS_SKY = 0, 1, 2, 3
-CLASS_STEP = 60
+#: (G, B) of each class (class = [G high] + 2 [B high]): the corners of a square, so that no mix of two classes' colours (an antialiased edge)
+#: is a third class's colour
+CLASS_CODES = np.array([[0, 0], [255, 0], [0, 255], [255, 255]], np.int16)
 GROUND_TILE_M = 8.0
 GROUND_EXTENT_M = 140.0
+CAR_UNDERSIDE_M = 0.01  #: the car box's bottom face above the ground: no two faces of the scene are coplanar
 
 
 def encode(albedo: np.ndarray, cls: int) -> np.ndarray:
-    """RGBA uint8 texture: R = G = albedo^(1/2.2), B = class * CLASS_STEP."""
+    """RGBA uint8 texture: R = albedo^(1/2.2), (G, B) = ``CLASS_CODES[cls]``."""
     a = (np.clip(albedo, 0, 1) ** (1 / 2.2) * 255 + 0.5).astype(np.uint8)
     out = np.empty((*a.shape, 4), np.uint8)
     out[..., 0] = a
-    out[..., 1] = a
-    out[..., 2] = cls * CLASS_STEP
+    out[..., 1:3] = CLASS_CODES[cls]
     out[..., 3] = 255
     return out
+
+
+def decode_classes(gb: np.ndarray, *, tol: int = 2) -> np.ndarray:
+    """Surface classes (int8) from the rendered G and B channels (``(..., 2)`` uint8) of :func:`encode`'s faces.
+
+    A pixel whose samples saw two surfaces holds a mix of their codes (multisampling averages them). Only pixels
+    within ``tol`` of a class's code are read directly; every other pixel takes the class of the nearest such
+    pixel, so a mixed pixel gets one of the classes around it, never a third one (the codes are the corners of a
+    square: no mix of two is a third).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> gb = np.zeros((1, 5, 2), np.uint8)
+    >>> gb[0, 3:] = CLASS_CODES[CLASS_CAR]
+    >>> gb[0, 2] = (CLASS_CODES[CLASS_GROUND] + CLASS_CODES[CLASS_CAR]) // 2  # half ground, half car
+    >>> decode_classes(gb).tolist()
+    [[0, 0, 0, 2, 2]]
+    """
+    g, b = np.asarray(gb)[..., 0], np.asarray(gb)[..., 1]
+    hi_g, hi_b = g >= 128, b >= 128
+    k = (hi_g.astype(np.int8) + 2 * hi_b.astype(np.int8)).astype(np.int8)  # the corner nearest to (g, b)
+    pure = (np.where(hi_g, 255 - g, g) <= tol) & (np.where(hi_b, 255 - b, b) <= tol)
+    if pure.all() or not pure.any():
+        return k
+    import cv2
+
+    _, lab = cv2.distanceTransformWithLabels((~pure).astype(np.uint8), cv2.DIST_L2, 3,
+                                             labelType=cv2.DIST_LABEL_PIXEL)
+    of_label = np.zeros(int(lab.max()) + 1, np.int8)
+    of_label[lab[pure]] = k[pure]
+    return of_label[lab]
 
 
 def _pr():
@@ -42,7 +76,7 @@ def _pr():
 
 
 def _quad(center, R, w, h, z, tex, *, uv_repeat=(1.0, 1.0), color=None):
-    """A horizontal textured rectangle (w along the rotated x axis)."""
+    """A horizontal textured rectangle (w along the rotated x axis), as one pyrender primitive."""
     pyrender = _pr()
     hw, hh = w / 2, h / 2
     local = np.array([[-hw, -hh, 0], [hw, -hh, 0], [hw, hh, 0], [-hw, hh, 0]])
@@ -59,10 +93,11 @@ def _quad(center, R, w, h, z, tex, *, uv_repeat=(1.0, 1.0), color=None):
     else:
         mat = pyrender.MetallicRoughnessMaterial(baseColorFactor=color, doubleSided=True)
         prim = pyrender.Primitive(positions=pos.astype(np.float32), indices=idx, material=mat)
-    return pyrender.Mesh([prim])
+    return prim
 
 
 def _box(center, R, size, z0, z1, color):
+    """A box between heights ``z0`` and ``z1``, as a list of pyrender primitives."""
     import trimesh
 
     pyrender = _pr()
@@ -72,11 +107,12 @@ def _box(center, R, size, z0, z1, color):
     T[:3, 3] = [center[0], center[1], (z0 + z1) / 2]
     box.apply_transform(T)
     mat = pyrender.MetallicRoughnessMaterial(baseColorFactor=color, doubleSided=True)
-    return pyrender.Mesh.from_trimesh(box, material=mat, smooth=False)
+    return list(pyrender.Mesh.from_trimesh(box, material=mat, smooth=False).primitives)
 
 
 def _flat_color(albedo, cls):
-    return [albedo ** (1 / 2.2), albedo ** (1 / 2.2), cls * CLASS_STEP / 255.0, 1.0]
+    g, b = CLASS_CODES[cls] / 255.0
+    return [albedo ** (1 / 2.2), float(g), float(b), 1.0]
 
 
 @lru_cache(maxsize=16)
@@ -89,7 +125,7 @@ def _board_tex(pattern: str, frame: bool) -> np.ndarray:
     return encode(pattern_texture(1024, pattern=pattern, frame=frame), CLASS_BOARD)
 
 
-def _lane_lines(scene) -> None:
+def _lane_lines():
     """Figure-8 track: two 20 m circles, centres 55 m apart; 0.15 m white lines at both track edges."""
     pyrender = _pr()
     positions, faces = [], []
@@ -110,13 +146,13 @@ def _lane_lines(scene) -> None:
                 faces.append([i, i + 1, i + 3])
                 faces.append([i, i + 3, i + 2])
     mat = pyrender.MetallicRoughnessMaterial(baseColorFactor=_flat_color(0.75, CLASS_GROUND), doubleSided=True)
-    prim = pyrender.Primitive(positions=np.vstack(positions).astype(np.float32), indices=np.array(faces),
+    return pyrender.Primitive(positions=np.vstack(positions).astype(np.float32), indices=np.array(faces),
                               material=mat)
-    scene.add(pyrender.Mesh([prim]))
 
 
-def _distractors(scene, p: SceneParams, rng: np.random.Generator) -> list[dict]:
-    """Ground-level look-alikes 2.5-7 m from the car, at seeded places; returns their positions."""
+def _distractors(prims: list, p: SceneParams, rng: np.random.Generator) -> list[dict]:
+    """Ground-level look-alikes 2.5-7 m from the car, at seeded places, appended to ``prims``; returns their
+    positions."""
     placed = []
     for kind in p.distractors:
         r = rng.uniform(2.5, 7.0)
@@ -124,34 +160,43 @@ def _distractors(scene, p: SceneParams, rng: np.random.Generator) -> list[dict]:
         x, y = p.car_x_m + r * np.cos(a), p.car_y_m + r * np.sin(a)
         R = rot_z(rng.uniform(0, 2 * np.pi))
         if kind == "ring":
-            scene.add(_quad((x, y), R, BOARD_M, BOARD_M, 0.03, encode(ring_texture(512), CLASS_GROUND)))
+            prims.append(_quad((x, y), R, BOARD_M, BOARD_M, 0.03, encode(ring_texture(512), CLASS_GROUND)))
         elif kind == "cross":
-            scene.add(_quad((x, y), R, BOARD_M, BOARD_M, 0.035, encode(cross_texture(512), CLASS_GROUND)))
+            prims.append(_quad((x, y), R, BOARD_M, BOARD_M, 0.035, encode(cross_texture(512), CLASS_GROUND)))
         elif kind == "board":
-            scene.add(_quad((x, y), R, BOARD_M, BOARD_M, 0.04, encode(pattern_texture(512, pattern="none"), CLASS_GROUND)))
+            prims.append(_quad((x, y), R, BOARD_M, BOARD_M, 0.04, encode(pattern_texture(512, pattern="none"), CLASS_GROUND)))
         elif kind == "tyre_marks":
             for k in range(3):
                 off = rng.uniform(-1.0, 1.0)
                 L = rng.uniform(3.0, 8.0)
-                scene.add(_quad((x + off, y - off), R @ rot_z(rng.uniform(-0.2, 0.2)), L, 0.22, 0.045 + 0.005 * k, None,
+                prims.append(_quad((x + off, y - off), R @ rot_z(rng.uniform(-0.2, 0.2)), L, 0.22, 0.045 + 0.005 * k, None,
                                 color=_flat_color(0.03, CLASS_GROUND)))
         placed.append({"kind": kind, "xy": [float(x), float(y)]})
     return placed
 
 
 def build_scene(p: SceneParams):
-    """A pyrender.Scene for ``p`` (without cameras); returns (scene, distractor list)."""
+    """A pyrender.Scene for ``p`` (without cameras); returns (scene, distractor list).
+
+    The whole world is one mesh node whose primitives are drawn in the order they are listed here (pyrender draws
+    separate nodes in the order of a set hashed by memory address when their distances tie, which made frames
+    differ from run to run), and no two faces are coplanar (the car's underside is ``CAR_UNDERSIDE_M`` above the
+    ground, the lane lines 2 cm, the distractors 3 cm and up).
+    """
     pyrender = _pr()
     scene = pyrender.Scene(bg_color=_flat_color(0.9, CLASS_SKY), ambient_light=[1.0, 1.0, 1.0])
     rng = np.random.default_rng([p.seed, 7])
     gx, gy = round(p.car_x_m / GROUND_TILE_M) * GROUND_TILE_M, round(p.car_y_m / GROUND_TILE_M) * GROUND_TILE_M
     rep = GROUND_EXTENT_M / GROUND_TILE_M
-    scene.add(_quad((gx, gy), np.eye(3), GROUND_EXTENT_M, GROUND_EXTENT_M, 0.0, _ground_tex(p.ground, p.seed % 8),
-                    uv_repeat=(rep, rep)))
+    prims = [_quad((gx, gy), np.eye(3), GROUND_EXTENT_M, GROUND_EXTENT_M, 0.0, _ground_tex(p.ground, p.seed % 8),
+                   uv_repeat=(rep, rep))]
     if p.lane_lines:
-        _lane_lines(scene)
+        prims.append(_lane_lines())
     Rc = rot_z(np.radians(p.car_heading_deg))
-    scene.add(_box((p.car_x_m, p.car_y_m), Rc, CAR_SIZE_M, 0.0, p.board_height_m - 0.05, _flat_color(0.25, CLASS_CAR)))
-    scene.add(_quad((p.car_x_m, p.car_y_m), Rc, BOARD_M, BOARD_M, p.board_height_m, _board_tex(p.pattern, p.board_frame)))
-    placed = _distractors(scene, p, rng)
+    prims += _box((p.car_x_m, p.car_y_m), Rc, CAR_SIZE_M, CAR_UNDERSIDE_M, p.board_height_m - 0.05,
+                  _flat_color(0.25, CLASS_CAR))
+    prims.append(_quad((p.car_x_m, p.car_y_m), Rc, BOARD_M, BOARD_M, p.board_height_m,
+                       _board_tex(p.pattern, p.board_frame)))
+    placed = _distractors(prims, p, rng)
+    scene.add(pyrender.Mesh(prims))
     return scene, placed

@@ -40,6 +40,12 @@ def test_workers_and_shards_give_same_bytes(tmp_path):
     assert m["images"] == 8 and m["complete"]
 
 
+def g_read(out):
+    from crossdet.dataset.generate import read_labels
+
+    return read_labels(out)
+
+
 def test_kill_and_resume_is_byte_identical(tmp_path):
     ref = tmp_path / "ref"
     assert _gen(ref) == 0
@@ -53,7 +59,10 @@ def test_kill_and_resume_is_byte_identical(tmp_path):
         time.sleep(0.05)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    assert not (out / "manifest.json").exists() or len(list((out / "images").glob("*.png"))) == 8
+    # the manifest is written first and says the set is not complete until every image is
+    assert json.loads((out / "manifest.json").read_text())["complete"] is (len(list((out / "images").glob("*.png"))) == 8
+                                                                       and (out / "labels.jsonl").exists()
+                                                                       and len(g_read(out)) == 8)
     assert _gen(out, "--resume") == 0
     assert _snapshot(out) == _snapshot(ref)
     assert not list((out / "images").glob(".*tmp"))
@@ -227,7 +236,7 @@ def test_write_failure_keeps_written_images(tmp_path, monkeypatch):
 
     def failing(path, data):
         calls["n"] += 1
-        if calls["n"] == 4:
+        if calls["n"] == 5:  # the manifest (first), three images, then the disk is full
             raise OSError(28, "No space left on device")
         return real(path, data)
 

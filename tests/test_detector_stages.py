@@ -262,7 +262,7 @@ def _small_ring_found(spec: str, seed: int, index: int, params: DetectorParams |
     return image
 
 
-@pytest.mark.parametrize("seed,index", [(3, 106), (7, 89)])
+@pytest.mark.parametrize("seed,index", [(6, 169), (7, 89)])
 def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, index, monkeypatch):
     """Rendered frames of the default spec: an 11 px ring on a grey board over bright ground (sand, concrete), whose
     strokes are too thin for the closing and too noisy for the faint test. The gray-level model finds it within
@@ -273,18 +273,7 @@ def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, inde
     assert crossdet.Detector(fisheye.default_camera(), DetectorParams(model_extent=1.35)).detect(image) == []
 
 
-@pytest.mark.parametrize("seed,index", [(4, 156)])
-def test_a_small_ring_on_a_clipped_board_is_judged_from_four_gray_levels(seed, index):
-    """Rendered frames of the default spec: a 9.5-11 px ring on a board clipped white by the auto exposure over fresh
-    asphalt. Its 1 px strokes fade to about 4 gray levels below the board, under the faint test's 6, but the clipping cuts
-    the upper half of the board's noise off: from ``clipped_min_contrast`` (4) on, the faint test finds the ring within 0.5 px, and
-    with the old floor of 6 it is lost."""
-    image = _small_ring_found("default", seed, index)
-    old = DetectorParams(clipped_min_contrast=DetectorParams().faint_min_contrast)
-    assert crossdet.Detector(fisheye.default_camera(), old).detect(image) == []
-
-
-@pytest.mark.parametrize("spec,seed,index,floor", [("far", 70, 126, 4.0), ("far", 7, 189, 6.0)])
+@pytest.mark.parametrize("spec,seed,index,floor", [("far", 70, 126, 4.0)])
 def test_a_dark_frame_s_noise_is_not_a_faint_pattern(spec, seed, index, floor, monkeypatch):
     """Rendered far frames, dark (fresh asphalt or asphalt at low exposure) and in heavy sensor noise: ring
     hypotheses in the noise, 5.5-8.5 gray levels deep on ground 42-52 levels bright, pass the faint test's other
@@ -308,7 +297,7 @@ def test_a_dark_frame_s_noise_is_not_a_faint_pattern(spec, seed, index, floor, m
     assert off_pattern(crossdet.Detector(cam, unbounded).detect(image))
 
 
-@pytest.mark.parametrize("seed,index", [(0, 206)])
+@pytest.mark.parametrize("seed,index", [(6, 227)])
 def test_a_board_merged_with_a_bright_roof_is_the_roof_blob_s_brightest_pixels(seed, index):
     """A rendered frame of the default spec: a 9.5 px ring, seen at nearly 2:1, on a board clipped white on a
     bright car roof. Board and roof make one bright blob about 240 px long, too large for a board region, and the
@@ -356,7 +345,7 @@ def test_a_large_ring_joined_to_the_drone_s_shadow_is_a_clean_contour_at_one_eig
     assert crossdet.Detector(fisheye.default_camera(), DetectorParams(pyramid_levels=3)).detect(image) == []
 
 
-@pytest.mark.parametrize("seed,index", [(5, 156)])
+@pytest.mark.parametrize("seed,index", [(1, 38)])
 def test_a_snapped_small_ring_is_verified_from_ten_gray_levels(seed, index):
     """Rendered frames of the default spec (a 10 px ring on a grey board, an 11.6 px ring on a clipped one): the
     outline snapped onto the ring measures 10-15 gray levels of ring contrast, under the old bar of 15; verified

@@ -1,5 +1,7 @@
 """Renders checked against their own labels (geometry, not image heuristics)."""
 
+from pathlib import Path
+
 import cv2
 import numpy as np
 import pytest
@@ -172,3 +174,63 @@ def test_shading_kernel_matches_numpy_references():
                              rng.uniform(-0.7, 0.7, 2000), np.full(2000, p.board_height_m)])
     Lb = shade_points(p, board, np.ones(2000, np.int8))
     np.testing.assert_allclose(Lb, s[2] * (1 - DroneShadow(p).fraction(board, s)) + p.ambient, atol=1e-9)
+
+
+
+
+@pytest.mark.parametrize("index", [9, 17])
+def test_the_same_scene_renders_the_same_bytes_whatever_was_allocated_before(index):
+    """Twenty renders of one scene in one process, with other objects allocated in between (pyrender draws nodes
+    in the order of a set hashed by memory address when their distances tie): one image. The scenes are frames 9
+    and 17 of the default spec with ``--seed 7``, which gave two different images in 20 renders while the world
+    was several mesh nodes and the car box's underside met the ground quad."""
+    import hashlib
+
+    from crossdet.dataset.spec import load_spec, sample_params
+
+    p = sample_params(load_spec(Path(__file__).resolve().parents[1] / "datasets" / "specs" / "default.toml"), index,
+                      seed=7)
+    seen, junk = set(), []
+    for k in range(20):
+        img, _ = render.render(p)
+        seen.add(hashlib.sha1(img.tobytes()).hexdigest())
+        junk.append([object() for _ in range(500 + 97 * k)])
+    assert len(seen) == 1
+
+
+@pytest.mark.parametrize("spec", ["default", "negatives", "partial", "low-altitude", "far", "altitude-sweep",
+                                  "sun-shadow-sweep"])
+def test_one_and_two_workers_give_the_same_bytes_on_100_frames_of_every_spec(spec, tmp_path):
+    """``crossdet dataset generate`` with one and with two workers: the same 100 images and labels, byte for byte
+    (while the world was several mesh nodes with a coplanar car underside, 3 of 100 default frames of ``--seed 3``
+    differed)."""
+    from crossdet.cli import main
+
+    root = Path(__file__).resolve().parents[1] / "datasets" / "specs"
+    for w in ("1", "2"):
+        assert main(["dataset", "generate", str(root / f"{spec}.toml"), "--out", str(tmp_path / w), "--count", "100",
+                     "--seed", "3", "--workers", w]) == 0
+    one, two = tmp_path / "1", tmp_path / "2"
+    assert (one / "labels.jsonl").read_bytes() == (two / "labels.jsonl").read_bytes()
+    names = sorted(q.name for q in (one / "images").iterdir())
+    assert len(names) == 100
+    assert [q for q in names if (one / "images" / q).read_bytes() != (two / "images" / q).read_bytes()] == []
+
+
+def test_a_mix_of_two_surface_classes_is_never_read_as_a_third():
+    """Every antialiased mix of two classes' codes (weights k/16, as multisampling averages them), beside pure
+    pixels of both: each mixed pixel decodes to one of the two, never to a third class."""
+    from render.scene import CLASS_CODES, decode_classes
+
+    for a in range(4):
+        for b in range(4):
+            if a == b:
+                continue
+            row = np.zeros((1, 19, 2), np.uint8)
+            row[0, :2] = CLASS_CODES[a]
+            row[0, -2:] = CLASS_CODES[b]
+            for k in range(1, 16):
+                row[0, 1 + k] = np.rint(CLASS_CODES[a] * (16 - k) / 16 + CLASS_CODES[b] * k / 16)
+            got = decode_classes(row)[0]
+            assert set(got.tolist()) <= {a, b}, (a, b, got)
+            assert got[0] == a and got[-1] == b

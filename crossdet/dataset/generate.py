@@ -82,6 +82,19 @@ def read_labels(out: Path) -> dict[int, dict]:
     return done
 
 
+def _check_resume(manifest_path: Path, spec: Spec, seed: int, count: int, shard: tuple[int, int]) -> None:
+    """``--resume`` continues only the same spec, seed, count and shard."""
+    try:
+        m = json.loads(manifest_path.read_text())
+    except (OSError, ValueError):
+        raise ValueError(f"{manifest_path}: unreadable manifest; cannot check what --resume would continue") from None
+    want = {"spec": spec.to_dict(), "seed": seed, "count": count, "shard": f"{shard[0]}/{shard[1]}"}
+    for key, value in want.items():
+        if m.get(key) != value:
+            raise ValueError(f"{manifest_path}: --resume of a different {key} (the folder has {m.get(key)!r}, this "
+                             f"run asks for {value!r}); choose another --out")
+
+
 def _check_out(out: Path) -> None:
     try:
         (out / "images").mkdir(parents=True, exist_ok=True)
@@ -106,8 +119,15 @@ def generate(spec: Spec, out: str | os.PathLike, *, count: int | None = None, se
     ``scheduler`` (``tcp://host:8786``); results are written here as they arrive.
     """
     out = Path(out)
-    n_total = spec.count if count is None else int(count)
-    seed = spec.seed if seed is None else int(seed)
+    for name, v in (("count", count), ("seed", seed)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int)):
+            raise TypeError(f"{name} must be an integer, got {type(v).__name__}")
+    n_total = spec.count if count is None else count
+    seed = spec.seed if seed is None else seed
+    if n_total < 1:
+        raise ValueError(f"count must be at least 1, got {n_total}")
+    if seed < 0:
+        raise ValueError(f"seed must be >= 0, got {seed}")
     k, n = shard
     if not (1 <= k <= n):
         raise ValueError(f"shard must be K/N with 1 <= K <= N, got {k}/{n}")
@@ -118,12 +138,24 @@ def generate(spec: Spec, out: str | os.PathLike, *, count: int | None = None, se
     if executor == "dask" and not scheduler:
         raise ValueError("--executor dask needs --scheduler ADDRESS (e.g. tcp://10.0.0.5:8786)")
     manifest_path = out / "manifest.json"
-    if out.exists() and any(out.iterdir()) and not resume:
-        if manifest_path.exists() or (out / "labels.jsonl").exists():
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out}: exists and is not a folder")
+    ours = manifest_path.exists() or (out / "labels.jsonl").exists()
+    if out.exists() and any(out.iterdir()):
+        if not ours:
+            raise ValueError(f"--out {out}: the folder is not empty and holds no crossdet dataset; nothing of it is "
+                             f"overwritten: choose an empty or new folder")
+        if not resume:
             raise ValueError(f"{out} already holds a dataset; pass --resume to finish it or choose another --out")
+    if resume and manifest_path.exists():
+        _check_resume(manifest_path, spec, seed, n_total, (k, n))
     _check_out(out)
     camera = _camera(spec)
     fisheye.save_camera(camera, out / "camera.yaml", format="ros")
+    if not manifest_path.exists():  # first, so that an interrupted run says what it was making
+        started = {"generator": GENERATOR_VERSION, "spec": spec.to_dict(), "seed": seed, "count": n_total,
+                   "shard": f"{k}/{n}", "camera": "camera.yaml", "complete": False}
+        _atomic_write(manifest_path, (json.dumps(started, indent=2, sort_keys=True) + "\n").encode())
     indices = [i for i in range(n_total) if i % n == k - 1]
     done = read_labels(out) if resume else {}
     if not resume and (out / "labels.jsonl").exists():

@@ -15,7 +15,9 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Spec", "load_spec", "sample_params", "DERIVED"]
+__all__ = ["Spec", "load_spec", "sample_params", "DERIVED", "DRY_RUN_MAX"]
+
+DRY_RUN_MAX = 5_000  #: samples drawn and checked when a spec is loaded
 
 TOP_KEYS = {"name", "count", "seed", "camera", "negatives", "params", "negatives_params"}
 #: spec-only keys turned into drone offsets: the pattern's angle off the camera axis (before tilt)
@@ -55,6 +57,8 @@ def _check_dist(path: str, v) -> None:
         if kind in ("uniform", "normal"):
             if not (isinstance(arg, list) and len(arg) == 2 and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in arg)):
                 raise ValueError(f"{path}.{kind}: expected two numbers, got {arg!r}")
+            if not all(math.isfinite(a) for a in arg):
+                raise ValueError(f"{path}.{kind}: expected two finite numbers, got {arg!r}")
             if kind == "uniform" and arg[0] > arg[1]:
                 raise ValueError(f"{path}.uniform: lower bound {arg[0]} is above upper bound {arg[1]}")
             if kind == "normal" and arg[1] < 0:
@@ -131,6 +135,9 @@ def spec_from_dict(data: dict, *, source: str = "<dict>") -> Spec:
     unknown = sorted(set(data) - TOP_KEYS)
     if unknown:
         raise ValueError(f"{source}: unknown keys {unknown}; known: {sorted(TOP_KEYS)}")
+    for section in ("params", "negatives_params"):
+        if not isinstance(data.get(section, {}), dict):
+            raise ValueError(f"{source}: [{section}] must be a table of scene parameters, got {data[section]!r}")
     grid_cells = 1
     for section in ("params",):
         for v in (data.get(section) or {}).values():
@@ -157,11 +164,12 @@ def spec_from_dict(data: dict, *, source: str = "<dict>") -> Spec:
             if k not in names and k not in DERIVED:
                 raise ValueError(f"{source}: unknown key {section}.{k}; scene parameters are {sorted(names)} "
                                  f"plus {sorted(DERIVED)}")
-            _check_dist(f"{section}.{k}", v)
+            _check_dist(f"{source}: {section}.{k}", v)
     spec = Spec(str(data.get("name", Path(source).stem)), count, seed, camera, float(neg),
                 dict(data.get("params", {})), dict(data.get("negatives_params", {})), source)
-    # dry run: every sampled value must make a valid SceneParams (ranges, types) before anything renders
-    for i in range(min(spec.count, 20)):
+    # dry run: every sample (up to DRY_RUN_MAX, which covers every grid value) must make a valid SceneParams
+    # (ranges, types) before anything renders
+    for i in range(min(spec.count, DRY_RUN_MAX)):
         _check_types(spec, i)
         try:
             sample_params(spec, i)
