@@ -47,8 +47,8 @@ class Unified(CameraModel):
     >>> cam = Unified(np.array([[400., 0, 376], [0, 400, 240], [0, 0, 1]]), 1.2, None, (752, 480))
     >>> cam.project([[0.0, 0.0, 1.0]]).tolist()
     [[376.0, 240.0]]
-    >>> cam.unproject(cam.project([[0.3, -0.2, 0.5]])).round(6).tolist() == (
-    ...     np.array([0.3, -0.2, 0.5]) / np.linalg.norm([0.3, -0.2, 0.5])).round(6).tolist()
+    >>> ray = np.array([0.3, -0.2, 0.5]) / np.linalg.norm([0.3, -0.2, 0.5])
+    >>> bool(np.allclose(cam.unproject(cam.project(ray[None])), ray))
     True
     """
 
