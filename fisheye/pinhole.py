@@ -7,14 +7,11 @@ from functools import cached_property
 
 import numpy as np
 
+from . import _radtan
 from ._base import CameraModel
 from ._validate import as_points, restore_shape
 
 __all__ = ["Pinhole"]
-
-_ITERS = 50
-_TOL = 1e-14
-
 
 @dataclass(frozen=True, eq=False, repr=False, init=False)
 class Pinhole(CameraModel):
@@ -85,12 +82,8 @@ class Pinhole(CameraModel):
         return float(min(np.arctan(self.r_max), np.pi / 2 - 1e-9))
 
     def _distort_normalized(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        _, _, p1, p2, _ = self.D
-        r2 = x * x + y * y
-        rad = self._radial(r2)
-        xd = x * rad + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-        yd = y * rad + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-        return xd, yd
+        k1, k2, p1, p2, k3 = self.D
+        return _radtan.distort(x, y, k1, k2, p1, p2, k3)
 
     def project(self, points) -> np.ndarray:
         """Camera-frame points (N, 3) -> pixels (N, 2); NaN for ``z <= 0`` or beyond :attr:`theta_max`."""
@@ -107,29 +100,7 @@ class Pinhole(CameraModel):
     def _undistort_normalized(self, xd: np.ndarray, yd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Newton inverse of the distortion with a 2x2 Jacobian; returns x, y, valid."""
         k1, k2, p1, p2, k3 = self.D
-        x, y = xd.copy(), yd.copy()
-        done = np.zeros(xd.shape, dtype=bool)
-        for _ in range(_ITERS):
-            fx, fy = self._distort_normalized(x, y)
-            ex, ey = fx - xd, fy - yd
-            r2 = x * x + y * y
-            rad = self._radial(r2)
-            drad = k1 + r2 * (2 * k2 + 3 * k3 * r2)  # d rad / d r2
-            a = rad + 2 * x * x * drad + 2 * p1 * y + 6 * p2 * x
-            b = 2 * x * y * drad + 2 * p1 * x + 2 * p2 * y
-            d = rad + 2 * y * y * drad + 6 * p1 * y + 2 * p2 * x
-            det = a * d - b * b
-            with np.errstate(divide="ignore", invalid="ignore"):
-                sx = (d * ex - b * ey) / det
-                sy = (a * ey - b * ex) / det
-            x = np.where(done, x, x - sx)
-            y = np.where(done, y, y - sy)
-            done |= np.hypot(sx, sy) < _TOL * (1 + np.hypot(x, y))
-            if done.all():
-                break
-        fx, fy = self._distort_normalized(x, y)
-        ok = done & (np.hypot(fx - xd, fy - yd) < 1e-9) & (x * x + y * y <= self.r_max**2)
-        return x, y, ok
+        return _radtan.undistort(xd, yd, k1, k2, p1, p2, k3, r_max=self.r_max)
 
     def unproject(self, pixels) -> np.ndarray:
         """Pixels (N, 2) -> unit rays (N, 3); NaN rows where the inverse fails or is ambiguous."""

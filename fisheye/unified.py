@@ -13,14 +13,11 @@ from functools import cached_property
 
 import numpy as np
 
+from . import _radtan
 from ._base import CameraModel
 from ._validate import as_points, restore_shape
 
 __all__ = ["Unified"]
-
-_ITERS = 50
-_TOL = 1e-14
-
 
 @dataclass(frozen=True, eq=False, repr=False, init=False)
 class Unified(CameraModel):
@@ -110,10 +107,7 @@ class Unified(CameraModel):
         return float(np.sqrt(real.min())) if real.size else np.inf
 
     def _distort_normalized(self, x, y):
-        _, k1, k2, p1, p2 = self.D
-        r2 = x * x + y * y
-        rad = 1 + r2 * (k1 + r2 * k2)
-        return x * rad + 2 * p1 * x * y + p2 * (r2 + 2 * x * x), y * rad + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        return _radtan.distort(x, y, *self.D[1:])
 
     def _distort_radius(self, theta: np.ndarray) -> np.ndarray:
         theta = np.asarray(theta, dtype=np.float64)
@@ -137,30 +131,7 @@ class Unified(CameraModel):
 
     def _undistort_normalized(self, xd, yd):
         """Newton inverse of the radial-tangential distortion; returns m_x, m_y, valid."""
-        _, k1, k2, p1, p2 = self.D
-        x, y = xd.copy(), yd.copy()
-        done = np.zeros(xd.shape, dtype=bool)
-        for _ in range(_ITERS):
-            fx, fy = self._distort_normalized(x, y)
-            ex, ey = fx - xd, fy - yd
-            r2 = x * x + y * y
-            rad = 1 + r2 * (k1 + r2 * k2)
-            drad = k1 + 2 * k2 * r2
-            a = rad + 2 * x * x * drad + 2 * p1 * y + 6 * p2 * x
-            b = 2 * x * y * drad + 2 * p1 * x + 2 * p2 * y
-            d = rad + 2 * y * y * drad + 6 * p1 * y + 2 * p2 * x
-            det = a * d - b * b
-            with np.errstate(divide="ignore", invalid="ignore"):
-                sx = (d * ex - b * ey) / det
-                sy = (a * ey - b * ex) / det
-            x = np.where(done, x, x - sx)
-            y = np.where(done, y, y - sy)
-            done |= np.hypot(sx, sy) < _TOL * (1 + np.hypot(x, y))
-            if done.all():
-                break
-        fx, fy = self._distort_normalized(x, y)
-        ok = done & (np.hypot(fx - xd, fy - yd) < 1e-9) & (x * x + y * y <= self._m_max ** 2)
-        return x, y, ok
+        return _radtan.undistort(xd, yd, *self.D[1:], r_max=self._m_max)
 
     def unproject(self, pixels) -> np.ndarray:
         """Pixels (N, 2) -> unit rays (N, 3); NaN rows where the pixel has no ray in the model's range."""
