@@ -178,3 +178,22 @@ def test_an_unexpected_error_class_is_still_one_line(tmp_path, capsys, monkeypat
     ds.mkdir()
     line = _one_line_exit_2(capsys, ["eval", str(ds)], "RuntimeError", "said no")
     assert "Traceback" not in line
+
+
+def test_resume_renders_a_truncated_image_again(tmp_path, capsys):
+    """An image cut short under its final name (a disk that filled, a copy that stopped) is not taken as finished
+    by ``--resume``: it is rendered again, and the set is byte-identical to one made in one go."""
+    render = pytest.importorskip("render")
+    try:
+        render.check_rendering()
+    except render.RenderUnavailable as exc:
+        pytest.skip(str(exc))
+    argv = ["dataset", "generate", str(SPECS / "default.toml"), "--count", "3", "--seed", "5"]
+    assert main(argv + ["--out", str(tmp_path / "ref")]) == 0
+    assert main(argv + ["--out", str(tmp_path / "cut")]) == 0
+    img = tmp_path / "cut" / "images" / "000001.png"
+    img.write_bytes(img.read_bytes()[:-12])  # the PNG's end chunk is gone
+    assert main(argv + ["--out", str(tmp_path / "cut"), "--resume"]) == 0
+    for name in ("000000.png", "000001.png", "000002.png"):
+        assert (tmp_path / "cut" / "images" / name).read_bytes() == (tmp_path / "ref" / "images" / name).read_bytes()
+    assert (tmp_path / "cut" / "labels.jsonl").read_bytes() == (tmp_path / "ref" / "labels.jsonl").read_bytes()

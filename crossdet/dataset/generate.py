@@ -82,6 +82,17 @@ def read_labels(out: Path) -> dict[int, dict]:
     return done
 
 
+def _image_ok(path: Path) -> bool:
+    """A finished image: the file exists and decodes (a truncated PNG under its final name is rendered again)."""
+    import numpy as np
+
+    try:
+        data = path.read_bytes()
+    except OSError:
+        return False
+    return cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED) is not None
+
+
 def _check_resume(manifest_path: Path, spec: Spec, seed: int, count: int, shard: tuple[int, int]) -> None:
     """``--resume`` continues only the same spec, seed, count and shard."""
     try:
@@ -160,7 +171,7 @@ def generate(spec: Spec, out: str | os.PathLike, *, count: int | None = None, se
     done = read_labels(out) if resume else {}
     if not resume and (out / "labels.jsonl").exists():
         (out / "labels.jsonl").unlink()
-    todo = [i for i in indices if i not in done or not (out / "images" / f"{i:06d}.png").exists()]
+    todo = [i for i in indices if i not in done or not _image_ok(out / "images" / f"{i:06d}.png")]
     labels_f = open(out / "labels.jsonl", "a", encoding="utf-8")
     try:
         from tqdm import tqdm
