@@ -70,9 +70,20 @@ class Calibration:
                 "time_offset_s": self.time_offset_s, "rms_px": self.rms_px, "grid_best": self.grid_best}
 
 
+def _scipy(module: str, *names: str):
+    """``from scipy.<module> import <names>``, or an ImportError saying which extra installs scipy."""
+    import importlib
+
+    try:
+        mod = importlib.import_module(f"scipy.{module}")
+    except ImportError:
+        raise ImportError("crossdet.calibrate needs scipy: pip install 'crossdet[calibrate]'") from None
+    return tuple(getattr(mod, n) for n in names)
+
+
 def _interp_poses(log: FlightLog, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Body rotations (M, 3, 3) and positions (M, 3) at times ``t`` (linear + slerp)."""
-    from scipy.spatial.transform import Rotation, Slerp
+    Rotation, Slerp = _scipy("spatial.transform", "Rotation", "Slerp")
 
     t = np.clip(t, log.pose_t[0], log.pose_t[-1])
     rots = Slerp(log.pose_t, Rotation.from_matrix(log.T_world_body[:, :3, :3]))(t).as_matrix()
@@ -107,7 +118,7 @@ def calibrate(log: FlightLog, *, tau_range_s: tuple[float, float] = (-0.1, 0.1),
     Calibration
         Angles in degrees, offset in seconds, and the final RMS reprojection error (px).
     """
-    from scipy.optimize import least_squares
+    (least_squares,) = _scipy("optimize", "least_squares")
 
     M = len(log.det_t)
     idx = np.linspace(0, M - 1, min(subsample, M)).astype(int)

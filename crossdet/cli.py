@@ -18,7 +18,7 @@ __all__ = ["main"]
 
 EPILOG = """examples:
   crossdet detect frame.png --camera camera.yaml --altitude-m 4
-  crossdet dataset generate datasets/specs/default.toml --out datasets/generated/default --workers 2
+  crossdet dataset generate default --out datasets/generated/default --workers 2
   crossdet dataset show datasets/generated/default
   crossdet eval datasets/generated/default --report reports/default
   crossdet eval datasets/generated/default datasets/generated/default-s1   # pooled
@@ -154,7 +154,7 @@ def _show(a) -> int:
 
 
 def _calibrate(a) -> int:
-    require_extra("fly", "scipy")
+    require_extra("calibrate", "scipy")
     from .calibrate import calibrate, load_flight_log
 
     cal = calibrate(load_flight_log(a.log))
@@ -258,7 +258,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(fn=_detect)
     ds = sub.add_parser("dataset", help="generate / inspect labelled rendered datasets").add_subparsers(dest="dcmd", required=True)
     g = ds.add_parser("generate", help="render a spec into a dataset folder")
-    g.add_argument("spec")
+    g.add_argument("spec", help="a spec file, or a built-in spec's name (default, far, negatives, partial, ...)")
     g.add_argument("--out", required=True)
     g.add_argument("--count", type=int)
     g.add_argument("--seed", type=int)

@@ -197,3 +197,25 @@ def test_resume_renders_a_truncated_image_again(tmp_path, capsys):
     for name in ("000000.png", "000001.png", "000002.png"):
         assert (tmp_path / "cut" / "images" / name).read_bytes() == (tmp_path / "ref" / "images" / name).read_bytes()
     assert (tmp_path / "cut" / "labels.jsonl").read_bytes() == (tmp_path / "ref" / "labels.jsonl").read_bytes()
+
+
+def test_built_in_specs_load_by_name_from_anywhere_and_ship_in_the_wheel(tmp_path, monkeypatch):
+    """``load_spec("default")`` from a folder without the clone's ``datasets/`` gives the spec the file gives; the
+    package data that setuptools puts in the wheel (``pyproject.toml``) matches every built-in spec; a name that
+    is not built in lists the ones that are."""
+    from crossdet.dataset.spec import SPECS_DIR, load_spec, spec_names, tomllib
+
+    root = Path(__file__).resolve().parents[1]
+    monkeypatch.chdir(tmp_path)
+    assert spec_names() == sorted(p.stem for p in (root / "datasets" / "specs").glob("*.toml"))
+    for name in spec_names():
+        assert load_spec(name).to_dict() == load_spec(root / "datasets" / "specs" / f"{name}.toml").to_dict()
+    data = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
+    pkg = root / "crossdet" / "dataset"
+    assert SPECS_DIR.resolve() == (pkg / "specs").resolve()
+    shipped = sorted({p.stem for pattern in data["crossdet.dataset"] for p in pkg.glob(pattern)})
+    assert shipped == spec_names()
+    with pytest.raises(FileNotFoundError, match="default, "):
+        load_spec("no-such-spec")
+    with pytest.raises(FileNotFoundError):
+        load_spec("../specs/default")  # names are names, not paths into the package

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,7 +16,9 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Spec", "load_spec", "sample_params", "DERIVED", "DRY_RUN_MAX"]
+__all__ = ["Spec", "load_spec", "sample_params", "spec_names", "DERIVED", "DRY_RUN_MAX", "SPECS_DIR"]
+
+SPECS_DIR = Path(__file__).resolve().with_name("specs")  #: the built-in specs, shipped inside the package
 
 DRY_RUN_MAX = 5_000  #: samples drawn and checked when a spec is loaded
 
@@ -119,11 +122,24 @@ def _is_grid(v) -> bool:
     return isinstance(v, dict) and "grid" in v
 
 
+def spec_names() -> list[str]:
+    """Names of the built-in specs (``load_spec("default")`` works from an installed wheel, without a clone)."""
+    return sorted(p.stem for p in SPECS_DIR.glob("*.toml"))
+
+
 def load_spec(path: str | os.PathLike) -> Spec:
-    """Read and validate a spec; every error names the key's path."""
+    """Read and validate a spec file, or a built-in spec by name (:func:`spec_names`); every error names the key's
+    path."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"spec must be a path or a built-in spec name, got {type(path).__name__}")
     p = Path(path)
+    if (not p.exists() and isinstance(path, str) and re.fullmatch(r"[A-Za-z0-9_-]+", path)
+            and (SPECS_DIR / f"{path}.toml").is_file()):
+        p = SPECS_DIR / f"{path}.toml"
     if not p.exists():
-        raise FileNotFoundError(f"spec not found: {p}")
+        raise FileNotFoundError(f"spec not found: {p} (a spec file, or a built-in spec: {', '.join(spec_names())})")
+    if not p.is_file():
+        raise ValueError(f"{p}: not a spec file")
     try:
         data = tomllib.loads(p.read_text())
     except tomllib.TOMLDecodeError as exc:
