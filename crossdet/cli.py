@@ -191,7 +191,10 @@ def _merge(a) -> int:
 def _export(a) -> int:
     from .dataset.export import export_coco, export_yolo
 
-    path = export_coco(a.dir, a.output) if a.format == "coco" else export_yolo(a.dir, a.output)
+    if a.format == "coco":
+        path = export_coco(a.dir, a.output)
+    else:
+        path = export_yolo(a.dir, a.output, val_fraction=a.val_fraction, pose=a.pose)
     print(f"{a.format}: {path}")
     return 0
 
@@ -279,6 +282,8 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("dir")
     ex.add_argument("--format", choices=("coco", "yolo"), required=True)
     ex.add_argument("--output", help="file (coco) or folder (yolo); default inside DIR")
+    ex.add_argument("--val-fraction", type=float, default=0.2, help="yolo: share of the frames in the val split")
+    ex.add_argument("--pose", action="store_true", help="yolo: the centre as a keypoint too (YOLO pose models)")
     ex.set_defaults(fn=_export)
     f = sub.add_parser("fly", help="closed-loop landing on the moving car in simulation")
     f.add_argument("--seed", type=int, default=0)

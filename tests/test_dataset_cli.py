@@ -197,7 +197,10 @@ def test_export_coco_yolo(tmp_path):
     assert (pts[:, 1] >= y - 1.5).all() and (pts[:, 1] <= y + h + 1.5).all()
     assert ellipse_bbox({"center": [10, 20], "axes": [4, 2], "angle_deg": 90}) == pytest.approx((9, 18, 2, 4))
     assert main(["dataset", "export", str(tmp_path / "a"), "--format", "yolo"]) == 0
-    txt = (tmp_path / "a" / "yolo" / "labels" / f"{ann['image_id']:06d}.txt").read_text().split()
+    from crossdet.dataset.export import split_of
+
+    split = split_of(ann["image_id"], 0.2)
+    txt = (tmp_path / "a" / "yolo" / "labels" / split / f"{ann['image_id']:06d}.txt").read_text().split()
     assert txt[0] == "0" and 0 < float(txt[1]) < 1
 
 

@@ -193,11 +193,7 @@ def test_pattern_fit_matches_numpy_least_squares(seed):
     assert np.isnan(np.delete(found, [0, 1, 2, 10, 14])).all()  # the rest is the final fit's, not written
 
 
-@pytest.mark.parametrize("spec,seed,index", [
-    pytest.param("default", 0, 133, marks=pytest.mark.xfail(strict=True, reason=(
-        "known false pattern: since the renderer's class fix this blank-board frame gives an 8 x 4 px 'closing' "
-        "ring (score 0.41, stage region_hulls) on the dark car body beside the board"))),
-    ("partial", 1, 151)])
+@pytest.mark.parametrize("spec,seed,index", [("default", 0, 133), ("partial", 1, 151)])
 def test_model_test_does_not_take_ground_texture_for_a_pattern(spec, seed, index):
     """Two rendered frames whose ground texture (a noisy car roof, rough asphalt) once passed the model test as a
     tiny pattern: its residuals are correlated between neighbouring pixels, unlike sensor noise, and their t values
@@ -213,6 +209,22 @@ def test_model_test_does_not_take_ground_texture_for_a_pattern(spec, seed, index
     assert away == []
     if centre is not None:
         assert len(found) == 1
+
+
+def test_a_ring_found_by_the_model_fit_alone_must_score_model_min_score():
+    """A rendered blank board (the default spec, seed 0, frame 133): noise on the dark car body beside it passes the
+    gray-level model test as an 8 x 4 px ring scoring 0.41. The patterns that test alone finds score 0.49 and up
+    (default seeds 0-7, far seeds 5 and 7), so such a ring must score ``model_min_score`` (0.45): nothing is found;
+    at the general ``min_score`` (0.35) the false pattern is."""
+    import crossdet
+    import fisheye
+
+    image, label = dataset_frame("default", 0, 133)
+    assert not label["has_pattern"]
+    cam = fisheye.default_camera()
+    assert crossdet.Detector(cam).detect(image) == []
+    loose = crossdet.Detector(cam, crossdet.DetectorParams(model_min_score=0.35)).detect(image)
+    assert len(loose) == 1 and loose[0].variant == "closing" and 0.35 < loose[0].score < 0.45
 
 
 @pytest.mark.parametrize("a,b,ang", [(2.5, 2.5, 0.0), (2.6, 1.5, 30.0), (3.5, 2.0, 120.0), (5.5, 3.5, 75.0)])

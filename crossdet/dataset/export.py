@@ -1,8 +1,9 @@
-"""Merge shards; export labels to COCO (keypoint = pattern centre) and YOLO (box = ring ellipse bounds)."""
+"""Merge shards; export labels to COCO keypoints and the Ultralytics YOLO layout (the same clipped box)."""
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 from pathlib import Path
@@ -11,7 +12,7 @@ import numpy as np
 
 from .generate import _atomic_write, read_labels
 
-__all__ = ["merge", "export_coco", "export_yolo", "ellipse_bbox"]
+__all__ = ["merge", "export_coco", "export_yolo", "ellipse_bbox", "pattern_box", "split_of", "CENTER_SIGMA"]
 
 
 def ellipse_bbox(e: dict) -> tuple[float, float, float, float]:
@@ -65,53 +66,137 @@ def _labels(dataset: Path) -> dict[int, dict]:
     return labels
 
 
+#: COCO keypoint sigma of the pattern's centre, in OKS units (about 0.5 % of the box scale; a person's hip is
+#: 0.107): ``COCOeval(..., "keypoints")`` with ``params.kpt_oks_sigmas = np.array(category["sigmas"])``
+CENTER_SIGMA = 0.05
+
+
+def pattern_box(rec: dict, width: int, height: int) -> tuple[float, float, float, float] | None:
+    """The exported box of a label: the ring's outer ellipse bounds clipped to the image (x, y, w, h), the same
+    box in COCO and YOLO; None when no part of the ring is in the image."""
+    if not (rec.get("has_pattern") and rec.get("ring_outer_ellipse")):
+        return None
+    x, y, w, h = ellipse_bbox(rec["ring_outer_ellipse"])
+    x0, y0, x1, y1 = max(0.0, x), max(0.0, y), min(float(width), x + w), min(float(height), y + h)
+    if x1 <= x0 or y1 <= y0:
+        return None
+    return x0, y0, x1 - x0, y1 - y0
+
+
+def _center_keypoint(rec: dict) -> tuple[float, float, int]:
+    """(u, v, visibility): 2 where the centre is in the image, (0, 0, 0) for a ring whose centre is cut off."""
+    c = rec.get("center_px")
+    return (float(c[0]), float(c[1]), 2) if c is not None else (0.0, 0.0, 0)
+
+
+def _camera_size(dataset: Path) -> tuple[int, int]:
+    import fisheye
+
+    cam = dataset / "camera.yaml"
+    if not cam.exists():
+        raise FileNotFoundError(f"{cam} not found: the export needs the image size")
+    return fisheye.load_camera(cam).size
+
+
 def export_coco(dataset: str | os.PathLike, path: str | os.PathLike | None = None) -> Path:
-    """COCO keypoints JSON: one category ``landing_pattern`` with one keypoint ``center``."""
+    """COCO keypoints JSON: one category ``landing_pattern`` with one keypoint ``center``.
+
+    Every frame with any part of the ring in view has an annotation: its box is :func:`pattern_box` (clipped to the
+    image, as in the YOLO export), its keypoint the centre with visibility 2, or (0, 0, 0) when the centre is cut
+    off. The category carries ``sigmas`` for keypoint evaluation (:data:`CENTER_SIGMA`).
+    """
     dataset = Path(dataset)
     labels = _labels(dataset)
+    W, H = _camera_size(dataset)
     images, anns = [], []
     for i in sorted(labels):
         rec = labels[i]
-        images.append({"id": i, "file_name": rec["image"], "width": 0, "height": 0})
-        if rec.get("center_px") and rec.get("has_pattern") and rec.get("ring_outer_ellipse"):
-            x, y, w, h = ellipse_bbox(rec["ring_outer_ellipse"])
-            u, v = rec["center_px"]
-            anns.append({"id": len(anns) + 1, "image_id": i, "category_id": 1, "bbox": [x, y, w, h], "area": w * h,
-                         "iscrowd": 0, "keypoints": [u, v, 2], "num_keypoints": 1,
-                         "attributes": {"in_view": rec["in_view"], "height_above_board_m": rec["height_above_board_m"]}})
-    cam = (dataset / "camera.yaml")
-    if cam.exists():
-        import fisheye
-
-        c = fisheye.load_camera(cam)
-        for im in images:
-            im["width"], im["height"] = c.width, c.height
+        images.append({"id": i, "file_name": rec["image"], "width": W, "height": H})
+        box = pattern_box(rec, W, H)
+        if box is None:
+            continue
+        u, v, vis = _center_keypoint(rec)
+        x, y, w, h = box
+        anns.append({"id": len(anns) + 1, "image_id": i, "category_id": 1, "bbox": [x, y, w, h], "area": w * h,
+                     "iscrowd": 0, "keypoints": [u, v, vis], "num_keypoints": int(vis > 0),
+                     "attributes": {"in_view": rec["in_view"], "height_above_board_m": rec["height_above_board_m"]}})
     coco = {"info": {"description": f"crossdet rendered dataset {dataset.name}"},
-            "categories": [{"id": 1, "name": "landing_pattern", "keypoints": ["center"], "skeleton": []}],
+            "categories": [{"id": 1, "name": "landing_pattern", "supercategory": "landing_pattern",
+                            "keypoints": ["center"], "skeleton": [], "sigmas": [CENTER_SIGMA]}],
             "images": images, "annotations": anns}
     out = Path(path) if path else dataset / "coco.json"
     _atomic_write(out, json.dumps(coco).encode())
     return out
 
 
-def export_yolo(dataset: str | os.PathLike, path: str | os.PathLike | None = None) -> Path:
-    """YOLO txt per image (``class cx cy w h`` normalised, box = ring ellipse bounds clipped to the image)."""
-    dataset = Path(dataset)
-    labels = _labels(dataset)
-    import fisheye
+def split_of(index: int, val_fraction: float) -> str:
+    """Frame ``index``'s split, spread evenly over the indices: ``val`` where ``floor((i + 1) f)`` steps up
+    (f = 0.2: frames 4, 9, 14, ...)."""
+    return "val" if math.floor((index + 1) * val_fraction) > math.floor(index * val_fraction) else "train"
 
-    cam = fisheye.load_camera(dataset / "camera.yaml")
-    W, H = cam.size
+
+def _place(src: Path, dst: Path) -> None:
+    """The image in the export: a hard link (no copy) where the file system allows it, else a copy."""
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    if dst.exists():
+        dst.unlink()
+    try:
+        os.link(src, dst)
+    except OSError:
+        shutil.copyfile(src, dst)
+
+
+def export_yolo(dataset: str | os.PathLike, path: str | os.PathLike | None = None, *, val_fraction: float = 0.2,
+                pose: bool = False) -> Path:
+    """The Ultralytics layout: ``images/{train,val}``, ``labels/{train,val}`` and ``data.yaml``.
+
+    Parameters
+    ----------
+    dataset : path
+        A generated dataset folder.
+    path : path, optional
+        The export's folder (default ``DATASET/yolo``); it must not hold anything but an earlier export.
+    val_fraction : float, optional
+        Share of the frames in the ``val`` split (by index: the same frames whatever the worker count).
+    pose : bool, optional
+        Also write the centre as a keypoint (``kpt_shape: [1, 3]``, for YOLO pose models).
+
+    Returns
+    -------
+    Path
+        The ``data.yaml`` file. Each label line is ``0 cx cy w h`` (normalised :func:`pattern_box`), with
+        ``u v visibility`` after it for ``pose``; frames without the ring have an empty label file.
+    """
+    import yaml
+
+    dataset = Path(dataset)
+    if isinstance(val_fraction, bool) or not isinstance(val_fraction, (int, float)) or not 0 <= val_fraction < 1:
+        raise ValueError(f"val_fraction must be in [0, 1), got {val_fraction!r}")
+    labels = _labels(dataset)
+    W, H = _camera_size(dataset)
     out = Path(path) if path else dataset / "yolo"
-    (out / "labels").mkdir(parents=True, exist_ok=True)
+    if out.exists() and any(out.iterdir()) and not (out / "data.yaml").exists():
+        raise ValueError(f"--output {out}: the folder is not empty and holds no YOLO export; choose another")
     for i in sorted(labels):
         rec = labels[i]
-        lines = ""
-        if rec.get("has_pattern") and rec.get("ring_outer_ellipse"):
-            x, y, w, h = ellipse_bbox(rec["ring_outer_ellipse"])
-            x0, y0, x1, y1 = max(0.0, x), max(0.0, y), min(float(W), x + w), min(float(H), y + h)
-            if x1 > x0 and y1 > y0:
-                lines = f"0 {(x0 + x1) / 2 / W:.6f} {(y0 + y1) / 2 / H:.6f} {(x1 - x0) / W:.6f} {(y1 - y0) / H:.6f}\n"
-        (out / "labels" / f"{i:06d}.txt").write_text(lines)
-    (out / "classes.txt").write_text("landing_pattern\n")
-    return out
+        split = split_of(i, val_fraction)
+        src = dataset / rec["image"]
+        name = Path(rec["image"]).stem
+        _place(src, out / "images" / split / src.name)
+        box = pattern_box(rec, W, H)
+        line = ""
+        if box is not None:
+            x, y, w, h = box
+            line = f"0 {(x + w / 2) / W:.6f} {(y + h / 2) / H:.6f} {w / W:.6f} {h / H:.6f}"
+            if pose:
+                u, v, vis = _center_keypoint(rec)
+                line += f" {u / W:.6f} {v / H:.6f} {vis}"
+            line += "\n"
+        (out / "labels" / split).mkdir(parents=True, exist_ok=True)
+        (out / "labels" / split / f"{name}.txt").write_text(line)
+    data = {"path": str(out.resolve()), "train": "images/train", "val": "images/val", "names": {0: "landing_pattern"}}
+    if pose:
+        data["kpt_shape"] = [1, 3]
+        data["flip_idx"] = [0]
+    _atomic_write(out / "data.yaml", yaml.safe_dump(data, sort_keys=False).encode())
+    return out / "data.yaml"

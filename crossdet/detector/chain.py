@@ -245,10 +245,12 @@ class Verifier:
                     work.charge("model")
                 if verify_model(gray, patch, p, major_px=major_px) is None:
                     ev = None
+        by_model = False
         if small_ok and ev is None and major_px < p.model_max_px and "model" in p.rescues:
             if work is not None:
                 work.charge("model")
             ev = verify_model(gray, patch, p, major_px=major_px)  # strokes under a pixel: fit the gray levels
+            by_model = ev is not None
         t1 = clock()
         t["verification"] += t1 - t0
         if ev is None:
@@ -289,7 +291,7 @@ class Verifier:
         fit_q = max(0.0, 1.0 - residual / p.max_fit_residual)
         contrast_q = min(1.0, lv.contrast / 80.0)
         score = min(max(0.25 * fit_q + 0.25 * contrast_q + 0.5 * float(ev.evidence), 0.0), 1.0)
-        if score < p.min_score:
+        if score < (p.model_min_score if by_model else p.min_score):
             return patch, None
         distance = None
         ray = patch.ray(c_patch)

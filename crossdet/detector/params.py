@@ -117,6 +117,8 @@ class DetectorParams:
     model_max_px: float = 16.0    #: ``model``: rings under this many px across that fail both: the pattern's image
     #: fitted to the gray levels (``verify.model``)
     model_z: float = 6.0          #: ... the cross (both bars) this many standard errors deep
+    model_min_score: float = 0.45  #: ... and a ring found by that fit alone must score this much (on default seeds
+    #: 0-7 and far 5 and 7 the 66 patterns it found scored 0.49 and up; noise on a car body beside a blank board 0.41)
     max_area_ratio: float = 3.0   #: closing: largest / smallest of the four areas
     max_center_offset: float = 0.2  #: crossing point to ellipse centre, in ring radii
     min_line_length: float = 0.9  #: thinning: skeleton support of each bar, in ring radii
@@ -237,6 +239,9 @@ class DetectorParams:
             if bad:
                 raise ValueError(f"{name}: unknown {bad}; known: {names}")
             object.__setattr__(self, name, v)
+        if not (isinstance(self.model_min_score, (int, float)) and not isinstance(self.model_min_score, bool)
+                and 0 <= self.model_min_score <= 1):
+            raise ValueError(f"model_min_score must be in [0, 1], got {self.model_min_score!r}")
         if not 0 <= self.short_hull_min_score <= 1:
             raise ValueError(f"short_hull_min_score must be in [0, 1], got {self.short_hull_min_score!r}")
         if not (isinstance(self.frame_ratio, (int, float)) and 0 < self.frame_ratio < 1):
