@@ -23,6 +23,8 @@ EPILOG = """examples:
   crossdet eval datasets/generated/default --report reports/default
   crossdet eval datasets/generated/default datasets/generated/default-s1   # pooled
   crossdet eval ../shared/data/cmu-mbzirc-dev --format cmu
+  crossdet eval datasets/generated/default --predictions mine.jsonl --name mine   # another detector's output
+  crossdet eval datasets/generated/default --detector mypkg.node:detect            # or its Python entry point
   crossdet fly --seed 3 --detector render --out fly3 --json
   crossdet calibrate flight_log.json
 """
@@ -200,7 +202,7 @@ def _export(a) -> int:
 
 
 def _eval(a) -> int:
-    from .evaluate import evaluate, format_table, write_report
+    from .evaluate import compare_table, evaluate, format_table, write_report
 
     variants = a.variants.split(",") if a.variants else None
     if a.report:
@@ -211,6 +213,7 @@ def _eval(a) -> int:
     if missing:
         raise FileNotFoundError(f"dataset folder not found: {missing[0]}")
     names = _set_names(a.dataset)
+    others = _other_detectors(a)
 
     def run(**kw) -> list[dict]:
         # several datasets (e.g. one spec, several seeds) are pooled; each frame keeps its set's name
@@ -225,6 +228,12 @@ def _eval(a) -> int:
     res = run(variants=variants, baselines=a.baselines, use_altitude=a.altitude)
     title = f"{' + '.join(names)} ({a.format}{', variants ' + a.variants if a.variants else ''})"
     print(format_table(res, title=title))
+    compared = {"crossdet": res}
+    for name, kw in others:
+        compared[name] = run(use_altitude=a.altitude, **kw)
+        print(format_table(compared[name], title=f"{name} on {' + '.join(names)}"))
+    if others:
+        print(compare_table(compared, title=f"detectors compared on the same frames ({' + '.join(names)})"))
     per_variant = None
     if a.each_variant:
         per_variant = {v: run(variants=[v]) for v in ("closing", "thinning", "lines")}
@@ -233,6 +242,28 @@ def _eval(a) -> int:
     if a.report:
         print(f"report: {write_report(res, a.report, title=title, per_variant=per_variant)}")
     return 0
+
+
+def _other_detectors(a) -> list[tuple[str, dict]]:
+    """``(name, evaluate keywords)`` for each ``--predictions`` file and ``--detector`` callable, named by ``--name``
+    in the order given (predictions first), else by the file or the callable."""
+    from .external import load_callable
+
+    sources = [("predictions", p) for p in a.predictions or []] + [("detector", d) for d in a.detector or []]
+    if a.name and len(a.name) != len(sources):
+        raise ValueError(f"--name: {len(a.name)} names for {len(sources)} detectors (--predictions, then --detector)")
+    out = []
+    for k, (kind, value) in enumerate(sources):
+        name = a.name[k] if a.name else (Path(value).stem if kind == "predictions" else value)
+        if kind == "predictions":
+            if not Path(value).is_file():
+                raise FileNotFoundError(f"predictions file not found: {value}")
+            out.append((name, {"predictions": value}))
+        else:
+            out.append((name, {"detector": load_callable(value)}))
+    if len({n for n, _ in out} | {"crossdet"}) != len(out) + 1:
+        raise ValueError("--name: each detector needs its own name (and not 'crossdet')")
+    return out
 
 
 def _set_names(paths: list[str]) -> list[str]:
@@ -304,6 +335,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also run an ellipse-only baseline (no cross check) and OpenCV's ArUco AprilTag detector")
     e.add_argument("--altitude", action="store_true",
                    help="pass each frame's true height above the board as altitude_m (rangefinder available)")
+    e.add_argument("--predictions", action="append", metavar="FILE.jsonl",
+                   help="score another detector's detections (one JSON object per image; repeat for several)")
+    e.add_argument("--detector", action="append", metavar="MODULE:CALLABLE",
+                   help="score another detector, called per frame as f(image, camera, altitude_m)")
+    e.add_argument("--name", action="append", help="a name for each --predictions, then each --detector")
     e.add_argument("--each-variant", action="store_true",
                    help="also evaluate each variant forced alone at every size (its working range)")
     e.set_defaults(fn=_eval)

@@ -15,7 +15,7 @@ import fisheye
 from .detector import Detector
 from .detector import DetectorParams
 
-__all__ = ["evaluate", "format_table", "ALT_BANDS", "RING_BANDS", "board_clipped", "write_report"]
+__all__ = ["evaluate", "format_table", "compare_table", "ALT_BANDS", "RING_BANDS", "board_clipped", "write_report"]
 
 ALT_BANDS = ((0.0, 1.5), (1.5, 4.0), (4.0, 8.0), (8.0, 15.5))
 SUN_BANDS = ((0.0, 30.0), (30.0, 60.0), (60.0, 90.0))
@@ -170,8 +170,9 @@ class _Baselines:
 
 def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, camera: fisheye.CameraModel | None = None,
              progress: bool = True, limit: int | None = None, baselines: bool = False,
-             use_altitude: bool = False) -> list[dict]:
-    """Run the detector on every frame of a dataset; one result record per frame.
+             use_altitude: bool = False, predictions: str | os.PathLike | None = None,
+             detector=None) -> list[dict]:
+    """Run the detector (ours, or another) on every frame of a dataset; one result record per frame.
 
     Parameters
     ----------
@@ -187,6 +188,12 @@ def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, 
     use_altitude : bool
         Pass the label's height above the board as ``altitude_m`` (as flight code with a
         rangefinder would), so only the matching threshold scales are searched.
+    predictions : path, optional
+        Score another detector's detections from a JSONL file instead (:class:`crossdet.external.Predictions`);
+        its ``ms`` are reported as given.
+    detector : callable, optional
+        Score another detector called as ``detector(image, camera, altitude_m)``, timed as ours is (one
+        OpenCV thread, after a first call on the first frame, the same frames).
 
     Returns
     -------
@@ -196,18 +203,37 @@ def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, 
     """
     cv2.setNumThreads(1)
     dataset = Path(dataset)
+    if predictions is not None and detector is not None:
+        raise ValueError("give predictions or detector, not both")
+    if detector is not None and not callable(detector):
+        raise TypeError(f"detector must be callable, got {type(detector).__name__}")
     if fmt == "labels" and camera is None and (dataset / "camera.yaml").exists():
         camera = fisheye.load_camera(dataset / "camera.yaml")
+    items = list(_load(dataset, fmt))[:limit]
+    preds = None
+    if predictions is not None:
+        from .external import Predictions
+
+        preds = Predictions(predictions, dataset)
+        missing = [str(p) for p, _ in items if _no_prediction(preds, p)]
+        if missing:
+            raise ValueError(f"{predictions}: no predictions for {len(missing)} of {len(items)} frames "
+                             f"(first: {missing[0]})")
+    ours = preds is None and detector is None
     params = DetectorParams() if not variants else DetectorParams(variants=tuple(variants))
     det = Detector(camera, params)
     base = _Baselines(det) if baselines else None
-    items = list(_load(dataset, fmt))[:limit]
-    if items:  # compiled kernels load on first use: warm up so the first frames' latency is not an outlier
-        det.warmup()
+    if items and preds is None:  # compiled kernels load on first use: warm up so the first frames' latency is not an outlier
         first = cv2.imread(str(items[0][0]), cv2.IMREAD_GRAYSCALE)
-        if first is not None:
-            det.detect(first)
+        if ours:
+            det.warmup()
+            if first is not None:
+                det.detect(first)
+        elif first is not None:
+            detector(first, camera, items[0][1].get("height") if use_altitude else None)
     from tqdm import tqdm
+
+    from .external import centers_of
 
     out = []
     for path, truth in tqdm(items, desc=f"eval {dataset.name}", unit="img", disable=not progress):
@@ -215,24 +241,55 @@ def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, 
         if img is None:
             raise ValueError(f"cannot read image {path}")
         tm: dict = {}
-        t0 = time.perf_counter()
         alt = truth.get("height") if use_altitude else None
-        found = det.detect(img, altitude_m=alt, timings=tm)
-        ms = (time.perf_counter() - t0) * 1000
-        hit, err, fp = _match([d.center for d in found], truth)
+        found, stage, variant = [], None, None
+        if preds is not None:
+            centers, ms = preds.get(path)
+            ms = float("nan") if ms is None else ms
+            dets = [{"center": [u, v]} for u, v in centers]
+        elif detector is not None:
+            t0 = time.perf_counter()
+            got = detector(img, camera, alt)
+            ms = (time.perf_counter() - t0) * 1000
+            centers = centers_of(got, where=f"detector on {path}")
+            dets = [{"center": [u, v]} for u, v in centers]
+        else:
+            t0 = time.perf_counter()
+            found = det.detect(img, altitude_m=alt, timings=tm)
+            ms = (time.perf_counter() - t0) * 1000
+            centers = [d.center for d in found]
+            dets = [d.to_dict() for d in found]
+            stage, variant = (found[0].stage, found[0].variant) if found else (None, None)
+        hit, err, fp = _match(centers, truth)
         groups = dict(truth["groups"])
         if truth.get("outer_ellipse"):
             groups["board"] = "board clipped" if board_clipped(img, truth["outer_ellipse"]) >= 0.5 else "board not clipped"
         rec = {"image": str(path), "positive": truth["positive"], "hit": hit, "error_px": err, "false_positives": fp,
                "ms": ms, "stages_ms": {k: v * 1000 for k, v in tm.items() if k not in ("candidates_n", "budget")},
-               "work": tm["budget"]["work"], "stage": found[0].stage if found else None,
-               "variant": found[0].variant if found else None, "groups": groups, "truth": truth["center"],
+               "work": tm["budget"]["work"] if ours else None, "stage": stage,
+               "variant": variant, "groups": groups, "truth": truth["center"],
                "diameter_px": truth.get("diameter"), "height_m": truth.get("height"),
-               "detections": [d.to_dict() for d in found]}
+               "detections": dets}
         if base is not None:
             rec["baseline"] = base.run(img, truth)
         out.append(rec)
     return out
+
+
+def _no_prediction(preds, path) -> bool:
+    try:
+        preds.get(path)
+    except ValueError:
+        return True
+    return False
+
+
+def compare_table(named: dict[str, list[dict]], *, title: str = "") -> str:
+    """One row per detector, on the same frames: the table ``crossdet eval`` prints when several are evaluated."""
+    head = ("| detector               |  pos |  neg | recall | prec.  | FP/1000 neg | err px med / p95 | ms med / p95 |\n"
+            "|------------------------|------|------|--------|--------|-------------|------------------|--------------|")
+    rows = [_row(name, rs) for name, rs in named.items()]
+    return "\n".join(([f"### {title}"] if title else []) + [head] + rows)
 
 
 def _row(name: str, rs: list[dict]) -> str:
@@ -245,9 +302,9 @@ def _row(name: str, rs: list[dict]) -> str:
     fp_neg = f"{1000 * sum(r['false_positives'] > 0 for r in neg) / len(neg):6.1f}" if neg else "    - "
     errs = [r["error_px"] for r in pos if r["hit"]]
     e = f"{np.median(errs):5.2f} / {np.percentile(errs, 95):5.2f}" if errs else "     -       "
-    ms = [r["ms"] for r in rs]
-    return (f"| {name:<22} | {len(pos):4d} | {len(neg):4d} | {recall} | {prec} | {fp_neg} | {e} | "
-            f"{np.median(ms):5.2f} / {np.percentile(ms, 95):5.2f} |")
+    ms = [r["ms"] for r in rs if r["ms"] is not None and np.isfinite(r["ms"])]
+    t = f"{np.median(ms):5.2f} / {np.percentile(ms, 95):5.2f}" if ms else "      -      "
+    return f"| {name:<22} | {len(pos):4d} | {len(neg):4d} | {recall} | {prec} | {fp_neg} | {e} | {t} |"
 
 
 def _natural(value) -> tuple:
