@@ -18,6 +18,7 @@ __all__ = ["main"]
 
 EPILOG = """examples:
   crossdet detect frame.png --camera camera.yaml --altitude-m 4
+  crossdet detect flight.bag --topic /camera/image_raw --camera-topic /camera/camera_info --out-bag detections
   crossdet dataset generate default --out datasets/generated/default --workers 2
   crossdet dataset show datasets/generated/default
   crossdet eval datasets/generated/default --report reports/default
@@ -69,6 +70,13 @@ def _detect(a) -> int:
     cam = fisheye.load_camera(a.camera, camera=a.camera_name) if a.camera else None
     if a.camera_name and not a.camera:
         raise ValueError("--camera-name needs --camera FILE")
+    from .recordings import is_recording
+
+    if len(a.images) == 1 and is_recording(a.images[0]):
+        return _detect_recording(a, cam)
+    if a.topic or a.camera_topic or a.out_bag or a.pose_topic:
+        raise ValueError("--topic, --camera-topic, --pose-topic and --out-bag are for one recording (a ROS bag or "
+                         "a video), not image files")
     det = Detector(cam)
     if a.draw:
         out = Path(a.draw)
@@ -98,6 +106,39 @@ def _detect(a) -> int:
     if bad:
         print(f"crossdet: {bad} of {len(a.images)} images could not be processed", file=sys.stderr)
         return 2
+    return 0
+
+
+def _detect_recording(a, cam) -> int:
+    """``crossdet detect`` on a ROS bag or a video: one JSON line per frame, and optionally a new bag."""
+    from .detector import Detector
+    from .recordings import read_frames, read_poses, write_detections_bag
+
+    path = a.images[0]
+    if path.lower().endswith(".bag") or not any(path.lower().endswith(s) for s in (".mp4", ".avi", ".mkv", ".mov",
+                                                                                     ".webm", ".m4v")):
+        require_extra("ros", "rosbags")
+    if a.out_bag and Path(a.out_bag).exists():
+        raise ValueError(f"--out-bag {a.out_bag}: exists; detections are written into a new bag")
+    poses = read_poses(path, a.pose_topic) if a.pose_topic else None
+    detectors: dict = {}
+    last, results = None, []
+    for fr in read_frames(path, topic=a.topic, camera_topic=a.camera_topic):
+        camera = fr.camera if fr.camera is not None else cam
+        key = None if camera is None else hash(camera)
+        if key not in detectors:
+            detectors[key] = Detector(camera)
+            detectors[key].warmup()
+        t = time.perf_counter()
+        found = detectors[key].detect(fr.image, altitude_m=a.altitude_m, roi=last if a.track else None)
+        ms = (time.perf_counter() - t) * 1000
+        last = found[0] if found else None
+        rec = {"image": path, "index": fr.index, "stamp_ns": fr.stamp_ns, "detections": [d.to_dict() for d in found],
+               "ms": round(ms, 3)}
+        print(json.dumps(rec))
+        results.append(rec)
+    if a.out_bag:
+        print(f"detections bag: {write_detections_bag(a.out_bag, results, poses=poses)}", file=sys.stderr)
     return 0
 
 
@@ -193,7 +234,12 @@ def _merge(a) -> int:
 def _export(a) -> int:
     from .dataset.export import export_coco, export_yolo
 
-    if a.format == "coco":
+    if a.format == "rosbag":
+        require_extra("ros", "rosbags")
+        from .recordings import export_rosbag
+
+        path = export_rosbag(a.dir, a.output)
+    elif a.format == "coco":
         path = export_coco(a.dir, a.output)
     else:
         path = export_yolo(a.dir, a.output, val_fraction=a.val_fraction, pose=a.pose)
@@ -281,10 +327,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     p.add_argument("--version", action="version", version=f"crossdet {__version__}")
     sub = p.add_subparsers(dest="cmd", required=True)
-    d = sub.add_parser("detect", help="detect the pattern in images, one JSON line each")
-    d.add_argument("images", nargs="+")
+    d = sub.add_parser("detect", help="detect the pattern in images or a recording (ROS bag, video), one JSON line each")
+    d.add_argument("images", nargs="+", help="image files, or one ROS 1/ROS 2 bag or video file")
     d.add_argument("--camera", help="camera file (ROS/Kalibr/OpenCV/crossdet); default: uncalibrated")
     d.add_argument("--camera-name", help="which camera of a multi-camera file (a Kalibr camchain's cam1)")
+    d.add_argument("--topic", help="recordings: the image topic of a ROS bag (sensor_msgs/Image or CompressedImage)")
+    d.add_argument("--camera-topic", help="recordings: a sensor_msgs/CameraInfo topic, used as the camera")
+    d.add_argument("--pose-topic", help="recordings: the camera's geometry_msgs/PoseStamped in the world, for the "
+                                        "board's position in --out-bag")
+    d.add_argument("--out-bag", help="recordings: write the detections into this new ROS 2 bag")
     d.add_argument("--altitude-m", type=float, default=None, help="camera height above the board")
     d.add_argument("--draw", metavar="OUT_DIR", help="write images with detections drawn")
     d.add_argument("--track", action="store_true",
@@ -309,9 +360,9 @@ def build_parser() -> argparse.ArgumentParser:
     mg.add_argument("parts", nargs="+")
     mg.add_argument("--out", required=True)
     mg.set_defaults(fn=_merge)
-    ex = ds.add_parser("export", help="write COCO keypoints JSON or YOLO txt labels")
+    ex = ds.add_parser("export", help="write COCO keypoints JSON, the Ultralytics YOLO layout or a ROS 2 bag")
     ex.add_argument("dir")
-    ex.add_argument("--format", choices=("coco", "yolo"), required=True)
+    ex.add_argument("--format", choices=("coco", "yolo", "rosbag"), required=True)
     ex.add_argument("--output", help="file (coco) or folder (yolo); default inside DIR")
     ex.add_argument("--val-fraction", type=float, default=0.2, help="yolo: share of the frames in the val split")
     ex.add_argument("--pose", action="store_true", help="yolo: the centre as a keypoint too (YOLO pose models)")
