@@ -23,7 +23,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q tests
-	$(BIN)/python -m pytest -q --doctest-modules fisheye crossdet/detector crossdet/adversarial.py
+	$(BIN)/python -m pytest -q --doctest-modules fisheye crossdet/detector crossdet/adversarial.py crossdet/plots.py
 
 bench: $(STAMP)
 	mkdir -p benchmarks/results

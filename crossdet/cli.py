@@ -286,7 +286,7 @@ def _eval(a) -> int:
         for v, r in per_variant.items():
             print(format_table(r, title=f"forced variant: {v}", groups=("altitude",) if a.format == "labels" else ()))
     if a.report:
-        print(f"report: {write_report(res, a.report, title=title, per_variant=per_variant)}")
+        print(f"report: {write_report(res, a.report, title=title, per_variant=per_variant, compare=compared)}")
     return 0
 
 

@@ -244,15 +244,17 @@ def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, 
         alt = truth.get("height") if use_altitude else None
         found, stage, variant = [], None, None
         if preds is not None:
-            centers, ms = preds.get(path)
+            dets, ms = preds.get(path)
             ms = float("nan") if ms is None else ms
-            dets = [{"center": [u, v]} for u, v in centers]
+            centers = [d["center"] for d in dets]
         elif detector is not None:
             t0 = time.perf_counter()
             got = detector(img, camera, alt)
             ms = (time.perf_counter() - t0) * 1000
             centers = centers_of(got, where=f"detector on {path}")
-            dets = [{"center": [u, v]} for u, v in centers]
+            scores = [d.get("score") if isinstance(d, dict) else getattr(d, "score", None) for d in got]
+            dets = [{"center": [u, v]} if s is None else {"center": [u, v], "score": float(s)}
+                    for (u, v), s in zip(centers, scores)]
         else:
             t0 = time.perf_counter()
             found = det.detect(img, altitude_m=alt, timings=tm)
@@ -269,11 +271,27 @@ def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, 
                "work": tm["budget"]["work"] if ours else None, "stage": stage,
                "variant": variant, "groups": groups, "truth": truth["center"],
                "diameter_px": truth.get("diameter"), "height_m": truth.get("height"),
-               "detections": dets}
+               "off_axis_deg": _off_axis(camera, truth["center"]), "detections": dets,
+               "_truth": _plain_truth(truth)}
         if base is not None:
             rec["baseline"] = base.run(img, truth)
         out.append(rec)
     return out
+
+
+def _off_axis(camera, center) -> float | None:
+    if camera is None or center is None:
+        return None
+    a = float(camera.off_axis_deg(np.array([center], float))[0])
+    return a if np.isfinite(a) else None
+
+
+def _plain_truth(truth: dict) -> dict:
+    """What :func:`_match` needs of a frame's truth, in plain JSON (the report re-matches at each score)."""
+    b = truth.get("beside")
+    return {"center": None if truth["center"] is None else [float(v) for v in truth["center"]],
+            "tol": truth["tol"], "positive": bool(truth["positive"]),
+            "beside": None if b is None else [[float(b[0][0]), float(b[0][1])], float(b[1])]}
 
 
 def _no_prediction(preds, path) -> bool:
@@ -351,7 +369,7 @@ def _sheets(results: list[dict], report: Path) -> list[str]:
     written = []
     misses = sorted([r for r in results if r["positive"] and not r["hit"]], key=lambda r: -(r.get("diameter_px") or 0))[:16]
     fps = [r for r in results if r["false_positives"]][:32]
-    for name, rs in (("worst_misses.png", misses), ("false_positives.png", fps)):
+    for name, rs in (("gallery_misses.png", misses), ("gallery_false_positives.png", fps)):
         tiles = []
         for r in rs:
             img = cv2.imread(r["image"], cv2.IMREAD_GRAYSCALE)
@@ -365,76 +383,22 @@ def _sheets(results: list[dict], report: Path) -> list[str]:
     return written
 
 
-def _recall_by_altitude(results):
-    xs, ys = [], []
-    for lo, hi in ALT_BANDS:
-        sel = [r for r in results if r["positive"] and r.get("height_m") is not None and lo <= r["height_m"] < hi]
-        if sel:
-            xs.append(f"{lo:g}-{hi:g}")
-            ys.append(100 * np.mean([r["hit"] for r in sel]))
-    return xs, ys
+def write_report(results: list[dict], report: str | os.PathLike, *, title: str, per_variant: dict | None = None,
+                 compare: dict[str, list[dict]] | None = None) -> Path:
+    """report.md, results.jsonl, the figures of :mod:`crossdet.plots` and galleries of the worst misses and all
+    false positives (label in green, detections in red); ``compare`` adds a figure of several detectors."""
+    from .plots import write_figures
 
-
-def write_report(results: list[dict], report: str | os.PathLike, *, title: str, per_variant: dict | None = None) -> Path:
-    """report.md, results.jsonl, PNG plots and contact sheets of the worst misses and all false positives."""
     report = Path(report)
     report.mkdir(parents=True, exist_ok=True)
     with open(report / "results.jsonl", "w") as f:
         for r in results:
             f.write(json.dumps(r) + "\n")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(1, 3, figsize=(15, 4))
-    pos = [r for r in results if r["positive"] and r.get("diameter_px")]
-    if pos:
-        d = np.array([r["diameter_px"] for r in pos])
-        h = np.array([r["hit"] for r in pos], float)
-        bins = np.array([0, 8, 12, 16, 20, 30, 50, 100, 150, 300, 2000])
-        idx = np.digitize(d, bins) - 1
-        xs, ys = [], []
-        for b in range(len(bins) - 1):
-            if np.any(idx == b):
-                xs.append(f"{bins[b]}-{bins[b + 1]}")
-                ys.append(100 * h[idx == b].mean())
-        ax[0].bar(xs, ys)
-        ax[0].set_ylabel("recall %")
-        ax[0].set_xlabel("ring diameter px")
-        ax[0].tick_params(axis="x", rotation=45)
-        e = [(r["diameter_px"], r["error_px"]) for r in pos if r["hit"]]
-        if e:
-            ax[2].scatter(*zip(*e), s=6)
-            ax[2].set_xscale("log")
-            ax[2].set_xlabel("ring diameter px")
-            ax[2].set_ylabel("centre error px")
-    ax[1].hist([r["ms"] for r in results], bins=40)
-    ax[1].set_xlabel("latency ms (one thread)")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(report / "plots.png", dpi=90)
-    plt.close(fig)
-    md = [f"# {title}", "", format_table(results), "", "![plots](plots.png)", ""]
-    if any(r.get("height_m") is not None for r in results):
-        fig, ax = plt.subplots(1, 2, figsize=(11, 4))
-        runs = {"auto (size bands)": results, **(per_variant or {})}
-        top = float(np.percentile([r["ms"] for rs in runs.values() for r in rs], 99.5))
-        bins = np.linspace(0, top, 40)
-        for name, rs in runs.items():
-            xs, ys = _recall_by_altitude(rs)
-            ax[0].plot(xs, ys, marker="o", label=name)
-            ms = [r["ms"] for r in rs]
-            ax[1].hist(ms, bins=bins, histtype="step", label=name)
-        ax[0].set_xlabel("height above board (m)")
-        ax[0].set_ylabel("recall %")
-        ax[0].legend()
-        ax[1].set_xlabel("latency ms")
-        ax[1].legend()
-        fig.tight_layout()
-        fig.savefig(report / "variants.png", dpi=90)
-        plt.close(fig)
-        md += ["![recall vs altitude and latency per variant](variants.png)", ""]
+    md = [f"# {title}", "", format_table(results), ""]
+    if compare and len(compare) > 1:
+        md += [compare_table(compare, title="detectors compared on the same frames"), ""]
+    for name, caption in write_figures(results, report, title=title, match=_match, compare=compare):
+        md += [f"![{caption}]({name})", ""]
     for name in _sheets(results, report):
         md += [f"![{name}]({name})", ""]
     if per_variant:

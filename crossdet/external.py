@@ -64,7 +64,7 @@ class Predictions:
         self.dataset = Path(dataset).resolve()
         if not self.path.is_file():
             raise FileNotFoundError(f"predictions file not found: {self.path}")
-        self._by_path: dict[str, tuple[list, float | None]] = {}
+        self._by_path: dict[str, tuple[list[dict], float | None]] = {}
         self._by_name: dict[str, list[str]] = {}
         for n, line in enumerate(self.path.read_text(encoding="utf-8").splitlines(), 1):
             where = f"{self.path}, line {n}"
@@ -77,13 +77,19 @@ class Predictions:
             if not isinstance(rec, dict) or "image" not in rec or "detections" not in rec:
                 raise ValueError(f"{where}: expected an object with 'image' and 'detections'")
             centers = centers_of(rec["detections"], where=f"{where}: detections")
+            dets = []
+            for (u, v), d in zip(centers, rec["detections"]):
+                sc = d.get("score") if isinstance(d, dict) else None
+                if sc is not None and (isinstance(sc, bool) or not isinstance(sc, (int, float)) or not math.isfinite(sc)):
+                    raise ValueError(f"{where}: a detection's score must be a number, got {sc!r}")
+                dets.append({"center": [u, v]} if sc is None else {"center": [u, v], "score": float(sc)})
             ms = rec.get("ms")
             if ms is not None and (isinstance(ms, bool) or not isinstance(ms, (int, float)) or not ms >= 0):
                 raise ValueError(f"{where}: ms must be a number >= 0, got {ms!r}")
             key = self._key(str(rec["image"]))
             if key in self._by_path:
                 raise ValueError(f"{where}: a second line for {rec['image']}")
-            self._by_path[key] = (centers, None if ms is None else float(ms))
+            self._by_path[key] = (dets, None if ms is None else float(ms))
             self._by_name.setdefault(Path(key).name, []).append(key)
 
     def _key(self, image: str) -> str:
@@ -96,8 +102,9 @@ class Predictions:
     def __len__(self) -> int:
         return len(self._by_path)
 
-    def get(self, image: str | os.PathLike) -> tuple[list[tuple[float, float]], float | None]:
-        """``(centres, ms)`` for a frame of the dataset; ValueError naming the file if it has no line for it."""
+    def get(self, image: str | os.PathLike) -> tuple[list[dict], float | None]:
+        """``(detections, ms)`` for a frame of the dataset (``{"center": [u, v]}``, with ``score`` where given);
+        ValueError naming the file if it has no line for it."""
         key = str(Path(image).resolve())
         if key in self._by_path:
             return self._by_path[key]

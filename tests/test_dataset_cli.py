@@ -136,7 +136,7 @@ def test_eval_cli_on_generated(tmp_path, capsys):
     assert main(["eval", str(tmp_path / "a"), "--report", str(tmp_path / "rep"), "--baselines"]) == 0
     out = capsys.readouterr().out
     assert "recall" in out and "baseline: ellipse only" in out and "ArUco" in out
-    assert (tmp_path / "rep" / "plots.png").exists() and (tmp_path / "rep" / "variants.png").exists()
+    assert all((tmp_path / "rep" / n).exists() for n in ("recall.png", "fp_rate.png", "latency.png", "report.md"))
     res = [json.loads(l) for l in (tmp_path / "rep" / "results.jsonl").read_text().splitlines()]
     assert len(res) == 8 and all("baseline" in r and "stages_ms" in r for r in res)
 
