@@ -193,6 +193,10 @@ def _show(a) -> int:
     caps = [f"{r['height_above_board_m']:.1f} m {r['in_view']}" for r in recs]
     contact_sheet(imgs, recs, out / "contact_sheet.png", captions=caps)
     print(f"contact sheet: {out / 'contact_sheet.png'}")
+    if a.compare:
+        from .compare import compare_sheet
+
+        print(f"rendered beside real: {compare_sheet(out, a.compare, out / 'compare_real.png')}")
     return 0
 
 
@@ -355,6 +359,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.set_defaults(fn=_generate)
     s = ds.add_parser("show", help="counts per altitude band and a contact sheet")
     s.add_argument("dir")
+    s.add_argument("--compare", metavar="REAL_DIR",
+                   help="also a sheet of rendered frames beside real photos (CMU layout) at the same scale")
     s.set_defaults(fn=_show)
     mg = ds.add_parser("merge", help="join shard folders (--shard K/N runs) into one dataset")
     mg.add_argument("parts", nargs="+")

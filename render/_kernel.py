@@ -7,7 +7,9 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["shade_samples"]
+__all__ = ["shade_samples", "GLOSS_EXPONENT"]
+
+GLOSS_EXPONENT = 40.0  #: sharpness of the board's specular lobe (Phong exponent)
 
 
 @njit(cache=True, nogil=True)
@@ -26,20 +28,21 @@ def _drone_inside(qx, qy, motors, body_r, arm_r, motor_r):  # pragma: no cover -
 @njit(cache=True, nogil=True)
 def shade_samples(albedo, cls, rays_c, depth, axis_cos, Rwc, origin, board_h, sun, ambient, sky, car_direct,
                   drone_on, d_o, d_R, motors, body_r, arm_r, motor_r, reach, sun_diam,
-                  car_c, car_R, car_half, car_top, out_L, out_shadow):  # pragma: no cover - compiled
+                  car_c, car_R, car_half, car_top, haze_m, sky_gradient, gloss, out_L, out_shadow):  # pragma: no cover
     n = albedo.shape[0]
     cos_i = max(sun[2], 0.0)
+    horizon = sky * (cos_i + ambient)  # the sky at the horizon, and the haze that distant ground fades into
     dn0, dn1, dn2 = d_R[0, 2], d_R[1, 2], d_R[2, 2]
     denom = sun[0] * dn0 + sun[1] * dn1 + sun[2] * dn2
     for i in range(n):
         c = cls[i]
-        if c == 3:
-            out_L[i] = sky * (cos_i + ambient)
-            out_shadow[i] = 0.0
-            continue
         rx = Rwc[0, 0] * rays_c[i, 0] + Rwc[0, 1] * rays_c[i, 1] + Rwc[0, 2] * rays_c[i, 2]
         ry = Rwc[1, 0] * rays_c[i, 0] + Rwc[1, 1] * rays_c[i, 1] + Rwc[1, 2] * rays_c[i, 2]
         rz = Rwc[2, 0] * rays_c[i, 0] + Rwc[2, 1] * rays_c[i, 1] + Rwc[2, 2] * rays_c[i, 2]
+        if c == 3:  # brightest at the horizon, darker towards the zenith
+            out_L[i] = horizon * (1.0 - sky_gradient * min(max(rz, 0.0), 1.0))
+            out_shadow[i] = 0.0
+            continue
         t = depth[i] / max(axis_cos[i], 1e-6)
         if c == 0 and rz < -1e-9:
             t = (0.0 - origin[2]) / rz
@@ -90,5 +93,12 @@ def shade_samples(albedo, cls, rays_c, depth, axis_cos, Rwc, origin, board_h, su
                     tmax = min(tmax, b)
             blocked = ok and tmax >= tmin
         lit = 0.0 if blocked else direct * (1.0 - frac)
-        out_L[i] = albedo[i] * (lit + ambient)
+        L = albedo[i] * (lit + ambient)
+        if c == 1 and gloss > 0.0 and sun[2] > 0:
+            # the board's paint reflects the sun: mirror direction (-sx, -sy, sz) against the view (-ray)
+            m = -(-sun[0] * rx - sun[1] * ry + sun[2] * rz)
+            if m > 0:
+                L += gloss * (1.0 - frac) * m ** GLOSS_EXPONENT
+        fade = 1.0 - math.exp(-t / haze_m) if haze_m > 0 else 0.0  # aerial perspective: far ground fades to haze
+        out_L[i] = L * (1.0 - fade) + horizon * fade
         out_shadow[i] = frac

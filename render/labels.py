@@ -12,9 +12,6 @@ from .params import SceneParams
 
 __all__ = ["make_label", "project_world"]
 
-RING_OUTER_M = 0.5
-RING_INNER_M = 0.4
-BAR_HALF_M = 0.38
 
 
 def project_world(camera: fisheye.CameraModel, T_wc: np.ndarray, P: np.ndarray) -> np.ndarray:
@@ -31,12 +28,28 @@ def _ellipse(px: np.ndarray):
     return {"center": [float(cx), float(cy)], "axes": [float(w), float(h)], "angle_deg": float(a)}
 
 
+def _glare(p: SceneParams, T: np.ndarray, c: np.ndarray) -> float:
+    """The board's specular radiance toward the camera at the pattern's centre (the kernel's term, 0 without
+    gloss): above about 0.1 it washes the ring out."""
+    from ._kernel import GLOSS_EXPONENT
+
+    s = sun_direction(p)
+    if p.board_gloss <= 0 or s[2] <= 0:
+        return 0.0
+    v = T[:3, 3] - c
+    v = v / np.linalg.norm(v)
+    m = float(np.dot([-s[0], -s[1], s[2]], v))
+    return float(p.board_gloss * max(m, 0.0) ** GLOSS_EXPONENT)
+
+
 def make_label(p: SceneParams, camera: fisheye.CameraModel, *, exposure: float, distractors: list) -> dict:
     """The label of a frame, from the scene geometry and the camera model only (see README: dataset format)."""
     T = T_world_camera(p)
     c = board_center(p)
     Rc = rot_z(np.radians(p.car_heading_deg))
     has = p.pattern == "mbzirc"
+    spec = p.pattern_spec
+    RING_OUTER_M, RING_INNER_M, BAR_HALF_M = spec.ring_outer_m / 2, spec.ring_inner_m / 2, spec.bar_length_m / 2
     a = np.linspace(0, 2 * np.pi, 180, endpoint=False)
     circle = np.column_stack([np.cos(a), np.sin(a), np.zeros_like(a)])
     outer = project_world(camera, T, c + RING_OUTER_M * circle @ Rc.T)
@@ -68,6 +81,8 @@ def make_label(p: SceneParams, camera: fisheye.CameraModel, *, exposure: float, 
         "ring_outer_ellipse": oe,
         "ring_inner_ellipse": ie,
         "ring_diameter_px": None if oe is None else float(max(oe["axes"])),
+        "ring_in_view_fraction": float(in_img_outer.mean()) if has else 0.0,
+        "pattern_spec": spec.to_dict(),
         "cross_bars_px": None if not has or not np.isfinite(bars).all() else
         [[bars[0].tolist(), bars[1].tolist()], [bars[2].tolist(), bars[3].tolist()]],
         "camera_height_m": float(p.camera_height_m),
@@ -82,6 +97,9 @@ def make_label(p: SceneParams, camera: fisheye.CameraModel, *, exposure: float, 
         "drone_shadow": bool(p.drone_shadow),
         "ground": p.ground,
         "distractors": distractors,
+        "clutter": sorted({d["kind"] for d in distractors if d["kind"] in p.clutter}),
+        "car_model": p.car_model,
+        "glare_on_pattern": _glare(p, T, c) if has else 0.0,
         "off_axis_deg": float(np.degrees(np.arccos(np.clip(
             (np.linalg.inv(T) @ np.append(c, 1))[2] / np.linalg.norm((np.linalg.inv(T) @ np.append(c, 1))[:3]), -1, 1)))),
         "exposure": float(exposure),

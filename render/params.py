@@ -4,14 +4,19 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 
-__all__ = ["SceneParams", "GROUND_TYPES", "DISTRACTORS", "GROUND_ALBEDO"]
+from fisheye.pattern import MBZIRC, PatternSpec, pattern_spec
+
+__all__ = ["SceneParams", "GROUND_TYPES", "DISTRACTORS", "GROUND_ALBEDO", "CLUTTER", "CAR_MODELS"]
 
 #: mean ground albedo per type (PATTERN.md)
-GROUND_ALBEDO = {"asphalt": 0.11, "fresh_asphalt": 0.05, "sand": 0.40, "concrete": 0.45}
+GROUND_ALBEDO = {"asphalt": 0.11, "fresh_asphalt": 0.05, "sand": 0.40, "concrete": 0.45, "dry_grass": 0.22,
+                 "gravel": 0.30}
 GROUND_TYPES = tuple(GROUND_ALBEDO)
 DISTRACTORS = ("ring", "cross", "tyre_marks", "board")
+CLUTTER = ("bushes", "poles", "cones", "people", "vehicles", "boards")  #: things standing in the arena
+CAR_MODELS = ("box", "frame")  #: a plain box, or a utility car with a metal frame and mesh around a raised board
 
 
 @dataclass(frozen=True)
@@ -41,10 +46,15 @@ class SceneParams:
     board_height_m: float = 1.5
     pattern: str = "mbzirc"        #: "mbzirc", "none" (negatives) or "dot" (geometry check)
     board_frame: bool = True       #: dark frame around the board (real boards have one)
+    pattern_spec: PatternSpec = field(default=MBZIRC)  #: the pattern's geometry (a PatternSpec, preset name or
+    #: mapping of its fields; MBZIRC's by default, "thin" for 2.5 % strokes)
     # environment
     ground: str = "asphalt"
     lane_lines: bool = True
     distractors: tuple[str, ...] = ()
+    clutter: tuple[str, ...] = ()  #: kinds of things standing 3-25 m from the car (``CLUTTER``), 2-5 of each
+    car_model: str = "box"          #: ``CAR_MODELS``
+    board_gloss: float = 0.0        #: the board paint's specular share: with the sun high behind the camera, glare
     sun_elevation_deg: float = 60.0
     sun_azimuth_deg: float = 135.0  #: clockwise from north
     ambient: float = 0.25           #: sky irradiance as a fraction of the direct sun (shade/sun ~ 0.1-0.3)
@@ -67,7 +77,9 @@ class SceneParams:
     seed: int = 0
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "pattern_spec", pattern_spec(self.pattern_spec))
         object.__setattr__(self, "distractors", tuple(self.distractors))
+        object.__setattr__(self, "clutter", tuple(self.clutter))
         object.__setattr__(self, "drone_velocity_mps", tuple(float(v) for v in self.drone_velocity_mps))
         object.__setattr__(self, "car_velocity_mps", tuple(float(v) for v in self.car_velocity_mps))
         if len(self.drone_velocity_mps) != 3 or len(self.car_velocity_mps) != 2 or not all(
@@ -92,6 +104,12 @@ class SceneParams:
             raise ValueError(f"ground must be one of {GROUND_TYPES}, got {self.ground!r}")
         if self.pattern not in ("mbzirc", "none", "dot"):
             raise ValueError(f"pattern must be 'mbzirc', 'none' or 'dot', got {self.pattern!r}")
+        bad_c = [c for c in self.clutter if c not in CLUTTER]
+        if bad_c:
+            raise ValueError(f"clutter must be taken from {CLUTTER}, got {bad_c}")
+        if self.car_model not in CAR_MODELS:
+            raise ValueError(f"car_model must be one of {CAR_MODELS}, got {self.car_model!r}")
+        _range(self, "board_gloss", 0.0, 1.0)
         bad = [d for d in self.distractors if d not in DISTRACTORS]
         if bad:
             raise ValueError(f"distractors must be taken from {DISTRACTORS}, got {bad}")
@@ -118,6 +136,7 @@ class SceneParams:
     def to_dict(self) -> dict:
         d = asdict(self)
         d["distractors"] = list(self.distractors)
+        d["clutter"] = list(self.clutter)
         d["drone_velocity_mps"] = list(self.drone_velocity_mps)
         d["car_velocity_mps"] = list(self.car_velocity_mps)
         return d
@@ -132,7 +151,7 @@ class SceneParams:
         if unknown:
             raise ValueError(f"unknown scene parameters: {unknown}; known: {sorted(names)}")
         d = dict(data)
-        for k in ("distractors", "drone_velocity_mps", "car_velocity_mps"):
+        for k in ("distractors", "clutter", "drone_velocity_mps", "car_velocity_mps"):
             if k in d:
                 d[k] = tuple(d[k])
         return cls(**d)

@@ -55,7 +55,7 @@ class Renderer:
         rows, cols = rig.atlas_shape
         color = np.zeros((rows, cols, 3), np.uint8)
         depth = np.zeros((rows, cols), np.float32)
-        cam = pr.PerspectiveCamera(yfov=np.pi / 2, aspectRatio=1.0, znear=0.1, zfar=400.0)
+        cam = pr.PerspectiveCamera(yfov=np.pi / 2, aspectRatio=1.0, znear=0.1, zfar=8000.0)
         node = scene.add(cam, pose=np.eye(4))
         for name in rig.faces_used:
             S = rig.sizes[name]
@@ -100,7 +100,8 @@ class Renderer:
         blur = motion_blur(p, cam)
         img, gain = apply_camera(L, valid, theta, p, rng, blur=blur)
         if p.color:
-            tint = {"sand": (0.85, 0.97, 1.08), "concrete": (1.0, 1.0, 1.0)}.get(p.ground, (1.02, 1.0, 0.98))
+            tint = {"sand": (0.85, 0.97, 1.08), "concrete": (1.0, 1.0, 1.0), "dry_grass": (0.8, 1.02, 1.08),
+                    "gravel": (0.98, 1.0, 1.02)}.get(p.ground, (1.02, 1.0, 0.98))
             img = np.clip(img[..., None] * np.array(tint)[None, None, :], 0, 255).astype(np.uint8)
         label = make_label(p, cam, exposure=gain, distractors=placed)
         label["blur_px"], label["blur_angle_deg"] = float(blur[0]), float(blur[1])

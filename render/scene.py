@@ -1,4 +1,4 @@
-"""pyrender scene of the arena: textured ground, lane lines, car with the board, distractors.
+"""pyrender scene of the arena: textured ground to the horizon, lane lines, car with the board, distractors.
 
 Everything is drawn unlit (``RenderFlags.FLAT``): the faces carry albedo
 (stored as ``albedo ** (1/2.2)`` for dark precision) in R and a surface class
@@ -23,7 +23,7 @@ CLASS_GROUND, CLASS_BOARD, CLASS_CAR, CLASS_SKY = 0, 1, 2, 3
 #: is a third class's colour
 CLASS_CODES = np.array([[0, 0], [255, 0], [0, 255], [255, 255]], np.int16)
 GROUND_TILE_M = 8.0
-GROUND_EXTENT_M = 140.0
+GROUND_EXTENT_M = 6000.0  #: the ground reaches 3 km in every direction: past the haze, to the horizon
 CAR_UNDERSIDE_M = 0.01  #: the car box's bottom face above the ground: no two faces of the scene are coplanar
 
 
@@ -121,8 +121,8 @@ def _ground_tex(kind: str, tex_seed: int) -> np.ndarray:
 
 
 @lru_cache(maxsize=8)
-def _board_tex(pattern: str, frame: bool) -> np.ndarray:
-    return encode(pattern_texture(1024, pattern=pattern, frame=frame), CLASS_BOARD)
+def _board_tex(pattern: str, frame: bool, spec) -> np.ndarray:
+    return encode(pattern_texture(1024, pattern=pattern, frame=frame, spec=spec), CLASS_BOARD)
 
 
 def _lane_lines():
@@ -175,6 +175,84 @@ def _distractors(prims: list, p: SceneParams, rng: np.random.Generator) -> list[
     return placed
 
 
+def _mesh(tm, albedo: float, cls: int) -> list:
+    """A trimesh as pyrender primitives of one flat colour."""
+    pyrender = _pr()
+    mat = pyrender.MetallicRoughnessMaterial(baseColorFactor=_flat_color(albedo, cls), doubleSided=True)
+    return list(pyrender.Mesh.from_trimesh(tm, material=mat, smooth=False).primitives)
+
+
+def _placed(tm, x: float, y: float, z: float, yaw: float = 0.0):
+    T = np.eye(4)
+    T[:3, :3] = rot_z(yaw)
+    T[:3, 3] = [x, y, z]
+    tm.apply_transform(T)
+    return tm
+
+
+def _clutter(prims: list, p: SceneParams, rng: np.random.Generator) -> list[dict]:
+    """Things standing 3-25 m from the car, 2-5 of each kind of ``p.clutter``, at seeded places (shaded as the car
+    is, from the depth buffer; they cast no shadow)."""
+    import trimesh
+
+    placed = []
+    for kind in p.clutter:
+        for _ in range(int(rng.integers(2, 6))):
+            r, a, yaw = rng.uniform(3.0, 25.0), rng.uniform(0, 2 * np.pi), rng.uniform(0, 2 * np.pi)
+            x, y = p.car_x_m + r * np.cos(a), p.car_y_m + r * np.sin(a)
+            if kind == "poles":
+                h = rng.uniform(3.0, 6.0)
+                prims += _mesh(_placed(trimesh.creation.cylinder(0.06, h, sections=12), x, y, h / 2), 0.35, CLASS_CAR)
+            elif kind == "cones":
+                prims += _mesh(_placed(trimesh.creation.cone(0.18, 0.7, sections=16), x, y, CAR_UNDERSIDE_M),
+                               rng.uniform(0.4, 0.6), CLASS_CAR)
+            elif kind == "bushes":
+                rad = rng.uniform(0.4, 1.2)
+                b = trimesh.creation.icosphere(subdivisions=2, radius=rad)
+                b.apply_scale([1.0, rng.uniform(0.7, 1.2), 0.7])
+                prims += _mesh(_placed(b, x, y, 0.6 * rad), rng.uniform(0.06, 0.15), CLASS_CAR)
+            elif kind == "people":
+                alb = rng.uniform(0.15, 0.5)
+                prims += _mesh(_placed(trimesh.creation.cylinder(0.22, 1.45, sections=12), x, y, 0.75), alb, CLASS_CAR)
+                prims += _mesh(_placed(trimesh.creation.icosphere(subdivisions=1, radius=0.12), x, y, 1.62), 0.3,
+                               CLASS_CAR)
+            elif kind == "vehicles":
+                prims += _mesh(_placed(trimesh.creation.box(extents=(4.4, 1.8, 1.45)), x, y, 0.735, yaw),
+                               rng.uniform(0.08, 0.7), CLASS_CAR)
+            elif kind == "boards":
+                prims.append(_quad((x, y), rot_z(yaw), 1.5, 1.5, 0.05 + 0.001 * len(placed),
+                                   encode(pattern_texture(256, pattern="none"), CLASS_GROUND)))
+            placed.append({"kind": kind, "xy": [float(x), float(y)]})
+    return placed
+
+
+def _frame_car(prims: list, p: SceneParams, Rc: np.ndarray) -> None:
+    """A utility car: the roof 0.45 m under the board, the board on four posts, a metal rail frame around it just
+    under its surface and a wire mesh 0.25 m below it (the MBZIRC vehicles carried the board so)."""
+    import trimesh
+
+    cx, cy, top = p.car_x_m, p.car_y_m, p.board_height_m
+    prims += _box((cx, cy), Rc, CAR_SIZE_M, CAR_UNDERSIDE_M, top - 0.45, _flat_color(0.25, CLASS_CAR))
+    half = p.pattern_spec.board_m / 2
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            post = trimesh.creation.box(extents=(0.04, 0.04, 0.43))
+            off = Rc @ np.array([sx * (half - 0.05), sy * (half - 0.05), 0.0])
+            prims += _mesh(_placed(post, cx + off[0], cy + off[1], top - 0.235), 0.55, CLASS_CAR)
+    W, H = 2.1, 1.9  # the rail frame, wider than the board
+    for (dx, dy, lx, ly) in ((0, H / 2, W, 0.04), (0, -H / 2, W, 0.04), (W / 2, 0, 0.04, H), (-W / 2, 0, 0.04, H)):
+        rail = trimesh.creation.box(extents=(lx, ly, 0.04))
+        ang = np.arctan2(Rc[1, 0], Rc[0, 0])
+        off = Rc @ np.array([dx, dy, 0.0])
+        prims += _mesh(_placed(rail, cx + off[0], cy + off[1], top - 0.04, ang), 0.6, CLASS_CAR)
+    n = 512
+    mesh = np.full((n, n), 0.22, np.float32)
+    step = max(2, n // 40)  # 5 cm cells on a 2 m panel
+    mesh[::step, :] = mesh[1::step, :] = 0.5
+    mesh[:, ::step] = mesh[:, 1::step] = 0.5
+    prims.append(_quad((cx, cy), Rc, W - 0.05, H - 0.05, top - 0.25, encode(mesh, CLASS_CAR)))
+
+
 def build_scene(p: SceneParams):
     """A pyrender.Scene for ``p`` (without cameras); returns (scene, distractor list).
 
@@ -193,10 +271,16 @@ def build_scene(p: SceneParams):
     if p.lane_lines:
         prims.append(_lane_lines())
     Rc = rot_z(np.radians(p.car_heading_deg))
-    prims += _box((p.car_x_m, p.car_y_m), Rc, CAR_SIZE_M, CAR_UNDERSIDE_M, p.board_height_m - 0.05,
-                  _flat_color(0.25, CLASS_CAR))
-    prims.append(_quad((p.car_x_m, p.car_y_m), Rc, BOARD_M, BOARD_M, p.board_height_m,
-                       _board_tex(p.pattern, p.board_frame)))
+    if p.car_model == "frame":
+        _frame_car(prims, p, Rc)
+    else:
+        prims += _box((p.car_x_m, p.car_y_m), Rc, CAR_SIZE_M, CAR_UNDERSIDE_M, p.board_height_m - 0.05,
+                      _flat_color(0.25, CLASS_CAR))
+    board = p.pattern_spec.board_m
+    prims.append(_quad((p.car_x_m, p.car_y_m), Rc, board, board, p.board_height_m,
+                       _board_tex(p.pattern, p.board_frame, p.pattern_spec)))
     placed = _distractors(prims, p, rng)
+    if p.clutter:  # its own seeded stream, so that scenes without clutter are unchanged
+        placed += _clutter(prims, p, np.random.default_rng([p.seed, 13]))
     scene.add(pyrender.Mesh(prims))
     return scene, placed

@@ -11,6 +11,8 @@ import fisheye
 render = pytest.importorskip("render")
 from render import SceneParams  # noqa: E402
 
+from crossdet.dataset.spec import spec_names  # noqa: E402
+
 
 @pytest.fixture(scope="module")
 def draw():
@@ -198,17 +200,15 @@ def test_the_same_scene_renders_the_same_bytes_whatever_was_allocated_before(ind
     assert len(seen) == 1
 
 
-@pytest.mark.parametrize("spec", ["default", "negatives", "partial", "low-altitude", "far", "altitude-sweep",
-                                  "sun-shadow-sweep"])
+@pytest.mark.parametrize("spec", spec_names())
 def test_one_and_two_workers_give_the_same_bytes_on_100_frames_of_every_spec(spec, tmp_path):
     """``crossdet dataset generate`` with one and with two workers: the same 100 images and labels, byte for byte
     (while the world was several mesh nodes with a coplanar car underside, 3 of 100 default frames of ``--seed 3``
     differed)."""
     from crossdet.cli import main
 
-    root = Path(__file__).resolve().parents[1] / "datasets" / "specs"
     for w in ("1", "2"):
-        assert main(["dataset", "generate", str(root / f"{spec}.toml"), "--out", str(tmp_path / w), "--count", "100",
+        assert main(["dataset", "generate", spec, "--out", str(tmp_path / w), "--count", "100",
                      "--seed", "3", "--workers", w]) == 0
     one, two = tmp_path / "1", tmp_path / "2"
     assert (one / "labels.jsonl").read_bytes() == (two / "labels.jsonl").read_bytes()
@@ -234,3 +234,28 @@ def test_a_mix_of_two_surface_classes_is_never_read_as_a_third():
             got = decode_classes(row)[0]
             assert set(got.tolist()) <= {a, b}, (a, b, got)
             assert got[0] == a and got[-1] == b
+
+
+def test_far_ground_fades_into_the_horizon_s_haze_and_the_sky_darkens_towards_the_zenith():
+    """Closed forms of the shading kernel: a ground point at distance d shades as
+    ``L0 exp(-d / HAZE_M) + horizon (1 - exp(-d / HAZE_M))`` (``L0`` without haze), and a sky ray at elevation e as
+    ``horizon (1 - SKY_GRADIENT sin e)``, ``horizon`` being the sky at the horizon."""
+    from render.geometry import T_world_camera, sun_direction
+    from render.shade import HAZE_M, SKY_GRADIENT, SKY_RADIANCE, shade_points, shade_rays
+
+    p = SceneParams(height_above_board_m=5.0, drone_shadow=False, sun_elevation_deg=40.0)
+    horizon = SKY_RADIANCE * (max(sun_direction(p)[2], 0.0) + p.ambient)
+    T = T_world_camera(p)
+    cam_xy = T[:2, 3]
+    pts = np.array([[cam_xy[0] + d, cam_xy[1], 0.0] for d in (3.0, 300.0, 2500.0)])
+    L0 = shade_points(p, pts, np.zeros(3, np.int8))
+    L = shade_points(p, pts, np.zeros(3, np.int8), haze=True)
+    d = np.linalg.norm(pts - T[:3, 3], axis=1)
+    f = 1 - np.exp(-d / HAZE_M)
+    np.testing.assert_allclose(L, L0 * (1 - f) + horizon * f, rtol=1e-9)
+    assert L[2] == pytest.approx(horizon, rel=0.2) and L[0] == pytest.approx(L0[0], rel=1e-2)
+    elev = np.radians([0.0, 20.0, 60.0, 90.0])
+    rays_w = np.column_stack([np.cos(elev), np.zeros(4), np.sin(elev)])
+    rays_c = rays_w @ T[:3, :3]  # world -> camera
+    sky = shade_rays(p, np.ones(4), np.full(4, 3, np.int8), rays_c, np.zeros(4), np.ones(4))
+    np.testing.assert_allclose(sky, horizon * (1 - SKY_GRADIENT * np.sin(elev)), rtol=1e-9)

@@ -20,8 +20,10 @@ GENERATOR_VERSION = "crossdet-dataset/1"
 
 
 def _camera(spec: Spec):
-    if spec.camera == "default":
-        return fisheye.default_camera()
+    """The spec's camera: ``"default"``, a preset name (``fisheye.CAMERA_PRESETS``) or a camera file (relative to
+    the spec's folder)."""
+    if spec.camera == "default" or spec.camera in fisheye.CAMERA_PRESETS:
+        return fisheye.camera_preset(spec.camera)
     path = Path(spec.camera)
     if not path.is_absolute():
         path = Path(spec.source).parent / path

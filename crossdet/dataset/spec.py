@@ -23,8 +23,12 @@ SPECS_DIR = Path(__file__).resolve().with_name("specs")  #: the built-in specs, 
 DRY_RUN_MAX = 5_000  #: samples drawn and checked when a spec is loaded
 
 TOP_KEYS = {"name", "count", "seed", "camera", "negatives", "params", "negatives_params"}
-#: spec-only keys turned into drone offsets: the pattern's angle off the camera axis (before tilt)
-DERIVED = {"off_axis_deg", "off_axis_azimuth_deg"}
+#: spec-only keys turned into drone offsets: the pattern's angle off the camera axis (before tilt), and
+#: ``shadow_on_pattern`` (true: the drone stands between the sun and the board, so that its shadow's centre falls
+#: ``shadow_jitter_m`` from the board's centre)
+#: ``border_view`` (true: the board 63-68 deg off nadir, along the image's short side, the camera tilted 10 deg away
+#: from it, so that the default fisheye sees the pattern's centre at its top or bottom border)
+DERIVED = {"off_axis_deg", "off_axis_azimuth_deg", "shadow_on_pattern", "shadow_jitter_m", "border_view"}
 
 
 def _scene_fields() -> dict:
@@ -100,6 +104,8 @@ def _type_ok(value, default) -> bool:
         return isinstance(value, str)
     if isinstance(default, tuple):
         return isinstance(value, (list, tuple))
+    if type(default).__name__ == "PatternSpec":
+        return isinstance(value, (str, dict))
     return True
 
 
@@ -112,7 +118,8 @@ def _check_types(spec: "Spec", index: int, seed: int | None = None) -> None:
     for section in ("params", "negatives_params"):
         for k, v in sorted(getattr(spec, section).items()):
             draws = v["grid"] if _is_grid(v) else [_draw(rng, v)]
-            default = 0.0 if k in DERIVED else getattr(defaults, k)
+            default = (False if k in ("shadow_on_pattern", "border_view") else 0.0) if k in DERIVED \
+                else getattr(defaults, k)
             for value in draws:
                 if not _type_ok(value, default):
                     raise ValueError(f"{section}.{k}: expected a value like {default!r}, got {value!r}")
@@ -214,10 +221,27 @@ def sample_params(spec: Spec, index: int, *, seed: int | None = None):
         values["pattern"] = "none"
     off = float(values.pop("off_axis_deg", 0.0))
     az = math.radians(float(values.pop("off_axis_azimuth_deg", 0.0)))
+    if values.pop("border_view", False):
+        b = np.random.default_rng([s, index, 3])
+        off = float(b.uniform(63.0, 68.0))
+        side = int(b.integers(2))
+        az = math.radians(90.0 if side else 270.0)
+        values["yaw_deg"] = float(b.choice([0.0, 180.0]))
+        values["roll_deg"] = (10.0 if side else -10.0) * (1 if values["yaw_deg"] == 0.0 else -1)
+        values["pitch_deg"] = float(b.uniform(-5.0, 5.0))
     h = float(values.get("height_above_board_m", 5.0))
     r = h * math.tan(math.radians(min(off, 89.0)))
     values["offset_x_m"] = values.get("offset_x_m", 0.0) + r * math.cos(az)
     values["offset_y_m"] = values.get("offset_y_m", 0.0) + r * math.sin(az)
+    on_pattern = values.pop("shadow_on_pattern", False)
+    jitter = float(values.pop("shadow_jitter_m", 0.0))
+    if on_pattern:
+        el = math.radians(float(values.get("sun_elevation_deg", 60.0)))
+        saz = math.radians(float(values.get("sun_azimuth_deg", 135.0)))
+        ja = float(np.random.default_rng([s, index, 2]).uniform(0, 2 * math.pi))
+        reach = h / math.tan(el)
+        values["offset_x_m"] = reach * math.sin(saz) + jitter * math.cos(ja)
+        values["offset_y_m"] = reach * math.cos(saz) + jitter * math.sin(ja)
     values["seed"] = int(np.random.default_rng([s, index, 1]).integers(2**31))
     for k in ("distractors",):
         if k in values:
