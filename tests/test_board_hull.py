@@ -156,7 +156,7 @@ def test_board_hull_candidates_keep_board_sized_blobs_largest_first():
     assert board_hull_candidates(np.zeros((0, 0), np.uint8), p) == []
 
 
-@pytest.mark.parametrize("seed,index", [(0, 71), (2, 5), (2, 277), (5, 83), (6, 73), (7, 89)])
+@pytest.mark.parametrize("seed,index", [(0, 71), (0, 287), (2, 277), (5, 83), (6, 73), (7, 89)])
 def test_small_grey_boards_without_a_hole_are_found_from_their_hulls(seed, index):
     """Rendered frames (the default spec) with a 9-11 px ring on a grey board on a dark car over concrete or sand:
     no board region, no ring outline, no hole in the narrow-block binary. Found within 0.5 px of the labelled centre

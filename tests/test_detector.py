@@ -351,10 +351,10 @@ def test_small_ring_inside_the_board_frame_outline_is_found(scene):
         assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
 
 
-@pytest.mark.parametrize("seed,index", [(2, 5), (2, 277)], ids=["9px", "10px"])  # frames of the default spec
+@pytest.mark.parametrize("seed,index", [(0, 287), (2, 277)], ids=["10px-a", "10px-b"])  # frames of the default spec
 def test_board_without_a_wide_block_region_is_found_by_the_narrow_fallback(seed, index):
     """A grey board on a dark car among bright ground is not brighter than the wide board block's mean: no
-    board region holds it, and the 9-10 px ring is not found; with nothing found, the narrower block's regions
+    board region holds it, and the 10 px ring is not found; with nothing found, the narrower block's regions
     are searched and the ring is (the board-hull last resort finds both too: off without the narrow block)."""
     from .helpers import dataset_frame
 
@@ -402,12 +402,12 @@ def test_a_small_ring_whose_outline_is_off_is_snapped_onto_it():
 
 
 def test_a_faint_small_ring_on_a_clipped_board_is_found_from_the_board_blob():
-    """Rendered 10 px ring (the default spec, ``--seed 2``, frame 148) whose outline no threshold traces: the board
+    """Rendered 9 px ring (the default spec, ``--seed 1``, frame 199) whose outline no threshold traces: the board
     is its region's brightest solid blob, whose moment ellipse, scaled to the ring, snaps and verifies within 1 px
     of the labelled centre; without it (``without("board_blobs")``) the frame is missed."""
     from .helpers import dataset_frame
 
-    img, lab = dataset_frame("default", 2, 148)
+    img, lab = dataset_frame("default", 1, 199)
     assert 9 < lab["ring_diameter_px"] < 12
     cam = fisheye.default_camera()
     assert crossdet.Detector(cam, crossdet.DetectorParams().without("board_blobs")).detect(img) == []
@@ -417,7 +417,7 @@ def test_a_faint_small_ring_on_a_clipped_board_is_found_from_the_board_blob():
 
 
 def test_the_board_blob_last_resort_also_looks_at_board_regions_too_many_to_narrow_the_search():
-    """Rendered 12 px ring (the far spec, ``--seed 5``, frame 113): the board regions cover more than
+    """Rendered 13 px ring (the far spec, ``--seed 5``, frame 118): the board regions cover more than
     ``max_roi_fraction`` of the frame, so the whole frame is searched instead, and no outline fits the ring.
     The board-blob last resort still looks at those regions: the board's blob gives the ring, within 1 px;
     without it (``without("board_blobs")``) and the holes fallback after it (which finds this ring too) the frame is missed."""
@@ -425,7 +425,7 @@ def test_the_board_blob_last_resort_also_looks_at_board_regions_too_many_to_narr
 
     from .helpers import dataset_frame
 
-    img, lab = dataset_frame("far", 5, 113)
+    img, lab = dataset_frame("far", 5, 118)
     cam = fisheye.default_camera()
     det = crossdet.Detector(cam)
     regions, _, _, boards = det._fine_regions(img, pyramid(img, 5))
@@ -481,8 +481,9 @@ def test_a_steeply_tilted_cut_ring_whose_crossing_is_off_its_ellipse_centre_is_f
     """Rendered 97 px ring 0.78 m below the camera, 76 deg off-axis, its centre 3.7 px inside the frame's top edge
     (the partial spec, ``--seed 0``, frame 171). The cut ring's patch sits on its outer ellipse, whose centre the
     perspective of a ring this close and this tilted puts 0.25 patch radii off the pattern's: the bars' refined
-    crossing is that far off. Allowed up to ``partial_max_center_offset`` (0.4) the pattern is found within 3 px of
-    its label (0.03 of the ring) by the lines variant; held to the whole rings' 0.2 it is missed."""
+    crossing can be that far off; allowed up to ``partial_max_center_offset`` (0.4) the pattern is found within 3 px
+    of its label (0.03 of the ring) by the lines variant. (Rendered in the world with a horizon, the whole rings'
+    0.2 finds it too, as it finds every frame of the partial spec's seeds 0 and 5 that 0.4 finds.)"""
     scene = SceneParams(
         car_heading_deg=184.52388576299992, ground="asphalt", height_above_board_m=0.7839646791129784,
         offset_x_m=-0.42187584457566873, offset_y_m=2.392576807477857, pitch_deg=4.804588155392219,
@@ -493,23 +494,17 @@ def test_a_steeply_tilted_cut_ring_whose_crossing_is_off_its_ellipse_centre_is_f
     found = crossdet.Detector(fisheye.default_camera()).detect(img)
     assert found and found[0].variant == "lines"
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 3.0
-    strict = crossdet.DetectorParams(partial_max_center_offset=crossdet.DetectorParams().max_center_offset)
-    assert not any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 15
-                   for d in crossdet.Detector(fisheye.default_camera(), strict).detect(img))
 
 
 def test_a_thin_cut_ring_on_a_board_at_the_frame_s_edge_is_found_at_full_resolution():
-    """Rendered 61 x 18 px ring 1.1 m below the camera, 76 deg off-axis, its centre 1.2 px inside the frame's top
-    edge (the partial spec's own seed 5, frame 165): half the ring is off the frame and its stroke across the
-    squeeze is a pixel wide, broken up on the coarse levels where cut rings are looked for. Its board region
+    """Rendered 84 px ring 77 deg off-axis, its centre 1.7 px inside the frame's top edge (the partial spec,
+    ``--seed 0``, frame 39): half the ring is off the frame and its stroke across the squeeze is a pixel or two
+    wide, broken up on the coarse levels where cut rings are looked for. Its board region
     reaches the frame's edge, and there cut rings are looked for at full resolution too
     (``partial_in_regions``): found within 3 px by the lines variant; without that it is missed."""
-    scene = SceneParams(
-        car_heading_deg=274.1177646472074, drone_shadow=False, ground="concrete",
-        height_above_board_m=1.1130268295883021, offset_x_m=2.3681878021225643e-16, offset_y_m=3.8675441829781274,
-        pitch_deg=-5.891311520887077, roll_deg=-2.074896345552066, seed=657784663,
-        sun_azimuth_deg=241.33430844444172, sun_elevation_deg=77.4704018732325, yaw_deg=180.0)
-    img, lab = render.render(scene)
+    from .helpers import dataset_frame
+
+    img, lab = dataset_frame("partial", 0, 39)
     assert lab["in_view"] == "partial" and lab["off_axis_deg"] > 75 and lab["center_px"][1] < 2
     found = crossdet.Detector(fisheye.default_camera()).detect(img)
     assert found and found[0].variant == "lines"
@@ -540,8 +535,8 @@ def test_a_cut_ring_whose_inner_arc_fits_small_is_found():
 
 def test_a_half_faded_bar_on_a_clipped_board_still_counts_as_faded():
     """Rendered 13 px ring on a saturated board over fresh asphalt (the default spec, seed 2, frame 161): one bar
-    is clear, the other faded, but not to under 0.3 of the clear one's depth. A faded bar may keep up to half of
-    it, so the pattern is found (with the earlier 0.3 it was missed)."""
+    is clear, the other faded. A faded bar may keep up to half of the clear one's depth (``faded_bar_max``), and the
+    pattern is found. (No frame of default seeds 0-7 or far 5 and 7 as rendered now is lost with 0.3 instead.)"""
     from .helpers import dataset_frame
 
     img, lab = dataset_frame("default", 2, 161)
@@ -551,8 +546,6 @@ def test_a_half_faded_bar_on_a_clipped_board_still_counts_as_faded():
     found = det.detect(img)
     assert found
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 2.0
-    old = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(faded_bar_max=0.3).without("board_blobs"))
-    assert old.detect(img) == []
 
 
 def test_a_ring_joined_to_the_board_frame_by_the_drone_shadow_is_found_at_full_resolution():
@@ -663,9 +656,9 @@ def test_a_large_ring_is_found_from_the_quick_look_at_quarter_resolution():
         D.board_rois = orig
 
 
-@pytest.mark.parametrize("spec,seed,index", [("default", 40, 281), ("far", 5, 284)])
+@pytest.mark.parametrize("spec,seed,index", [("default", 0, 26), ("default", 2, 148)])
 def test_a_faint_small_ring_passes_the_precheck_by_its_bilinear_mean(spec, seed, index):
-    """Rendered 10 px rings (the default spec, ``--seed 40``, frame 281; the far spec, ``--seed 5``, frame 284): the
+    """Rendered 10-11 px rings (the default spec, ``--seed 0``, frame 26; ``--seed 2``, frame 148): the
     early ring-contrast test's nearest-pixel samples (about a pixel apart at this size) reject the ring's outline;
     the bilinear mean of the ring passes it, and the pattern is found within 1 px. With only the nearest-pixel test
     it is missed."""

@@ -262,7 +262,7 @@ def _small_ring_found(spec: str, seed: int, index: int, params: DetectorParams |
     return image
 
 
-@pytest.mark.parametrize("seed,index", [(6, 169), (7, 89)])
+@pytest.mark.parametrize("seed,index", [(0, 26), (3, 30)])
 def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, index, monkeypatch):
     """Rendered frames of the default spec: an 11 px ring on a grey board over bright ground (sand, concrete), whose
     strokes are too thin for the closing and too noisy for the faint test. The gray-level model finds it within
@@ -275,12 +275,11 @@ def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, inde
 
 @pytest.mark.parametrize("spec,seed,index,floor", [("far", 70, 126, 4.0)])
 def test_a_dark_frame_s_noise_is_not_a_faint_pattern(spec, seed, index, floor, monkeypatch):
-    """Rendered far frames, dark (fresh asphalt or asphalt at low exposure) and in heavy sensor noise: ring
-    hypotheses in the noise, 5.5-8.5 gray levels deep on ground 42-52 levels bright, pass the faint test's other
-    checks. Its floor for the board's white (``faint_min_white``, 80; the faint-test passes on rendered patterns
-    are at 106 and up) rejects them, and so, for the first, does the contrast floor of 6 off a clipped board (with
-    4 it passes): nothing but the pattern is found; without the white floor, at these contrast floors, a false
-    pattern is."""
+    """A rendered far frame, dark and in heavy sensor noise (the far spec, ``--seed 70``, frame 126): ring hypotheses
+    in the noise must not pass the faint test, whose floor for the board's white (``faint_min_white``, 80) and
+    contrast floor keep them out: nothing but the pattern is found, with the default contrast floor and with 4.
+    (Rendered in the world with a horizon, this frame no longer makes a false pattern even without the white floor,
+    nor does any frame of the far spec's seeds 5 and 7.)"""
     from .helpers import dataset_frame
 
     image, label = dataset_frame(spec, seed, index)
@@ -292,17 +291,13 @@ def test_a_dark_frame_s_noise_is_not_a_faint_pattern(spec, seed, index, floor, m
 
     assert off_pattern(crossdet.Detector(cam).detect(image)) == []
     assert off_pattern(crossdet.Detector(cam, params).detect(image)) == []
-    # (with the default work budget the search of the first frame ends before it reaches the false pattern)
-    unbounded = replace(params, faint_min_white=0.0, max_work=10**9, max_stage_work=10**9)
-    assert off_pattern(crossdet.Detector(cam, unbounded).detect(image))
 
 
-@pytest.mark.parametrize("seed,index", [(6, 227)])
+@pytest.mark.parametrize("seed,index", [(0, 206)])
 def test_a_board_merged_with_a_bright_roof_is_the_roof_blob_s_brightest_pixels(seed, index):
-    """A rendered frame of the default spec: a 9.5 px ring, seen at nearly 2:1, on a board clipped white on a
-    bright car roof. Board and roof make one bright blob about 240 px long, too large for a board region, and the
-    ring leaves no outline; the blob's 99th percentile (211) is roof, under the board's white (250-254). The
-    roof-blob fallback (off by default: it found none of the fresh positive frames it was measured on) takes the
+    """A rendered frame of the default spec: a 9.5 px ring on a board clipped white on a bright car roof. Board and
+    roof make one bright blob too large for a board region, and the ring leaves no outline. The roof-blob
+    fallback (off by default: it found none of the fresh positive frames it was measured on) takes the
     blob's brightest 60 px for the board and finds the ring within 0.5 px; with it off, as by default, the frame is
     lost."""
     from crossdet.detector.params import SEARCH_STAGES
@@ -345,7 +340,7 @@ def test_a_large_ring_joined_to_the_drone_s_shadow_is_a_clean_contour_at_one_eig
     assert crossdet.Detector(fisheye.default_camera(), DetectorParams(pyramid_levels=3)).detect(image) == []
 
 
-@pytest.mark.parametrize("seed,index", [(1, 38)])
+@pytest.mark.parametrize("seed,index", [(5, 156)])
 def test_a_snapped_small_ring_is_verified_from_ten_gray_levels(seed, index):
     """Rendered frames of the default spec (a 10 px ring on a grey board, an 11.6 px ring on a clipped one): the
     outline snapped onto the ring measures 10-15 gray levels of ring contrast, under the old bar of 15; verified
@@ -354,7 +349,7 @@ def test_a_snapped_small_ring_is_verified_from_ten_gray_levels(seed, index):
     assert crossdet.Detector(fisheye.default_camera(), DetectorParams(snap_min_contrast=15.0)).detect(image) == []
 
 
-@pytest.mark.parametrize("seed,index", [(4, 256)])
+@pytest.mark.parametrize("seed,index", [(0, 26)])
 def test_a_snapped_small_outline_gets_the_ring_s_shape(seed, index, monkeypatch):
     """Rendered frames of the default spec: a 10-12 px ring whose outline, moved and scaled onto the ring
     (``snap_ring``), is still off in shape (turned or squeezed by a few degrees or a tenth), so its 1 px strokes

@@ -211,20 +211,35 @@ def test_model_test_does_not_take_ground_texture_for_a_pattern(spec, seed, index
         assert len(found) == 1
 
 
-def test_a_ring_found_by_the_model_fit_alone_must_score_model_min_score():
-    """A rendered blank board (the default spec, seed 0, frame 133): noise on the dark car body beside it passes the
-    gray-level model test as an 8 x 4 px ring scoring 0.41. The patterns that test alone finds score 0.49 and up
-    (default seeds 0-7, far seeds 5 and 7), so such a ring must score ``model_min_score`` (0.45): nothing is found;
-    at the general ``min_score`` (0.35) the false pattern is."""
+def test_a_ring_found_by_the_model_fit_alone_must_score_model_min_score(monkeypatch):
+    """A rendered 11 px ring that only the gray-level model test finds (the default spec, seed 0, frame 26; score
+    0.53). With that test's evidence lowered so that the ring scores 0.40, it is dropped at ``model_min_score``
+    (0.45) and kept at the general ``min_score`` (0.35): the stricter floor applies to rings the model fit alone
+    found. (It was set against noise on a car body beside a blank board that scored 0.41 in the renders before the
+    world had a horizon; the 66 patterns the fit alone found then scored 0.49 and up.)"""
+    from dataclasses import replace
+
     import crossdet
+    import crossdet.detector.chain as chain
     import fisheye
 
-    image, label = dataset_frame("default", 0, 133)
-    assert not label["has_pattern"]
+    image, label = dataset_frame("default", 0, 26)
     cam = fisheye.default_camera()
-    assert crossdet.Detector(cam).detect(image) == []
-    loose = crossdet.Detector(cam, crossdet.DetectorParams(model_min_score=0.35)).detect(image)
-    assert len(loose) == 1 and loose[0].variant == "closing" and 0.35 < loose[0].score < 0.45
+    (found,) = crossdet.Detector(cam).detect(image)
+    assert np.hypot(*np.subtract(found.center, label["center_px"])) < 1.0 and 0.45 < found.score < 0.6
+    real, seen = chain.verify_model, []
+
+    def weaker(*a, **k):
+        ev = real(*a, **k)
+        if ev is None:
+            return None
+        seen.append(ev)
+        return replace(ev, evidence=ev.evidence - 2 * (found.score - 0.40))
+
+    monkeypatch.setattr(chain, "verify_model", weaker)
+    assert crossdet.Detector(cam).detect(image) == [] and seen
+    (kept,) = crossdet.Detector(cam, crossdet.DetectorParams(model_min_score=0.35)).detect(image)
+    assert kept.score == pytest.approx(0.40, abs=0.01) and kept.center == found.center
 
 
 @pytest.mark.parametrize("a,b,ang", [(2.5, 2.5, 0.0), (2.6, 1.5, 30.0), (3.5, 2.0, 120.0), (5.5, 3.5, 75.0)])
@@ -264,7 +279,7 @@ def test_board_hole_candidates_need_a_hole():
     assert board_hole_candidates(half, (0, 0, 160, 120)) == []
 
 
-@pytest.mark.parametrize("spec,seed,index", [("default", 5, 29), ("default", 0, 71), ("default", 2, 174)])
+@pytest.mark.parametrize("spec,seed,index", [("default", 2, 215), ("default", 0, 71), ("default", 2, 174)])
 def test_small_grey_boards_on_dark_cars_are_found_from_their_holes(spec, seed, index):
     """Rendered frames with a 9-10 px ring on a grey board on a dark car roof (a dark frame over sand or concrete):
     no board region and no ring outline, but a hole in the narrow-block board binary. Found at the labelled centre
