@@ -28,6 +28,15 @@ def _ellipse(px: np.ndarray):
     return {"center": [float(cx), float(cy)], "axes": [float(w), float(h)], "angle_deg": float(a)}
 
 
+def _on_board(p: SceneParams, c: np.ndarray, local: np.ndarray, Rc: np.ndarray) -> np.ndarray:
+    """World points of board-local points (x, y along the board's axes), lowered where the board is bent."""
+    from .scene import board_sag
+
+    pts = local.copy()
+    pts[:, 2] = -board_sag(local[:, 0], p)
+    return c + pts @ Rc.T
+
+
 def _glare(p: SceneParams, T: np.ndarray, c: np.ndarray) -> float:
     """The board's specular radiance toward the camera at the pattern's centre (the kernel's term, 0 without
     gloss): above about 0.1 it washes the ring out."""
@@ -52,8 +61,8 @@ def make_label(p: SceneParams, camera: fisheye.CameraModel, *, exposure: float, 
     RING_OUTER_M, RING_INNER_M, BAR_HALF_M = spec.ring_outer_m / 2, spec.ring_inner_m / 2, spec.bar_length_m / 2
     a = np.linspace(0, 2 * np.pi, 180, endpoint=False)
     circle = np.column_stack([np.cos(a), np.sin(a), np.zeros_like(a)])
-    outer = project_world(camera, T, c + RING_OUTER_M * circle @ Rc.T)
-    inner = project_world(camera, T, c + RING_INNER_M * circle @ Rc.T)
+    outer = project_world(camera, T, _on_board(p, c, RING_OUTER_M * circle, Rc))
+    inner = project_world(camera, T, _on_board(p, c, RING_INNER_M * circle, Rc))
     center = project_world(camera, T, c[None])[0]
     in_img_outer = np.isfinite(outer).all(axis=1) & camera.in_image(np.nan_to_num(outer, nan=-1e9))
     center_ok = bool(np.isfinite(center).all() and camera.in_image(center[None])[0])
@@ -66,7 +75,7 @@ def make_label(p: SceneParams, camera: fisheye.CameraModel, *, exposure: float, 
     else:
         in_view = "none"
     diag = np.array([[1, 1, 0], [-1, -1, 0], [1, -1, 0], [-1, 1, 0]]) / np.sqrt(2) * BAR_HALF_M
-    bars = project_world(camera, T, c + diag @ Rc.T)
+    bars = project_world(camera, T, _on_board(p, c, diag, Rc))
     oe = _ellipse(outer) if has and np.isfinite(outer).all() else None
     ie = _ellipse(inner) if has and np.isfinite(inner).all() else None
     # fraction of the pattern disc in the drone's shadow

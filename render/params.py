@@ -55,6 +55,8 @@ class SceneParams:
     clutter: tuple[str, ...] = ()  #: kinds of things standing 3-25 m from the car (``CLUTTER``), 2-5 of each
     car_model: str = "box"          #: ``CAR_MODELS``
     board_gloss: float = 0.0        #: the board paint's specular share: with the sun high behind the camera, glare
+    board_dirt: float = 0.0         #: 0-1: stains and dust on the board (up to that share darker in blotches)
+    board_curvature_m: float = 0.0  #: the board bent about its long axis: its two edges this much lower (0-0.05 m)
     sun_elevation_deg: float = 60.0
     sun_azimuth_deg: float = 135.0  #: clockwise from north
     ambient: float = 0.25           #: sky irradiance as a fraction of the direct sun (shade/sun ~ 0.1-0.3)
@@ -110,6 +112,8 @@ class SceneParams:
         if self.car_model not in CAR_MODELS:
             raise ValueError(f"car_model must be one of {CAR_MODELS}, got {self.car_model!r}")
         _range(self, "board_gloss", 0.0, 1.0)
+        _range(self, "board_dirt", 0.0, 1.0)
+        _range(self, "board_curvature_m", 0.0, 0.05)
         bad = [d for d in self.distractors if d not in DISTRACTORS]
         if bad:
             raise ValueError(f"distractors must be taken from {DISTRACTORS}, got {bad}")

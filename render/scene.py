@@ -121,8 +121,39 @@ def _ground_tex(kind: str, tex_seed: int) -> np.ndarray:
 
 
 @lru_cache(maxsize=8)
-def _board_tex(pattern: str, frame: bool, spec) -> np.ndarray:
-    return encode(pattern_texture(1024, pattern=pattern, frame=frame, spec=spec), CLASS_BOARD)
+def _board_tex(pattern: str, frame: bool, spec, dirt: float = 0.0, dirt_seed: int = 0) -> np.ndarray:
+    alb = pattern_texture(1024, pattern=pattern, frame=frame, spec=spec)
+    if dirt > 0:  # stains and dust: blotches at a few scales, up to ``dirt`` darker
+        from .textures import _noise
+
+        n = _noise(np.random.default_rng([dirt_seed, 17]), 1024, ((128, 1.0), (32, 0.6), (8, 0.3)))
+        alb = alb * (1 - dirt * np.clip((n - 0.5) / 2.0, 0, 1))
+    return encode(alb, CLASS_BOARD)
+
+
+def board_sag(x_local: np.ndarray, p: SceneParams) -> np.ndarray:
+    """How far a point of the board at ``x_local`` (m, along the board's x axis from its centre) lies under the
+    board's centre when the board is bent (``p.board_curvature_m`` at its edges)."""
+    half = p.pattern_spec.board_m / 2
+    return p.board_curvature_m * (np.asarray(x_local, float) / half) ** 2
+
+
+def _curved_board(p: SceneParams, R: np.ndarray, tex: np.ndarray, segments: int = 24):
+    """The board as a strip of ``segments`` quads bent about its y axis (``board_sag``)."""
+    pyrender = _pr()
+    half = p.pattern_spec.board_m / 2
+    xs = np.linspace(-half, half, segments + 1)
+    local = np.concatenate([np.column_stack([xs, np.full_like(xs, -half), -board_sag(xs, p)]),
+                            np.column_stack([xs, np.full_like(xs, half), -board_sag(xs, p)])])
+    pos = local @ R.T + [p.car_x_m, p.car_y_m, p.board_height_m]
+    u = (xs + half) / (2 * half)
+    uv = np.concatenate([np.column_stack([u, np.ones_like(u)]), np.column_stack([u, np.zeros_like(u)])])
+    n = segments + 1
+    idx = np.array([[k, k + 1, n + k + 1] for k in range(segments)] + [[k, n + k + 1, n + k] for k in range(segments)])
+    texture = pyrender.Texture(source=tex, source_channels="RGBA", sampler=pyrender.Sampler(wrapS=33071, wrapT=33071))
+    mat = pyrender.MetallicRoughnessMaterial(baseColorTexture=texture, doubleSided=True)
+    return pyrender.Primitive(positions=pos.astype(np.float32), texcoord_0=uv.astype(np.float32), indices=idx,
+                              material=mat)
 
 
 def _lane_lines():
@@ -277,8 +308,11 @@ def build_scene(p: SceneParams):
         prims += _box((p.car_x_m, p.car_y_m), Rc, CAR_SIZE_M, CAR_UNDERSIDE_M, p.board_height_m - 0.05,
                       _flat_color(0.25, CLASS_CAR))
     board = p.pattern_spec.board_m
-    prims.append(_quad((p.car_x_m, p.car_y_m), Rc, board, board, p.board_height_m,
-                       _board_tex(p.pattern, p.board_frame, p.pattern_spec)))
+    tex = _board_tex(p.pattern, p.board_frame, p.pattern_spec, p.board_dirt, p.seed if p.board_dirt else 0)
+    if p.board_curvature_m > 0:
+        prims.append(_curved_board(p, Rc, tex))
+    else:
+        prims.append(_quad((p.car_x_m, p.car_y_m), Rc, board, board, p.board_height_m, tex))
     placed = _distractors(prims, p, rng)
     if p.clutter:  # its own seeded stream, so that scenes without clutter are unchanged
         placed += _clutter(prims, p, np.random.default_rng([p.seed, 13]))

@@ -154,3 +154,29 @@ def test_clutter_and_the_frame_car_render_where_the_labels_put_them():
     c = lab["center_px"]
     board = np.median(_max3(img, _on_ellipse(lab["ring_outer_ellipse"], 1.22)))
     assert board - _min3(img, [c])[0] > 40
+
+
+def test_a_bent_board_s_labels_follow_its_surface_and_dirt_darkens_its_white():
+    """A board bent by 5 cm at its edges, seen from 0.9 m: the labelled ring (on the bent surface) is ink at the
+    stroke's middle radius and the board is white just outside, while the flat board's label put on this image
+    misses the stroke by more (the label moved with the surface). Dirt makes blotches of the board's white darker
+    by up to the given share."""
+    try:
+        render.check_rendering()
+    except render.RenderUnavailable as exc:
+        pytest.skip(str(exc))
+    from render.scene import _board_tex
+
+    kw = dict(height_above_board_m=0.9, offset_x_m=0.35, noise=0.0, photons=0.0, drone_shadow=False, seed=3)
+    img, lab = render.render(render.SceneParams(board_curvature_m=0.05, **kw))
+    _, flat = render.render(render.SceneParams(**kw))
+    mid = 1 - 0.1 / 1.0
+    on = np.median(_min3(img, _on_ellipse(lab["ring_outer_ellipse"], mid)))
+    board = np.median(_max3(img, _on_ellipse(lab["ring_outer_ellipse"], 1.22)))
+    assert board - on > 60
+    assert lab["ring_outer_ellipse"]["axes"] != flat["ring_outer_ellipse"]["axes"]
+    clean = _board_tex("mbzirc", True, fisheye.MBZIRC)[..., 0].astype(float)
+    dirty = _board_tex("mbzirc", True, fisheye.MBZIRC, 0.4, 7)[..., 0].astype(float)
+    white = clean > 200
+    ratio = (dirty[white] / clean[white]) ** 2.2  # the texture stores albedo^(1/2.2)
+    assert ratio.min() < 0.75 and ratio.min() >= 0.6 - 1e-3 and np.median(ratio) > 0.9
