@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 export PYOPENGL_PLATFORM ?= egl
 DATA ?= ../shared/data/cmu-mbzirc-dev
 
-.PHONY: demo test bench venv clean
+.PHONY: demo test test-slow bench venv clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -22,8 +22,11 @@ demo: $(STAMP)
 	$(BIN)/python -m crossdet.demo --data $(DATA)
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q tests
+	$(BIN)/python -m pytest -q --durations=15 -m "not slow" tests
 	$(BIN)/python -m pytest -q --doctest-modules fisheye crossdet/detector crossdet/adversarial.py crossdet/plots.py
+
+test-slow: $(STAMP)  # what make test leaves out: 100 frames of every spec through 1 and 2 workers (~15 min)
+	$(BIN)/python -m pytest -q -m slow tests
 
 bench: $(STAMP)
 	mkdir -p benchmarks/results

@@ -115,7 +115,7 @@ def _flat_color(albedo, cls):
     return [albedo ** (1 / 2.2), float(g), float(b), 1.0]
 
 
-@lru_cache(maxsize=16)
+@lru_cache(maxsize=64)  # every ground kind x 8 texture seeds: no texture is made twice in a run
 def _ground_tex(kind: str, tex_seed: int) -> np.ndarray:
     return encode(ground_texture(kind, np.random.default_rng(tex_seed)), CLASS_GROUND)
 

@@ -200,22 +200,35 @@ def test_the_same_scene_renders_the_same_bytes_whatever_was_allocated_before(ind
     assert len(seen) == 1
 
 
-@pytest.mark.parametrize("spec", spec_names())
-def test_one_and_two_workers_give_the_same_bytes_on_100_frames_of_every_spec(spec, tmp_path):
-    """``crossdet dataset generate`` with one and with two workers: the same 100 images and labels, byte for byte
+def _frames_for(spec: str) -> int:
+    return 100 if spec == "default" else 24
+
+
+@pytest.mark.parametrize("spec, count", [pytest.param(s, _frames_for(s), id=s) for s in spec_names()]
+                         + [pytest.param(s, 100, id=f"{s}-100", marks=pytest.mark.slow) for s in spec_names()
+                            if s != "default"])
+def test_one_and_two_workers_give_the_same_bytes_on_the_frames_of_every_spec(spec, count, tmp_path):
+    """``crossdet dataset generate`` with one and with two workers: the same images and labels, byte for byte
     (while the world was several mesh nodes with a coplanar car underside, 3 of 100 default frames of ``--seed 3``
-    differed)."""
+    differed). 100 frames of the default spec and 24 of every other in ``make test``; 100 of every spec with
+    ``make test-slow``. The one-worker run is a separate process, run while this one renders with two."""
+    import os
+    import subprocess
+    import sys
+
     from crossdet.cli import main
 
-    for w in ("1", "2"):
-        assert main(["dataset", "generate", spec, "--out", str(tmp_path / w), "--count", "100",
-                     "--seed", "3", "--workers", w]) == 0
+    argv = ["dataset", "generate", spec, "--count", str(count), "--seed", "3"]
+    one = subprocess.Popen([sys.executable, "-m", "crossdet.cli", *argv, "--out", str(tmp_path / "1"), "--workers", "1"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=os.environ | {"PYOPENGL_PLATFORM": "egl"})
+    assert main([*argv, "--out", str(tmp_path / "2"), "--workers", "2"]) == 0
+    _, err = one.communicate(timeout=600)
+    assert one.returncode == 0, err.decode()[-500:]
     one, two = tmp_path / "1", tmp_path / "2"
     assert (one / "labels.jsonl").read_bytes() == (two / "labels.jsonl").read_bytes()
     names = sorted(q.name for q in (one / "images").iterdir())
-    assert len(names) == 100
+    assert len(names) == count
     assert [q for q in names if (one / "images" / q).read_bytes() != (two / "images" / q).read_bytes()] == []
-
 
 def test_a_mix_of_two_surface_classes_is_never_read_as_a_third():
     """Every antialiased mix of two classes' codes (weights k/16, as multisampling averages them), beside pure
