@@ -200,18 +200,13 @@ def test_the_same_scene_renders_the_same_bytes_whatever_was_allocated_before(ind
     assert len(seen) == 1
 
 
-def _frames_for(spec: str) -> int:
-    return 100 if spec == "default" else 24
-
-
-@pytest.mark.parametrize("spec, count", [pytest.param(s, _frames_for(s), id=s) for s in spec_names()]
-                         + [pytest.param(s, 100, id=f"{s}-100", marks=pytest.mark.slow) for s in spec_names()
-                            if s != "default"])
+@pytest.mark.parametrize("spec, count", [pytest.param("default", 100, id="default")]
+                         + [pytest.param(s, 100, id=s, marks=pytest.mark.slow) for s in spec_names() if s != "default"])
 def test_one_and_two_workers_give_the_same_bytes_on_the_frames_of_every_spec(spec, count, tmp_path):
     """``crossdet dataset generate`` with one and with two workers: the same images and labels, byte for byte
     (while the world was several mesh nodes with a coplanar car underside, 3 of 100 default frames of ``--seed 3``
-    differed). 100 frames of the default spec and 24 of every other in ``make test``; 100 of every spec with
-    ``make test-slow``. The one-worker run is a separate process, run while this one renders with two."""
+    differed). 100 frames of the default spec in ``make test``, 100 of every spec in ``make test-slow``. The
+    one-worker run is a separate process, run while this one renders with two."""
     import os
     import subprocess
     import sys
@@ -229,6 +224,49 @@ def test_one_and_two_workers_give_the_same_bytes_on_the_frames_of_every_spec(spe
     names = sorted(q.name for q in (one / "images").iterdir())
     assert len(names) == count
     assert [q for q in names if (one / "images" / q).read_bytes() != (two / "images" / q).read_bytes()] == []
+
+_HASH_FRAMES = """
+import hashlib, json, sys
+import render
+from crossdet.dataset.generate import _camera
+from crossdet.dataset.spec import load_spec, sample_params
+out = {}
+for name in sys.argv[2:]:
+    spec = load_spec(name)
+    cam = _camera(spec)
+    out[name] = [hashlib.sha1(render.render(sample_params(spec, i, seed=3), cam)[0].tobytes()).hexdigest()
+                 for i in range(int(sys.argv[1]))]
+print(json.dumps(out))
+"""
+
+
+def test_every_spec_renders_the_same_bytes_in_another_process():
+    """16 frames of every spec rendered here and in a second process (another memory layout, another order of
+    allocations: what made the draw order vary): the same bytes, frame by frame. ``make test-slow`` runs every
+    spec through ``--workers 1`` and ``--workers 2`` on 100 frames as well."""
+    import hashlib
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from crossdet.dataset.generate import _camera
+    from crossdet.dataset.spec import load_spec, sample_params
+
+    names = [s for s in spec_names() if s != "default"]
+    other = subprocess.Popen([sys.executable, "-c", _HASH_FRAMES, "16", *reversed(names)], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, env=os.environ | {"PYOPENGL_PLATFORM": "egl"})
+    here = {}
+    for name in names:
+        spec = load_spec(name)
+        cam = _camera(spec)
+        here[name] = [hashlib.sha1(render.render(sample_params(spec, i, seed=3), cam)[0].tobytes()).hexdigest()
+                      for i in range(16)]
+    out, err = other.communicate(timeout=900)
+    assert other.returncode == 0, err.decode()[-800:]
+    there = json.loads(out.decode().strip().splitlines()[-1])
+    assert {n: [i for i, (a, b) in enumerate(zip(here[n], there[n])) if a != b] for n in names} == {n: [] for n in names}
+
 
 def test_a_mix_of_two_surface_classes_is_never_read_as_a_third():
     """Every antialiased mix of two classes' codes (weights k/16, as multisampling averages them), beside pure
