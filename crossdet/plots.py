@@ -74,7 +74,7 @@ def _recall_axes(ax, rows: list[dict], *, xlabel: str, label: str | None = None,
                  counts: bool = True) -> None:
     x = np.arange(len(rows)) + offset
     y = np.array([100 * r["recall"] for r in rows])
-    err = np.array([[100 * (r["recall"] - r["lo"]) for r in rows], [100 * (r["hi"] - r["recall"]) for r in rows]])
+    err = np.maximum(0.0, [[100 * (r["recall"] - r["lo"]) for r in rows], [100 * (r["hi"] - r["recall"]) for r in rows]])
     ax.errorbar(x, y, yerr=err, fmt="o", capsize=3, label=label)
     if counts:
         for xi, r in zip(x, rows):
@@ -118,7 +118,8 @@ def write_figures(results: list[dict], report: Path, *, title: str, match,
         sel = [r for r in neg if r["groups"].get("ground", "all") == g]
         k = sum(r["false_positives"] > 0 for r in sel)
         a, b = wilson(k, len(sel))
-        ax[0].errorbar([i], [1000 * k / len(sel)], yerr=[[1000 * (k / len(sel) - a)], [1000 * (b - k / len(sel))]],
+        ax[0].errorbar([i], [1000 * k / len(sel)], yerr=np.maximum(0.0, [[1000 * (k / len(sel) - a)],
+                                                                      [1000 * (b - k / len(sel))]]),
                        fmt="o", capsize=3)
         ax[0].annotate(f"{k}/{len(sel)}", (i, 1000 * b), textcoords="offset points", xytext=(0, 4), ha="center",
                        fontsize=7)

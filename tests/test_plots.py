@@ -66,3 +66,19 @@ def test_the_report_writes_its_figures_and_galleries(tmp_path):
     assert all((tmp_path / "rep" / n).stat().st_size > 1000 for n in names)
     assert len((tmp_path / "rep" / "results.jsonl").read_text().splitlines()) == 12
     assert json.loads((tmp_path / "rep" / "results.jsonl").read_text().splitlines()[0])["_truth"]["tol"] == 3.0
+
+
+@pytest.mark.parametrize("k,n", [(0, 7), (7, 7), (0, 1), (1, 1), (3, 300), (299, 300), (254, 254)])
+def test_the_report_s_intervals_are_never_negative_bars(k, n, tmp_path):
+    """Bins that are all hits or all misses (where the interval's edge meets the proportion up to rounding) plot:
+    the error bars are clipped at zero, and the figures are written."""
+    from crossdet.plots import write_figures
+
+    rs = [_rec(True, i < k, 10.0, center=[1.0, 1.0]) for i in range(n)]
+    rs += [dict(_rec(False, False), false_positives=int(i < k), groups={"ground": "sand"}) for i in range(n)]
+    for r in rs:
+        r["_truth"]["positive"] = r["positive"]
+    names = [name for name, _ in write_figures(rs, tmp_path, title="t", match=_match)]
+    assert "recall.png" in names and "fp_rate.png" in names
+    lo, hi = wilson(k, n)
+    assert lo <= k / n + 1e-12 and hi >= k / n - 1e-12
