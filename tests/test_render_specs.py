@@ -22,14 +22,24 @@ def _labels(name: str, n: int):
                        for i in range(n) for p in [sample_params(spec, i)]]
 
 
-def _min3(img, pts):
-    """Darkest pixel of the 3 x 3 block at each point (points in the image only)."""
+def _block(img, pts, reduce):
+    """``reduce`` (np.min, np.max) of the 3 x 3 block at each point (points in the image only)."""
     out = []
     for u, v in pts:
         x, y = int(round(u)), int(round(v))
         if 1 <= x < img.shape[1] - 1 and 1 <= y < img.shape[0] - 1:
-            out.append(img[y - 1:y + 2, x - 1:x + 2].min())
+            out.append(reduce(img[y - 1:y + 2, x - 1:x + 2]))
     return np.array(out, float)
+
+
+def _min3(img, pts):
+    """Darkest pixel of the 3 x 3 block at each point."""
+    return _block(img, pts, np.min)
+
+
+def _max3(img, pts):
+    """Brightest pixel of the 3 x 3 block at each point."""
+    return _block(img, pts, np.max)
 
 
 def _on_ellipse(e, scale, n=120):
@@ -63,15 +73,6 @@ def test_each_spec_s_ring_and_centre_are_where_its_labels_say(name):
         centre = _min3(img, [lab["center_px"]])[0]
         assert board - np.median(ring) > 40, (name, board, np.median(ring))
         assert board - centre > 40, (name, board, centre)
-
-
-def _max3(img, pts):
-    out = []
-    for u, v in pts:
-        x, y = int(round(u)), int(round(v))
-        if 1 <= x < img.shape[1] - 1 and 1 <= y < img.shape[0] - 1:
-            out.append(img[y - 1:y + 2, x - 1:x + 2].max())
-    return np.array(out, float)
 
 
 def test_the_descent_spec_puts_the_drone_s_shadow_on_the_pattern_in_a_third_of_the_low_frames():
