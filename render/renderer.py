@@ -165,7 +165,5 @@ def render(params: SceneParams | None = None, camera: fisheye.CameraModel | None
     RenderUnavailable
         No OpenGL/EGL; the message names the Debian packages to install.
     """
-    global _RENDERER
-    if _RENDERER is None:
-        _RENDERER = Renderer()
+    check_rendering()
     return _RENDERER.render(params, camera)
