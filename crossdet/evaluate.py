@@ -110,8 +110,18 @@ def _load(dataset: Path, fmt: str):
         yield dataset / rec["image"], {"center": c if pos else None, "tol": max(3.0, 0.15 * d) if pos else None,
                                         "positive": pos, "groups": groups, "diameter": d, "height": h,
                                         "outer_ellipse": rec.get("ring_outer_ellipse") if pos else None,
+                                        "pattern": rec.get("pattern_spec"),
                                         "beside": None if beside is None or not np.isfinite(beside).all() else
                                         (beside, max(3.0, 0.15 * d))}
+
+
+def dataset_pattern(items) -> fisheye.PatternSpec | None:
+    """The pattern a labelled set shows (its labels' ``pattern_spec``), None when its labels do not say (then
+    MBZIRC's). A set that mixes patterns needs one named (``evaluate(pattern=...)``, ``--pattern``)."""
+    seen = {json.dumps(t["pattern"], sort_keys=True) for _, t in items if t.get("pattern")}
+    if len(seen) > 1:
+        raise ValueError(f"the labels show {len(seen)} different patterns; name the one to look for (--pattern)")
+    return fisheye.PatternSpec.from_dict(json.loads(seen.pop())) if seen else None
 
 
 def _match(found_centers, truth) -> tuple[bool, float | None, int]:
@@ -171,7 +181,7 @@ class _Baselines:
 def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, camera: fisheye.CameraModel | None = None,
              progress: bool = True, limit: int | None = None, baselines: bool = False,
              use_altitude: bool = False, predictions: str | os.PathLike | None = None,
-             detector=None) -> list[dict]:
+             detector=None, pattern: fisheye.PatternSpec | str | None = None) -> list[dict]:
     """Run the detector (ours, or another) on every frame of a dataset; one result record per frame.
 
     Parameters
@@ -194,6 +204,8 @@ def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, 
     detector : callable, optional
         Score another detector called as ``detector(image, camera, altitude_m)``, timed as ours is (one
         OpenCV thread, after a first call on the first frame, the same frames).
+    pattern : fisheye.PatternSpec or str, optional
+        The pattern our detector looks for; default: the one the labels show (``pattern_spec``), else MBZIRC's.
 
     Returns
     -------
@@ -221,7 +233,7 @@ def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, 
                              f"(first: {missing[0]})")
     ours = preds is None and detector is None
     params = DetectorParams() if not variants else DetectorParams(variants=tuple(variants))
-    det = Detector(camera, params)
+    det = Detector(camera, params, pattern=dataset_pattern(items) if pattern is None else pattern)
     base = _Baselines(det) if baselines else None
     if items and preds is None:  # compiled kernels load on first use: warm up so the first frames' latency is not an outlier
         first = cv2.imread(str(items[0][0]), cv2.IMREAD_GRAYSCALE)

@@ -694,7 +694,7 @@ def test_a_board_with_a_large_ring_is_searched_first_at_the_ring_level():
     assert [ring_level(d, p) for d in (10, 30, 40, 60, 100, 200, 400)] == [0, 0, 1, 1, 2, 3, 3]  # round(log2(0.1 d / 2.5))
     assert ring_level(400, DetectorParams(pyramid_levels=3)) == 2  # capped at the coarsest level searched
     for L in (1, 2, 3):  # ring_min_px: the smallest diameter sent to a level
-        assert ring_level(ring_min_px(L) * 0.999, p) == L - 1 and ring_level(ring_min_px(L) * 1.001, p) == L
+        assert ring_level(ring_min_px(L, p) * 0.999, p) == L - 1 and ring_level(ring_min_px(L, p) * 1.001, p) == L
     img = np.full((480, 752), 90, np.uint8)
     c, r = (300, 260), 24                                   # outer radius 24 + half the 5 px stroke: 53 px across
     cv2.rectangle(img, (c[0] - 50, c[1] - 50), (c[0] + 50, c[1] + 50), 230, -1)

@@ -7,7 +7,7 @@ import pytest
 from scipy.special import ndtr
 
 from crossdet.detector.params import DetectorParams
-from crossdet.detector.verify._pattern_fit import PHI_TABLE, pattern_fit, pattern_search
+from crossdet.detector.verify._pattern_fit import MBZIRC_SHAPE, PHI_TABLE, pattern_fit, pattern_search
 from crossdet.detector.rectify import Patch, ViewGeometry
 from crossdet.detector.verify.model import verify_model
 from .helpers import dataset_frame
@@ -182,13 +182,13 @@ def test_pattern_fit_matches_numpy_least_squares(seed):
     hyps = np.column_stack([rng.uniform(0, np.pi / 2, 12), rng.uniform(-0.1, 0.1, (12, 2)), rng.uniform(0.9, 1.1, 12)])
     hyps = hyps[np.argsort(hyps[:, 1])]
     out = np.empty(16)
-    k = pattern_fit(u, y, nbr, C[0, 0], C[0, 1], C[1, 1], hyps, PHI_TABLE, out)
+    k = pattern_fit(u, y, nbr, C[0, 0], C[0, 1], C[1, 1], hyps, PHI_TABLE, MBZIRC_SHAPE, out)
     k_ref, ref = _numpy_fit(u, y, nbr, C, hyps)
     assert k == k_ref
     np.testing.assert_allclose(out, ref, rtol=1e-4, atol=1e-4)
     # the search alone (``verify_model``'s first three passes) picks the same hypothesis, with its t value
     found = np.full(16, np.nan)
-    assert pattern_search(u, y, C[0, 0], C[0, 1], C[1, 1], hyps, PHI_TABLE, found) == k_ref
+    assert pattern_search(u, y, C[0, 0], C[0, 1], C[1, 1], hyps, PHI_TABLE, MBZIRC_SHAPE, found) == k_ref
     np.testing.assert_allclose(found[[0, 1, 2, 10, 14]], ref[[0, 1, 2, 10, 14]], rtol=1e-4, atol=1e-4)
     assert np.isnan(np.delete(found, [0, 1, 2, 10, 14])).all()  # the rest is the final fit's, not written
 

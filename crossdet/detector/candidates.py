@@ -75,16 +75,17 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     v = (-s * (q[:, 0] - cx) + c * (q[:, 1] - cy)) / (h / 2)
     rho = np.hypot(u, v)
     lo, hi = percentile(rho, 20), percentile(rho, 80)
-    if hi - lo < 0.08:
-        return None  # one edge only: not a ring
+    if hi - lo < 0.4 * (1.0 - params.proportions.inner):
+        return None  # one edge only: not a ring (the two edges are 0.2 radii apart on MBZIRC's pattern)
     got = _ring_arcs(q[rho > 0.5 * (lo + hi)], q[rho <= 0.5 * (lo + hi)], max_res, 0.35,
-                     inner_ratio=params.cut_inner_ratio)
+                     inner_ratio=params.proportions.cut_inner_ratio(*params.cut_inner_ratio))
     if got is not None:
         return got
     runs = _longest_off_border_runs(off)
     if len(runs) >= 2 and len(runs[-2]) >= 12:
         # the outer arc is the longer one (on a ring cut by the border, the inner arc is cut shorter)
-        got = _ring_arcs(pts[runs[-1]], pts[runs[-2]], max_res, 0.35, inner_ratio=params.cut_inner_ratio)
+        got = _ring_arcs(pts[runs[-1]], pts[runs[-2]], max_res, 0.35,
+                         inner_ratio=params.proportions.cut_inner_ratio(*params.cut_inner_ratio))
     if got is None and runs and len(runs[-1]) >= 40:
         got = _ring_arcs(pts[runs[-1]], None, max_res, 0.5, max_axis_ratio=params.max_axis_ratio)
     return got
@@ -129,6 +130,28 @@ def _ring_arcs(outer: np.ndarray, inner: np.ndarray | None, max_res: float, min_
     return outer, e_out, res
 
 
+def _open_ring(pts: np.ndarray, params: DetectorParams, max_res: float):
+    """``(ellipse, residual)`` of a thin ring's outline broken somewhere (no hole), or None.
+
+    The outline of a one-pixel curve runs along both its sides; when that curve is an ellipse around at least
+    60 % of its circumference (36 sectors of angle about the fitted centre), it is a ring candidate.
+    """
+    if len(pts) < 12:
+        return None
+    ell = cv2.fitEllipseDirect(pts.astype(np.float32))
+    (ex, ey), (ea, eb), _ = ell
+    if min(ea, eb) < 3 or max(ea, eb) / min(ea, eb) > params.max_axis_ratio:
+        return None
+    res = fit_residual(pts, ell)
+    if res > max_res:
+        return None
+    ang = np.arctan2(pts[:, 1] - ey, pts[:, 0] - ex)
+    coverage = np.count_nonzero(np.bincount(np.floor((ang + np.pi) / (2 * np.pi) * 36).astype(np.int64) % 36)) / 36
+    if coverage < 0.6:
+        return None
+    return ell, res
+
+
 def _hull_ring(cnt: np.ndarray, binary: np.ndarray, params: DetectorParams, max_res: float):
     """Ellipse of a small, broken or merged ring from the convex hull of its dark component, or None.
 
@@ -167,14 +190,15 @@ def _hollow_ring(cnt, contours, hier, child: int, params: DetectorParams, max_re
         k = hier[k, 0]
     area = cv2.contourArea(cnt)
     # cheap test first: the polygon's own area stands in for the ellipse's (within 30 %)
-    if area <= 0 or not 0.7 * params.min_hole_fraction <= holes / area <= 1.3 * params.max_hole_fraction:
+    lo, hi = params.proportions.hole_fraction(params.min_hole_fraction, params.max_hole_fraction)
+    if area <= 0 or not 0.7 * lo <= holes / area <= 1.3 * hi:
         return None
     ell = cv2.fitEllipseDirect(cnt)
     (ex, ey), (ea, eb), _ = ell
     if min(ea, eb) <= 2 or max(ea, eb) / max(min(ea, eb), 1e-6) > params.max_axis_ratio:
         return None
     frac = holes / (np.pi * ea * eb / 4)
-    if not params.min_hole_fraction <= frac <= params.max_hole_fraction:
+    if not lo <= frac <= hi:
         return None
     pts = cnt[:, 0, :].astype(np.float64)
     res = fit_residual(pts, ell)
@@ -204,7 +228,8 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     ``offset`` (level-0 pixels) places a region-of-interest binary in the frame.
     ``partial`` (whole-frame binaries only) also returns rings cut by the frame border;
     ``hull`` (small-ring regions) also tries the convex hull of components up to 40 px
-    that are not clean hollow ellipses; ``hollow=False`` returns those hull candidates only (a second,
+    that are not clean hollow ellipses; for a pattern thinner than MBZIRC's, an outline without a hole that is an
+    ellipse all round is a candidate too (``_open_ring``: a ring a pixel wide, broken somewhere); ``hollow=False`` returns those hull candidates only (a second,
     costlier pass after the clean rings of the same binary failed). ``max_residual`` (default ``params.max_fit_residual``)
     loosens the ellipse test in the image for rings of 40 px and more, for lenses that bend a ring's image away from an
     ellipse: the detector then tests the fit again in the undistorted view. ``contours`` reuses
@@ -223,8 +248,11 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
         return out
     # early filter: outer boundaries (no parent), long enough, with a hole (unless cut rings or hulls are wanted)
     lengths = np.fromiter(map(len, contours), np.int64, len(contours))
-    keep = outer_contours(lengths, hier, params.min_contour_points, partial or hull)
+    # a ring a pixel or so wide (a pattern thinner than MBZIRC's) is often broken for a pixel: no hole
+    thin = params.proportions.ring_scale < 0.75
+    keep = outer_contours(lengths, hier, params.min_contour_points, partial or hull or thin)
     ox, oy = offset
+    arcs: list = []  # a thin ring's pieces (``_arc_rings``)
     for i in keep:
         cnt = contours[i]
         child = hier[i, 2]
@@ -248,11 +276,62 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
                     pts, ell, res, frac = cand
                     out.append(RingCandidate(pts * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res, frac, level))
                 continue
+        if thin and hollow and len(cnt) >= params.min_contour_points:
+            got = _open_ring(cnt[:, 0, :].astype(np.float64), params, res_lim)
+            if got is not None:
+                ell, res = got
+                out.append(RingCandidate(cnt[:, 0, :] * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res,
+                                         params.proportions.inner ** 2, level))
+                continue
+            arcs.append((len(cnt), (x, y, x + w, y + h), cnt[:, 0, :].astype(np.float64)))
         if hull and max(w, h) <= 40:
             got = _hull_ring(cnt, binary, params, res_lim)
             if got is not None:
                 hp, ell, res, white = got
                 out.append(RingCandidate(hp * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res, white, level))
+    for pts, ell, res in _arc_rings(arcs, params, max_res):
+        out.append(RingCandidate(pts * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res,
+                                 params.proportions.inner ** 2, level))
+    return out
+
+
+#: ``_arc_rings``: at most this many pieces (the longest) are paired
+_MAX_ARCS = 48
+
+
+def _arc_rings(arcs: list, params: DetectorParams, max_res: float) -> list:
+    """Thin rings broken into two pieces: ``(points, ellipse, residual)`` of each pair of outlines (``arcs``:
+    ``(length, box, points)``) that together are one ellipse around 60 % of its circumference or more.
+
+    A ring a pixel wide, blurred, is often broken in two places; each piece alone is too short an arc to be
+    trusted. Pairs whose joint box is much larger than either piece, or too oblique, are not fitted; each piece
+    joins one ring at most, the best-fitting pair first.
+    """
+    if len(arcs) < 2:
+        return []
+    arcs = sorted(arcs, key=lambda a: -a[0])[:_MAX_ARCS]
+    pairs = []
+    for i in range(len(arcs)):
+        _, (ax0, ay0, ax1, ay1), pa = arcs[i]
+        side_a = max(ax1 - ax0, ay1 - ay0)
+        for j in range(i + 1, len(arcs)):
+            _, (bx0, by0, bx1, by1), pb = arcs[j]
+            uw, uh = max(ax1, bx1) - min(ax0, bx0), max(ay1, by1) - min(ay0, by0)
+            side = max(uw, uh)
+            if side > 1.6 * max(side_a, bx1 - bx0, by1 - by0) or side > params.max_axis_ratio * min(uw, uh):
+                continue
+            if side < params.min_ring_px:
+                continue
+            pts = np.concatenate([pa, pb])
+            got = _open_ring(pts, params, max_res)
+            if got is not None:
+                pairs.append((got[1], i, j, pts, got[0]))
+    out, used = [], set()
+    for res, i, j, pts, ell in sorted(pairs, key=lambda q: q[0]):
+        if i in used or j in used:
+            continue
+        used.update((i, j))
+        out.append((pts, ell, res))
     return out
 
 
@@ -310,9 +389,11 @@ def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], para
     p99 = int(np.searchsorted(hist, quantile * hist[-1]))  # the 99th percentile's gray level
     b = (crop >= min(250.0, p99 - params.blob_margin)).astype(np.uint8)
     contours, _ = cv2.findContours(b, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    ratio = params.board_ring_ratio
+    ratio = params.proportions.board_ring(params.board_ring_ratio)
     lo, hi = params.min_ring_px / ratio, 2 * params.closing_max_px / ratio
     out = []
+    # a pattern with less ink than MBZIRC's (thinner strokes) leaves more of the disk as bright as the board
+    max_fill = 1.0 - (1.0 - _BLOB_MAX_FILL) * params.proportions.ink_scale
     for cnt in contours:
         if len(cnt) < 2 * (lo - 1):
             continue  # the outline of a blob s px across has at least 2 (s - 1) points: a speck
@@ -336,7 +417,7 @@ def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], para
         disk = np.zeros((wy1 - wy0, wx1 - wx0), np.uint8)
         cv2.ellipse(disk, ((mx - wx0, my - wy0), (2 * a, 2 * b_), np.degrees(t)), 1, -1)
         n = cv2.countNonZero(disk)
-        if n == 0 or cv2.countNonZero(cv2.bitwise_and(b[wy0:wy1, wx0:wx1], disk)) > _BLOB_MAX_FILL * n:
+        if n == 0 or cv2.countNonZero(cv2.bitwise_and(b[wy0:wy1, wx0:wx1], disk)) > max_fill * n:
             continue
         ell = ((float(mx + x0), float(my + y0)), (float(2 * a), float(2 * b_)), float(np.degrees(t)))
         out.append(RingCandidate(ellipse_points(ell), ell, 0.0, 0.5, 0))
@@ -422,7 +503,7 @@ def board_hull_candidates(bright: np.ndarray, params: DetectorParams, *, camera:
     if not contours:
         return []
     lo, hi = HULL_BOARD_PX[0] / 2, HULL_BOARD_PX[1] / 2  # half-resolution px
-    ratio = params.board_ring_ratio
+    ratio = params.proportions.board_ring(params.board_ring_ratio)
     wh = np.array([cv2.boundingRect(c)[2:] for c in contours])
     side, short = wh.max(axis=1), wh.min(axis=1)
     boards = []

@@ -33,7 +33,7 @@ from .rectify import Patch, ViewGeometry, _circle_through, _two_circle_frame, el
 from .refine import refine_center, refine_center_edges
 from .verify.closing import verify_closing
 from .verify.faint import verify_faint
-from .verify.levels import PATCH_RADIUS, faint_floor, patch_levels
+from .verify.levels import faint_floor, patch_levels, patch_radius
 from .verify.lines import verify_lines
 from .verify.model import verify_model
 from .verify.thinning import verify_thinning
@@ -60,6 +60,10 @@ class Verifier:
         self.params = params
         self.geometry = geometry
         self.camera = camera
+        #: ``model``'s size limit: strokes under a pixel or two, at larger sizes for strokes thinner than MBZIRC's
+        ring = params.proportions.ring_scale
+        self.model_max_px = params.model_max_px if ring >= 0.75 else min(params.closing_max_px,
+                                                                          params.model_max_px / ring)
 
     def candidate_variant(self, minor_px: float, partial: bool) -> str:
         """A ring cut by the border goes to ``lines`` (when allowed), any other by its size."""
@@ -100,10 +104,13 @@ class Verifier:
         extent = 1.75 if small else 1.3
         half = not small and not partial
         patch = Patch(gray, view, ell_v, R // 2 if half else R, extent=extent)
-        lv0 = patch_levels(patch)
+        lv0 = patch_levels(patch, self.params.proportions)
         if lv0 is None or lv0.contrast < 0.5 * self.params.min_contrast:
             return patch  # no ring-on-white here: rejected by the caller, skip the refits
-        edge = patch.edge(rising=True, r_hi=1.65 if small else 1.27)
+        r_hi = 1.65 if small else 1.27
+        if self.params.proportions.ring_scale < 0.75:
+            r_hi = 1.15  # a thin ring's outline runs along it; farther out, the board's frame has the stronger edge
+        edge = patch.edge(rising=True, r_hi=r_hi)
         if edge is None:
             return Patch(gray, view, ell_v, R, extent=extent) if half else patch
         e_out = fit_ellipse(edge)
@@ -111,10 +118,13 @@ class Verifier:
             return Patch(gray, view, ell_v, R, extent=extent) if half else patch
         G = best = ellipse_affine(e_out)  # unit circle -> virtual view
         if max(e_out[1]) >= self.params.rectify_min_px:
+            # the inner edge is searched up to 0.15 ring radii beyond it, short of the outer edge
+            shape = self.params.proportions
+            inner_hi = min(shape.inner + 0.15, 0.5 * (1.0 + shape.inner) + 0.1)
             # the edges of each frame are sampled in the image (``ring_edge``): only the last frame's patch is built
             for _ in range(2):
                 outer = ring_edge(gray, view, G, R, rising=True)
-                inner = ring_edge(gray, view, G, R, rising=False, r_lo=0.4, r_hi=0.95)
+                inner = ring_edge(gray, view, G, R, rising=False, r_lo=0.4, r_hi=inner_hi)
                 if outer is None or inner is None:
                     break
                 G_new = _two_circle_frame(outer, inner)
@@ -175,7 +185,8 @@ class Verifier:
         small = variant == "closing"
         need = p.faint_min_contrast if small else 0.5 * p.min_contrast
         bent = cand.residual > p.max_fit_residual  # not an ellipse in the image: the precheck's samples would miss it
-        if not cand.partial and not bent and not _ring_contrast_ok(gray, cand.ellipse, need):
+        if not cand.partial and not bent and not _ring_contrast_ok(gray, cand.ellipse, need,
+                                                                    thin=p.proportions.ring_scale < 0.75):
             t["verification"] += clock() - t0
             return None
         if work is not None:
@@ -218,8 +229,8 @@ class Verifier:
         p = self.params
         clock = time.perf_counter
         small = variant == "closing"
-        patch = self.rectified_patch(gray, view, ell_v, PATCH_RADIUS[variant], partial=partial)
-        lv = patch_levels(patch)
+        patch = self.rectified_patch(gray, view, ell_v, patch_radius(variant, p.proportions), partial=partial)
+        lv = patch_levels(patch, p.proportions)
         ok = lv is not None and lv.contrast >= p.min_contrast and lv.ring_fill >= p.min_ring_fill
         ev = _VERIFY[variant](patch, lv, p) if ok else None
         if ev is None and ok and partial and recentre and variant == "lines" and "recentre" in p.rescues:
@@ -246,7 +257,7 @@ class Verifier:
                 if verify_model(gray, patch, p, major_px=major_px) is None:
                     ev = None
         by_model = False
-        if small_ok and ev is None and major_px < p.model_max_px and "model" in p.rescues:
+        if small_ok and ev is None and major_px < self.model_max_px and "model" in p.rescues:
             if work is not None:
                 work.charge("model")
             ev = verify_model(gray, patch, p, major_px=major_px)  # strokes under a pixel: fit the gray levels
@@ -275,12 +286,13 @@ class Verifier:
                 continued_arms(patch, lv, ev.angles, depth=p.continued_arm_depth) > p.max_continued_arms
                 or dark_quadrants(patch, lv, c_patch, ev.angles, depth=p.dark_quadrant_depth) > p.max_dark_quadrants
                 or (variant != "closing"
-                    and broken_arms(patch, lv, c_patch, ev.angles, depth=p.broken_arm_depth) > p.max_broken_arms)):
+                    and broken_arms(patch, lv, c_patch, ev.angles, depth=p.broken_arm_depth,
+                                    shape=p.proportions) > p.max_broken_arms)):
             return patch, None  # the "bars" go on beyond the ring, or what lies between them is not board: no cross
         if "edge_refine" in p.rescues and major_px >= p.edge_min_px and ev.bars == 2:
             # a large ring: the bars' edges at full resolution, which a shadow across the pattern does not move
             t2 = clock()
-            sharp = refine_center_edges(gray, patch, c_patch, ev.angles)
+            sharp = refine_center_edges(gray, patch, c_patch, ev.angles, widths=p.proportions.bar_width(0.12, 0.32))
             if sharp is not None:
                 c_patch = sharp
             t["refinement"] += clock() - t2

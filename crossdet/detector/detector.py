@@ -21,7 +21,7 @@ from .rectify import ViewGeometry
 from .search import SEARCH_STAGES, Frame, _stage_name, board_sizes, early_entries, new_frame, plan, planned_stages, run
 from .threshold import BoardRegion, board_rois, bright_binary, fine_threshold, ring_level, ring_min_px, threshold
 from .verify._faint_kernels import best_fourth_harmonic
-from .verify._pattern_fit import PHI_TABLE, pattern_fit, pattern_search
+from .verify._pattern_fit import MBZIRC_SHAPE, PHI_TABLE, pattern_fit, pattern_search
 from .verify.faint import FAINT_SHIFTS
 
 __all__ = ["Detector", "SEARCH_STAGES", "STAGES"]
@@ -31,7 +31,7 @@ STAGES = ("threshold", "candidates", "verification", "refinement")
 
 
 class Detector:
-    """Finds the MBZIRC landing pattern (black ring + X cross) in a frame.
+    """Finds a ring-and-cross landing pattern (MBZIRC's by default: black ring + X cross) in a frame.
 
     Parameters
     ----------
@@ -40,6 +40,9 @@ class Detector:
         in which case geometry is done in image pixels.
     params : DetectorParams, optional
         Thresholds, the enabled search stages and rescues, the work budget; defaults follow the paper.
+    pattern : fisheye.PatternSpec or str, optional
+        The pattern looked for (a spec, or a preset name: ``"mbzirc"``, ``"thin"``); it replaces
+        ``params.pattern`` (MBZIRC's by default). Every stage reads its proportions from it.
 
     Examples
     --------
@@ -49,13 +52,18 @@ class Detector:
     []
     """
 
-    def __init__(self, camera: fisheye.CameraModel | None, params: DetectorParams | None = None) -> None:
+    def __init__(self, camera: fisheye.CameraModel | None, params: DetectorParams | None = None, *,
+                 pattern: fisheye.PatternSpec | str | None = None) -> None:
         if camera is not None and not isinstance(camera, fisheye.CameraModel):
             raise TypeError(f"camera must be a fisheye camera model or None, got {type(camera).__name__}")
         if params is not None and not isinstance(params, DetectorParams):
             raise TypeError(f"params must be a DetectorParams, got {type(params).__name__}")
         self.camera = camera
-        self.params = p = params or DetectorParams()
+        p = params or DetectorParams()
+        if pattern is not None:
+            p = replace(p, pattern=fisheye.pattern_spec(pattern))
+        self.params = p
+        self.pattern = p.pattern
         #: the narrow-board fallback's board threshold, and the board-hole fallbacks'
         self.narrow_params = replace(p, board_block_size=p.fallback_board_block_size)
         self.holes_params = replace(p, board_block_size=p.hole_board_block_size)
@@ -150,7 +158,7 @@ class Detector:
         t1 = time.perf_counter()
         big: list = []
         q = self._quarter
-        lo = ring_min_px(1)  # a blob holding such a ring is at least as large
+        lo = ring_min_px(1, p)  # a blob holding such a ring is at least as large
         rois = board_rois(pyr[2], q, pyr[0].shape, size_px=(lo, p.board_max_px), bright=bright_binary(pyr[2], q),
                           large=big, scale=4, min_hole_px=lo)
         entries = []
@@ -239,5 +247,5 @@ class Detector:
         best_fourth_harmonic(np.zeros((51, 51), np.uint8), 25.0, 14.0, FAINT_SHIFTS, 0.25, 0.68)  # the faint test's search
         rng = np.random.default_rng(0)  # the model test's search and fit (``verify_model``)
         u, y, one = rng.uniform(-1, 1, (16, 2)), rng.uniform(0, 255, 16), np.array([[0.0, 0.0, 0.0, 1.0]])
-        pattern_search(u, y, 0.01, 0.0, 0.01, one, PHI_TABLE, np.empty(16))
-        pattern_fit(u, y, np.full((16, 2), -1, np.int64), 0.01, 0.0, 0.01, one, PHI_TABLE, np.empty(16))
+        pattern_search(u, y, 0.01, 0.0, 0.01, one, PHI_TABLE, MBZIRC_SHAPE, np.empty(16))
+        pattern_fit(u, y, np.full((16, 2), -1, np.int64), 0.01, 0.0, 0.01, one, PHI_TABLE, MBZIRC_SHAPE, np.empty(16))

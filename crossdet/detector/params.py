@@ -6,6 +6,11 @@ from __future__ import annotations
 import math
 
 from dataclasses import asdict, dataclass, field, fields, replace
+from functools import cached_property
+
+from fisheye import MBZIRC, PatternSpec, pattern_spec
+
+from .proportions import Proportions, proportions
 
 __all__ = ["DEFAULT_STAGES", "DetectorParams", "FALLBACKS", "RESCUES", "SEARCH_STAGES", "VARIANTS"]
 
@@ -168,7 +173,8 @@ class DetectorParams:
     #: resolution too (a ring cut near its centre, squeezed 3-4:1 at 75 degrees off-axis, is a pixel thick and broken
     #: up on the coarse levels)
     # --- geometry --------------------------------------------------------------------------
-    ring_diameter_m: float = 1.0  #: outer ring diameter (PATTERN.md)
+    pattern: PatternSpec = MBZIRC  #: the pattern looked for (``fisheye.PatternSpec``): its proportions set the
+    #: stages' bands (``proportions``), its ring's diameter the distance
     lut_bins: int = 1000          #: LUT undistorter table size (paper)
 
     def __post_init__(self) -> None:
@@ -214,8 +220,8 @@ class DetectorParams:
         lo, hi = self.bar_width_range
         if not 0 < lo < hi:
             raise ValueError(f"bar_width_range must be (lo, hi) with 0 < lo < hi, got {self.bar_width_range}")
-        if self.ring_diameter_m <= 0:
-            raise ValueError(f"ring_diameter_m must be positive, got {self.ring_diameter_m}")
+        if not isinstance(self.pattern, PatternSpec):
+            object.__setattr__(self, "pattern", pattern_spec(self.pattern))
         for name in ("fallback_board_block_size", "hole_board_block_size"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 3 or v % 2 == 0:
@@ -260,6 +266,16 @@ class DetectorParams:
         if not isinstance(self.roi_merge_gap_px, int) or self.roi_merge_gap_px < 0:
             raise ValueError(f"roi_merge_gap_px must be an integer >= 0, got {self.roi_merge_gap_px!r}")
 
+    @property
+    def ring_diameter_m(self) -> float:
+        """The ring's outer diameter (m), from ``pattern``."""
+        return self.pattern.ring_outer_m
+
+    @cached_property
+    def proportions(self) -> Proportions:
+        """``pattern`` in ring radii (``crossdet.detector.proportions``)."""
+        return proportions(self.pattern)
+
     def without(self, *names: str) -> "DetectorParams":
         """A copy with the named search stages and rescues turned off (``"board_blobs"``, ``"snap"``, ...)."""
         bad = sorted(n for n in names if n not in SEARCH_STAGES and n not in RESCUES)
@@ -284,4 +300,6 @@ class DetectorParams:
         for k in ("variants", "bar_width_range", "cut_inner_ratio"):
             if k in d:
                 d[k] = tuple(d[k])
+        if "pattern" in d:
+            d["pattern"] = pattern_spec(d["pattern"])
         return cls(**d)

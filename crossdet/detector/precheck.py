@@ -48,8 +48,12 @@ def _scaled(cand: RingCandidate, ratio: float) -> RingCandidate:
 
 _SPOKES = np.linspace(0, 2 * np.pi, 24, endpoint=False)
 _RADII = np.array([0.92, 0.97, 1.12, 1.2])
+#: a ring a pixel or so wide (``ring_scale`` under 0.75): its outline runs along it, the ring samples straddle it
+_THIN_RADII = np.array([0.96, 1.01, 1.12, 1.2])
 _UC = np.outer(_RADII, np.cos(_SPOKES))  # (4, 24) unit-circle samples at the four radii
 _US = np.outer(_RADII, np.sin(_SPOKES))
+_THIN_UC = np.outer(_THIN_RADII, np.cos(_SPOKES))
+_THIN_US = np.outer(_THIN_RADII, np.sin(_SPOKES))
 
 
 def _smooth_ring_contrast(gray, ellipse) -> float:
@@ -58,12 +62,13 @@ def _smooth_ring_contrast(gray, ellipse) -> float:
     return float(ellipse_ring_score(gray, float(cx), float(cy), float(w), float(h), float(ang), _SNAP_COS, _SNAP_SIN))
 
 
-def _ring_contrast_ok(gray: np.ndarray, ellipse, need: float) -> bool:
+def _ring_contrast_ok(gray: np.ndarray, ellipse, need: float, *, thin: bool = False) -> bool:
     """Cheap early test in image pixels: dark on the contour's ellipse, brighter just outside (24 spokes; for
     rings up to 40 px the bilinear ``ring_score`` may pass it instead), and, for small rings, a dark centre where
-    the bars cross."""
+    the bars cross. ``thin``: a ring a pixel or so wide, sampled on both sides of its outline."""
     (cx, cy), (w, h), ang = ellipse
-    ring_c, centre_c = ring_contrast(gray, float(cx), float(cy), float(w), float(h), float(ang), _UC, _US)
+    uc, us = (_THIN_UC, _THIN_US) if thin else (_UC, _US)
+    ring_c, centre_c = ring_contrast(gray, float(cx), float(cy), float(w), float(h), float(ang), uc, us)
     # a small ring's nearest-pixel samples are a pixel or so apart: at 10-15 px a shift of the ellipse by a third of
     # a pixel can fail them where the bilinear mean of the ring still shows it
     if ring_c < need and not (max(w, h) <= 40 and _smooth_ring_contrast(gray, ellipse) >= need):

@@ -30,7 +30,8 @@ _MAX_SAMPLES = 161  #: per profile; the step is about half an image pixel up to 
 
 
 def refine_center_edges(gray: np.ndarray, patch: Patch, center, angles, *, max_shift: float = 0.1,
-                        min_points: int = 5, min_bar_px: float = 5.0) -> np.ndarray | None:
+                        min_points: int = 5, min_bar_px: float = 5.0,
+                        widths: tuple[float, float] = _WIDTH) -> np.ndarray | None:
     """Crossing of the two bars' edge midlines, in patch pixels, or None.
 
     Parameters
@@ -51,6 +52,8 @@ def refine_center_edges(gray: np.ndarray, patch: Patch, center, angles, *, max_s
     min_bar_px : float, optional
         Least bar width across the bar in the image (px); narrower bars (small rings, grazing views)
         are left to the dark-mass fit.
+    widths : (float, float), optional
+        Bar widths searched (ring radii; MBZIRC's bars are 0.2 wide).
 
     Returns
     -------
@@ -71,7 +74,7 @@ def refine_center_edges(gray: np.ndarray, patch: Patch, center, angles, *, max_s
     lines = []
     for (dx, dy), q3 in zip(dirs.tolist(), px):
         # the bar's width in the image (too narrow: left to the dark-mass fit), its profiles, their edge midline
-        status, off, slope = bar_edge_line(gray, q3, t, h, R, float(min_bar_px), int(min_points), _WIDTH[0], _WIDTH[1],
+        status, off, slope = bar_edge_line(gray, q3, t, h, R, float(min_bar_px), int(min_points), widths[0], widths[1],
                                            _MAX_SAMPLES)
         if status:
             return None

@@ -15,7 +15,8 @@ _BOARD_HALF = 0.75
 _NO_RING_PX = 24.0
 
 
-def search_box(roi, shape: tuple[int, int], *, margin: float) -> tuple[tuple[int, int, int, int], float | None] | None:
+def search_box(roi, shape: tuple[int, int], *, margin: float,
+               board_half: float = _BOARD_HALF) -> tuple[tuple[int, int, int, int], float | None] | None:
     """The full-resolution box to search first and the ring's expected diameter (px, None if unknown).
 
     Parameters
@@ -27,6 +28,8 @@ def search_box(roi, shape: tuple[int, int], *, margin: float) -> tuple[tuple[int
         The frame's (height, width).
     margin : float
         Ring diameters added on each side of a detection's board.
+    board_half : float, optional
+        Half the board's side in ring diameters (0.75 on MBZIRC's pattern).
 
     Returns
     -------
@@ -47,7 +50,7 @@ def search_box(roi, shape: tuple[int, int], *, margin: float) -> tuple[tuple[int
         (cx, cy), ring = roi.center, roi.diameter_px
         if not (math.isfinite(cx) and math.isfinite(cy) and (ring is None or math.isfinite(ring))):
             raise ValueError(f"roi detection must have a finite centre and ring size, got {roi.center}, {ring}")
-        half = (ring or _NO_RING_PX) * (_BOARD_HALF + margin)
+        half = (ring or _NO_RING_PX) * (board_half + margin)
         x0, y0, x1, y1 = cx - half, cy - half, cx + half, cy + half
         if x0 < 0 or y0 < 0 or x1 > W or y1 > H:
             return None  # the board reaches the frame's edge: its ring may be cut there, which only the full search finds

@@ -267,7 +267,7 @@ def plan(det, fr: Frame, roi=None) -> Iterator[Stage]:
     p, t, clock = fr.params, fr.t, time.perf_counter
     if roi is not None:
         t1 = clock()
-        got = search_box(roi, fr.gray.shape, margin=p.roi_margin)
+        got = search_box(roi, fr.gray.shape, margin=p.roi_margin, board_half=p.proportions.board_half / 2)
         t["threshold"] += clock() - t1
         if got is not None and "roi" in p.stages:
             box, ring_px = got
@@ -405,7 +405,7 @@ def roi_entries(box: tuple[int, int, int, int], ring_px: float | None, levels: l
         coarse = sorted({ring_level(ring_px * k, params) for k in (1 / 1.3, 1.0, 1.3)}, reverse=True)
     else:
         side = min(box[2] - box[0], box[3] - box[1])
-        coarse = [L for L in range(n_levels - 1, 0, -1) if ring_min_px(L) <= side]
+        coarse = [L for L in range(n_levels - 1, 0, -1) if ring_min_px(L, params) <= side]
     entries = [(L, reg, "clean") for L in coarse if 0 < L < n_levels and L in levels]
     if 0 in levels:
         entries += [(0, reg, "clean"), (0, reg, "hulls")]
@@ -433,7 +433,7 @@ def board_sizes(camera, altitude_m: float | None, p: DetectorParams) -> tuple[fl
     (off-axis and tilted boards look smaller, a board merged with a bright roof larger); None: all."""
     if altitude_m is None or camera is None:
         return None
-    board = 1.5 * camera.fx * p.ring_diameter_m / altitude_m
+    board = camera.fx * p.pattern.board_m / altitude_m
     return max(p.board_min_px, 0.15 * board), min(p.board_max_px, 3.5 * board)
 
 

@@ -155,20 +155,19 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     return [BoardRegion(tuple(int(v) for v in boxes[k]), bool(holed[k]), float(hole[k])) for k in order]
 
 
-_RING_WIDTH = 0.1     #: the ring's stroke, of its outer diameter
 _LEVEL_RING_PX = 2.5  #: the stroke width (px) the coarse threshold's block segments best, at a ring's own level
 
 
 def ring_level(diameter_px: float, params: DetectorParams) -> int:
     """Pyramid level (``0 .. pyramid_levels - 1``) at which a ring ``diameter_px`` across (full resolution)
     is about 2.5 px wide: the coarse threshold's block then segments it cleanly."""
-    level = round(math.log2(max(_RING_WIDTH * diameter_px, 1e-6) / _LEVEL_RING_PX))
+    level = round(math.log2(max(params.proportions.stroke * diameter_px, 1e-6) / _LEVEL_RING_PX))
     return int(min(max(level, 0), params.pyramid_levels - 1))
 
 
-def ring_min_px(level: int) -> float:
+def ring_min_px(level: int, params: DetectorParams) -> float:
     """The smallest ring diameter (full-resolution px) that ``ring_level`` sends to ``level`` or coarser."""
-    return _LEVEL_RING_PX / _RING_WIDTH * 2.0 ** (level - 0.5)
+    return _LEVEL_RING_PX / params.proportions.stroke * 2.0 ** (level - 0.5)
 
 
 def nadir_level(altitude_m: float | None, focal_px: float | None, params: DetectorParams) -> float | None:
@@ -176,13 +175,13 @@ def nadir_level(altitude_m: float | None, focal_px: float | None, params: Detect
     if altitude_m is None or focal_px is None:
         return None
     diam_px = focal_px * params.ring_diameter_m / max(altitude_m, 1e-3)
-    return math.log2(max(_RING_WIDTH * diam_px, 1e-6) / _LEVEL_RING_PX)
+    return math.log2(max(params.proportions.stroke * diam_px, 1e-6) / _LEVEL_RING_PX)
 
 
 def levels_for_altitude(altitude_m: float | None, focal_px: float | None, params: DetectorParams) -> list[int]:
     """Pyramid levels to search: all when the altitude is unknown, else the range that fits.
 
-    The ring's width (0.1 of its diameter) should be 1-4 px at the chosen level
+    The ring's width (``params.proportions.stroke`` of its diameter: 0.1 on MBZIRC's pattern) should be 1-4 px at the chosen level
     for a block of 11 px; the estimate is for a ring at nadir, so the two finer levels are
     searched too (rings far off-axis look several times smaller).
     """

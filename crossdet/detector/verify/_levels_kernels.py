@@ -29,8 +29,8 @@ def _hist_median(hist, n):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def annulus_levels(img, radius, valid, inner):  # pragma: no cover - compiled
-    """Ring (0.84-0.96), outside (1.06-1.22) and inner-disk (< ``inner``) statistics of a canonical uint8 patch.
+def annulus_levels(img, radius, valid, inner, ring_lo, ring_hi):  # pragma: no cover - compiled
+    """Ring (``ring_lo``-``ring_hi``: 0.84-0.96 on MBZIRC's pattern), outside (1.06-1.22) and inner-disk (< ``inner``) statistics of a canonical uint8 patch.
 
     Returns (n_ring, n_out, n_inner, median ring, median outside, 85th percentile inside, ring pixels darker
     than the midpoint of the ring's median and the lower of the two white levels). The order statistics
@@ -48,7 +48,7 @@ def annulus_levels(img, radius, valid, inner):  # pragma: no cover - compiled
         if not fv[k]:
             continue
         r = fr[k]
-        if 0.84 < r < 0.96:
+        if ring_lo < r < ring_hi:
             h_ring[fi[k]] += 1
             a += 1
         elif 1.06 < r < 1.22:

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["PHI_TABLE", "PHI_RANGE", "pattern_fit", "pattern_search"]
+__all__ = ["MBZIRC_SHAPE", "PHI_TABLE", "PHI_RANGE", "pattern_fit", "pattern_search", "pattern_shape"]
 
 #: the standard normal CDF on [-PHI_RANGE, PHI_RANGE], for linear interpolation
 PHI_RANGE = 6.0
@@ -32,6 +32,14 @@ R_IN, R_OUT = 0.8, 1.0
 BAR_HALF_WIDTH = 0.1
 BAR_HALF_LENGTH = 0.76
 ARM_START = 0.3  #: the final fit's arms start this far from the centre (the crossing within is fitted apart)
+#: the kernels' ``shape`` argument for MBZIRC's pattern: ring inner and outer radius, a bar's half width and half
+#: length, the arms' start (``pattern_shape`` makes it for any pattern)
+MBZIRC_SHAPE = np.array([R_IN, R_OUT, BAR_HALF_WIDTH, BAR_HALF_LENGTH, ARM_START])
+
+
+def pattern_shape(inner: float, bar_half: float, tip: float) -> np.ndarray:
+    """The kernels' ``shape`` argument of a pattern in ring radii (``crossdet.detector.proportions``)."""
+    return np.array([inner, 1.0, bar_half, tip, min(ARM_START, 0.4 * tip)])
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -101,7 +109,7 @@ def _solve(A, b, k, x, inv_diag, M):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _ring_shares(u, sx, sy, inv_k, c00, c01, c11, table, ring):  # pragma: no cover - compiled
+def _ring_shares(u, sx, sy, inv_k, c00, c01, c11, table, ring, r_in, r_out):  # pragma: no cover - compiled
     """The ring's share of each pixel, the pattern shifted by ``(sx, sy)`` and scaled by ``1 / inv_k`` (``c``: the
     PSF's covariance in the scaled frame)."""
     for i in range(u.shape[0]):
@@ -111,7 +119,7 @@ def _ring_shares(u, sx, sy, inv_k, c00, c01, c11, table, ring):  # pragma: no co
             s_r = _dir_sigma(c00, c01, c11, ux / r, uy / r)
         else:
             s_r = _dir_sigma(c00, c01, c11, 1.0, 0.0)
-        ring[i] = _band(r - 0.5 * (R_IN + R_OUT), 0.5 * (R_OUT - R_IN), s_r, table)
+        ring[i] = _band(r - 0.5 * (r_in + r_out), 0.5 * (r_out - r_in), s_r, table)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -122,7 +130,7 @@ def _workspace(n):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _search(u, y, c00, c01, c11, hyps, table, A, b, x, inv, work, ring):  # pragma: no cover - compiled
+def _search(u, y, c00, c01, c11, hyps, table, shape, A, b, x, inv, work, ring):  # pragma: no cover - compiled
     """The hypothesis search of ``pattern_fit``: ``(best row or -1, its cross t value, sum y, sum y^2)``."""
     n = y.shape[0]
     sy_ = 0.0
@@ -132,13 +140,14 @@ def _search(u, y, c00, c01, c11, hyps, table, A, b, x, inv, work, ring):  # prag
         yy += y[i] * y[i]
     best_t = -1e300
     best = -1
+    r_in, r_out, half_w, half_l = shape[0], shape[1], shape[2], shape[3]
     last_x, last_y, last_k = np.nan, np.nan, np.nan
     s_1 = s_11 = s_1y = 0.0
     for h in range(hyps.shape[0]):
         theta, sx, sy, inv_k = hyps[h, 0], hyps[h, 1], hyps[h, 2], 1.0 / hyps[h, 3]
         k00, k01, k11 = c00 * inv_k * inv_k, c01 * inv_k * inv_k, c11 * inv_k * inv_k
         if not (sx == last_x and sy == last_y and inv_k == last_k):
-            _ring_shares(u, sx, sy, inv_k, k00, k01, k11, table, ring)
+            _ring_shares(u, sx, sy, inv_k, k00, k01, k11, table, ring, r_in, r_out)
             last_x, last_y, last_k = sx, sy, inv_k
             s_1 = s_11 = s_1y = 0.0
             for i in range(n):
@@ -154,12 +163,12 @@ def _search(u, y, c00, c01, c11, hyps, table, A, b, x, inv, work, ring):  # prag
             ux, uy = (u[i, 0] - sx) * inv_k, (u[i, 1] - sy) * inv_k
             a1 = ct * ux + st * uy
             n1 = -st * ux + ct * uy
-            b1 = _band_inv(n1, BAR_HALF_WIDTH, i_n, table)
+            b1 = _band_inv(n1, half_w, i_n, table)
             if b1 > 0.0:
-                b1 *= _band_inv(a1, BAR_HALF_LENGTH, i_a, table)
-            b2 = _band_inv(a1, BAR_HALF_WIDTH, i_a, table)
+                b1 *= _band_inv(a1, half_l, i_a, table)
+            b2 = _band_inv(a1, half_w, i_a, table)
             if b2 > 0.0:
-                b2 *= _band_inv(n1, BAR_HALF_LENGTH, i_n, table)
+                b2 *= _band_inv(n1, half_l, i_n, table)
             f = b1 + b2 - b1 * b2  # the two bars' union
             s_2 += f
             s_22 += f * f
@@ -184,7 +193,7 @@ def _search(u, y, c00, c01, c11, hyps, table, A, b, x, inv, work, ring):  # prag
 
 
 @njit(cache=True, nogil=True)
-def pattern_search(u, y, c00, c01, c11, hyps, table, out):  # pragma: no cover - compiled
+def pattern_search(u, y, c00, c01, c11, hyps, table, shape, out):  # pragma: no cover - compiled
     """``pattern_fit``'s search alone: the best hypothesis (the largest t value of the cross), without the final
     fit. ``out[0:3]`` receives its theta and shift, ``out[10]`` its t value, ``out[14]`` its scale (the other entries
     are left as they were). Returns the best row, or -1 when no fit is determined (or there are fewer than 8 pixels).
@@ -193,7 +202,7 @@ def pattern_search(u, y, c00, c01, c11, hyps, table, out):  # pragma: no cover -
     if n < 8:
         return -1
     A, b, x, inv, work, ring = _workspace(n)
-    best, best_t, _, _ = _search(u, y, c00, c01, c11, hyps, table, A, b, x, inv, work, ring)
+    best, best_t, _, _ = _search(u, y, c00, c01, c11, hyps, table, shape, A, b, x, inv, work, ring)
     if best >= 0:
         out[0], out[1], out[2] = hyps[best, 0], hyps[best, 1], hyps[best, 2]
         out[10] = best_t
@@ -202,7 +211,7 @@ def pattern_search(u, y, c00, c01, c11, hyps, table, out):  # pragma: no cover -
 
 
 @njit(cache=True, nogil=True)
-def pattern_fit(u, y, nbr, c00, c01, c11, hyps, table, out):  # pragma: no cover - compiled
+def pattern_fit(u, y, nbr, c00, c01, c11, hyps, table, shape, out):  # pragma: no cover - compiled
     """Fit every hypothesis (rows of ``hyps``: theta, shift x, shift y in unit coordinates, scale of the pattern;
     rows with the same shift and scale best next to each other) to the pixels ``y`` at unit coordinates ``u``; the
     PSF's covariance in unit coordinates is ``[[c00, c01], [c01, c11]]``; ``nbr`` (N x 2) holds each pixel's right
@@ -220,14 +229,14 @@ def pattern_fit(u, y, nbr, c00, c01, c11, hyps, table, out):  # pragma: no cover
     if n < 8:
         return -1
     A, b, x, inv, work, ring = _workspace(n)
-    best, best_t, sy_, yy = _search(u, y, c00, c01, c11, hyps, table, A, b, x, inv, work, ring)
+    best, best_t, sy_, yy = _search(u, y, c00, c01, c11, hyps, table, shape, A, b, x, inv, work, ring)
     if best < 0:
         return -1
     # the best hypothesis with the bars' arms apart: each bar's two arms (0.3-0.76 ring radii from the centre) and
     # the crossing (both bars within 0.3), so that a dark blob in the middle is not taken for two bars
     theta, sx, sy, inv_k = hyps[best, 0], hyps[best, 1], hyps[best, 2], 1.0 / hyps[best, 3]
     k00, k01, k11 = c00 * inv_k * inv_k, c01 * inv_k * inv_k, c11 * inv_k * inv_k
-    _ring_shares(u, sx, sy, inv_k, k00, k01, k11, table, ring)
+    _ring_shares(u, sx, sy, inv_k, k00, k01, k11, table, ring, shape[0], shape[1])
     ct, st = math.cos(theta), math.sin(theta)
     s_n = _dir_sigma(k00, k01, k11, -st, ct)
     s_a = _dir_sigma(k00, k01, k11, ct, st)
@@ -240,14 +249,14 @@ def pattern_fit(u, y, nbr, c00, c01, c11, hyps, table, out):  # pragma: no cover
         ux, uy = (u[i, 0] - sx) * inv_k, (u[i, 1] - sy) * inv_k
         a1 = ct * ux + st * uy
         n1 = -st * ux + ct * uy
-        w1 = _band(n1, BAR_HALF_WIDTH, s_n, table)  # across bar 1
-        w2 = _band(a1, BAR_HALF_WIDTH, s_a, table)  # across bar 2
-        in1 = _band(a1, ARM_START, s_a, table)
-        in2 = _band(n1, ARM_START, s_n, table)
+        w1 = _band(n1, shape[2], s_n, table)  # across bar 1
+        w2 = _band(a1, shape[2], s_a, table)  # across bar 2
+        in1 = _band(a1, shape[4], s_a, table)
+        in2 = _band(n1, shape[4], s_n, table)
         c1, c2 = w1 * in1, w2 * in2
         f[1] = ring[i]
-        f[2] = w1 * (_band(a1, BAR_HALF_LENGTH, s_a, table) - in1)
-        f[3] = w2 * (_band(n1, BAR_HALF_LENGTH, s_n, table) - in2)
+        f[2] = w1 * (_band(a1, shape[3], s_a, table) - in1)
+        f[3] = w2 * (_band(n1, shape[3], s_n, table) - in2)
         f[4] = c1 + c2 - c1 * c2
         feats[i] = f
         for j in range(5):

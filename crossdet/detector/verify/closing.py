@@ -7,7 +7,7 @@ import numpy as np
 from ..params import DetectorParams
 from ..rectify import Patch
 from ._closing import closing_areas
-from .levels import CrossEvidence, INNER, PatchLevels
+from .levels import CrossEvidence, PatchLevels
 
 __all__ = ["verify_closing"]
 
@@ -19,9 +19,15 @@ def verify_closing(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEv
     with a 3x3 cross, and the white areas inside the ring (4-connected) are counted (``_closing.closing_areas``,
     compiled, OpenCV's morphology and labelling).
     """
-    disk_area = np.pi * (INNER * p.R) ** 2
+    shape = params.proportions
+    inner = shape.inner_disk
+    disk_area = np.pi * (inner * p.R) ** 2
+    # MBZIRC's bars reach the ring: the white areas are counted out to the bars' tips. Bars that stop well short
+    # of the ring (a thinner pattern's) fade at their tips and leave the quadrants joined there: counted within
+    # 0.1 ring radii of the tips
+    r_white = inner + 0.02 if shape.inner - shape.tip < 0.1 else shape.tip - 0.1
     areas, cxs, cys = np.empty(8), np.empty(8), np.empty(8)
-    n_big, sx, sy, n_dark = closing_areas(p.img, p.radius, p.valid, lv.white - 0.3 * lv.contrast, INNER + 0.02, 0.6,
+    n_big, sx, sy, n_dark = closing_areas(p.img, p.radius, p.valid, lv.white - 0.3 * lv.contrast, r_white, 0.6,
                                           0.03 * disk_area, areas, cxs, cys)
     if n_big != 4:
         return None

@@ -58,7 +58,8 @@ def verify_faint(p: Patch, lv: PatchLevels, params: DetectorParams, *, scale: fl
     img = p.img.ravel().astype(np.float32)
     r0 = p.radius.ravel()
     out = img[(r0 > 1.06) & (r0 < 1.22)]
-    ring_sel = (r0 > 0.84) & (r0 < 0.96)
+    band_lo, band_hi = params.proportions.ring_band
+    ring_sel = (r0 > band_lo) & (r0 < band_hi)
     white = median(out)
     if white < params.faint_min_white:
         return None

@@ -6,7 +6,10 @@ from dataclasses import dataclass
 from functools import lru_cache
 import numpy as np
 
+from fisheye import MBZIRC
+
 from ..params import DetectorParams
+from ..proportions import Proportions, proportions
 from ..rectify import Patch, _radius
 from ..threshold import threshold
 from ._levels_kernels import annulus_levels
@@ -17,7 +20,14 @@ __all__ = ["CLIPPED_WHITE", "CrossEvidence", "INNER", "PATCH_RADIUS", "PatchLeve
 #: canonical ring radius (px) per variant
 PATCH_RADIUS = {"closing": 14, "thinning": 24, "lines": 22}
 
-INNER = 0.74  # cross tips at 0.76, ring inner edge at 0.80 (in ring radii)
+INNER = 0.74  # cross tips at 0.76, ring inner edge at 0.80 (in ring radii; ``Proportions.inner_disk``)
+MBZIRC_PROPORTIONS = proportions(MBZIRC)
+
+
+def patch_radius(variant: str, shape: Proportions) -> int:
+    """Canonical ring radius (px) of a variant's patch: ``PATCH_RADIUS``, larger for bars narrower than MBZIRC's
+    (up to twice, so that a bar spans a pixel or more of the patch)."""
+    return int(round(PATCH_RADIUS[variant] * min(2.0, max(1.0, 1.0 / shape.bar_scale))))
 @dataclass(frozen=True)
 class PatchLevels:
     dark: float
@@ -36,9 +46,12 @@ class CrossEvidence:
     fitted: bool = False         #: ``center`` is already the fitted crossing (``verify_model``)
 
 
-def patch_levels(p: Patch) -> PatchLevels | None:
-    """Black ring vs white board levels in the patch; None if there is no ring-on-white."""
-    n_ring, n_out, n_in, dark, white_out, white_in, below = annulus_levels(p.img, p.radius, p.valid, INNER)
+def patch_levels(p: Patch, shape: Proportions = MBZIRC_PROPORTIONS) -> PatchLevels | None:
+    """Black ring vs white board levels in the patch (the ring sampled in ``shape.ring_band``, the board inside
+    within ``shape.inner_disk``); None if there is no ring-on-white."""
+    lo, hi = shape.ring_band
+    n_ring, n_out, n_in, dark, white_out, white_in, below = annulus_levels(p.img, p.radius, p.valid,
+                                                                           shape.inner_disk, lo, hi)
     if n_ring < 8 or n_out < 8 or n_in < 8:
         return None
     white = float(min(white_out, white_in))

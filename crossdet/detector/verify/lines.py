@@ -22,7 +22,7 @@ def verify_lines(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvid
     edges = cv2.Canny(blur, lo, 2 * lo)
     edges[~_disk(p, INNER - 0.02)] = 0
     lines = hough_lines(edges, int(0.35 * p.R), max_lines=40)
-    wlo, whi = params.bar_width_range
+    wlo, whi = params.proportions.bar_width(*params.bar_width_range)
     # every pair of nearly parallel lines at a bar width apart, as the bar's (mid rho, theta), strongest first
     bars = parallel_pairs(lines, np.radians(4), np.float32(wlo * p.R), np.float32(whi * p.R))
     if len(bars) < 2:
@@ -37,7 +37,7 @@ def verify_lines(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvid
             x = _intersect(first, b)
             if x is None or np.hypot(x[0] - p.c, x[1] - p.c) > params.max_center_offset * p.R:
                 continue
-            if _quadrants_white(p, lv, (first, b)) < params.min_white_quadrants:
+            if _quadrants_white(p, lv, (first, b), params.proportions) < params.min_white_quadrants:
                 continue  # dark between the "bars": edges of some dark area, not a cross on a white board
             angles = (first[1] + np.pi / 2, b[1] + np.pi / 2)
             return CrossEvidence(angles, (float(x[0]), float(x[1])), 0.9)

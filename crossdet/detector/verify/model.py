@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
+from functools import lru_cache
+
 import numpy as np
 
 from ..params import DetectorParams
+from ..proportions import Proportions
 from ..rectify import Patch
-from ._pattern_fit import PHI_TABLE, pattern_fit, pattern_search
+from ._pattern_fit import PHI_TABLE, pattern_fit, pattern_search, pattern_shape
 from .levels import CrossEvidence
 
 __all__ = ["MODEL_PSF_FIT_PX", "MODEL_PSF_PX", "verify_model"]
@@ -76,6 +79,14 @@ def _model_pixels(gray: np.ndarray, p: Patch, major_px: float, extent: float = 1
     return np.ascontiguousarray(u[sel]), y, nbr, J @ J.T
 
 
+@lru_cache(maxsize=8)
+def _shape(shape: Proportions) -> np.ndarray:
+    """The fit kernels' pattern (``pattern_shape``) of a pattern's proportions, made once."""
+    out = pattern_shape(shape.inner, shape.bar_half, shape.tip)
+    out.setflags(write=False)
+    return out
+
+
 def verify_model(gray: np.ndarray, p: Patch, params: DetectorParams, *, major_px: float) -> CrossEvidence | None:
     """Cross test for rings a few pixels across: the pattern's blurred image fitted to the gray levels.
 
@@ -110,23 +121,24 @@ def verify_model(gray: np.ndarray, p: Patch, params: DetectorParams, *, major_px
     cov = (MODEL_PSF_PX ** 2 + 1.0 / 12.0) * JJ  # (a pixel's area: a box of variance 1/12)
     c00, c01, c11 = float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1])
     out = np.empty(16)
+    shape = _shape(params.proportions)
     # the searches need only their best hypothesis (``pattern_search``); the final fits, with each blur, the rest
-    if pattern_search(u, y, c00, c01, c11, _MODEL_HYPS, PHI_TABLE, out) < 0:
+    if pattern_search(u, y, c00, c01, c11, _MODEL_HYPS, PHI_TABLE, shape, out) < 0:
         return None
     # then the centre, the rotation and the scale (the outline's ellipse may be a few percent off the ring)
     th = out[0] + _MODEL_STEPS
     hyps = np.column_stack([np.tile(th, len(_MODEL_SHIFTS)), np.repeat(_MODEL_SHIFTS, 3, axis=0), np.ones(3 * len(_MODEL_SHIFTS))])
-    if pattern_search(u, y, c00, c01, c11, hyps, PHI_TABLE, out) < 0:
+    if pattern_search(u, y, c00, c01, c11, hyps, PHI_TABLE, shape, out) < 0:
         return None
     hyps = np.repeat(out[None, :4], len(_MODEL_SCALES), axis=0)
     hyps[:, 3] = _MODEL_SCALES
-    if pattern_search(u, y, c00, c01, c11, hyps, PHI_TABLE, out) < 0:
+    if pattern_search(u, y, c00, c01, c11, hyps, PHI_TABLE, shape, out) < 0:
         return None
     # the blur that fits best: the depths (gray levels of full cover) scale with it
     one, fit, best = np.array([[out[0], out[1], out[2], out[14]]]), np.empty(16), None
     for psf in MODEL_PSF_FIT_PX:
         cov = (psf ** 2 + 1.0 / 12.0) * JJ
-        if pattern_fit(u, y, nbr, float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1]), one, PHI_TABLE, fit) >= 0 \
+        if pattern_fit(u, y, nbr, float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1]), one, PHI_TABLE, shape, fit) >= 0 \
                 and (best is None or fit[11] < best[11]):
             best = fit.copy()
     if best is None:

@@ -54,7 +54,7 @@ def verify_thinning(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossE
     support = [line_support(skel, math.cos(th), math.sin(th), rho, 1.5) for rho, th in pair]
     if min(support) < params.min_line_length * p.R:
         return None
-    if _quadrants_white(p, lv, pair) < params.min_white_quadrants:
+    if _quadrants_white(p, lv, pair, params.proportions) < params.min_white_quadrants:
         return None  # the lines are the skeleton of a dark blob, not of two bars on white
     # a Hough normal angle th means direction th + 90 deg
     angles = (pair[0][1] + np.pi / 2, pair[1][1] + np.pi / 2)

@@ -8,8 +8,9 @@ from functools import lru_cache
 import numpy as np
 
 from ..rectify import Patch
+from ..proportions import Proportions
 from ._whole_kernels import white_away_from_lines
-from .levels import INNER, PatchLevels, _ang_dist, _grid
+from .levels import INNER, MBZIRC_PROPORTIONS, PatchLevels, _ang_dist, _grid
 
 __all__ = ["MIN_WHITE_QUADRANTS", "broken_arms", "continued_arms", "dark_quadrants"]
 
@@ -19,12 +20,14 @@ __all__ = ["MIN_WHITE_QUADRANTS", "broken_arms", "continued_arms", "dark_quadran
 MIN_WHITE_QUADRANTS = 0.6  # the default of DetectorParams.min_white_quadrants, for the doctests below
 
 
-def _quadrants_white(p: Patch, lv: PatchLevels, bars) -> float:
-    """Share of the inner disk's valid pixels away from both bar lines (``(rho, theta)``) brighter than the
-    ring/board midpoint: the white quadrants of the cross (about 0.9 on a real pattern). One compiled pass."""
+def _quadrants_white(p: Patch, lv: PatchLevels, bars, shape: Proportions = MBZIRC_PROPORTIONS) -> float:
+    """Share of the inner disk's valid pixels away from both bar lines (``(rho, theta)``: beyond a bar's width,
+    at least 1.5 px) brighter than the ring/board midpoint: the white quadrants of the cross (about 0.9 on a real
+    pattern). One compiled pass."""
     (rho1, t1), (rho2, t2) = bars[0], bars[1]
-    white, count = white_away_from_lines(p.img, p.radius, p.valid, INNER, float(np.cos(t1)), float(np.sin(t1)), float(rho1),
-                                         float(np.cos(t2)), float(np.sin(t2)), float(rho2), 0.2 * p.R, float(lv.threshold))
+    away = max(0.2 * shape.bar_scale * p.R, min(0.2 * p.R, 1.5))
+    white, count = white_away_from_lines(p.img, p.radius, p.valid, shape.inner_disk, float(np.cos(t1)), float(np.sin(t1)), float(rho1),
+                                         float(np.cos(t2)), float(np.sin(t2)), float(rho2), away, float(lv.threshold))
     return white / count if count >= 8 else 0.0
 
 
@@ -113,33 +116,54 @@ _ARM_BINS = ((0.2, 0.4), (0.4, 0.58), (0.58, 0.72))
 _ARM_HALF_WIDTH = 0.08
 
 
-def broken_arms(p: Patch, lv: PatchLevels, center, angles: tuple[float, float], *, depth: float = 0.3) -> int:
+def broken_arms(p: Patch, lv: PatchLevels, center, angles: tuple[float, float], *, depth: float = 0.3,
+                shape: Proportions = MBZIRC_PROPORTIONS) -> int:
     """How many of the cross's four arms are not dark all along, from the crossing to the ring.
 
     A pattern's bars are ink from the crossing to the ring's inner edge; "bars" read from other edges (the arcs
     of other rings inside or across the ring, the gap between two boards) are dark only where those are. Each
-    arm is cut into ``_ARM_BINS``; an arm is broken when one bin with at least 3 valid pixels is less than
-    ``depth`` of the ring's contrast darker than the white. Meant for rings large enough that the bar angles
-    are measured to a few degrees (the thinning and lines variants).
+    arm is cut into ``_ARM_BINS`` (within ``_ARM_HALF_WIDTH`` of its line on MBZIRC's bars, scaled to
+    ``shape``'s); an arm is broken when one bin with at least 3 valid pixels is less than ``depth`` of the ring's
+    contrast darker than the white. Meant for rings large enough that the bar angles are measured to a few
+    degrees (the thinning and lines variants). A bar thinner than MBZIRC's (a pixel or two in the patch) is
+    missed by an angle a degree or two off: there each arm is looked for within 3 degrees of its angle and 1.5 px
+    of its line, and the darker half of that band's pixels counts.
     """
     xs, ys = _grid(p.n)
     dx, dy = (xs - float(center[0])) / p.R, (ys - float(center[1])) / p.R
     disk = (np.abs(dx) < 0.75) & (np.abs(dy) < 0.75) & p.valid.ravel()  # only the pixels the bins can hold
     dx, dy = dx[disk], dy[disk]
     img = p.img.ravel()[disk]
-    valid = np.ones(len(img), bool)
     need = depth * max(lv.contrast, 1.0)
+    thin = shape.bar_scale < 0.75
+    half = max(_ARM_HALF_WIDTH * shape.bar_scale, 1.5 / p.R) if thin else _ARM_HALF_WIDTH * shape.bar_scale
+    turns = _THIN_TURNS if thin else (0.0,)
     n = 0
     for a in angles:
-        ca, sa = math.cos(a), math.sin(a)
-        along = dx * ca + dy * sa
-        near = np.abs(-dx * sa + dy * ca) < _ARM_HALF_WIDTH
         for sign in (1.0, -1.0):
-            t = sign * along
-            for lo, hi in _ARM_BINS:
-                sel = near & (t > lo) & (t < hi) & valid
-                if sel.sum() >= 3 and lv.white - float(img[sel].mean()) < need:
-                    n += 1
-                    break
+            if not any(_arm_whole(dx, dy, img, a + turn, sign, half, lv.white, need, thin) for turn in turns):
+                n += 1
     return n
+
+
+#: a thin bar's arm is looked for at these turns (rad) from its measured angle
+_THIN_TURNS = tuple(float(v) for v in np.radians([0.0, -1.0, 1.0, -2.0, 2.0, -3.0, 3.0]))
+
+
+def _arm_whole(dx, dy, img, a: float, sign: float, half: float, white: float, need: float, darker_half: bool) -> bool:
+    """Whether the arm at angle ``a`` (``sign``: which side of the crossing) is dark in every bin of
+    ``_ARM_BINS`` with 3 pixels or more."""
+    ca, sa = math.cos(a), math.sin(a)
+    t = sign * (dx * ca + dy * sa)
+    near = np.abs(-dx * sa + dy * ca) < half
+    for lo, hi in _ARM_BINS:
+        sel = near & (t > lo) & (t < hi)
+        if sel.sum() < 3:
+            continue
+        v = img[sel]
+        if darker_half:
+            v = np.sort(v)[:max(2, len(v) // 2)]
+        if white - float(v.mean()) < need:
+            return False
+    return True
 

@@ -1,0 +1,159 @@
+"""The detector told a pattern's geometry (``Detector(camera, pattern=...)``): its proportions, drawn patterns of
+several proportions, rendered thin-pattern frames, frames without a pattern."""
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+import fisheye
+from crossdet import Detector, DetectorParams
+from crossdet.detector.proportions import Proportions, proportions
+from crossdet.evaluate import dataset_pattern
+from tests.helpers import dataset_frame
+
+
+def draw_pattern(spec: fisheye.PatternSpec, ring_px: float, *, shape=(480, 640), center=(331.3, 236.7),
+                 angle_deg: float = 17.0, blur: float = 0.7, noise: float = 2.0, seed: int = 0) -> np.ndarray:
+    """The pattern drawn from its spec (metres scaled to ``ring_px`` for the ring's outer diameter) on a white board
+    with its frame, on grey ground: drawn 8x larger and area-averaged (exact coverage), blurred, with noise."""
+    k = 8
+    H, W = shape
+    img = np.full((H * k, W * k), 110, np.uint8)
+    s = ring_px * k / spec.ring_outer_m  # big px per metre
+    c = np.array(center) * k + (k - 1) / 2
+    t = math.radians(angle_deg)
+    R = np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
+
+    def poly(half_w, half_h, rot=R):
+        pts = np.array([[-half_w, -half_h], [half_w, -half_h], [half_w, half_h], [-half_w, half_h]]) * s
+        return (pts @ rot.T + c).astype(np.int32)
+
+    cv2.fillConvexPoly(img, poly(spec.board_m / 2, spec.board_m / 2), int(255 * spec.frame / spec.white * 0.9))
+    inner = spec.board_m / 2 - spec.frame_m
+    cv2.fillConvexPoly(img, poly(inner, inner), 240)
+    ci = tuple(int(v) for v in c)
+    cv2.circle(img, ci, int(spec.ring_outer_m / 2 * s), 12, -1)
+    cv2.circle(img, ci, int(spec.ring_inner_m / 2 * s), 240, -1)
+    for a in (45.0, 135.0):
+        ta = t + math.radians(a)
+        Ra = np.array([[math.cos(ta), -math.sin(ta)], [math.sin(ta), math.cos(ta)]])
+        cv2.fillConvexPoly(img, poly(spec.bar_length_m / 2, spec.bar_width_m / 2, Ra), 12)
+    small = cv2.resize(img, (W, H), interpolation=cv2.INTER_AREA).astype(np.float64)
+    if blur:
+        small = cv2.GaussianBlur(small, (0, 0), blur)
+    small += np.random.default_rng(seed).normal(0, noise, small.shape)
+    return np.clip(np.rint(small), 0, 255).astype(np.uint8)
+
+
+# --- the proportions, against the spec's closed forms ------------------------------------------------------------
+
+def test_mbzirc_proportions_are_the_numbers_the_stages_were_written_with():
+    p = proportions(fisheye.MBZIRC)
+    assert (p.inner, p.bar_half, p.tip, p.board_half, p.stroke) == (0.8, 0.1, 0.76, 1.5, 0.1)
+    assert p.ring_band == (0.84, 0.96) and p.inner_disk == 0.74
+    # on MBZIRC's pattern every band is the one DetectorParams holds, unchanged
+    d = DetectorParams()
+    assert p.hole_fraction(d.min_hole_fraction, d.max_hole_fraction) == (d.min_hole_fraction, d.max_hole_fraction)
+    assert p.cut_inner_ratio(*d.cut_inner_ratio) == d.cut_inner_ratio
+    assert p.bar_width(*d.bar_width_range) == d.bar_width_range
+    assert p.board_ring(d.board_ring_ratio) == d.board_ring_ratio
+    assert p.ink_scale == 1.0 and p.bar_scale == 1.0 and p.ring_scale == 1.0
+
+
+@pytest.mark.parametrize("ring_w, bar_w, bar_l, board", [(0.025, 0.025, 0.76, 1.5), (0.05, 0.08, 0.7, 1.4),
+                                                          (0.15, 0.12, 0.6, 2.0)])
+def test_proportions_follow_the_spec(ring_w, bar_w, bar_l, board):
+    spec = fisheye.PatternSpec(ring_width_m=ring_w, bar_width_m=bar_w, bar_length_m=bar_l, board_m=board)
+    p = proportions(spec)
+    assert p.inner == pytest.approx(1 - 2 * ring_w)
+    assert p.bar_half == pytest.approx(bar_w)  # half a bar's width over the ring's radius (0.5 m)
+    assert p.tip == pytest.approx(bar_l)
+    assert p.board_half == pytest.approx(board)
+    assert p.stroke == pytest.approx(ring_w)
+    lo, hi = p.ring_band
+    assert p.inner < lo < hi < 1.0
+    assert p.inner_disk < min(p.tip, p.inner)
+    # the ink's share of the disk: the annulus and the two bars' union, by area
+    ink = (1 - p.inner ** 2) + (2 * 2 * bar_w * 2 * bar_l - (2 * bar_w) ** 2) / math.pi
+    assert p.ink_share == pytest.approx(ink)
+
+
+def test_pattern_arguments():
+    assert DetectorParams(pattern="thin").pattern == fisheye.THIN
+    assert DetectorParams(pattern={"ring_width_m": 0.05}).pattern.ring_width_m == 0.05
+    assert DetectorParams().ring_diameter_m == 1.0
+    assert DetectorParams(pattern=fisheye.PatternSpec(ring_outer_m=0.8, board_m=1.2)).ring_diameter_m == 0.8
+    assert Detector(None, pattern="thin").params.pattern == fisheye.THIN
+    p = DetectorParams(pattern="thin")
+    assert DetectorParams.from_dict(p.to_dict()) == p
+    with pytest.raises(ValueError, match="preset"):
+        Detector(None, pattern="square")
+    with pytest.raises(TypeError, match="pattern"):
+        DetectorParams(pattern=5)
+    with pytest.raises(TypeError, match="PatternSpec"):
+        proportions("thin")
+
+
+def test_a_set_shows_one_pattern_or_names_it():
+    thin, mb = fisheye.THIN.to_dict(), fisheye.MBZIRC.to_dict()
+    assert dataset_pattern([("a", {"pattern": thin}), ("b", {"pattern": None})]) == fisheye.THIN
+    assert dataset_pattern([("a", {})]) is None
+    with pytest.raises(ValueError, match="--pattern"):
+        dataset_pattern([("a", {"pattern": thin}), ("b", {"pattern": mb})])
+
+
+# --- drawn patterns ------------------------------------------------------------------------------------------------
+
+DRAWN = {
+    "thin": fisheye.THIN,
+    "stroke 5%": fisheye.PatternSpec(ring_width_m=0.05, bar_width_m=0.05),
+    "bars wide, ring thin": fisheye.PatternSpec(ring_width_m=0.04, bar_width_m=0.12),
+    "ring wide, bars thin": fisheye.PatternSpec(ring_width_m=0.14, bar_width_m=0.04),
+    "short bars": fisheye.PatternSpec(ring_width_m=0.05, bar_width_m=0.05, bar_length_m=0.6),
+    "mbzirc": fisheye.MBZIRC,
+}
+
+
+@pytest.mark.parametrize("name", list(DRAWN))
+@pytest.mark.parametrize("ring_px", [70.0, 160.0])
+def test_drawn_patterns_are_found_at_their_centre(name, ring_px):
+    spec = DRAWN[name]
+    img = draw_pattern(spec, ring_px)
+    found = Detector(None, pattern=spec).detect(img)
+    assert len(found) == 1, name
+    (u, v), truth = found[0].center, np.array((331.3, 236.7)) + 3.5 / 8  # the drawing's pixel-centre offset
+    assert math.hypot(u - truth[0], v - truth[1]) < max(1.0, 0.01 * ring_px)
+    assert found[0].diameter_px == pytest.approx(ring_px, rel=0.1)
+
+
+def test_a_ring_without_its_cross_is_not_a_pattern_in_any_proportions():
+    for spec in (fisheye.THIN, DRAWN["stroke 5%"]):
+        bare = fisheye.PatternSpec(**{**spec.to_dict(), "bar_width_m": 1e-4})  # the bars drawn a hair wide: none
+        img = draw_pattern(bare, 120.0)
+        assert Detector(None, pattern=spec).detect(img) == []
+
+
+# --- rendered frames ---------------------------------------------------------------------------------------------
+
+#: thin-pattern frames (tuning seed 40) whose ring is whole and 30-215 px across
+THIN_FRAMES = (2, 5, 8, 12, 14, 19, 24, 37)
+
+
+@pytest.mark.parametrize("index", THIN_FRAMES)
+def test_rendered_thin_patterns_are_found_with_their_spec(index):
+    img, label = dataset_frame("thin-pattern", 40, index)
+    assert label["pattern_spec"] == fisheye.THIN.to_dict()
+    found = Detector(fisheye.default_camera(), pattern=fisheye.THIN).detect(img)
+    assert found, label["ring_diameter_px"]
+    err = math.hypot(found[0].center[0] - label["center_px"][0], found[0].center[1] - label["center_px"][1])
+    assert err < max(1.5, 0.03 * label["ring_diameter_px"])
+
+
+def test_told_a_thin_pattern_it_finds_none_where_there_is_none():
+    det = Detector(fisheye.default_camera(), pattern="thin")
+    for index in range(6):
+        img, label = dataset_frame("negatives", 3, index)
+        assert not label["has_pattern"]
+        assert det.detect(img) == []
