@@ -160,7 +160,8 @@ def _generate(a) -> int:
 
     check_rendering()  # OpenGL works here: checked before any folder is made
     t = time.perf_counter()
-    m = generate(spec, a.out, count=a.count, seed=a.seed, workers=a.workers, shard=a.shard, resume=a.resume,
+    seed = a.seed if a.seed is not None else spec.split_seed(a.split)
+    m = generate(spec, a.out, count=a.count, seed=seed, workers=a.workers, shard=a.shard, resume=a.resume,
                  executor=a.executor, scheduler=a.scheduler)
     dt = time.perf_counter() - t
     print(f"{m['images']} images ({m['positives']} with the pattern) in {a.out} in {dt:.1f} s")
@@ -350,7 +351,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("spec", help="a spec file, or a built-in spec's name (default, far, negatives, partial, ...)")
     g.add_argument("--out", required=True)
     g.add_argument("--count", type=int)
-    g.add_argument("--seed", type=int)
+    g.add_argument("--seed", type=int, help="the scenes' seed (default: the spec's seed of --split)")
+    g.add_argument("--split", choices=("tuning", "held-out"), default="tuning",
+                   help="the spec's tuning seed (seed) or its frozen held-out seed (held_out_seed)")
     g.add_argument("--workers", type=int, default=1)
     g.add_argument("--shard", type=_shard, default=(1, 1), metavar="K/N")
     g.add_argument("--resume", action="store_true")

@@ -22,7 +22,7 @@ SPECS_DIR = Path(__file__).resolve().with_name("specs")  #: the built-in specs, 
 
 DRY_RUN_MAX = 5_000  #: samples drawn and checked when a spec is loaded
 
-TOP_KEYS = {"name", "count", "seed", "camera", "negatives", "params", "negatives_params"}
+TOP_KEYS = {"name", "count", "seed", "held_out_seed", "camera", "negatives", "params", "negatives_params"}
 #: spec-only keys turned into drone offsets: the pattern's angle off the camera axis (before tilt), and
 #: ``shadow_on_pattern`` (true: the drone stands between the sun and the board, so that its shadow's centre falls
 #: ``shadow_jitter_m`` from the board's centre)
@@ -49,10 +49,26 @@ class Spec:
     params: dict = field(default_factory=dict)
     negatives_params: dict = field(default_factory=dict)
     source: str = "<dict>"
+    #: the frozen held-out seed: scenes no change is tuned on (``split_seed("held-out")``); None: the spec has none
+    held_out_seed: int | None = None
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "count": self.count, "seed": self.seed, "camera": self.camera,
-                "negatives": self.negatives, "params": self.params, "negatives_params": self.negatives_params}
+        d = {"name": self.name, "count": self.count, "seed": self.seed, "camera": self.camera,
+             "negatives": self.negatives, "params": self.params, "negatives_params": self.negatives_params}
+        if self.held_out_seed is not None:
+            d["held_out_seed"] = self.held_out_seed
+        return d
+
+    def split_seed(self, split: str) -> int:
+        """The seed of a split: ``"tuning"`` (``seed``, the scenes changes may be tuned on) or ``"held-out"``
+        (``held_out_seed``, frozen: reported beside the tuning seed, never tuned on)."""
+        if split == "tuning":
+            return self.seed
+        if split == "held-out":
+            if self.held_out_seed is None:
+                raise ValueError(f"{self.source}: spec {self.name!r} has no held_out_seed")
+            return self.held_out_seed
+        raise ValueError(f"split must be 'tuning' or 'held-out', got {split!r}")
 
 
 def _check_dist(path: str, v) -> None:
@@ -172,6 +188,9 @@ def spec_from_dict(data: dict, *, source: str = "<dict>") -> Spec:
     seed = data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"{source}: seed must be a non-negative integer, got {seed!r}")
+    held = data.get("held_out_seed")
+    if held is not None and (isinstance(held, bool) or not isinstance(held, int) or held < 0 or held == seed):
+        raise ValueError(f"{source}: held_out_seed must be a non-negative integer other than seed, got {held!r}")
     neg = data.get("negatives", 0.0)
     if isinstance(neg, bool) or not isinstance(neg, (int, float)) or not 0 <= neg <= 1:
         raise ValueError(f"{source}: negatives must be a fraction in [0, 1], got {neg!r}")
@@ -189,7 +208,7 @@ def spec_from_dict(data: dict, *, source: str = "<dict>") -> Spec:
                                  f"plus {sorted(DERIVED)}")
             _check_dist(f"{source}: {section}.{k}", v)
     spec = Spec(str(data.get("name", Path(source).stem)), count, seed, camera, float(neg),
-                dict(data.get("params", {})), dict(data.get("negatives_params", {})), source)
+                dict(data.get("params", {})), dict(data.get("negatives_params", {})), source, held)
     # dry run: every sample (up to DRY_RUN_MAX, which covers every grid value) must make a valid SceneParams
     # (ranges, types) before anything renders
     for i in range(min(spec.count, DRY_RUN_MAX)):
