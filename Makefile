@@ -22,8 +22,7 @@ demo: $(STAMP)
 	$(BIN)/python -m crossdet.demo --data $(DATA)
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q --durations=15 -m "not slow" tests
-	$(BIN)/python -m pytest -q --doctest-modules fisheye crossdet/detector crossdet/adversarial.py crossdet/plots.py
+	$(BIN)/python -m pytest -q --durations=15 -m "not slow"
 
 test-slow: $(STAMP)  # what make test leaves out: 100 frames of every spec through 1 and 2 workers (about 20 min on 2 cores)
 	$(BIN)/python -m pytest -q -m slow tests

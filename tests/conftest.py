@@ -8,8 +8,7 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
 import fisheye  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
-CMU_DATA = Path(os.environ.get("CROSSDET_CMU_DATA", ROOT.parent / "shared" / "data" / "cmu-mbzirc-dev"))
+from tests.helpers import CMU_DATA, ROOT, rendering_problem  # noqa: E402,F401  (CMU_DATA, ROOT: re-exported)
 
 
 def kb_cameras():
@@ -31,3 +30,25 @@ def kb_camera(request):
 @pytest.fixture
 def rng():
     return np.random.default_rng(1234)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests marked ``render`` are skipped, with the reason, when rendering does not work here."""
+    marked = [item for item in items if item.get_closest_marker("render") is not None]
+    if not marked:
+        return
+    problem = rendering_problem()
+    if problem is not None:
+        skip = pytest.mark.skip(reason=problem)
+        for item in marked:
+            item.add_marker(skip)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _compiled_kernels():
+    """The detector's compiled kernels loaded (or compiled, on a fresh install) once, before the first test, so
+    that no test's time includes them (``--durations`` shows this setup on its own)."""
+    import crossdet
+
+    crossdet.Detector(fisheye.default_camera()).warmup()
+    crossdet.Detector(None).warmup()

@@ -1,6 +1,13 @@
 """Helpers shared by the tests."""
 
+import os
+from pathlib import Path
+
 import crossdet.detector.search
+
+ROOT = Path(__file__).resolve().parents[1]  #: the project's root
+#: the real photos (``../shared/data/cmu-mbzirc-dev`` beside the project, or ``$CROSSDET_CMU_DATA``)
+CMU_DATA = Path(os.environ.get("CROSSDET_CMU_DATA", ROOT.parent / "shared" / "data" / "cmu-mbzirc-dev"))
 
 
 def searched_stages(detector, img, **kw):
@@ -21,19 +28,36 @@ def searched_stages(detector, img, **kw):
     return found, seen
 
 
+_RENDERING: list = []  # [None] when rendering works here, else [the reason]
+
+
+def rendering_problem() -> str | None:
+    """Why rendering does not work in this process (None: it does), checked once by opening the renderer's
+    OpenGL context as ``crossdet dataset generate`` does."""
+    if not _RENDERING:
+        try:
+            import render
+
+            render.check_rendering()
+            _RENDERING.append(None)
+        except Exception as exc:  # any failure to render is a reason to skip, named in the report
+            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            _RENDERING.append(f"rendering unavailable here ({type(exc).__name__}: {first})")
+    return _RENDERING[0]
+
+
 def dataset_frame(spec: str, seed: int, index: int):
     """Frame ``index`` of a dataset spec and seed, rendered as ``crossdet dataset generate`` renders it:
-    ``(image, label)``. Skips the test when the render extra is not installed."""
-    import os
-    from pathlib import Path
-
+    ``(image, label)``. Skips the test, with the reason, when rendering does not work here (mark such tests
+    ``render`` too, so that the report counts them before they run)."""
     import pytest
 
-    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
-    render = pytest.importorskip("render")
+    problem = rendering_problem()
+    if problem is not None:
+        pytest.skip(problem)
+    import render
     import fisheye
     from crossdet.dataset.spec import load_spec, sample_params
 
-    root = Path(__file__).resolve().parents[1]
-    params = sample_params(load_spec(root / "datasets" / "specs" / f"{spec}.toml"), index, seed=seed)
+    params = sample_params(load_spec(ROOT / "datasets" / "specs" / f"{spec}.toml"), index, seed=seed)
     return render.render(params, fisheye.default_camera())

@@ -49,6 +49,7 @@ def _on_ellipse(e, scale, n=120):
     return np.column_stack([cx + x * np.cos(ang) - y * np.sin(ang), cy + x * np.sin(ang) + y * np.cos(ang)])
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("name", ["descent", "oblique", "perspective", "thin-pattern", "clutter"])
 def test_each_spec_s_ring_and_centre_are_where_its_labels_say(name):
     """Two frames of each spec with the ring whole and 30 px or more: ink on the label's ellipse at the stroke's
@@ -112,6 +113,7 @@ def test_the_thin_pattern_spec_labels_carry_its_pattern():
         assert p.pattern_spec == fisheye.THIN and lab["pattern_spec"] == fisheye.THIN.to_dict()
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("preset", sorted(fisheye.CAMERA_PRESETS))
 def test_every_camera_preset_renders_a_labelled_frame(preset):
     """Each preset renders (any camera model through the renderer's cube faces) with the pattern at its label."""
@@ -139,6 +141,7 @@ def test_the_clutter_spec_puts_things_in_the_arena_and_glare_on_some_boards():
     assert 0 < np.mean([g > 0.1 for g in glare]) < 0.5
 
 
+@pytest.mark.render
 def test_clutter_and_the_frame_car_render_where_the_labels_put_them():
     """A frame with all clutter kinds and the frame car: every placed thing is in the label, and the pattern is
     still where the label says (ink at its centre, white board around)."""
@@ -157,6 +160,7 @@ def test_clutter_and_the_frame_car_render_where_the_labels_put_them():
     assert board - _min3(img, [c])[0] > 40
 
 
+@pytest.mark.render
 def test_a_bent_board_s_labels_follow_its_surface_and_dirt_darkens_its_white():
     """A board bent by 5 cm at its edges, seen from 0.9 m: the labelled ring (on the bent surface) is ink at the
     stroke's middle radius and the board is white just outside, while the flat board's label put on this image

@@ -13,6 +13,7 @@ CAM = fisheye.default_camera()
 
 @pytest.mark.parametrize("h, off, roll, pitch", [(5.0, 0.0, 0.0, 0.0), (5.0, 2.0, 8.0, -5.0), (3.0, 3.0, -10.0, 6.0),
                                                  (8.0, 4.0, 5.0, 5.0)])
+@pytest.mark.render
 def test_locate_rendered(h, off, roll, pitch):
     p = render.SceneParams(height_above_board_m=h, offset_x_m=off, offset_y_m=-0.5 * off, roll_deg=roll, pitch_deg=pitch,
                            yaw_deg=30.0, car_x_m=3.0, car_y_m=-2.0, seed=2)

@@ -172,6 +172,7 @@ def test_no_variant_accepts_a_ring_with_one_bar(variant):
         assert d.detect(_drawn_pattern(r, bars=1)[0]) == [], (variant, r)
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("h", [1.2, 3.0, 6.0, 9.0])
 def test_a_rendered_pattern_with_one_bar_painted_out_is_not_a_pattern(h):
     """Rendered patterns (rings of about 20-150 px): found as rendered; with one bar painted over in the board's

@@ -19,6 +19,7 @@ CAMS = {
 }
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("cam_name", list(CAMS))
 @pytest.mark.parametrize("h, off", [(2.0, 0.3), (4.0, 1.0), (6.0, 0.0)])
 def test_detects_rendered_pattern(cam_name, h, off):
@@ -34,6 +35,7 @@ def test_detects_rendered_pattern(cam_name, h, off):
     np.testing.assert_allclose(found[0].ray, want / np.linalg.norm(want), atol=1e-6)
 
 
+@pytest.mark.render
 def test_rejects_distractors_only():
     det = crossdet.Detector(fisheye.default_camera())
     for seed, dist in enumerate([("ring",), ("cross",), ("tyre_marks",), ("board",)]):
@@ -41,6 +43,7 @@ def test_rejects_distractors_only():
         assert det.detect(img) == [], dist
 
 
+@pytest.mark.render
 def test_a_car_roof_around_a_blank_board_is_not_a_ring_with_a_cross():
     """A rendered negative (blank board on the car, low sun, a ring on the ground nearby) whose car roof around the
     board can be taken for a ring with two skeleton lines crossing at its centre: nothing is found with the
@@ -57,10 +60,16 @@ def test_a_car_roof_around_a_blank_board_is_not_a_ring_with_a_cross():
     assert crossdet.Detector(cam, crossdet.DetectorParams(max_dark_quadrants=4)).detect(img) == []  # and the white test
 
 
-def test_forced_variant_is_used():
+@pytest.mark.render
+@pytest.mark.parametrize("variant", ["closing", "thinning", "lines"])
+def test_forced_variant_is_used(variant):
+    """A ring of about 60 px (the thinning band): each variant forced alone verifies it, names itself, and puts
+    the centre on the label."""
     img, lab = render.render(SceneParams(height_above_board_m=3.0))
-    found = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(variants=("lines",))).detect(img)
-    assert found
+    assert 30 <= lab["ring_diameter_px"] < 150
+    found = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(variants=(variant,))).detect(img)
+    assert len(found) == 1 and found[0].variant == variant
+    assert np.hypot(*(np.array(found[0].center) - lab["center_px"])) < 1.0
 
 
 @pytest.mark.parametrize("bad, exc", [
@@ -129,6 +138,7 @@ def test_noise_frames_give_no_detection():
         assert tm["candidates_n"] == 0 and set(crossdet.STAGES) <= set(tm)
 
 
+@pytest.mark.render
 def test_noisy_rendered_frames_are_searched():
     """Rendered frames are far below the noise check (the noisiest frame of the rendered sets, a far low-light one,
     measures 0.12): a rendered pattern in heavy sensor noise (sigma 12) is under half of it and is found."""
@@ -142,54 +152,37 @@ def test_noisy_rendered_frames_are_searched():
     assert found and np.hypot(*(np.array(found[0].center) - lab["center_px"])) < 1.5
 
 
-def test_bad_altitude_and_params():
+#: each field and values it must refuse (the message names the field)
+BAD_PARAMS = [
+    ("frame_ratio", (-0.1, 1.0)),
+    ("fallback_board_block_size", (2, 14, -1)),
+    ("max_step_fraction", (0, -0.1, 1.5, "0.3")),
+    ("snap_shift", (-0.1, 1.5, "0.3")),
+    ("blob_margin", (-1.0, "12")),
+    ("partial_max_center_offset", (0, -0.1, 1.5, float("nan"), "0.4", True)),
+    ("partial_max_level", (-1, 2.0, True, "2")),
+    ("roof_blob_max_px", (-1.0, float("nan"), "400")),
+    ("clipped_min_contrast", (-1.0, float("nan"), "4")),
+    ("board_ring_ratio", (0, 1, -0.5, "x")),
+    ("wide_min_px", (-1.0, "60")),
+    ("hole_board_block_size", (2, 8, -1, 7.0)),
+    ("model_max_px", (-1.0, "16")),
+    ("model_z", (0, -2.0, "6")),
+]
+
+
+@pytest.mark.parametrize("field, bad", [(f, v) for f, vs in BAD_PARAMS for v in vs])
+def test_bad_params_name_the_field(field, bad):
+    with pytest.raises(ValueError, match=field):
+        crossdet.DetectorParams(**{field: bad})
+
+
+def test_bad_altitude_variants_and_camera():
     det = crossdet.Detector(None)
     with pytest.raises(ValueError, match="altitude_m"):
         det.detect(np.zeros((100, 100), np.uint8), altitude_m=-1)
     with pytest.raises(ValueError, match="variants"):
         crossdet.DetectorParams(variants=("hough",))
-    for bad in (-0.1, 1.0):
-        with pytest.raises(ValueError, match="frame_ratio"):
-            crossdet.DetectorParams(frame_ratio=bad)
-    for bad in (2, 14, -1):
-        with pytest.raises(ValueError, match="fallback_board_block_size"):
-            crossdet.DetectorParams(fallback_board_block_size=bad)
-    for bad in (0, -0.1, 1.5, "0.3"):
-        with pytest.raises(ValueError, match="max_step_fraction"):
-            crossdet.DetectorParams(max_step_fraction=bad)
-    for bad in (-0.1, 1.5, "0.3"):
-        with pytest.raises(ValueError, match="snap_shift"):
-            crossdet.DetectorParams(snap_shift=bad)
-    for bad in (-1.0, "12"):
-        with pytest.raises(ValueError, match="blob_margin"):
-            crossdet.DetectorParams(blob_margin=bad)
-    for bad in (0, -0.1, 1.5, float("nan"), "0.4", True):
-        with pytest.raises(ValueError, match="partial_max_center_offset"):
-            crossdet.DetectorParams(partial_max_center_offset=bad)
-    for bad in (-1, 2.0, True, "2"):
-        with pytest.raises(ValueError, match="partial_max_level"):
-            crossdet.DetectorParams(partial_max_level=bad)
-    for bad in (-1.0, float("nan"), "400"):
-        with pytest.raises(ValueError, match="roof_blob_max_px"):
-            crossdet.DetectorParams(roof_blob_max_px=bad)
-    for bad in (-1.0, float("nan"), "4"):
-        with pytest.raises(ValueError, match="clipped_min_contrast"):
-            crossdet.DetectorParams(clipped_min_contrast=bad)
-    for bad in (0, 1, -0.5, "x"):
-        with pytest.raises(ValueError, match="board_ring_ratio"):
-            crossdet.DetectorParams(board_ring_ratio=bad)
-    for bad in (-1.0, "60"):
-        with pytest.raises(ValueError, match="wide_min_px"):
-            crossdet.DetectorParams(wide_min_px=bad)
-    for bad in (2, 8, -1, 7.0):
-        with pytest.raises(ValueError, match="hole_board_block_size"):
-            crossdet.DetectorParams(hole_board_block_size=bad)
-    for bad in (-1.0, "16"):
-        with pytest.raises(ValueError, match="model_max_px"):
-            crossdet.DetectorParams(model_max_px=bad)
-    for bad in (0, -2.0, "6"):
-        with pytest.raises(ValueError, match="model_z"):
-            crossdet.DetectorParams(model_z=bad)
     with pytest.raises(TypeError):
         crossdet.Detector("camera.yaml")
 
@@ -241,7 +234,8 @@ class TestGuoHall:
 
 
 def test_never_raises_on_odd_valid_frames():
-    """Noise, stripes, checkerboards, random ellipses and crosses, ring-and-cross look-alikes cut by the border."""
+    """Noise, stripes, checkerboards, random ellipses, rings with one bar (cut by the border too), blocky and
+    blurred noise: a list, empty (none of them holds a pattern), with and without a camera and an altitude."""
     import cv2
 
     rng = np.random.default_rng(0)
@@ -271,9 +265,10 @@ def test_never_raises_on_odd_valid_frames():
             img = cv2.GaussianBlur(rng.integers(0, 256, (480, 752), dtype=np.uint8), (0, 0), float(rng.uniform(0.5, 20)))
         for d in dets:
             for alt in (None, 0.3, 12.0):
-                assert isinstance(d.detect(img, altitude_m=alt), list)
+                assert d.detect(img, altitude_m=alt) == [], (k, kind, alt)
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("case", ["close, cut at the top", "grazing, at the top border", "cut at the bottom, arc fit off"])
 def test_ring_cut_by_the_border_is_found_inside_its_undistorted_patch(case):
     """Rendered close-range views with the ring cut by the frame border (from the low-altitude and
@@ -297,6 +292,7 @@ def test_ring_cut_by_the_border_is_found_inside_its_undistorted_patch(case):
     assert err < max(3.0, 0.05 * lab["ring_diameter_px"])
 
 
+@pytest.mark.render
 def test_warmup_leaves_nothing_to_compile_for_flight_frames(tmp_path):
     """After Detector.warmup() a fresh process detects a whole and a border-cut rendered pattern without
     loading or compiling any further kernel specialisation (each would cost milliseconds in flight)."""
@@ -336,6 +332,7 @@ print({{k: (before[k], after[k]) for k in after if after[k] != before[k]}})
          offset_y_m=8.599674261917508, pitch_deg=-12.70134549202449, roll_deg=4.43240874489576, seed=2075457124,
          sun_azimuth_deg=20.31791340229117, sun_elevation_deg=82.761378384743, yaw_deg=123.85844005815918),
 ], ids=["10px-asphalt-44deg-off-axis"])
+@pytest.mark.render
 def test_small_ring_inside_the_board_frame_outline_is_found(scene):
     """Far away the board's dark frame (a square about twice the ring) is often the only clean outline near a
     small ring; the ring inside it, tried at half its size, is the pattern (a frame of the far tuning set that is
@@ -351,12 +348,13 @@ def test_small_ring_inside_the_board_frame_outline_is_found(scene):
         assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("seed,index", [(0, 287), (2, 277)], ids=["10px-a", "10px-b"])  # frames of the default spec
 def test_board_without_a_wide_block_region_is_found_by_the_narrow_fallback(seed, index):
     """A grey board on a dark car among bright ground is not brighter than the wide board block's mean: no
     board region holds it, and the 10 px ring is not found; with nothing found, the narrower block's regions
     are searched and the ring is (the board-hull last resort finds both too: off without the narrow block)."""
-    from .helpers import dataset_frame
+    from tests.helpers import dataset_frame
 
     cam = fisheye.default_camera()
     img, lab = dataset_frame("default", seed, index)
@@ -367,6 +365,7 @@ def test_board_without_a_wide_block_region_is_found_by_the_narrow_fallback(seed,
     assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
 
 
+@pytest.mark.render
 def test_drone_shadow_across_the_cross_does_not_move_the_centre():
     """Rendered at 0.65 m with the drone's shadow across the cross (the low-altitude spec, seed 2, frame 22):
     the dark-mass fit of the bars put the centre 3.5 px off; the bars' edges give it within 0.3 px."""
@@ -384,11 +383,12 @@ def test_drone_shadow_across_the_cross_does_not_move_the_centre():
     assert err[0.0] > 1.5  # the shadow's pull that the edges remove
 
 
+@pytest.mark.render
 def test_a_small_ring_whose_outline_is_off_is_snapped_onto_it():
     """Rendered 10 px ring (the default spec, ``--seed 40``, frame 281): no outline found fits the ring, and without
     snapping (``without("snap")``) the frame is missed; moved and scaled onto the darkest ring nearby, an outline
     verifies, within 1 px of the labelled centre."""
-    from .helpers import dataset_frame
+    from tests.helpers import dataset_frame
 
     img, lab = dataset_frame("default", 40, 281)
     assert 9 < lab["ring_diameter_px"] < 11
@@ -401,11 +401,12 @@ def test_a_small_ring_whose_outline_is_off_is_snapped_onto_it():
         assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
 
 
+@pytest.mark.render
 def test_a_faint_small_ring_on_a_clipped_board_is_found_from_the_board_blob():
     """Rendered 9 px ring (the default spec, ``--seed 1``, frame 199) whose outline no threshold traces: the board
     is its region's brightest solid blob, whose moment ellipse, scaled to the ring, snaps and verifies within 1 px
     of the labelled centre; without it (``without("board_blobs")``) the frame is missed."""
-    from .helpers import dataset_frame
+    from tests.helpers import dataset_frame
 
     img, lab = dataset_frame("default", 1, 199)
     assert 9 < lab["ring_diameter_px"] < 12
@@ -416,6 +417,7 @@ def test_a_faint_small_ring_on_a_clipped_board_is_found_from_the_board_blob():
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
 
 
+@pytest.mark.render
 def test_the_board_blob_last_resort_also_looks_at_board_regions_too_many_to_narrow_the_search():
     """Rendered 13 px ring (the far spec, ``--seed 5``, frame 118): the board regions cover more than
     ``max_roi_fraction`` of the frame, so the whole frame is searched instead, and no outline fits the ring.
@@ -423,7 +425,7 @@ def test_the_board_blob_last_resort_also_looks_at_board_regions_too_many_to_narr
     without it (``without("board_blobs")``) and the holes fallback after it (which finds this ring too) the frame is missed."""
     from crossdet.detector.threshold import pyramid
 
-    from .helpers import dataset_frame
+    from tests.helpers import dataset_frame
 
     img, lab = dataset_frame("far", 5, 118)
     cam = fisheye.default_camera()
@@ -438,6 +440,7 @@ def test_the_board_blob_last_resort_also_looks_at_board_regions_too_many_to_narr
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
 
 
+@pytest.mark.render
 def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_its_outer_arc():
     """Rendered 172 px ring 0.54 m below the camera, 72 deg off-axis and cut by the frame's top edge (the partial
     spec, seed 2, frame 48): squashed 3:1, its two edges are too close in the first fit's frame to be split by
@@ -477,6 +480,7 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
     assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
 
 
+@pytest.mark.render
 def test_a_steeply_tilted_cut_ring_whose_crossing_is_off_its_ellipse_centre_is_found():
     """Rendered 97 px ring 0.78 m below the camera, 76 deg off-axis, its centre 3.7 px inside the frame's top edge
     (the partial spec, ``--seed 0``, frame 171). The cut ring's patch sits on its outer ellipse, whose centre the
@@ -496,13 +500,14 @@ def test_a_steeply_tilted_cut_ring_whose_crossing_is_off_its_ellipse_centre_is_f
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 3.0
 
 
+@pytest.mark.render
 def test_a_thin_cut_ring_on_a_board_at_the_frame_s_edge_is_found_at_full_resolution():
     """Rendered 84 px ring 77 deg off-axis, its centre 1.7 px inside the frame's top edge (the partial spec,
     ``--seed 0``, frame 39): half the ring is off the frame and its stroke across the squeeze is a pixel or two
     wide, broken up on the coarse levels where cut rings are looked for. Its board region
     reaches the frame's edge, and there cut rings are looked for at full resolution too
     (``partial_in_regions``): found within 3 px by the lines variant; without that it is missed."""
-    from .helpers import dataset_frame
+    from tests.helpers import dataset_frame
 
     img, lab = dataset_frame("partial", 0, 39)
     assert lab["in_view"] == "partial" and lab["off_axis_deg"] > 75 and lab["center_px"][1] < 2
@@ -514,6 +519,7 @@ def test_a_thin_cut_ring_on_a_board_at_the_frame_s_edge_is_found_at_full_resolut
                    for d in crossdet.Detector(fisheye.default_camera(), coarse).detect(img))
 
 
+@pytest.mark.render
 def test_a_cut_ring_whose_inner_arc_fits_small_is_found():
     """Rendered 162 px ring 0.46 m below the camera, 76 deg off-axis and cut by the frame's edge (the partial spec,
     seed 3, frame 173): the fit to its inner arc, cut shorter than the outer, is smaller against the outer ellipse
@@ -533,11 +539,12 @@ def test_a_cut_ring_whose_inner_arc_fits_small_is_found():
                    for d in narrow.detect(img))
 
 
+@pytest.mark.render
 def test_a_half_faded_bar_on_a_clipped_board_still_counts_as_faded():
     """Rendered 13 px ring on a saturated board over fresh asphalt (the default spec, seed 2, frame 161): one bar
     is clear, the other faded. A faded bar may keep up to half of the clear one's depth (``faded_bar_max``), and the
     pattern is found. (No frame of default seeds 0-7 or far 5 and 7 as rendered now is lost with 0.3 instead.)"""
-    from .helpers import dataset_frame
+    from tests.helpers import dataset_frame
 
     img, lab = dataset_frame("default", 2, 161)
     assert crossdet.Detector(fisheye.default_camera()).detect(img)
@@ -548,6 +555,7 @@ def test_a_half_faded_bar_on_a_clipped_board_still_counts_as_faded():
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 2.0
 
 
+@pytest.mark.render
 def test_a_ring_joined_to_the_board_frame_by_the_drone_shadow_is_found_at_full_resolution():
     """Rendered 59 px ring at 2.8 m whose drone shadow joins it to the board's dark frame (the default spec,
     seed 2, frame 199): at the ring's own pyramid level ring, shadow and frame are one dark component and no ring
@@ -565,6 +573,7 @@ def test_a_ring_joined_to_the_board_frame_by_the_drone_shadow_is_found_at_full_r
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 0.5
 
 
+@pytest.mark.render
 def test_a_detection_of_a_pattern_whose_centre_is_just_off_the_frame_is_not_a_false_positive(tmp_path):
     """Evaluation truth for a frame with part of the pattern in view and its centre off the frame (no label
     centre): the centre projected from the label's pose (checked against the label centre of a frame where it
@@ -601,11 +610,12 @@ def test_a_detection_of_a_pattern_whose_centre_is_just_off_the_frame_is_not_a_fa
     assert np.allclose(cam.project(p_cam[None])[0], rec["center_px"], atol=1e-6)
 
 
+@pytest.mark.render
 def test_a_close_board_has_its_ring_searched_before_the_small_bright_blobs():
     """Rendered 210 px ring at 0.63 m (the default spec, seed 1, frame 110): without ``board_levels`` ten
     full-resolution stages over small bright blobs run before the coarse level that holds the ring; with it,
     the board's ring level is searched first, on the board's crop, and the ring is found in that one stage."""
-    from .helpers import searched_stages
+    from tests.helpers import searched_stages
 
     img, lab = render.render(SceneParams(
         blur_px=0.6516, car_heading_deg=268.8314, drone_shadow=False, ground="fresh_asphalt",
@@ -622,13 +632,14 @@ def test_a_close_board_has_its_ring_searched_before_the_small_bright_blobs():
     assert len(stages[False]) > 5 and stages[False][0][0] == 0
 
 
+@pytest.mark.render
 def test_a_large_ring_is_found_from_the_quick_look_at_quarter_resolution():
     """Rendered 210 px ring at 0.63 m (the default spec, seed 1, frame 110): its board, a holed blob at quarter
     resolution, sends the ring's level (3: 2.6 px wide at x1/8) first, on the board's crop; the pattern is found within 0.5 px in that
     one stage and the half-resolution board regions are never traced (``board_rois`` runs once, at quarter
     resolution). Without ``quick_boards`` they are traced first (``board_rois`` at half resolution)."""
     import crossdet.detector.detector as D
-    from .helpers import searched_stages
+    from tests.helpers import searched_stages
 
     img, lab = render.render(SceneParams(
         blur_px=0.6516, car_heading_deg=268.8314, drone_shadow=False, ground="fresh_asphalt",
@@ -656,6 +667,7 @@ def test_a_large_ring_is_found_from_the_quick_look_at_quarter_resolution():
         D.board_rois = orig
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("spec,seed,index", [("default", 0, 26), ("default", 2, 148)])
 def test_a_faint_small_ring_passes_the_precheck_by_its_bilinear_mean(spec, seed, index):
     """Rendered 10-11 px rings (the default spec, ``--seed 0``, frame 26; ``--seed 2``, frame 148): the
@@ -664,7 +676,7 @@ def test_a_faint_small_ring_passes_the_precheck_by_its_bilinear_mean(spec, seed,
     it is missed."""
     import crossdet.detector.precheck as P
 
-    from .helpers import dataset_frame
+    from tests.helpers import dataset_frame
 
     img, lab = dataset_frame(spec, seed, index)
     assert crossdet.Detector(fisheye.default_camera()).detect(img)
@@ -680,13 +692,14 @@ def test_a_faint_small_ring_passes_the_precheck_by_its_bilinear_mean(spec, seed,
         P._smooth_ring_contrast = saved
 
 
+@pytest.mark.render
 def test_roi_from_the_previous_frame_is_searched_first_and_alone_when_the_pattern_is_there(monkeypatch):
     """Two rendered frames 0.1 s apart (the car 0.4 m further, 6 m below): with the first frame's detection as
     ``roi`` the second is found within 0.5 px of its label from the board's crop alone (its first stage is a crop,
     and no board region is ever traced), at the same centre as the full search; a box elsewhere, or off the frame,
     changes nothing but the order."""
     import crossdet.detector.detector as D
-    from .helpers import searched_stages
+    from tests.helpers import searched_stages
 
     cam = fisheye.default_camera()
     det = crossdet.Detector(cam)

@@ -9,8 +9,9 @@ import pytest
 import yaml
 
 from crossdet.cli import main
+from tests.helpers import ROOT
 
-SPECS = Path(__file__).resolve().parents[1] / "datasets" / "specs"
+SPECS = ROOT / "datasets" / "specs"
 
 
 def _one_line_exit_2(capsys, argv, *words):
@@ -44,6 +45,7 @@ def test_bad_specs_are_refused_before_any_folder_is_made(tmp_path, capsys, text,
     assert not out.exists()
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("count", ["0", "-1"])
 def test_counts_below_one_are_errors(tmp_path, capsys, count):
     out = tmp_path / "out"
@@ -52,6 +54,7 @@ def test_counts_below_one_are_errors(tmp_path, capsys, count):
     assert not (out / "manifest.json").exists()
 
 
+@pytest.mark.render
 def test_out_on_a_folder_that_is_not_a_dataset_is_refused_and_left_untouched(tmp_path, capsys):
     """``--out`` on the user's own non-empty folder: nothing in it is overwritten."""
     out = tmp_path / "mine"
@@ -64,6 +67,7 @@ def test_out_on_a_folder_that_is_not_a_dataset_is_refused_and_left_untouched(tmp
     assert (out / "images" / "000000.png").read_bytes() == b"my own picture"
 
 
+@pytest.mark.render
 def test_resume_with_another_seed_or_spec_is_refused(tmp_path, capsys):
     render = pytest.importorskip("render")
     try:
@@ -180,6 +184,7 @@ def test_an_unexpected_error_class_is_still_one_line(tmp_path, capsys, monkeypat
     assert "Traceback" not in line
 
 
+@pytest.mark.render
 def test_resume_renders_a_truncated_image_again(tmp_path, capsys):
     """An image cut short under its final name (a disk that filled, a copy that stopped) is not taken as finished
     by ``--resume``: it is rendered again, and the set is byte-identical to one made in one go."""
@@ -205,7 +210,7 @@ def test_built_in_specs_load_by_name_from_anywhere_and_ship_in_the_wheel(tmp_pat
     is not built in lists the ones that are."""
     from crossdet.dataset.spec import SPECS_DIR, load_spec, spec_names, tomllib
 
-    root = Path(__file__).resolve().parents[1]
+    root = ROOT
     monkeypatch.chdir(tmp_path)
     assert spec_names() == sorted(p.stem for p in (root / "datasets" / "specs").glob("*.toml"))
     for name in spec_names():

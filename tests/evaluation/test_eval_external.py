@@ -7,8 +7,9 @@ from pathlib import Path
 import pytest
 
 from crossdet.cli import main
+from tests.helpers import CMU_DATA
 
-CMU = Path(__file__).resolve().parents[2] / "shared" / "data" / "cmu-mbzirc-dev"
+CMU = CMU_DATA
 
 
 def _rows(text: str) -> dict[str, list[str]]:

@@ -11,9 +11,8 @@ from pathlib import Path
 import pytest
 
 from crossdet.cli import main
+from tests.helpers import ROOT
 
-pytest.importorskip("render")
-ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "datasets" / "specs" / "default.toml"
 
 
@@ -25,6 +24,7 @@ def _snapshot(d):
     return {p.name: p.read_bytes() for p in sorted((d / "images").iterdir())} | {"labels": (d / "labels.jsonl").read_bytes()}
 
 
+@pytest.mark.render
 def test_workers_and_shards_give_same_bytes(tmp_path):
     assert _gen(tmp_path / "a") == 0
     assert _gen(tmp_path / "b", "--workers", "2") == 0
@@ -46,6 +46,7 @@ def g_read(out):
     return read_labels(out)
 
 
+@pytest.mark.render
 def test_kill_and_resume_is_byte_identical(tmp_path):
     ref = tmp_path / "ref"
     assert _gen(ref) == 0
@@ -83,6 +84,7 @@ def test_cli_errors_exit_2(tmp_path, capsys):
     assert main(["detect", "x.png", "--camera", str(tmp_path / "nocam.yaml")]) == 2
 
 
+@pytest.mark.render
 def test_cli_detect_prints_json(tmp_path, capsys):
     import cv2
 
@@ -100,6 +102,7 @@ def test_cli_detect_prints_json(tmp_path, capsys):
     assert (tmp_path / "d" / "f.png").exists()
 
 
+@pytest.mark.render
 def test_cli_detect_track_follows_a_sequence(tmp_path, capsys, monkeypatch):
     """``crossdet detect --track``: three frames of a car moving 0.4 m per frame; each frame after the first is
     searched first around the previous detection (the detector gets it as ``roi``), and each centre is its label's."""
@@ -131,6 +134,7 @@ def test_cli_detect_track_follows_a_sequence(tmp_path, capsys, monkeypatch):
     assert flight[0] is None and all(r is not None for r in flight[1:])
 
 
+@pytest.mark.render
 def test_eval_cli_on_generated(tmp_path, capsys):
     assert _gen(tmp_path / "a") == 0
     assert main(["eval", str(tmp_path / "a"), "--report", str(tmp_path / "rep"), "--baselines"]) == 0
@@ -141,6 +145,7 @@ def test_eval_cli_on_generated(tmp_path, capsys):
     assert len(res) == 8 and all("baseline" in r and "stages_ms" in r for r in res)
 
 
+@pytest.mark.render
 def test_cross_check_rejects_what_ellipse_only_accepts(tmp_path):
     """A lone ring distractor: the ellipse-only baseline fires, the detector with cross verification does not."""
     import cv2
@@ -163,6 +168,7 @@ def test_cross_check_rejects_what_ellipse_only_accepts(tmp_path):
     assert sum(r["baseline"]["false_positives"] for r in res) >= 2
 
 
+@pytest.mark.render
 def test_merge_equals_single_run(tmp_path):
     assert _gen(tmp_path / "a") == 0
     assert _gen(tmp_path / "s1", "--shard", "1/2") == 0
@@ -175,6 +181,7 @@ def test_merge_equals_single_run(tmp_path):
     assert main(["dataset", "merge", str(tmp_path / "s1"), "--out", str(tmp_path / "bad")]) == 2
 
 
+@pytest.mark.render
 def test_export_coco_yolo(tmp_path):
     from crossdet.dataset.export import ellipse_bbox
 
@@ -212,6 +219,7 @@ def test_grid_spec(tmp_path):
     assert len(cells) == 60  # every grid cell once in the first 60 samples
 
 
+@pytest.mark.render
 def test_unwritable_out(tmp_path, capsys):
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")
@@ -229,6 +237,7 @@ def test_unwritable_out(tmp_path, capsys):
         ro.chmod(0o700)
 
 
+@pytest.mark.render
 def test_write_failure_keeps_written_images(tmp_path, monkeypatch):
     """A write error midway (e.g. disk full) is a clear error; finished images and labels stay valid; resume completes."""
     from crossdet.dataset import generate as g
@@ -255,6 +264,7 @@ def test_write_failure_keeps_written_images(tmp_path, monkeypatch):
     assert _snapshot(tmp_path / "d") == _snapshot(tmp_path / "ref")
 
 
+@pytest.mark.render
 def test_dask_local_cluster(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     from crossdet.dataset.generate import generate
@@ -268,6 +278,7 @@ def test_dask_local_cluster(tmp_path):
     assert _snapshot(tmp_path / "dask") == _snapshot(tmp_path / "local")
 
 
+@pytest.mark.render
 def test_show_counts_and_sheet(tmp_path, capsys):
     assert _gen(tmp_path / "a") == 0
     capsys.readouterr()
@@ -297,6 +308,7 @@ def test_spec_validation_names_the_key(tmp_path, text, path):
         load_spec(f)
 
 
+@pytest.mark.render
 def test_eval_cli_pools_several_datasets(tmp_path, capsys):
     """Two seeds of one spec, evaluated together: one table over all their frames, a row per set whose counts
     match each set evaluated alone, and the target bands (whole ring >= 12 px, ...) as rows."""

@@ -301,6 +301,7 @@ def test_pipes_devices_and_huge_files_are_not_read(tmp_path):
     assert "too large" in errors[str(big)]
 
 
+@pytest.mark.render
 def test_the_detector_finds_the_pattern_through_a_double_sphere_camera():
     """A frame rendered through a double-sphere lens (a 200 deg fisheye) is searched through that model: the
     pattern is found within 1 px of its label."""

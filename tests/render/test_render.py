@@ -12,6 +12,7 @@ render = pytest.importorskip("render")
 from render import SceneParams  # noqa: E402
 
 from crossdet.dataset.spec import spec_names  # noqa: E402
+from tests.helpers import ROOT
 
 
 @pytest.fixture(scope="module")
@@ -32,6 +33,7 @@ def _dot_centroid(img, label, win=8):
 
 @pytest.mark.parametrize("h, off_deg, pitch", [(2.0, 0.0, 0.0), (1.5, 30.0, 0.0), (1.0, 45.0, 0.0), (0.6, 60.0, 0.0),
                                                 (1.0, 15.0, -60.0), (1.0, 25.0, -60.0)])
+@pytest.mark.render
 def test_label_center_matches_rendered_dot(draw, h, off_deg, pitch):
     """Off-axis angles up to 85 deg (offset + camera tilt, so the board is not seen at a grazing angle)."""
     off = h * np.tan(np.radians(off_deg))
@@ -44,6 +46,7 @@ def test_label_center_matches_rendered_dot(draw, h, off_deg, pitch):
     assert np.hypot(u - lab["center_px"][0], v - lab["center_px"][1]) <= 0.3
 
 
+@pytest.mark.render
 def test_label_geometry_closed_form(draw):
     """Nadir view from 5 m: centre at the principal point, ring diameter f * theta_d(atan(0.5/5)) * 2."""
     img, lab = draw(SceneParams())
@@ -61,6 +64,7 @@ def test_label_geometry_closed_form(draw):
     assert np.median(out) - np.median(ring) > 60
 
 
+@pytest.mark.render
 def test_deterministic(draw):
     p = SceneParams(height_above_board_m=3.0, seed=7, blur_px=1.5, distractors=("ring", "tyre_marks"))
     a, la = draw(p)
@@ -70,6 +74,7 @@ def test_deterministic(draw):
     assert c.tobytes() != a.tobytes()
 
 
+@pytest.mark.render
 def test_drone_shadow_edge_is_sharp(draw):
     """Penumbra across the drone's body shadow on the board is a few cm, as the 0.53 deg sun gives."""
     p = SceneParams(height_above_board_m=1.0, sun_elevation_deg=89.0, sun_azimuth_deg=0.0, noise=0.0, photons=0.0,
@@ -107,6 +112,7 @@ def test_json_round_trip():
     assert SceneParams.from_json(p.to_json()) == p
 
 
+@pytest.mark.render
 def test_pinhole_camera(draw):
     cam = fisheye.Pinhole(np.array([[400.0, 0, 320], [0, 400, 240], [0, 0, 1]]), [-0.1, 0.01, 0, 0], (640, 480))
     img, lab = draw(SceneParams(height_above_board_m=4.0), cam)
@@ -114,6 +120,7 @@ def test_pinhole_camera(draw):
     assert lab["center_px"] == pytest.approx([320, 240], abs=1e-6)
 
 
+@pytest.mark.render
 def test_motion_blur_follows_image_motion(draw):
     """Blur from the exposure: length = the board centre's image displacement during the shutter (closed form)."""
     from render.renderer import motion_blur
@@ -132,6 +139,7 @@ def test_motion_blur_follows_image_motion(draw):
     assert gx(blurred) / gx(sharp) < 0.8 * gy(blurred) / gy(sharp)  # edges smeared along x, not y
 
 
+@pytest.mark.render
 def test_jpeg_and_color_output(draw):
     """JPEG leaves its 8x8 block signature; BGR output has 3 channels and the same scene."""
     import cv2
@@ -149,6 +157,7 @@ def test_jpeg_and_color_output(draw):
     assert lab2["center_px"] == lab["center_px"]
 
 
+@pytest.mark.render
 def test_fixed_exposure_saturates(draw):
     dim, _ = draw(SceneParams(exposure=0.5, noise=0.0, photons=0.0))
     bright, _ = draw(SceneParams(exposure=8.0, noise=0.0, photons=0.0))
@@ -180,6 +189,7 @@ def test_shading_kernel_matches_numpy_references():
 
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("index", [9, 17])
 def test_the_same_scene_renders_the_same_bytes_whatever_was_allocated_before(index):
     """Twenty renders of one scene in one process, with other objects allocated in between (pyrender draws nodes
@@ -190,7 +200,7 @@ def test_the_same_scene_renders_the_same_bytes_whatever_was_allocated_before(ind
 
     from crossdet.dataset.spec import load_spec, sample_params
 
-    p = sample_params(load_spec(Path(__file__).resolve().parents[1] / "datasets" / "specs" / "default.toml"), index,
+    p = sample_params(load_spec(ROOT / "datasets" / "specs" / "default.toml"), index,
                       seed=7)
     seen, junk = set(), []
     for k in range(20):
@@ -202,6 +212,7 @@ def test_the_same_scene_renders_the_same_bytes_whatever_was_allocated_before(ind
 
 @pytest.mark.parametrize("spec, count", [pytest.param("default", 100, id="default")]
                          + [pytest.param(s, 100, id=s, marks=pytest.mark.slow) for s in spec_names() if s != "default"])
+@pytest.mark.render
 def test_one_and_two_workers_give_the_same_bytes_on_the_frames_of_every_spec(spec, count, tmp_path):
     """``crossdet dataset generate`` with one and with two workers: the same images and labels, byte for byte
     (while the world was several mesh nodes with a coplanar car underside, 3 of 100 default frames of ``--seed 3``
@@ -240,6 +251,7 @@ print(json.dumps(out))
 """
 
 
+@pytest.mark.render
 def test_every_spec_renders_the_same_bytes_in_another_process():
     """16 frames of every spec rendered here and in a second process (another memory layout, another order of
     allocations: what made the draw order vary): the same bytes, frame by frame. ``make test-slow`` runs every

@@ -11,7 +11,7 @@ from crossdet.detector.candidates import board_hull_candidates
 from crossdet.detector.level_ring import level_ring_shape
 from crossdet.detector.params import DetectorParams
 
-from .helpers import dataset_frame
+from tests.helpers import dataset_frame
 
 K1_K4 = (-0.0448, 0.0686053, -0.072277, 0.027011955)  # PATTERN.md: the project's default lens
 
@@ -156,6 +156,7 @@ def test_board_hull_candidates_keep_board_sized_blobs_largest_first():
     assert board_hull_candidates(np.zeros((0, 0), np.uint8), p) == []
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("seed,index", [(0, 71), (0, 287), (2, 277), (5, 83), (6, 73), (7, 89)])
 def test_small_grey_boards_without_a_hole_are_found_from_their_hulls(seed, index):
     """Rendered frames (the default spec) with a 9-11 px ring on a grey board on a dark car over concrete or sand:

@@ -7,7 +7,7 @@ import pytest
 import crossdet
 from crossdet.cmu import cmu_correct, read_cmu
 
-from .conftest import CMU_DATA
+from tests.helpers import CMU_DATA
 
 pytestmark = pytest.mark.skipif(not CMU_DATA.exists(), reason=f"real photos not found at {CMU_DATA}")
 

@@ -10,7 +10,7 @@ from crossdet.detector.params import DetectorParams
 from crossdet.detector.verify._pattern_fit import MBZIRC_SHAPE, PHI_TABLE, pattern_fit, pattern_search
 from crossdet.detector.rectify import Patch, ViewGeometry
 from crossdet.detector.verify.model import verify_model
-from .helpers import dataset_frame
+from tests.helpers import dataset_frame
 
 WHITE, BLACK = 200.0, 30.0
 
@@ -193,6 +193,7 @@ def test_pattern_fit_matches_numpy_least_squares(seed):
     assert np.isnan(np.delete(found, [0, 1, 2, 10, 14])).all()  # the rest is the final fit's, not written
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("spec,seed,index", [("default", 0, 133), ("partial", 1, 151)])
 def test_model_test_does_not_take_ground_texture_for_a_pattern(spec, seed, index):
     """Two rendered frames whose ground texture (a noisy car roof, rough asphalt) once passed the model test as a
@@ -211,6 +212,7 @@ def test_model_test_does_not_take_ground_texture_for_a_pattern(spec, seed, index
         assert len(found) == 1
 
 
+@pytest.mark.render
 def test_a_ring_found_by_the_model_fit_alone_must_score_model_min_score(monkeypatch):
     """A rendered 11 px ring that only the gray-level model test finds (the default spec, seed 0, frame 26; score
     0.53). With that test's evidence lowered so that the ring scores 0.40, it is dropped at ``model_min_score``
@@ -279,6 +281,7 @@ def test_board_hole_candidates_need_a_hole():
     assert board_hole_candidates(half, (0, 0, 160, 120)) == []
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("spec,seed,index", [("default", 2, 215), ("default", 0, 71), ("default", 2, 174)])
 def test_small_grey_boards_on_dark_cars_are_found_from_their_holes(spec, seed, index):
     """Rendered frames with a 9-10 px ring on a grey board on a dark car roof (a dark frame over sand or concrete):

@@ -37,6 +37,7 @@ def flight():
     return FlightLog(CAM, [0.0, 0.0, 1.5], pose_t, Tb, det_t, uv)
 
 
+@pytest.mark.render
 def test_recovers_mount_and_time_offset(flight):
     assert len(flight.det_t) >= 25
     cal = calibrate(flight)
@@ -49,6 +50,7 @@ def test_recovers_mount_and_time_offset(flight):
     assert abs(cal.grid_best["yaw_deg"] - TRUE["yaw"]) <= 1.0
 
 
+@pytest.mark.render
 def test_log_round_trip_and_cli(flight, tmp_path, capsys):
     import json
 

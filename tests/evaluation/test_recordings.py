@@ -21,6 +21,7 @@ from rosbags.highlevel import AnyReader  # noqa: E402
 from rosbags.rosbag1 import Writer as Writer1  # noqa: E402
 from rosbags.rosbag2 import StoragePlugin, Writer as Writer2  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
+from tests.helpers import ROOT
 
 
 @pytest.fixture(scope="module")
@@ -99,6 +100,7 @@ def test_bad_topics_are_one_line(tmp_path, capsys, frames):
         assert len(err) == 1 and word in err[0] and str(bag) in err[0]
 
 
+@pytest.mark.render
 def test_a_rendered_sequence_exports_to_a_bag_that_reads_back(tmp_path, capsys):
     """``crossdet dataset export --format rosbag``: rosbags reads images equal to the dataset's PNGs, CameraInfo
     giving the dataset's camera, and the camera poses and board positions of the labels."""
@@ -109,7 +111,7 @@ def test_a_rendered_sequence_exports_to_a_bag_that_reads_back(tmp_path, capsys):
     from crossdet.recordings import read_frames, read_poses
 
     ds = tmp_path / "set"
-    spec = Path(__file__).resolve().parents[1] / "datasets" / "specs" / "default.toml"
+    spec = ROOT / "datasets" / "specs" / "default.toml"
     assert main(["dataset", "generate", str(spec), "--out", str(ds), "--count", "3", "--seed", "2"]) == 0
     assert main(["dataset", "export", str(ds), "--format", "rosbag", "--output", str(tmp_path / "seq")]) == 0
     labels = [json.loads(x) for x in (ds / "labels.jsonl").read_text().splitlines()]

@@ -135,6 +135,7 @@ def test_whole_ring_candidate_and_hole_test():
     assert np.hypot(cands[0].ellipse[0][0] - 150, cands[0].ellipse[0][1] - 100) < 1.0
 
 
+@pytest.mark.render
 def test_import_render_without_opengl_gives_clear_error():
     code = ("import sys; sys.modules['pyrender'] = None\n"
             "import render\n"
@@ -220,6 +221,7 @@ def test_faint_bars_as_wide_as_a_larger_cross_pass_when_they_stop_inside():
     assert all(_faint(*_small_pattern(seed=seed, width=0.35))[0] is not None for seed in range(6))
 
 
+@pytest.mark.render
 def test_a_lone_cross_larger_than_its_ring_hypothesis_is_not_a_pattern():
     """Rendered frame 93 of the negatives spec, seed 12: a lone cross on a board beside a drone shadow. The board
     blob's ring hypothesis, tried at the board frame's ratio, is half the cross's size; its annulus cuts the bars
@@ -228,13 +230,14 @@ def test_a_lone_cross_larger_than_its_ring_hypothesis_is_not_a_pattern():
     import crossdet
     import fisheye
 
-    from .helpers import dataset_frame
+    from tests.helpers import dataset_frame
 
     image, label = dataset_frame("negatives", 12, 93)
     assert not label["has_pattern"] and any(d["kind"] == "cross" for d in label["distractors"])
     assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
 
 
+@pytest.mark.render
 def test_a_lone_cross_reaching_its_ring_hypothesis_is_not_a_pattern():
     """Rendered frame 922 of the negatives spec, seed 14: a lone cross on a board with a shaded corner. A 12 px ring
     hypothesised around it has the cross's arms in its annulus, dark only where they cross it; the faint test took it
@@ -242,7 +245,7 @@ def test_a_lone_cross_reaching_its_ring_hypothesis_is_not_a_pattern():
     import crossdet
     import fisheye
 
-    from .helpers import dataset_frame
+    from tests.helpers import dataset_frame
 
     image, label = dataset_frame("negatives", 14, 922)
     assert not label["has_pattern"] and [d["kind"] for d in label["distractors"]] == ["cross"]
@@ -252,7 +255,7 @@ def test_a_lone_cross_reaching_its_ring_hypothesis_is_not_a_pattern():
 def _small_ring_found(spec: str, seed: int, index: int, params: DetectorParams | None = None) -> np.ndarray:
     """Render frame ``index`` of ``spec`` and ``seed``, check that it shows a whole 9-12 px ring, and that the
     detector (default ``params``) finds it (closing variant) within 0.5 px of the labelled centre; returns the image."""
-    from .helpers import dataset_frame
+    from tests.helpers import dataset_frame
 
     image, label = dataset_frame(spec, seed, index)
     assert label["in_view"] == "full" and 9 < label["ring_diameter_px"] < 12
@@ -273,6 +276,7 @@ def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, inde
     assert crossdet.Detector(fisheye.default_camera(), DetectorParams(model_extent=1.35)).detect(image) == []
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("spec,seed,index,floor", [("far", 70, 126, 4.0)])
 def test_a_dark_frame_s_noise_is_not_a_faint_pattern(spec, seed, index, floor, monkeypatch):
     """A rendered far frame, dark and in heavy sensor noise (the far spec, ``--seed 70``, frame 126): ring hypotheses
@@ -280,7 +284,7 @@ def test_a_dark_frame_s_noise_is_not_a_faint_pattern(spec, seed, index, floor, m
     contrast floor keep them out: nothing but the pattern is found, with the default contrast floor and with 4.
     (Rendered in the world with a horizon, this frame no longer makes a false pattern even without the white floor,
     nor does any frame of the far spec's seeds 5 and 7.)"""
-    from .helpers import dataset_frame
+    from tests.helpers import dataset_frame
 
     image, label = dataset_frame(spec, seed, index)
     cam = fisheye.default_camera()
@@ -293,6 +297,7 @@ def test_a_dark_frame_s_noise_is_not_a_faint_pattern(spec, seed, index, floor, m
     assert off_pattern(crossdet.Detector(cam, params).detect(image)) == []
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("seed,index", [(0, 206)])
 def test_a_board_merged_with_a_bright_roof_is_the_roof_blob_s_brightest_pixels(seed, index):
     """A rendered frame of the default spec: a 9.5 px ring on a board clipped white on a bright car roof. Board and
@@ -303,7 +308,7 @@ def test_a_board_merged_with_a_bright_roof_is_the_roof_blob_s_brightest_pixels(s
     from crossdet.detector.params import SEARCH_STAGES
     from crossdet.detector.threshold import bright_binary, pyramid, roof_blobs
 
-    from .helpers import dataset_frame
+    from tests.helpers import dataset_frame
 
     image = _small_ring_found("default", seed, index, DetectorParams(stages=SEARCH_STAGES))
     (cx, cy) = dataset_frame("default", seed, index)[1]["center_px"]
@@ -313,6 +318,7 @@ def test_a_board_merged_with_a_bright_roof_is_the_roof_blob_s_brightest_pixels(s
     assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("seed,index", [(20, 161), (26, 261)])
 def test_a_large_ring_joined_to_the_drone_s_shadow_is_a_clean_contour_at_one_eighth_resolution(seed, index):
     """Rendered frames of the default spec: a whole 182 px / 236 px ring 0.6-0.85 m below the camera, the drone's
@@ -322,7 +328,7 @@ def test_a_large_ring_joined_to_the_drone_s_shadow_is_a_clean_contour_at_one_eig
     from crossdet.detector.candidates import ring_candidates
     from crossdet.detector.threshold import pyramid, threshold
 
-    from .helpers import dataset_frame
+    from tests.helpers import dataset_frame
 
     image, label = dataset_frame("default", seed, index)
     d = label["ring_diameter_px"]
@@ -665,6 +671,7 @@ def test_nadir_level_closed_form_and_search_order():
         crossdet.detector.search.ring_candidates = orig
 
 
+@pytest.mark.render
 def test_altitude_keeps_a_ring_far_off_axis():
     """About 1 m above the board the nadir ring is ~170 px, but near the top border (~70 deg off-axis) it is
     a fraction of that: passing the altitude must not drop the levels that see it."""
@@ -1056,7 +1063,7 @@ def test_a_board_too_large_for_a_region_has_its_ring_searched_first_at_the_ring_
     import crossdet
     from crossdet.detector.threshold import board_rois, bright_binary
 
-    from .helpers import searched_stages
+    from tests.helpers import searched_stages
 
     p = DetectorParams()
 
@@ -1230,7 +1237,7 @@ def test_ring_edge_sampled_in_the_frame_lies_on_the_true_ring_edges(camera, off_
     given the plane's own unit-circle frame, its outer and inner edge points map back to 1.0 and 0.8 radii (median
     within 0.005, every point within 0.015), as close as the patch's own edges (``Patch.edge``, resampled from a
     22 px patch) or closer."""
-    from .conftest import kb_cameras
+    from tests.conftest import kb_cameras
     from crossdet.detector.rectify import Patch, ViewGeometry, ring_edge
 
     cam = kb_cameras()[camera]

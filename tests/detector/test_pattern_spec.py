@@ -141,6 +141,7 @@ def test_a_ring_without_its_cross_is_not_a_pattern_in_any_proportions():
 THIN_FRAMES = (2, 5, 8, 12, 14, 19, 24, 37)
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("index", THIN_FRAMES)
 def test_rendered_thin_patterns_are_found_with_their_spec(index):
     img, label = dataset_frame("thin-pattern", 40, index)
@@ -151,6 +152,7 @@ def test_rendered_thin_patterns_are_found_with_their_spec(index):
     assert err < max(1.5, 0.03 * label["ring_diameter_px"])
 
 
+@pytest.mark.render
 def test_told_a_thin_pattern_it_finds_none_where_there_is_none():
     det = Detector(fisheye.default_camera(), pattern="thin")
     for index in range(6):

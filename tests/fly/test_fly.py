@@ -32,6 +32,7 @@ def test_cli_json_and_outputs(tmp_path, capsys):
     assert (tmp_path / "f" / "tracks.png").exists()
 
 
+@pytest.mark.render
 def test_rendered_mode_end_to_end():
     pytest.importorskip("render")
     r = fly(FlyConfig(seed=1, detector="render"))  # a short flight (about 7 s simulated)
