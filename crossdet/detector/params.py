@@ -17,13 +17,15 @@ __all__ = ["DEFAULT_STAGES", "DetectorParams", "FALLBACKS", "RESCUES", "SEARCH_S
 VARIANTS = ("closing", "thinning", "lines")
 #: the search stages, in the order a frame runs them (``crossdet.detector.search``; ``Detection.stage``)
 SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "frame", "region_hulls",
-                 "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls")
+                 "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "full_frame")
 #: the stages run by default: all but ``roof_blobs``, which found none of the 1,900 positive frames rendered for
 #: its measurement (default, partial, low-altitude and far seeds never seen before; the CMU photos) and costs 7.5%
-#: on frames without the pattern (``docs/results.md``, *What each stage finds*)
-DEFAULT_STAGES = tuple(s for s in SEARCH_STAGES if s != "roof_blobs")
+#: on frames without the pattern (``docs/results.md``, *What each stage finds*), and ``full_frame``, which finds
+#: 5 and 4 more of the 87 and 86 positives of the oblique spec's tuning and held-out seeds (boards merged with a
+#: bright roof, squeezed far off-axis) and costs 20% on frames without the pattern (median, 200 negatives)
+DEFAULT_STAGES = tuple(s for s in SEARCH_STAGES if s not in ("roof_blobs", "full_frame"))
 #: the stages run only when the stages before them found nothing
-FALLBACKS = ("narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls")
+FALLBACKS = ("narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "full_frame")
 #: the rescues the verification chain may give a failed hypothesis (``crossdet.detector.chain``)
 RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "faint", "model", "edge_refine")
 

@@ -17,8 +17,10 @@ The stages, in the order a frame runs them (``SEARCH_STAGES``):
 - ``region_hulls``: the convex hulls of broken rings in the board regions.
 - fallbacks, with nothing found: ``narrow_boards`` (boards from a narrower block), ``wide`` (large holed
   regions, coarse block at full resolution), ``board_blobs`` (a region's brightest blob is the board),
-  ``roof_blobs`` (a board merged with a bright roof), ``board_holes`` (a small board's hole is its ring) and
-  ``board_hulls`` (the hull of a small board open on one side).
+  ``roof_blobs`` (a board merged with a bright roof), ``board_holes`` (a small board's hole is its ring),
+  ``board_hulls`` (the hull of a small board open on one side) and ``full_frame`` (the whole frame at full
+  resolution with the coarse block, hulls and cut rings too: a board merged with a bright roof, or squeezed far
+  off-axis, that no board region covers; off by default, ``params.DEFAULT_STAGES``).
 """
 
 from __future__ import annotations
@@ -47,7 +49,8 @@ __all__ = ["FALLBACKS", "SEARCH_STAGES", "BlobStage", "Frame", "HoleStage", "Hul
 #: resolution (``wide``)
 #: the stages whose groups, from all their binaries, are verified in one order, darkest ring first
 _RANKED = {"region_hulls"}
-_PASSES = {"clean": {"hull": False}, "hulls": {"hull": True, "hollow": False}, "wide": {"hull": False}}
+_PASSES = {"clean": {"hull": False}, "hulls": {"hull": True, "hollow": False}, "wide": {"hull": False},
+           "full": {"hull": True, "partial": True}}
 
 
 class _Work:
@@ -140,11 +143,13 @@ class TraceStage(Stage):
                 return  # the stage's share or the frame's budget is spent: trace nothing more
             t1 = clock()
             box = None if reg is None else reg.box
-            key = (L, box, kind == "wide")
+            key = (L, box, kind in ("wide", "full"))
             if key not in fr.traced:
                 if not fr.work.budget.spend(self.name, trace_cost(box, fr.gray.shape, L)):
                     return
-                if kind == "wide":
+                if kind == "full":
+                    off, b = (0, 0), threshold(fr.gray, p, prefilter=True)
+                elif kind == "wide":
                     off, b = (box[0], box[1]), threshold(fr.gray[box[1]:box[3], box[0]:box[2]], p, prefilter=True)
                 elif L == 0:
                     off, b = det.fine_binary(fr.gray, reg, mask)
@@ -318,6 +323,10 @@ def plan(det, fr: Frame, roi=None) -> Iterator[Stage]:
             yield HoleStage()
         if "board_hulls" in p.stages:
             yield HullStage()
+    if levels0 and "full_frame" in p.stages:
+        # a board merged with a bright roof or squeezed far off-axis makes no board region that covers its ring:
+        # the whole frame at full resolution with the coarse block, rings cut by the border included
+        yield TraceStage("full_frame", [(0, None, "full")])
 
 
 def run(det, fr: Frame, stages) -> list[Detection]:

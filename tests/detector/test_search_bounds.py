@@ -206,3 +206,26 @@ def test_rings_inside_rings_cut_by_the_border_are_not_a_cross(camera):
     img = adversarial_frame("many_rings", seed=seed)
     assert crossdet.Detector(cam).detect(img) == []
     assert crossdet.Detector(cam, crossdet.DetectorParams(max_broken_arms=4)).detect(img) != []
+
+
+@pytest.mark.render
+def test_the_full_frame_stage_finds_a_board_merged_with_a_bright_roof():
+    """Oblique spec, tuning seed, frame 10: the board, squeezed 2:1 on a bright car roof, merges with it and no
+    board region covers its ring; the opt-in ``full_frame`` stage (the whole frame at full resolution) finds it
+    at the label, and a frame without the pattern gives nothing with it either."""
+    from dataclasses import replace
+
+    from crossdet.detector.params import DEFAULT_STAGES
+    from tests.helpers import dataset_frame
+
+    assert "full_frame" not in DEFAULT_STAGES
+    img, label = dataset_frame("oblique", 30, 10)
+    cam = fisheye.default_camera()
+    assert crossdet.Detector(cam).detect(img) == []
+    p = crossdet.DetectorParams()
+    found = crossdet.Detector(cam, replace(p, stages=p.stages | {"full_frame"})).detect(img)
+    assert len(found) == 1 and found[0].stage == "full_frame"
+    assert np.hypot(*(np.array(found[0].center) - label["center_px"])) < 1.0
+    neg, nlabel = dataset_frame("negatives", 3, 0)
+    assert not nlabel["has_pattern"]
+    assert crossdet.Detector(cam, replace(p, stages=p.stages | {"full_frame"})).detect(neg) == []
