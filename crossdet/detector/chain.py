@@ -8,7 +8,8 @@ sub-pixel centre (``refine``). The rescues a failed hypothesis may get are named
 ``DetectorParams.rescues``: ``board_frame`` (a small outline may be the board's dark frame: the ring inside),
 ``snap`` and ``snap_shape`` (a small outline moved, scaled and shaped onto the ring nearby), ``recentre`` (a cut
 ring moved onto the bars' crossing and verified again), ``nested`` (a cut outline's patch searched for a ring
-inside), ``faint`` and ``model`` (the small-ring tests) and ``edge_refine`` (a large ring's centre from the bars'
+inside), ``shade`` (a patch lit unevenly, by a shadow's edge or glare, divided by the board's own white and tested
+again: ``crossdet.detector.shade``), ``faint`` and ``model`` (the small-ring tests) and ``edge_refine`` (a large ring's centre from the bars'
 edges). Every verification is charged to the frame's work budget.
 """
 
@@ -31,6 +32,7 @@ from .params import RESCUES, VARIANTS, DetectorParams
 from .precheck import _SNAP_COS, _SNAP_MAX_AXIS_RATIO, _SNAP_RATIOS, _SNAP_SIN, _ring_contrast_ok, _scaled, _snap_shape
 from .rectify import Patch, ViewGeometry, _circle_through, _two_circle_frame, ellipse_affine, ring_edge
 from .refine import refine_center, refine_center_edges
+from .shade import is_shaded, normalized
 from .verify.closing import verify_closing
 from .verify.faint import verify_faint
 from .verify.levels import faint_floor, patch_levels, patch_radius
@@ -242,6 +244,16 @@ class Verifier:
                 return self.verify_view(gray, view, ((float(c_v[0]), float(c_v[1])), axes, ang), variant, residual,
                                          ellipse_px, major_px, partial=True, t=t, t0=clock(), recentre=False,
                                          work=work)
+        if ev is None and ok and "shade" in p.rescues and is_shaded(patch):
+            # a shadow's edge (or glare) across the pattern: the patch at one contrast on both sides of it
+            if work is not None:
+                work.charge("patch")
+            flat = normalized(patch, p.proportions)
+            lv_f = patch_levels(flat, p.proportions)
+            if lv_f is not None and lv_f.contrast >= p.min_contrast and lv_f.ring_fill >= p.min_ring_fill:
+                ev = _VERIFY[variant](flat, lv_f, p)
+                if ev is not None:
+                    patch, lv = flat, lv_f
         # a small ring that fails its variant: the small-ring tests, when its patch shows a ring on white at all
         small_ok = ev is None and small and major_px < p.closing_max_px and lv is not None \
             and lv.contrast >= faint_floor(p, lv.white)

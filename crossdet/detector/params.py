@@ -27,7 +27,7 @@ DEFAULT_STAGES = tuple(s for s in SEARCH_STAGES if s not in ("roof_blobs", "full
 #: the stages run only when the stages before them found nothing
 FALLBACKS = ("narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "full_frame")
 #: the rescues the verification chain may give a failed hypothesis (``crossdet.detector.chain``)
-RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "faint", "model", "edge_refine")
+RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "shade", "faint", "model", "edge_refine")
 
 
 @dataclass(frozen=True)
