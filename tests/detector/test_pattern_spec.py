@@ -159,3 +159,18 @@ def test_told_a_thin_pattern_it_finds_none_where_there_is_none():
         img, label = dataset_frame("negatives", 3, index)
         assert not label["has_pattern"]
         assert det.detect(img) == []
+
+
+@pytest.mark.parametrize("spec", [fisheye.THIN, fisheye.PatternSpec(ring_width_m=0.06, bar_width_m=0.13),
+                                  fisheye.PatternSpec(ring_width_m=0.14, bar_width_m=0.03, bar_length_m=0.6),
+                                  fisheye.PatternSpec(ring_width_m=0.04, bar_width_m=0.08, board_m=1.9)],
+                         ids=["thin", "wide bars", "thin bars", "large board"])
+def test_told_another_pattern_adversarial_frames_give_nothing(spec):
+    """Every adversarial family (tiled boards with one bar, lone rings, mosaics, ...) with and without a camera:
+    no detection and no exception, whatever proportions the detector is told (strokes 1.5-15 % of the ring)."""
+    from crossdet.adversarial import FAMILIES, adversarial_frame
+
+    for cam in (None, fisheye.default_camera()):
+        det = Detector(cam, pattern=spec)
+        for family in FAMILIES:
+            assert det.detect(adversarial_frame(family, seed=0)) == [], (family, cam is None)
