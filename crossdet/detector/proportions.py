@@ -32,6 +32,7 @@ class Proportions:
     tip: float        #: the bars' tips, from the centre
     board_half: float  #: half the board's side
     stroke: float     #: the ring's stroke width, of the ring's outer *diameter* (0.1 on MBZIRC's)
+    white_half: float = 1.33  #: half the board's white square inside its dark frame
 
     @property
     def ring_band(self) -> tuple[float, float]:
@@ -88,8 +89,12 @@ class Proportions:
         return lo * self.bar_scale, hi * self.bar_scale
 
     def board_ring(self, ratio: float) -> float:
-        """Ring diameter over board side as measured on real boards: ``ratio`` (measured on MBZIRC's, 0.68
-        where the drawing says 0.667) scaled to this board."""
+        """Ring diameter over the side of a board's bright blob: ``ratio`` as measured on MBZIRC's boards (0.68,
+        where the drawing says 0.667 for the whole board) scaled to this board. A pattern with under half
+        MBZIRC's ink leaves the board's white square whole in the blob: there the ratio is the ring's diameter
+        over that square's side."""
+        if self.ink_scale < 0.5:
+            return round(1.0 / self.white_half, 9)
         return ratio * (1.5 / self.board_half)
 
 
@@ -105,4 +110,5 @@ def proportions(spec: PatternSpec) -> Proportions:
                        bar_half=round(spec.bar_width_m / 2 / r, 9),
                        tip=round(spec.bar_length_m / 2 / r, 9),
                        board_half=round(spec.board_m / 2 / r, 9),
-                       stroke=round(spec.ring_width_m / spec.ring_outer_m, 9))
+                       stroke=round(spec.ring_width_m / spec.ring_outer_m, 9),
+                       white_half=round((spec.board_m / 2 - spec.frame_m) / r, 9))

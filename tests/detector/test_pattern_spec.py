@@ -72,6 +72,11 @@ def test_proportions_follow_the_spec(ring_w, bar_w, bar_l, board):
     assert p.tip == pytest.approx(bar_l)
     assert p.board_half == pytest.approx(board)
     assert p.stroke == pytest.approx(ring_w)
+    assert p.white_half == pytest.approx((board / 2 - spec.frame_m) / 0.5)
+    if p.ink_scale < 0.5:  # little ink: the board's bright blob is its whole white square
+        assert p.board_ring(0.68) == pytest.approx(1 / p.white_half)
+    else:
+        assert p.board_ring(0.68) == pytest.approx(0.68 * 1.5 / board)
     lo, hi = p.ring_band
     assert p.inner < lo < hi < 1.0
     assert p.inner_disk < min(p.tip, p.inner)
