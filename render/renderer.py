@@ -92,10 +92,8 @@ class Renderer:
         L = shade_rays(p, albedo.ravel(), cls.ravel(), rig.rays.reshape(-1, 3), zf.ravel(), rig.axis_cos)
         L = L.reshape(Hs, Ws)
         ss = p.supersample
-        valid_s = rig.valid.astype(np.float32)
-        L = (L * valid_s).reshape(Hs // ss, ss, Ws // ss, ss).mean(axis=(1, 3))
-        valid = valid_s.reshape(Hs // ss, ss, Ws // ss, ss).mean(axis=(1, 3)) > 0.5
-        theta = rig.theta.reshape(Hs // ss, ss, Ws // ss, ss).mean(axis=(1, 3))
+        L = (L * rig.valid_weights).reshape(Hs // ss, ss, Ws // ss, ss).mean(axis=(1, 3))
+        valid, theta = rig.pixel_valid, rig.pixel_theta  # the rig's own: the same every frame (cached)
         rng = np.random.default_rng([p.seed, 11])
         blur = motion_blur(p, cam)
         img, gain = apply_camera(L, valid, theta, p, rng, blur=blur)

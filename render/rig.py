@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -35,6 +35,29 @@ class Rig:
     theta: np.ndarray     #: off-axis angle per sample (rad)
     axis_cos: np.ndarray  #: cos of the angle between a sample's ray and its face's axis (flat)
     faces_used: tuple
+
+    @cached_property
+    def valid_weights(self) -> np.ndarray:
+        """``valid`` as float32 weights (the supersampled image is multiplied by it)."""
+        out = self.valid.astype(np.float32)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def pixel_valid(self) -> np.ndarray:
+        """Output pixels whose samples are mostly valid (the mean of ``valid`` over each pixel's samples > 0.5)."""
+        H, W = self.valid.shape[0] // self.ss, self.valid.shape[1] // self.ss
+        out = self.valid_weights.reshape(H, self.ss, W, self.ss).mean(axis=(1, 3)) > 0.5
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def pixel_theta(self) -> np.ndarray:
+        """Each output pixel's off-axis angle: the mean of its samples'."""
+        H, W = self.theta.shape[0] // self.ss, self.theta.shape[1] // self.ss
+        out = self.theta.reshape(H, self.ss, W, self.ss).mean(axis=(1, 3))
+        out.setflags(write=False)
+        return out
 
 
 @lru_cache(maxsize=8)
