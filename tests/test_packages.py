@@ -2,17 +2,9 @@
 
 import subprocess
 import sys
-from dataclasses import replace
 
-import cv2
-import numpy as np
 import pytest
 
-import crossdet
-import fisheye
-from crossdet.detector.candidates import ring_candidates
-from crossdet.detector.params import DetectorParams
-from crossdet.detector.rectify import concentric_rectification, conic, ellipse_affine
 
 
 @pytest.mark.render

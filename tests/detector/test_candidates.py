@@ -1,18 +1,13 @@
 """Ring candidates: whole and cut rings, the contour filters, board blobs, short hulls."""
 
-import subprocess
-import sys
-from dataclasses import replace
-
 import cv2
 import numpy as np
 import pytest
 
 import crossdet
-import fisheye
 from crossdet.detector.candidates import ring_candidates
 from crossdet.detector.params import DetectorParams
-from crossdet.detector.rectify import concentric_rectification, conic, ellipse_affine
+from tests.detector.drawn import board_pattern
 
 
 def test_ring_cut_by_border_is_a_partial_candidate():
@@ -37,30 +32,6 @@ def test_whole_ring_candidate_and_hole_test():
     assert np.hypot(cands[0].ellipse[0][0] - 150, cands[0].ellipse[0][1] - 100) < 1.0
 
 
-def _board_pattern(*, bars: int = 2, exposure: float = 1.0, line: bool = False, seed: int = 0):
-    """An 18 px pattern on a 36 px board, drawn at 8x and area-averaged, gray 90 ground; the board's white
-    is ``90 + 165 * exposure`` before clipping at 255 (overexposed above 1). Returns image and true centre."""
-    S, diam = 8, 18.0
-    big = np.full((120 * S, 188 * S), 90, np.uint8)
-    cx, cy = 94 * S, 60 * S
-    side = int(2 * diam * S)
-    cv2.rectangle(big, (cx - side // 2, cy - side // 2), (cx + side // 2, cy + side // 2), 255, -1)
-    w = int(0.1 * diam * S)
-    cv2.circle(big, (cx, cy), int(diam / 2 * S - w / 2), 0, w)
-    d = 0.38 * diam * S / np.sqrt(2)
-    for s in (1, -1)[:bars]:
-        cv2.line(big, (int(cx - d), int(cy - s * d)), (int(cx + d), int(cy + s * d)), 0, w)
-    if line:  # a dark line across the whole board, through the centre, along the drawn bar
-        L = 3 * diam * S
-        cv2.line(big, (int(cx - L), int(cy + L)), (int(cx + L), int(cy - L)), 0, w)
-    small = cv2.resize(big, (188, 120), interpolation=cv2.INTER_AREA).astype(np.float64)
-    img = np.full((480, 752), 90.0)
-    img[180:300, 282:470] = 90 + (small - 90) * exposure
-    img += np.random.default_rng(seed).normal(0, 2.0, img.shape)
-    # pixel (i, j) of the 8x drawing covers small pixel (i + 0.5) / 8 - 0.5
-    return np.clip(img, 0, 255).astype(np.uint8), (282 + (cx + 0.5) / S - 0.5, 180 + (cy + 0.5) / S - 0.5)
-
-
 def test_a_hull_of_few_points_is_verified_from_its_ellipse():
     """A small ring's convex hull can have fewer than 8 points (too few for an ellipse fit in the virtual view):
     its image-space ellipse stands in, so the pattern is still verified; on a patternless board it is not."""
@@ -68,14 +39,14 @@ def test_a_hull_of_few_points_is_verified_from_its_ellipse():
     from crossdet.detector.candidates import RingCandidate
 
     det = crossdet.Detector(None)
-    img, c = _board_pattern()
+    img, c = board_pattern()
     a = np.linspace(0, 2 * np.pi, 7, endpoint=False)
     hull = np.column_stack([c[0] + 9.0 * np.cos(a), c[1] + 9.0 * np.sin(a)])
     cand = RingCandidate(hull, (c, (18.0, 18.0), 0.0), 0.02, 0.5, 0)
     t = {"verification": 0.0, "refinement": 0.0}
     found = det._verify(img, cand, t)
     assert found is not None and np.hypot(found.center[0] - c[0], found.center[1] - c[1]) < 0.5
-    blank, _ = _board_pattern(bars=0)
+    blank, _ = board_pattern(bars=0)
     assert det._verify(blank, cand, t) is None
 
 

@@ -1,31 +1,12 @@
 """The cross tests and the levels behind them, against numpy and OpenCV references."""
 
-import subprocess
-import sys
-from dataclasses import replace
-
 import cv2
 import numpy as np
 import pytest
 
 import crossdet
-import fisheye
-from crossdet.detector.candidates import ring_candidates
 from crossdet.detector.params import DetectorParams
-from crossdet.detector.rectify import concentric_rectification, conic, ellipse_affine
-
-
-def _draw_pattern(img, c, diameter):
-    """Board, black ring (outer diameter ``diameter``, width 0.1 of it) and X bars, drawn at 8x and shrunk."""
-    S = 8
-    big = cv2.resize(img, None, fx=S, fy=S, interpolation=cv2.INTER_NEAREST)
-    cx, cy, R = int(c[0] * S), int(c[1] * S), diameter * S / 2
-    cv2.rectangle(big, (int(cx - 1.5 * R), int(cy - 1.5 * R)), (int(cx + 1.5 * R), int(cy + 1.5 * R)), 235, -1)
-    cv2.circle(big, (cx, cy), int(0.9 * R), 20, int(0.2 * R))
-    for a in (45, 135):
-        d = 0.76 * R * np.array([np.cos(np.radians(a)), np.sin(np.radians(a))])
-        cv2.line(big, (int(cx - d[0]), int(cy - d[1])), (int(cx + d[0]), int(cy + d[1])), 20, int(0.2 * R))
-    return cv2.resize(big, (img.shape[1], img.shape[0]), interpolation=cv2.INTER_AREA)
+from tests.detector.drawn import board_pattern, draw_pattern_on
 
 
 def test_lines_needs_white_quadrants():
@@ -34,7 +15,7 @@ def test_lines_needs_white_quadrants():
     from crossdet.detector.verify.levels import PatchLevels
     from crossdet.detector.verify.whole import _quadrants_white
 
-    img = _draw_pattern(np.full((200, 200), 90, np.uint8), (100, 100), 120)
+    img = draw_pattern_on(np.full((200, 200), 90, np.uint8), (100, 100), 120)
     view = ViewGeometry(None, None).virtual(np.array([100.0, 100.0]))
     p = Patch(img, view, ((100.0, 100.0), (120.0, 120.0), 0.0), 40)
     lv = PatchLevels(20.0, 235.0, 127.0, 215.0, 1.0)
@@ -43,30 +24,6 @@ def test_lines_needs_white_quadrants():
     assert _quadrants_white(p, lv, bars) > 0.85
     dark = Patch(np.full((200, 200), 30, np.uint8), view, ((100.0, 100.0), (120.0, 120.0), 0.0), 40)
     assert _quadrants_white(dark, lv, bars) == 0.0
-
-
-def _board_pattern(*, bars: int = 2, exposure: float = 1.0, line: bool = False, seed: int = 0):
-    """An 18 px pattern on a 36 px board, drawn at 8x and area-averaged, gray 90 ground; the board's white
-    is ``90 + 165 * exposure`` before clipping at 255 (overexposed above 1). Returns image and true centre."""
-    S, diam = 8, 18.0
-    big = np.full((120 * S, 188 * S), 90, np.uint8)
-    cx, cy = 94 * S, 60 * S
-    side = int(2 * diam * S)
-    cv2.rectangle(big, (cx - side // 2, cy - side // 2), (cx + side // 2, cy + side // 2), 255, -1)
-    w = int(0.1 * diam * S)
-    cv2.circle(big, (cx, cy), int(diam / 2 * S - w / 2), 0, w)
-    d = 0.38 * diam * S / np.sqrt(2)
-    for s in (1, -1)[:bars]:
-        cv2.line(big, (int(cx - d), int(cy - s * d)), (int(cx + d), int(cy + s * d)), 0, w)
-    if line:  # a dark line across the whole board, through the centre, along the drawn bar
-        L = 3 * diam * S
-        cv2.line(big, (int(cx - L), int(cy + L)), (int(cx + L), int(cy - L)), 0, w)
-    small = cv2.resize(big, (188, 120), interpolation=cv2.INTER_AREA).astype(np.float64)
-    img = np.full((480, 752), 90.0)
-    img[180:300, 282:470] = 90 + (small - 90) * exposure
-    img += np.random.default_rng(seed).normal(0, 2.0, img.shape)
-    # pixel (i, j) of the 8x drawing covers small pixel (i + 0.5) / 8 - 0.5
-    return np.clip(img, 0, 255).astype(np.uint8), (282 + (cx + 0.5) / S - 0.5, 180 + (cy + 0.5) / S - 0.5)
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -78,13 +35,13 @@ def test_a_ring_with_one_bar_is_never_the_pattern(seed):
 
     det = crossdet.Detector(None)
     for bars, exposure in ((2, 1.0), (2, 2.5)):
-        img, c = _board_pattern(bars=bars, exposure=exposure, seed=seed)
+        img, c = board_pattern(bars=bars, exposure=exposure, seed=seed)
         found = det.detect(img)
         assert found, (bars, exposure)
         assert np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 0.5
     for kw in (dict(bars=1, exposure=2.5), dict(bars=1, exposure=2.5, line=True), dict(bars=1, exposure=0.7),
                dict(bars=1, exposure=1.0), dict(bars=0, exposure=2.5)):
-        img, _ = _board_pattern(seed=seed, **kw)
+        img, _ = board_pattern(seed=seed, **kw)
         assert det.detect(img) == [], kw
 
 

@@ -1,7 +1,5 @@
 """Detector against rendered ground truth, several cameras, and bad input."""
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 

@@ -9,7 +9,7 @@ import pytest
 
 import fisheye
 from crossdet import Detector, DetectorParams
-from crossdet.detector.proportions import Proportions, proportions
+from crossdet.detector.proportions import proportions
 from crossdet.evaluate import dataset_pattern
 from tests.helpers import dataset_frame
 

@@ -1,7 +1,6 @@
 """The detector on real photos (CMU MBZIRC dev split, perspective, uncalibrated): recall bar asserted."""
 
 import cv2
-import numpy as np
 import pytest
 
 import crossdet

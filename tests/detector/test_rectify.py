@@ -1,17 +1,10 @@
 """The rectified patch: two-circle rectification, conics, the interpolated patch map, virtual views, ring edges."""
 
-import subprocess
-import sys
-from dataclasses import replace
-
 import cv2
 import numpy as np
 import pytest
 
-import crossdet
 import fisheye
-from crossdet.detector.candidates import ring_candidates
-from crossdet.detector.params import DetectorParams
 from crossdet.detector.rectify import concentric_rectification, conic, ellipse_affine
 
 

@@ -1,31 +1,11 @@
 """The sub-pixel centre: the dark-mass crossing and the bars' edges."""
 
-import subprocess
-import sys
-from dataclasses import replace
-
 import cv2
 import numpy as np
 import pytest
 
 import crossdet
-import fisheye
-from crossdet.detector.candidates import ring_candidates
-from crossdet.detector.params import DetectorParams
-from crossdet.detector.rectify import concentric_rectification, conic, ellipse_affine
-
-
-def _draw_pattern(img, c, diameter):
-    """Board, black ring (outer diameter ``diameter``, width 0.1 of it) and X bars, drawn at 8x and shrunk."""
-    S = 8
-    big = cv2.resize(img, None, fx=S, fy=S, interpolation=cv2.INTER_NEAREST)
-    cx, cy, R = int(c[0] * S), int(c[1] * S), diameter * S / 2
-    cv2.rectangle(big, (int(cx - 1.5 * R), int(cy - 1.5 * R)), (int(cx + 1.5 * R), int(cy + 1.5 * R)), 235, -1)
-    cv2.circle(big, (cx, cy), int(0.9 * R), 20, int(0.2 * R))
-    for a in (45, 135):
-        d = 0.76 * R * np.array([np.cos(np.radians(a)), np.sin(np.radians(a))])
-        cv2.line(big, (int(cx - d[0]), int(cy - d[1])), (int(cx + d[0]), int(cy + d[1])), 20, int(0.2 * R))
-    return cv2.resize(big, (img.shape[1], img.shape[0]), interpolation=cv2.INTER_AREA)
+from tests.detector.drawn import draw_pattern_on
 
 
 def _refine_reference(img, valid, radius, R, inner, center, angles, white, contrast, iterations=3):
@@ -69,7 +49,7 @@ def test_compiled_bar_crossing_matches_the_numpy_reference(seed):
 
     rng = np.random.default_rng(seed)
     c = rng.uniform(90, 110, 2)
-    img = _draw_pattern(np.full((200, 200), 90, np.uint8), tuple(c), rng.uniform(30, 80))
+    img = draw_pattern_on(np.full((200, 200), 90, np.uint8), tuple(c), rng.uniform(30, 80))
     img = np.clip(img + rng.normal(0, 4, img.shape), 0, 255).astype(np.uint8)
     ell = (tuple(c + rng.normal(0, 1, 2)), (60.0, 55.0), float(rng.uniform(0, 180)))
     p = Patch(img, ViewGeometry(None, None).virtual(np.array(ell[0])), ell, int(rng.choice([16, 28, 40])))

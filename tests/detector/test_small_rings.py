@@ -1,18 +1,13 @@
 """Small rings: the faint test, lone crosses, grey and dark boards, snapping an outline onto a ring."""
 
-import subprocess
-import sys
-from dataclasses import replace
-
 import cv2
 import numpy as np
 import pytest
 
 import crossdet
 import fisheye
-from crossdet.detector.candidates import ring_candidates
 from crossdet.detector.params import DetectorParams
-from crossdet.detector.rectify import concentric_rectification, conic, ellipse_affine
+from tests.detector.drawn import small_ring_found
 
 
 def _small_pattern(*, ring=True, bars=2, contrast=30.0, noise=3.0, seed=0, angle=30.0, reach=0.76, width=0.2):
@@ -116,26 +111,13 @@ def test_a_lone_cross_reaching_its_ring_hypothesis_is_not_a_pattern():
     assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
 
 
-def _small_ring_found(spec: str, seed: int, index: int, params: DetectorParams | None = None) -> np.ndarray:
-    """Render frame ``index`` of ``spec`` and ``seed``, check that it shows a whole 9-12 px ring, and that the
-    detector (default ``params``) finds it (closing variant) within 0.5 px of the labelled centre; returns the image."""
-    from tests.helpers import dataset_frame
-
-    image, label = dataset_frame(spec, seed, index)
-    assert label["in_view"] == "full" and 9 < label["ring_diameter_px"] < 12
-    found = crossdet.Detector(fisheye.default_camera(), params).detect(image)
-    assert found and found[0].variant == "closing"
-    assert np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
-    return image
-
-
 @pytest.mark.parametrize("seed,index", [(0, 26), (3, 30)])
 def test_a_grey_board_s_small_ring_is_fitted_inside_the_board_s_frame(seed, index, monkeypatch):
     """Rendered frames of the default spec: an 11 px ring on a grey board over bright ground (sand, concrete), whose
     strokes are too thin for the closing and too noisy for the faint test. The gray-level model finds it within
     0.5 px when it fits the pixels inside the board's dark frame only; a window reaching the frame (1.35 ring radii)
     takes its blurred edge for residuals and rejects the ring."""
-    image = _small_ring_found("default", seed, index)
+    image = small_ring_found("default", seed, index)
     # the model's window past the frame's inner edge loses it (these rings pass no other test)
     assert crossdet.Detector(fisheye.default_camera(), DetectorParams(model_extent=1.35)).detect(image) == []
 
@@ -166,7 +148,7 @@ def test_a_snapped_small_ring_is_verified_from_ten_gray_levels(seed, index):
     """Rendered frames of the default spec (a 10 px ring on a grey board, an 11.6 px ring on a clipped one): the
     outline snapped onto the ring measures 10-15 gray levels of ring contrast, under the old bar of 15; verified
     from ``snap_min_contrast`` (10) on, the ring is found within 0.5 px, and with 15 it is lost."""
-    image = _small_ring_found("default", seed, index)
+    image = small_ring_found("default", seed, index)
     assert crossdet.Detector(fisheye.default_camera(), DetectorParams(snap_min_contrast=15.0)).detect(image) == []
 
 
@@ -176,7 +158,7 @@ def test_a_snapped_small_outline_gets_the_ring_s_shape(seed, index, monkeypatch)
     (``snap_ring``), is still off in shape (turned or squeezed by a few degrees or a tenth), so its 1 px strokes
     fall off the hypothesis' annulus. Fitting the shape too (``_snap_shape``) finds the ring within 0.5 px; without
     it the frame is lost."""
-    image = _small_ring_found("default", seed, index)
+    image = small_ring_found("default", seed, index)
     fixed = DetectorParams(snap_shape_turn_deg=0.0, snap_shape_squeeze=0.0)
     assert crossdet.Detector(fisheye.default_camera(), fixed).detect(image) == []
 

@@ -1,9 +1,5 @@
 """Thresholds and board regions: masks, merging, pyramid levels from the altitude, the board-first search."""
 
-import subprocess
-import sys
-from dataclasses import replace
-
 import cv2
 import numpy as np
 import pytest
@@ -12,20 +8,7 @@ import crossdet
 import fisheye
 from crossdet.detector.candidates import ring_candidates
 from crossdet.detector.params import DetectorParams
-from crossdet.detector.rectify import concentric_rectification, conic, ellipse_affine
-
-
-def _small_ring_found(spec: str, seed: int, index: int, params: DetectorParams | None = None) -> np.ndarray:
-    """Render frame ``index`` of ``spec`` and ``seed``, check that it shows a whole 9-12 px ring, and that the
-    detector (default ``params``) finds it (closing variant) within 0.5 px of the labelled centre; returns the image."""
-    from tests.helpers import dataset_frame
-
-    image, label = dataset_frame(spec, seed, index)
-    assert label["in_view"] == "full" and 9 < label["ring_diameter_px"] < 12
-    found = crossdet.Detector(fisheye.default_camera(), params).detect(image)
-    assert found and found[0].variant == "closing"
-    assert np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
-    return image
+from tests.detector.drawn import small_ring_found
 
 
 @pytest.mark.render
@@ -41,7 +24,7 @@ def test_a_board_merged_with_a_bright_roof_is_the_roof_blob_s_brightest_pixels(s
 
     from tests.helpers import dataset_frame
 
-    image = _small_ring_found("default", seed, index, DetectorParams(stages=SEARCH_STAGES))
+    image = small_ring_found("default", seed, index, DetectorParams(stages=SEARCH_STAGES))
     (cx, cy) = dataset_frame("default", seed, index)[1]["center_px"]
     p = DetectorParams()
     boxes = roof_blobs(bright_binary(pyramid(image, 2)[1], p), p, image.shape)
