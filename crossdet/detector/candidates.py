@@ -78,14 +78,14 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     if hi - lo < 0.4 * (1.0 - params.proportions.inner):
         return None  # one edge only: not a ring (the two edges are 0.2 radii apart on MBZIRC's pattern)
     got = _ring_arcs(q[rho > 0.5 * (lo + hi)], q[rho <= 0.5 * (lo + hi)], max_res, 0.35,
-                     inner_ratio=params.proportions.cut_inner_ratio(*params.cut_inner_ratio))
+                     inner_ratio=params.cut_inner_band)
     if got is not None:
         return got
     runs = _longest_off_border_runs(off)
     if len(runs) >= 2 and len(runs[-2]) >= 12:
         # the outer arc is the longer one (on a ring cut by the border, the inner arc is cut shorter)
         got = _ring_arcs(pts[runs[-1]], pts[runs[-2]], max_res, 0.35,
-                         inner_ratio=params.proportions.cut_inner_ratio(*params.cut_inner_ratio))
+                         inner_ratio=params.cut_inner_band)
     if got is None and runs and len(runs[-1]) >= 40:
         got = _ring_arcs(pts[runs[-1]], None, max_res, 0.5, max_axis_ratio=params.max_axis_ratio)
     return got
@@ -190,7 +190,7 @@ def _hollow_ring(cnt, contours, hier, child: int, params: DetectorParams, max_re
         k = hier[k, 0]
     area = cv2.contourArea(cnt)
     # cheap test first: the polygon's own area stands in for the ellipse's (within 30 %)
-    lo, hi = params.proportions.hole_fraction(params.min_hole_fraction, params.max_hole_fraction)
+    lo, hi = params.hole_band
     if area <= 0 or not 0.7 * lo <= holes / area <= 1.3 * hi:
         return None
     ell = cv2.fitEllipseDirect(cnt)
@@ -249,7 +249,7 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     # early filter: outer boundaries (no parent), long enough, with a hole (unless cut rings or hulls are wanted)
     lengths = np.fromiter(map(len, contours), np.int64, len(contours))
     # a ring a pixel or so wide (a pattern thinner than MBZIRC's) is often broken for a pixel: no hole
-    thin = params.proportions.ring_scale < 0.75
+    thin = params.proportions.thin_ring
     keep = outer_contours(lengths, hier, params.min_contour_points, partial or hull or thin)
     ox, oy = offset
     arcs: list = []  # a thin ring's pieces (``_arc_rings``)
@@ -389,7 +389,7 @@ def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], para
     p99 = int(np.searchsorted(hist, quantile * hist[-1]))  # the 99th percentile's gray level
     b = (crop >= min(250.0, p99 - params.blob_margin)).astype(np.uint8)
     contours, _ = cv2.findContours(b, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    ratio = params.proportions.board_ring(params.board_ring_ratio)
+    ratio = params.board_ring_band
     lo, hi = params.min_ring_px / ratio, 2 * params.closing_max_px / ratio
     out = []
     # a pattern with less ink than MBZIRC's (thinner strokes) leaves more of the disk as bright as the board
@@ -503,7 +503,7 @@ def board_hull_candidates(bright: np.ndarray, params: DetectorParams, *, camera:
     if not contours:
         return []
     lo, hi = HULL_BOARD_PX[0] / 2, HULL_BOARD_PX[1] / 2  # half-resolution px
-    ratio = params.proportions.board_ring(params.board_ring_ratio)
+    ratio = params.board_ring_band
     wh = np.array([cv2.boundingRect(c)[2:] for c in contours])
     side, short = wh.max(axis=1), wh.min(axis=1)
     boards = []

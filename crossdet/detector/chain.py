@@ -63,9 +63,9 @@ class Verifier:
         self.geometry = geometry
         self.camera = camera
         #: ``model``'s size limit: strokes under a pixel or two, at larger sizes for strokes thinner than MBZIRC's
-        ring = params.proportions.ring_scale
-        self.model_max_px = params.model_max_px if ring >= 0.75 else min(params.closing_max_px,
-                                                                          params.model_max_px / ring)
+        shape = params.proportions
+        self.model_max_px = (min(params.closing_max_px, params.model_max_px / shape.ring_scale) if shape.thin_ring
+                             else params.model_max_px)
 
     def candidate_variant(self, minor_px: float, partial: bool) -> str:
         """A ring cut by the border goes to ``lines`` (when allowed), any other by its size."""
@@ -110,7 +110,7 @@ class Verifier:
         if lv0 is None or lv0.contrast < 0.5 * self.params.min_contrast:
             return patch  # no ring-on-white here: rejected by the caller, skip the refits
         r_hi = 1.65 if small else 1.27
-        if self.params.proportions.ring_scale < 0.75:
+        if self.params.proportions.thin_ring:
             r_hi = 1.15  # a thin ring's outline runs along it; farther out, the board's frame has the stronger edge
         edge = patch.edge(rising=True, r_hi=r_hi)
         if edge is None:
@@ -188,7 +188,7 @@ class Verifier:
         need = p.faint_min_contrast if small else 0.5 * p.min_contrast
         bent = cand.residual > p.max_fit_residual  # not an ellipse in the image: the precheck's samples would miss it
         if not cand.partial and not bent and not _ring_contrast_ok(gray, cand.ellipse, need,
-                                                                    thin=p.proportions.ring_scale < 0.75):
+                                                                    thin=p.proportions.thin_ring):
             t["verification"] += clock() - t0
             return None
         if work is not None:

@@ -278,6 +278,29 @@ class DetectorParams:
         """``pattern`` in ring radii (``crossdet.detector.proportions``)."""
         return proportions(self.pattern)
 
+    # the bands above, tuned on MBZIRC's pattern, mapped onto ``pattern`` once (the candidates read them for every
+    # contour); on MBZIRC's pattern they are the fields themselves
+
+    @cached_property
+    def hole_band(self) -> tuple[float, float]:
+        """``(min_hole_fraction, max_hole_fraction)`` for ``pattern`` (``Proportions.hole_fraction``)."""
+        return self.proportions.hole_fraction(self.min_hole_fraction, self.max_hole_fraction)
+
+    @cached_property
+    def cut_inner_band(self) -> tuple[float, float]:
+        """``cut_inner_ratio`` for ``pattern`` (``Proportions.cut_inner_ratio``)."""
+        return self.proportions.cut_inner_ratio(*self.cut_inner_ratio)
+
+    @cached_property
+    def bar_width_band(self) -> tuple[float, float]:
+        """``bar_width_range`` for ``pattern`` (``Proportions.bar_width``)."""
+        return self.proportions.bar_width(*self.bar_width_range)
+
+    @cached_property
+    def board_ring_band(self) -> float:
+        """``board_ring_ratio`` for ``pattern`` (``Proportions.board_ring``)."""
+        return self.proportions.board_ring(self.board_ring_ratio)
+
     def without(self, *names: str) -> "DetectorParams":
         """A copy with the named search stages and rescues turned off (``"board_blobs"``, ``"snap"``, ...)."""
         bad = sorted(n for n in names if n not in SEARCH_STAGES and n not in RESCUES)

@@ -48,7 +48,7 @@ def _scaled(cand: RingCandidate, ratio: float) -> RingCandidate:
 
 _SPOKES = np.linspace(0, 2 * np.pi, 24, endpoint=False)
 _RADII = np.array([0.92, 0.97, 1.12, 1.2])
-#: a ring a pixel or so wide (``ring_scale`` under 0.75): its outline runs along it, the ring samples straddle it
+#: a ring a pixel or so wide (``Proportions.thin_ring``): its outline runs along it, the ring samples straddle it
 _THIN_RADII = np.array([0.96, 1.01, 1.12, 1.2])
 _UC = np.outer(_RADII, np.cos(_SPOKES))  # (4, 24) unit-circle samples at the four radii
 _US = np.outer(_RADII, np.sin(_SPOKES))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 from fisheye import MBZIRC, PatternSpec
 
@@ -34,40 +35,51 @@ class Proportions:
     stroke: float     #: the ring's stroke width, of the ring's outer *diameter* (0.1 on MBZIRC's)
     white_half: float = 1.33  #: half the board's white square inside its dark frame
 
-    @property
+    @cached_property
     def ring_band(self) -> tuple[float, float]:
         """The annulus sampled as the ring's ink: its middle 60 % (clear of both blurred edges)."""
         w = 1.0 - self.inner
         return round(self.inner + 0.2 * w, 6), round(1.0 - 0.2 * w, 6)
 
-    @property
+    @cached_property
     def inner_disk(self) -> float:
         """Radius of the disk inside the ring sampled as cross and board: 0.02 inside the bars' tips, or 0.06
         inside the ring's inner edge when that is nearer (0.74 on MBZIRC's pattern)."""
         return round(min(self.tip, self.inner - 0.04) - 0.02, 6)
 
-    @property
+    @cached_property
     def bar_scale(self) -> float:
         """The bars' width relative to MBZIRC's (the bands tuned on MBZIRC's pattern are scaled by it)."""
         return round(self.bar_half / 0.1, 9)
 
-    @property
+    @cached_property
     def ring_scale(self) -> float:
         """The ring's stroke relative to MBZIRC's."""
         return round((1.0 - self.inner) / 0.2, 9)
 
-    @property
+    @cached_property
+    def thin_ring(self) -> bool:
+        """A ring stroke under 0.75 of MBZIRC's: a pixel or so wide where MBZIRC's is two or three, so it is broken
+        in places (its outline may have no hole), and its outline runs along it rather than outside it."""
+        return self.ring_scale < 0.75
+
+    @cached_property
+    def thin_bars(self) -> bool:
+        """Bars under 0.75 of MBZIRC's width: a pixel or two in a patch, missed by a bar angle a degree off."""
+        return self.bar_scale < 0.75
+
+    @cached_property
     def ink_share(self) -> float:
         """The share of the ring's disk that is ink: the ring and the two bars (0.54 on MBZIRC's pattern)."""
         bars = 2 * (2 * self.bar_half) * (2 * self.tip) - (2 * self.bar_half) ** 2
         return (1.0 - self.inner ** 2) + bars / math.pi
 
-    @property
+    @cached_property
     def ink_scale(self) -> float:
         """``ink_share`` relative to MBZIRC's."""
         return round(self.ink_share / _MBZIRC_INK, 9)
 
-    @property
+    @cached_property
     def ring_board(self) -> float:
         """The ring's outer diameter over the board's side."""
         return 1.0 / self.board_half

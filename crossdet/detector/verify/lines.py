@@ -22,7 +22,7 @@ def verify_lines(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvid
     edges = cv2.Canny(blur, lo, 2 * lo)
     edges[~_disk(p, INNER - 0.02)] = 0
     lines = hough_lines(edges, int(0.35 * p.R), max_lines=40)
-    wlo, whi = params.proportions.bar_width(*params.bar_width_range)
+    wlo, whi = params.bar_width_band
     # every pair of nearly parallel lines at a bar width apart, as the bar's (mid rho, theta), strongest first
     bars = parallel_pairs(lines, np.radians(4), np.float32(wlo * p.R), np.float32(whi * p.R))
     if len(bars) < 2:

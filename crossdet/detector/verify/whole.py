@@ -135,8 +135,10 @@ def broken_arms(p: Patch, lv: PatchLevels, center, angles: tuple[float, float], 
     dx, dy = dx[disk], dy[disk]
     img = p.img.ravel()[disk]
     need = depth * max(lv.contrast, 1.0)
-    thin = shape.bar_scale < 0.75
-    half = max(_ARM_HALF_WIDTH * shape.bar_scale, 1.5 / p.R) if thin else _ARM_HALF_WIDTH * shape.bar_scale
+    thin = shape.thin_bars
+    half = _ARM_HALF_WIDTH * shape.bar_scale
+    if thin:
+        half = max(half, 1.5 / p.R)
     turns = _THIN_TURNS if thin else (0.0,)
     n = 0
     for a in angles:
