@@ -1,5 +1,7 @@
 """Drawn and rendered patterns shared by the detector's tests."""
 
+import math
+
 import cv2
 import numpy as np
 
@@ -55,3 +57,36 @@ def small_ring_found(spec: str, seed: int, index: int, params: DetectorParams | 
     assert found and found[0].variant == "closing"
     assert np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
     return image
+
+
+def draw_pattern(spec: fisheye.PatternSpec, ring_px: float, *, shape=(480, 640), center=(331.3, 236.7),
+                 angle_deg: float = 17.0, blur: float = 0.7, noise: float = 2.0, seed: int = 0) -> np.ndarray:
+    """The pattern drawn from its spec (metres scaled to ``ring_px`` for the ring's outer diameter) on a white board
+    with its frame, on grey ground: drawn 8x larger and area-averaged (exact coverage), blurred, with noise."""
+    k = 8
+    H, W = shape
+    img = np.full((H * k, W * k), 110, np.uint8)
+    s = ring_px * k / spec.ring_outer_m  # big px per metre
+    c = np.array(center) * k + (k - 1) / 2
+    t = math.radians(angle_deg)
+    R = np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
+
+    def poly(half_w, half_h, rot=R):
+        pts = np.array([[-half_w, -half_h], [half_w, -half_h], [half_w, half_h], [-half_w, half_h]]) * s
+        return (pts @ rot.T + c).astype(np.int32)
+
+    cv2.fillConvexPoly(img, poly(spec.board_m / 2, spec.board_m / 2), int(255 * spec.frame / spec.white * 0.9))
+    inner = spec.board_m / 2 - spec.frame_m
+    cv2.fillConvexPoly(img, poly(inner, inner), 240)
+    ci = tuple(int(v) for v in c)
+    cv2.circle(img, ci, int(spec.ring_outer_m / 2 * s), 12, -1)
+    cv2.circle(img, ci, int(spec.ring_inner_m / 2 * s), 240, -1)
+    for a in (45.0, 135.0):
+        ta = t + math.radians(a)
+        Ra = np.array([[math.cos(ta), -math.sin(ta)], [math.sin(ta), math.cos(ta)]])
+        cv2.fillConvexPoly(img, poly(spec.bar_length_m / 2, spec.bar_width_m / 2, Ra), 12)
+    small = cv2.resize(img, (W, H), interpolation=cv2.INTER_AREA).astype(np.float64)
+    if blur:
+        small = cv2.GaussianBlur(small, (0, 0), blur)
+    small += np.random.default_rng(seed).normal(0, noise, small.shape)
+    return np.clip(np.rint(small), 0, 255).astype(np.uint8)

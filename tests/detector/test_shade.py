@@ -9,7 +9,7 @@ import pytest
 
 import fisheye
 from crossdet import Detector, DetectorParams
-from tests.detector.test_pattern_spec import draw_pattern
+from tests.detector.drawn import draw_pattern
 
 CENTRE = np.array((331.3, 236.7)) + 3.5 / 8  # draw_pattern's centre, in pixel-centre coordinates
 
