@@ -3,7 +3,6 @@ several proportions, rendered thin-pattern frames, frames without a pattern."""
 
 import math
 
-import cv2
 import numpy as np
 import pytest
 
