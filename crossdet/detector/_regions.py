@@ -239,12 +239,12 @@ def region_boxes(bx0, by0, bw, bh, speck, hole_side, has_hole, lo, hi, board_max
     large arrays are the blobs too large for a region whose hole looks like a ring (``want_large`` only).
     """
     n = bx0.shape[0]
-    boxes = np.empty((n, 4), np.int64)
+    boxes = np.zeros((n, 4), np.int64)  # zeros: the rows past m and n_large are returned too
     holed = np.zeros(n, np.bool_)
-    area = np.empty(n, np.int64)
-    hole_px = np.empty(n, np.float64)
-    large_boxes = np.empty((n, 4), np.int64)
-    large_hole = np.empty(n, np.float64)
+    area = np.zeros(n, np.int64)
+    hole_px = np.zeros(n, np.float64)
+    large_boxes = np.zeros((n, 4), np.int64)
+    large_hole = np.zeros(n, np.float64)
     m = 0
     n_large = 0
     for i in range(n):

@@ -1,0 +1,28 @@
+"""The compiled kernels give, call for call, the bytes the numba kernels they replace gave (``kernel_calls``)."""
+
+import gzip
+import json
+
+import pytest
+
+from tests.detector.kernel_calls import GOLDEN, KERNELS, record
+from tests.helpers import CMU_DATA
+
+pytestmark = pytest.mark.skipif(not CMU_DATA.exists(), reason=f"the record includes real photos, not found at {CMU_DATA}")
+
+
+def test_every_kernel_call_matches_the_record():
+    with gzip.open(GOLDEN, "rt") as f:
+        golden = json.load(f)
+    now = record()
+    assert sorted(golden) == sorted(f"{m}.{n}" for m, ns in KERNELS.items() for n in ns)
+    report = []
+    for name, calls in sorted(golden.items()):
+        got = now.get(name, {})
+        differ = sum(got[k] != v for k, v in calls.items() if k in got)
+        unseen = sum(k not in got for k in calls)
+        new = sum(k not in calls for k in got)
+        if differ or unseen or new:
+            report.append(f"{name}: {differ} outputs differ, {unseen} recorded inputs not seen, {new} new inputs"
+                          f" (of {len(calls)})")
+    assert not report, "\n".join(report)
