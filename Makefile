@@ -12,7 +12,7 @@ $(BIN)/python:
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 
-$(STAMP): pyproject.toml | $(BIN)/python
+$(STAMP): pyproject.toml $(wildcard fisheye/*.pyx fisheye/*.pxd crossdet/detector/*.pyx crossdet/detector/*.pxd crossdet/detector/verify/*.pyx) | $(BIN)/python
 	$(BIN)/python -m pip install -q -e '.[render,dev,eval,dask,fly]'
 	touch $(STAMP)
 

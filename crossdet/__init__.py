@@ -1,8 +1,8 @@
 """crossdet: find the MBZIRC landing pattern (black ring + X cross) in fisheye or perspective frames.
 
-Light on purpose (numpy, OpenCV, numba and :mod:`fisheye`); never imports :mod:`render`. The detector lives in
-:mod:`crossdet.detector`; geometry, calibration, datasets, evaluation, the closed loop and the command line are
-its siblings.
+Light on purpose (numpy, OpenCV and :mod:`fisheye`; its kernels are compiled when the package is built); never
+imports :mod:`render`. The detector lives in :mod:`crossdet.detector`; geometry, calibration, datasets,
+evaluation, the closed loop and the command line are its siblings.
 """
 
 from .detector import SEARCH_STAGES, STAGES, VARIANTS, Detection, Detector, DetectorParams, WorkBudget, step_fraction

@@ -10,7 +10,6 @@ import argparse
 import importlib.util
 import json
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -211,45 +210,6 @@ def _calibrate(a) -> int:
     return 0
 
 
-_COMPILE = """
-import time, fisheye, crossdet
-t = time.perf_counter()
-cams = [None, fisheye.default_camera()] + ([fisheye.load_camera(CAMERA)] if CAMERA else [])
-for cam in cams:
-    crossdet.Detector(cam).warmup()
-print(round(time.perf_counter() - t, 1))
-"""
-
-
-def _compile(a) -> int:
-    """``crossdet compile``: the detector's numba kernels compiled once into a cache folder, in a fresh process
-    whose ``NUMBA_CACHE_DIR`` is that folder (numba reads it when it is first imported)."""
-    out = Path(a.cache_dir).resolve() if a.cache_dir else None
-    env = dict(os.environ)
-    if out is not None:
-        if out.exists() and not out.is_dir():
-            raise ValueError(f"--cache-dir {a.cache_dir}: exists and is not a folder")
-        out.mkdir(parents=True, exist_ok=True)
-        if not os.access(out, os.W_OK):
-            raise ValueError(f"--cache-dir {a.cache_dir}: not writable")
-        env["NUMBA_CACHE_DIR"] = str(out)
-    if a.camera:
-        import fisheye
-
-        fisheye.load_camera(a.camera)  # a bad file is one line here, not a traceback from the child
-    code = _COMPILE.replace("CAMERA", repr(str(Path(a.camera).resolve())) if a.camera else "None")
-    res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
-    if res.returncode != 0:
-        last = (res.stderr.strip().splitlines() or ["no message"])[-1]
-        raise RuntimeError(f"compiling the kernels failed: {last}")
-    where = out if out is not None else Path(__file__).resolve().parent
-    n = sum(1 for _ in where.rglob("*.nbi"))
-    print(f"kernels compiled or loaded in {res.stdout.strip()} s; {n} cache index files under {where}")
-    if out is not None:
-        print(f"run flight code with NUMBA_CACHE_DIR={out} to load them instead of compiling")
-    return 0
-
-
 def _fly(a) -> int:
     require_extra("fly", "filterpy", "osqp", "scipy")
     if a.detector == "render":
@@ -423,10 +383,6 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--out", help="folder for log.jsonl, summary.json and tracks.png")
     f.add_argument("--json", action="store_true", help="print one summary JSON object")
     f.set_defaults(fn=_fly)
-    k = sub.add_parser("compile", help="compile the detector's kernels once, into a cache folder flight code loads")
-    k.add_argument("--cache-dir", help="the cache folder (default: next to the package, as numba does)")
-    k.add_argument("--camera", help="also warm up this camera file's model")
-    k.set_defaults(fn=_compile)
     c = sub.add_parser("calibrate", help="camera mount angles and time offset from a flight log over a static pattern")
     c.add_argument("log", help="JSON flight log (crossdet.calibrate.save_flight_log format)")
     c.set_defaults(fn=_calibrate)

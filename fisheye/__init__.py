@@ -1,6 +1,6 @@
 """fisheye: camera models (Kannala-Brandt, pinhole, unified, double sphere), the lookup-table undistorter, camera files.
 
-Light on purpose: numpy, OpenCV, PyYAML and numba only.
+Light on purpose: numpy, OpenCV and PyYAML only; its kernels are compiled when the package is built.
 """
 
 from ._base import CameraModel

@@ -21,7 +21,7 @@ class LutUndistorter:
 
     A point costs: two subtractions and multiplications to normalise, the squared
     radius, one table read with linear interpolation and two multiplications --
-    no iteration, no square root, no trigonometry (compiled with numba).
+    no iteration, no square root, no trigonometry (compiled ahead of time, Cython).
 
     Parameters
     ----------

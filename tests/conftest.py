@@ -42,13 +42,3 @@ def pytest_collection_modifyitems(config, items):
         skip = pytest.mark.skip(reason=problem)
         for item in marked:
             item.add_marker(skip)
-
-
-@pytest.fixture(scope="session", autouse=True)
-def _compiled_kernels():
-    """The detector's compiled kernels loaded (or compiled, on a fresh install) once, before the first test, so
-    that no test's time includes them (``--durations`` shows this setup on its own)."""
-    import crossdet
-
-    crossdet.Detector(fisheye.default_camera()).warmup()
-    crossdet.Detector(None).warmup()

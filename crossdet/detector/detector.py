@@ -10,19 +10,14 @@ import numpy as np
 
 import fisheye
 
-from ._precheck_kernels import snap_ring
 from .budget import WorkBudget
 from .chain import Verifier
 from .detection import Detection
 from .frame import as_altitude, as_gray, step_fraction
 from .params import DetectorParams
-from .precheck import _SNAP_COS, _SNAP_RATIOS, _SNAP_SIN, _smooth_ring_contrast
 from .rectify import ViewGeometry
 from .search import SEARCH_STAGES, Frame, _stage_name, board_sizes, early_entries, new_frame, plan, planned_stages, run
 from .threshold import BoardRegion, board_rois, bright_binary, fine_threshold, ring_level, ring_min_px, threshold
-from .verify._faint_kernels import best_fourth_harmonic
-from .verify._pattern_fit import MBZIRC_SHAPE, PHI_TABLE, pattern_fit, pattern_search
-from .verify.faint import FAINT_SHIFTS
 
 __all__ = ["Detector", "SEARCH_STAGES", "STAGES"]
 
@@ -222,11 +217,12 @@ class Detector:
         return self.verifier.rectified_patch(gray, view, ell_v, R, partial=partial)
 
     def warmup(self) -> None:
-        """Load (or compile) the detector's compiled kernels now instead of on the first frames.
+        """Build the detector's per-camera tables now instead of on the first frames.
 
-        A fresh process spends a few hundred milliseconds on the first frame and a few more on the
-        first ring cut by the border; call this once at start-up so that flight frames run at their
-        usual speed. Runs the detector on drawn patterns (whole, and cut by the border).
+        The kernels are compiled when the package is built; what a fresh detector still builds on
+        its first frames are the camera's lookup tables and the cached patch grids of each ring size.
+        Call this once at start-up so that flight frames run at their usual speed. Runs the detector
+        on drawn patterns (whole, and cut by the border).
         """
         W, H = (752, 480) if self.camera is None else self.camera.size
         if self.camera is not None:
@@ -240,12 +236,3 @@ class Detector:
             for s in (1, -1):
                 cv2.line(img, (c[0] - d, c[1] - s * d), (c[0] + d, c[1] + s * d), 20, max(1, r // 8))
             self.detect(img)
-        # a failed small outline snapped onto a ring, a faint small ring's precheck and cross test (no warm-up
-        # frame needs them)
-        snap_ring(img, W / 2, H / 2, 20.0, 20.0, 0.0, _SNAP_RATIOS, 0.3, _SNAP_COS, _SNAP_SIN)
-        _smooth_ring_contrast(img, ((W / 2, H / 2), (20.0, 20.0), 0.0))  # the precheck's second look
-        best_fourth_harmonic(np.zeros((51, 51), np.uint8), 25.0, 14.0, FAINT_SHIFTS, 0.25, 0.68)  # the faint test's search
-        rng = np.random.default_rng(0)  # the model test's search and fit (``verify_model``)
-        u, y, one = rng.uniform(-1, 1, (16, 2)), rng.uniform(0, 255, 16), np.array([[0.0, 0.0, 0.0, 1.0]])
-        pattern_search(u, y, 0.01, 0.0, 0.01, one, PHI_TABLE, MBZIRC_SHAPE, np.empty(16))
-        pattern_fit(u, y, np.full((16, 2), -1, np.int64), 0.01, 0.0, 0.01, one, PHI_TABLE, MBZIRC_SHAPE, np.empty(16))

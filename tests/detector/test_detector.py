@@ -291,9 +291,9 @@ def test_ring_cut_by_the_border_is_found_inside_its_undistorted_patch(case):
 
 
 @pytest.mark.render
-def test_warmup_leaves_nothing_to_compile_for_flight_frames(tmp_path):
-    """After Detector.warmup() a fresh process detects a whole and a border-cut rendered pattern without
-    loading or compiling any further kernel specialisation (each would cost milliseconds in flight)."""
+def test_flight_frames_need_no_compiler(tmp_path):
+    """A fresh process detects a whole and a border-cut rendered pattern with the kernels built ahead of time:
+    numba (which the render extra keeps) is never imported, and no kernel module is a Python source."""
     import subprocess
     import sys
 
@@ -305,23 +305,19 @@ def test_warmup_leaves_nothing_to_compile_for_flight_frames(tmp_path):
     np.save(tmp_path / "whole.npy", whole)
     np.save(tmp_path / "cut.npy", cut)
     script = f"""
-import numpy as np, numba, crossdet, fisheye
 import sys
-def sigs():
-    mods = [m for k, m in list(sys.modules.items()) if k.split(".")[0] in ("crossdet", "fisheye")]
-    return {{(m.__name__, n): len(getattr(m, n).signatures) for m in mods for n in dir(m)
-             if isinstance(getattr(m, n), numba.core.registry.CPUDispatcher)}}
+import numpy as np, crossdet, fisheye
 det = crossdet.Detector(fisheye.default_camera())
-det.warmup()
-before = sigs()
 found = [det.detect(np.load(r"{tmp_path}/" + f)) for f in ("whole.npy", "cut.npy")]
-after = sigs()
-assert all(found), "warm-up frames or test frames not detected"
-print({{k: (before[k], after[k]) for k in after if after[k] != before[k]}})
+assert all(found), "test frames not detected"
+kernels = [m for k, m in sys.modules.items() if k.split(".")[0] in ("crossdet", "fisheye") and "kernels" in k]
+print("numba" in sys.modules, len(kernels), sorted(m.__file__.rsplit(".", 1)[1] for m in kernels)[-1])
 """
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.strip() == "{}", f"specialisations added after warmup: {out.stdout}"
+    numba_loaded, n_kernels, suffix = out.stdout.split()
+    assert numba_loaded == "False"
+    assert int(n_kernels) >= 10 and suffix == "so"
 
 
 @pytest.mark.parametrize("scene", [  # frame 23 of the far tuning set (`far`, --seed 70)

@@ -18,7 +18,8 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from numba import njit
+
+from ._guo_hall_kernels import _thin
 
 __all__ = ["guo_hall", "guo_hall_tables"]
 
@@ -53,36 +54,6 @@ def guo_hall_tables() -> tuple[np.ndarray, np.ndarray]:
 # neighbour offsets (dy, dx) for x1..x8: E, NE, N, NW, W, SW, S, SE (image rows grow downwards)
 _DY = np.array([0, -1, -1, -1, 0, 1, 1, 1], np.int64)
 _DX = np.array([1, 1, 0, -1, -1, -1, 0, 1], np.int64)
-
-
-@njit(cache=True, nogil=True)
-def _thin(img, t1, t2, dy, dx):  # pragma: no cover - compiled
-    H, W = img.shape
-    rm_y = np.empty(H * W, np.int64)
-    rm_x = np.empty(H * W, np.int64)
-    changed = True
-    while changed:
-        changed = False
-        for sub in range(2):
-            table = t1 if sub == 0 else t2
-            n = 0
-            for y in range(1, H - 1):
-                for x in range(1, W - 1):
-                    if img[y, x] == 0:
-                        continue
-                    code = 0
-                    for k in range(8):
-                        if img[y + dy[k], x + dx[k]]:
-                            code |= 1 << k
-                    if table[code]:
-                        rm_y[n] = y
-                        rm_x[n] = x
-                        n += 1
-            for i in range(n):
-                img[rm_y[i], rm_x[i]] = 0
-            if n:
-                changed = True
-    return img
 
 
 def guo_hall(mask: np.ndarray) -> np.ndarray:

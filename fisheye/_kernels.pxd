@@ -1,0 +1,42 @@
+# Per-point camera functions for other compiled loops: ``cimport fisheye._kernels``.
+from libc.math cimport atan2, sqrt
+
+
+cdef inline bint kb_project_c(double X, double Y, double Z, const double[:, ::1] K, const double[::1] D,
+                              double theta_max, double* u, double* v) noexcept nogil:
+    """One camera-frame point through the Kannala-Brandt model into ``u``, ``v``; False beyond theta_max."""
+    cdef double r = sqrt(X * X + Y * Y)
+    cdef double th = atan2(r, Z)
+    cdef double t2, rho, s, x, y
+    if th > theta_max or (r == 0.0 and Z <= 0.0):
+        u[0] = 0.0
+        v[0] = 0.0
+        return False
+    t2 = th * th
+    rho = th * (1 + t2 * (D[0] + t2 * (D[1] + t2 * (D[2] + t2 * D[3]))))
+    s = rho / r if r > 0 else 0.0
+    x = X * s
+    y = Y * s
+    u[0] = K[0, 0] * x + K[0, 1] * y + K[0, 2]
+    v[0] = K[1, 1] * y + K[1, 2]
+    return True
+
+
+cdef inline bint lut_point_c(double u, double v, const double[::1] table, double inv_step, double fx_inv,
+                             double fy_inv, double cx, double cy, double skew, double* x, double* y) noexcept nogil:
+    """One pixel through the lookup table into normalised ``x``, ``y``; False outside the table."""
+    cdef double wy = (v - cy) * fy_inv
+    cdef double wx = (u - cx - skew * wy) * fx_inv
+    cdef double t = (wx * wx + wy * wy) * inv_step
+    cdef Py_ssize_t k
+    cdef double f, s
+    if t < table.shape[0] - 1:
+        k = <Py_ssize_t>t
+        f = t - k
+        s = table[k] + f * (table[k + 1] - table[k])
+        x[0] = wx * s
+        y[0] = wy * s
+        return True
+    x[0] = 0.0
+    y[0] = 0.0
+    return False
