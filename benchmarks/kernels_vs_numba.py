@@ -91,14 +91,14 @@ def _frames():
     return [(name, img, det) for name, img, det in frames()]
 
 
-def _median_ms(fn, frames, repeat: int) -> float:
+def _times(fn, frames) -> list[float]:
+    """Seconds per frame of one pass."""
     times = []
-    for _ in range(repeat):
-        for img, det in frames:
-            t = time.perf_counter()
-            fn(img, det)
-            times.append(time.perf_counter() - t)
-    return 1e3 * float(np.median(times))
+    for img, det in frames:
+        t = time.perf_counter()
+        fn(img, det)
+        times.append(time.perf_counter() - t)
+    return times
 
 
 def main(argv=None) -> int:
@@ -124,19 +124,25 @@ def main(argv=None) -> int:
         cy, nb, ar = [], [], []
         for _ in range(a.repeat):  # alternate, so that a slower stretch of the machine hits both
             to_compiled()
-            cy.append(_median_ms(detect, frames, 1))
+            cy.append(_times(detect, frames))
             to_numba()
-            nb.append(_median_ms(detect, frames, 1))
-            ar.append(_median_ms(lambda img, det: aruco.detectMarkers(img), frames, 1))
+            nb.append(_times(detect, frames))
+            ar.append(_times(lambda img, det: aruco.detectMarkers(img), frames))
         to_compiled()
-    res.update(compiled_ms=round(float(np.median(cy)), 3), numba_ms=round(float(np.median(nb)), 3),
-               aruco_ms=round(float(np.median(ar)), 3))
+    cy, nb, ar = np.array(cy), np.array(nb), np.array(ar)  # (repeat, frames)
+    res.update(compiled_ms=round(1e3 * float(np.median(cy)), 3), numba_ms=round(1e3 * float(np.median(nb)), 3),
+               aruco_ms=round(1e3 * float(np.median(ar)), 3))
+    # per frame, the fastest of the passes: the least disturbed measurement of each
+    res["compiled_over_numba_per_frame_median"] = round(float(np.median(cy.min(0) / nb.min(0))), 3)
+    res["compiled_over_numba_total"] = round(float(cy.min(0).sum() / nb.min(0).sum()), 3)
     res["compiled_over_numba"] = round(res["compiled_ms"] / res["numba_ms"], 3)
     res["compiled_over_aruco"] = round(res["compiled_ms"] / res["aruco_ms"], 3)
     res["numba_over_aruco"] = round(res["numba_ms"] / res["aruco_ms"], 3)
     print(f"{res['frames']} frames x {a.repeat}: median per frame compiled {res['compiled_ms']} ms, numba "
           f"{res['numba_ms']} ms, ArUco {res['aruco_ms']} ms; compiled / numba = {res['compiled_over_numba']}, "
-          f"compiled / ArUco = {res['compiled_over_aruco']}, numba / ArUco = {res['numba_over_aruco']}")
+          f"compiled / ArUco = {res['compiled_over_aruco']}, numba / ArUco = {res['numba_over_aruco']}; per frame "
+          f"(fastest pass) compiled / numba: median {res['compiled_over_numba_per_frame_median']}, total "
+          f"{res['compiled_over_numba_total']}")
     if a.json:
         Path(a.json).write_text(json.dumps(res, indent=2) + "\n")
     return 0

@@ -2,9 +2,10 @@
 from libc.math cimport atan2, sqrt
 
 
-cdef inline bint kb_project_c(double X, double Y, double Z, const double[:, ::1] K, const double[::1] D,
+cdef inline bint kb_project_c(double X, double Y, double Z, const double* K, const double* D,
                               double theta_max, double* u, double* v) noexcept nogil:
-    """One camera-frame point through the Kannala-Brandt model into ``u``, ``v``; False beyond theta_max."""
+    """One camera-frame point through the Kannala-Brandt model into ``u``, ``v``; False beyond theta_max. ``K``:
+    the 3 x 3 intrinsics, row-major; ``D``: k1..k4."""
     cdef double r = sqrt(X * X + Y * Y)
     cdef double th = atan2(r, Z)
     cdef double t2, rho, s, x, y
@@ -17,20 +18,20 @@ cdef inline bint kb_project_c(double X, double Y, double Z, const double[:, ::1]
     s = rho / r if r > 0 else 0.0
     x = X * s
     y = Y * s
-    u[0] = K[0, 0] * x + K[0, 1] * y + K[0, 2]
-    v[0] = K[1, 1] * y + K[1, 2]
+    u[0] = K[0] * x + K[1] * y + K[2]
+    v[0] = K[4] * y + K[5]
     return True
 
 
-cdef inline bint lut_point_c(double u, double v, const double[::1] table, double inv_step, double fx_inv,
+cdef inline bint lut_point_c(double u, double v, const double* table, Py_ssize_t n, double inv_step, double fx_inv,
                              double fy_inv, double cx, double cy, double skew, double* x, double* y) noexcept nogil:
-    """One pixel through the lookup table into normalised ``x``, ``y``; False outside the table."""
+    """One pixel through the lookup table (``n`` entries) into normalised ``x``, ``y``; False outside the table."""
     cdef double wy = (v - cy) * fy_inv
     cdef double wx = (u - cx - skew * wy) * fx_inv
     cdef double t = (wx * wx + wy * wy) * inv_step
     cdef Py_ssize_t k
     cdef double f, s
-    if t < table.shape[0] - 1:
+    if t < n - 1:
         k = <Py_ssize_t>t
         f = t - k
         s = table[k] + f * (table[k + 1] - table[k])

@@ -12,7 +12,7 @@ __all__ = ["lut_undistort", "lut_point", "forward_map_kb", "kb_project", "kb_unp
 def kb_project(double X, double Y, double Z, const double[:, ::1] K, const double[::1] D, double theta_max):
     """One camera-frame point through the Kannala-Brandt model: (u, v, ok); atan2, valid to theta_max."""
     cdef double u, v
-    cdef bint ok = kb_project_c(X, Y, Z, K, D, theta_max, &u, &v)
+    cdef bint ok = kb_project_c(X, Y, Z, &K[0, 0], &D[0], theta_max, &u, &v)
     return u, v, ok
 
 
@@ -68,7 +68,7 @@ def lut_point(double u, double v, const double[::1] table, double inv_step, doub
               double cx, double cy, double skew):
     """One pixel through the lookup table: normalised ``(x, y, ok)``, ``ok`` False outside the table."""
     cdef double x, y
-    cdef bint ok = lut_point_c(u, v, table, inv_step, fx_inv, fy_inv, cx, cy, skew, &x, &y)
+    cdef bint ok = lut_point_c(u, v, &table[0], table.shape[0], inv_step, fx_inv, fy_inv, cx, cy, skew, &x, &y)
     return x, y, ok
 
 
@@ -79,7 +79,7 @@ def lut_undistort(const double[:, ::1] pts, double[:, ::1] out, const double[::1
     cdef double x, y
     with nogil:
         for i in range(pts.shape[0]):
-            if lut_point_c(pts[i, 0], pts[i, 1], table, inv_step, fx_inv, fy_inv, cx, cy, skew, &x, &y):
+            if lut_point_c(pts[i, 0], pts[i, 1], &table[0], table.shape[0], inv_step, fx_inv, fy_inv, cx, cy, skew, &x, &y):
                 out[i, 0] = x
                 out[i, 1] = y
             else:
@@ -98,7 +98,7 @@ def forward_map_kb(float[:, ::1] map_x, float[:, ::1] map_y, const double[:, ::1
                 X = kinv[0, 0] * u + kinv[0, 1] * v + kinv[0, 2]
                 Y = kinv[1, 0] * u + kinv[1, 1] * v + kinv[1, 2]
                 Z = kinv[2, 0] * u + kinv[2, 1] * v + kinv[2, 2]
-                if kb_project_c(X, Y, Z, k, d, theta_max, &pu, &pv):
+                if kb_project_c(X, Y, Z, &k[0, 0], &d[0], theta_max, &pu, &pv):
                     map_x[v, u] = <float>pu
                     map_y[v, u] = <float>pv
                 else:

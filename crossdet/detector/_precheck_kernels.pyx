@@ -6,7 +6,7 @@ import numpy as np
 from libc.math cimport M_PI, cos, rint, sin
 from libc.stdlib cimport free, malloc
 
-from crossdet.detector._sampling cimport bilinear, median_of
+from crossdet.detector._sampling cimport Image, bilinear, image_of, median_of
 
 __all__ = ["ellipse_ring_score", "ring_contrast", "ring_score", "snap_ring"]
 
@@ -50,11 +50,11 @@ def ring_contrast(const unsigned char[:, ::1] gray, double cx, double cy, double
     return white - dark, white - centre
 
 
-cdef double _ring_score(const unsigned char[:, ::1] gray, double cx, double cy, const double[::1] ex,
-                        const double[::1] ey, double scale) noexcept nogil:
+cdef double _ring_score(Image gray, double cx, double cy, const double* ex, const double* ey, Py_ssize_t K,
+                        double scale) noexcept nogil:
     cdef double ring = 0.0, out = 0.0, px, py, dark
     cdef Py_ssize_t k
-    for k in range(ex.shape[0]):
+    for k in range(K):
         px = scale * ex[k]
         py = scale * ey[k]
         dark = 1e9
@@ -63,37 +63,48 @@ cdef double _ring_score(const unsigned char[:, ::1] gray, double cx, double cy, 
         dark = min(dark, bilinear(gray, cx + 0.97 * px, cy + 0.97 * py))
         ring += dark
         out += max(bilinear(gray, cx + 1.12 * px, cy + 1.12 * py), bilinear(gray, cx + 1.2 * px, cy + 1.2 * py))
-    return (out - ring) / ex.shape[0]
+    return (out - ring) / K
 
 
 def ring_score(const unsigned char[:, ::1] gray, double cx, double cy, const double[::1] ex, const double[::1] ey,
                double scale):
     """Mean(white just outside the ellipse, radii 1.12-1.2) - mean(darkest on the ring, radii 0.86-0.97), over
     spokes from ``(cx, cy)`` to the ellipse points ``(cx + scale * ex, cy + scale * ey)``, sampled bilinearly."""
-    return _ring_score(gray, cx, cy, ex, ey, scale)
+    return _ring_score(image_of(gray), cx, cy, &ex[0], &ey[0], ex.shape[0], scale)
 
 
-cdef _ellipse_spokes(double w, double h, double ang_deg, const double[::1] cs, const double[::1] sn):
-    """Points of the ellipse ((0, 0), (w, h), ang) at the spoke angles (cosines ``cs``, sines ``sn``), from its centre."""
+cdef void _ellipse_spokes(double w, double h, double ang_deg, const double[::1] cs, const double[::1] sn, double* x,
+                          double* y) noexcept nogil:
+    """Points of the ellipse ((0, 0), (w, h), ang) at the spoke angles (cosines ``cs``, sines ``sn``), from its
+    centre, into ``x``, ``y``."""
     cdef double t = ang_deg * (M_PI / 180.0)
     cdef double c = cos(t), s = sin(t), px, py
     cdef Py_ssize_t K = cs.shape[0], k
-    ux = np.zeros(K)
-    uy = np.zeros(K)
-    cdef double[::1] x = ux, y = uy
     for k in range(K):
         px = cs[k] * w / 2
         py = sn[k] * h / 2
         x[k] = c * px - s * py
         y[k] = s * px + c * py
-    return ux, uy
+
+
+cdef double* _spokes(Py_ssize_t K) except NULL:
+    """Room for ``K`` spoke points in x, then y (free it)."""
+    cdef double* u = <double*>malloc(max(2 * K, 1) * sizeof(double))
+    if u == NULL:
+        raise MemoryError()
+    return u
 
 
 def ellipse_ring_score(const unsigned char[:, ::1] gray, double cx, double cy, double w, double h, double ang_deg,
                        const double[::1] cs, const double[::1] sn):
     """``ring_score`` of the ellipse ((cx, cy), (w, h), ang) itself, over the spokes ``cs, sn``."""
-    ux, uy = _ellipse_spokes(w, h, ang_deg, cs, sn)
-    return _ring_score(gray, cx, cy, ux, uy, 1.0)
+    cdef Py_ssize_t K = cs.shape[0]
+    cdef double* u = _spokes(K)
+    cdef double sc
+    _ellipse_spokes(w, h, ang_deg, cs, sn, u, u + K)
+    sc = _ring_score(image_of(gray), cx, cy, u, u + K, K, 1.0)
+    free(u)
+    return sc
 
 
 def snap_ring(const unsigned char[:, ::1] gray, double cx, double cy, double w, double h, double ang_deg,
@@ -102,8 +113,11 @@ def snap_ring(const unsigned char[:, ::1] gray, double cx, double cy, double w, 
     that best fits a dark ring on white (``ring_score``, spokes at angles with cosines ``cs`` and sines ``sn``).
     Coordinate search: a 5 x 5 grid of moves at the middle ratio, then the ratios, then a 3 x 3 grid at a third
     of the step, then the ratio +-1/3 of the ratios' step. Returns (score, cx, cy, ratio)."""
-    ux_a, uy_a = _ellipse_spokes(w, h, ang_deg, cs, sn)
-    cdef const double[::1] ux = ux_a, uy = uy_a
+    cdef Py_ssize_t K = cs.shape[0]
+    cdef double* ux = _spokes(K)
+    cdef double* uy = ux + K
+    _ellipse_spokes(w, h, ang_deg, cs, sn, ux, uy)
+    cdef Image im = image_of(gray)
     cdef double a = max(w, h) / 2
     cdef Py_ssize_t nr = ratios.shape[0], i, j, q
     cdef double bk = ratios[nr // 2]
@@ -113,12 +127,12 @@ def snap_ring(const unsigned char[:, ::1] gray, double cx, double cy, double w, 
             for j in range(-2, 3):
                 x = cx + j * shift / 2 * bk * a
                 y = cy + i * shift / 2 * bk * a
-                sc = _ring_score(gray, x, y, ux, uy, bk)
+                sc = _ring_score(im, x, y, ux, uy, K, bk)
                 if sc > best:
                     best, bx, by = sc, x, y
         for q in range(nr):  # the size
             k = ratios[q]
-            sc = _ring_score(gray, bx, by, ux, uy, k)
+            sc = _ring_score(im, bx, by, ux, uy, K, k)
             if sc > best:
                 best, bk = sc, k
         x0, y0 = bx, by
@@ -126,14 +140,15 @@ def snap_ring(const unsigned char[:, ::1] gray, double cx, double cy, double w, 
             for j in range(-1, 2):
                 x = x0 + j * shift / 6 * bk * a
                 y = y0 + i * shift / 6 * bk * a
-                sc = _ring_score(gray, x, y, ux, uy, bk)
+                sc = _ring_score(im, x, y, ux, uy, K, bk)
                 if sc > best:
                     best, bx, by = sc, x, y
         dk = (ratios[1] - ratios[0]) / 3 if nr > 1 else 0.0
         k0 = bk
         for q in range(2):  # the size, finer
             k = k0 - dk if q == 0 else k0 + dk
-            sc = _ring_score(gray, bx, by, ux, uy, k)
+            sc = _ring_score(im, bx, by, ux, uy, K, k)
             if sc > best:
                 best, bk = sc, k
+    free(ux)
     return best, bx, by, bk

@@ -6,7 +6,7 @@ import numpy as np
 from libc.math cimport M_PI, NAN, acos, cbrt, cos, fabs, isnan, rint, sin, sqrt
 from libc.stdlib cimport free, malloc
 
-from crossdet.detector._sampling cimport bilinear
+from crossdet.detector._sampling cimport Image, bilinear, image_of
 from fisheye._kernels cimport kb_project_c, lut_point_c
 
 __all__ = ["conic_of", "patch_map_kb", "patch_map_kb_coarse", "project_patch_points", "radial_edges",
@@ -15,22 +15,23 @@ __all__ = ["conic_of", "patch_map_kb", "patch_map_kb_coarse", "project_patch_poi
 
 ctypedef const double[:, ::1] mat_t
 ctypedef const double[::1] vec_t
+# the per-point helpers take pointers: a memoryview argument costs a reference count per call
 
 
-cdef inline bint _project_point(mat_t M, double x, double y, mat_t R, double f, mat_t K, vec_t D, double theta_max,
-                                double* u, double* v) noexcept nogil:
+cdef inline bint _project_point(const double* M, double x, double y, const double* R, double f, const double* K,
+                                const double* D, double theta_max, double* u, double* v) noexcept nogil:
     """Patch point (x, y) -(M)-> virtual view -(R, f)-> ray -(Kannala-Brandt)-> (u, v); not bounded by the frame."""
-    cdef double q2 = M[2, 0] * x + M[2, 1] * y + M[2, 2]
+    cdef double q2 = M[6] * x + M[7] * y + M[8]
     cdef double vx, vy, X, Y, Z
     if q2 <= 0:
         u[0] = 0.0
         v[0] = 0.0
         return False
-    vx = (M[0, 0] * x + M[0, 1] * y + M[0, 2]) / q2 / f
-    vy = (M[1, 0] * x + M[1, 1] * y + M[1, 2]) / q2 / f
-    X = R[0, 0] * vx + R[0, 1] * vy + R[0, 2]
-    Y = R[1, 0] * vx + R[1, 1] * vy + R[1, 2]
-    Z = R[2, 0] * vx + R[2, 1] * vy + R[2, 2]
+    vx = (M[0] * x + M[1] * y + M[2]) / q2 / f
+    vy = (M[3] * x + M[4] * y + M[5]) / q2 / f
+    X = R[0] * vx + R[1] * vy + R[2]
+    Y = R[3] * vx + R[4] * vy + R[5]
+    Z = R[6] * vx + R[7] * vy + R[8]
     return kb_project_c(X, Y, Z, K, D, theta_max, u, v)
 
 
@@ -38,8 +39,9 @@ cdef inline bint _in_frame(double u, double v, Py_ssize_t W, Py_ssize_t H) noexc
     return -0.5 <= u <= W - 0.5 and -0.5 <= v <= H - 0.5
 
 
-cdef inline bint _map_point(mat_t M, double x, double y, mat_t R, double f, mat_t K, vec_t D, double theta_max,
-                            Py_ssize_t W, Py_ssize_t H, double* u, double* v) noexcept nogil:
+cdef inline bint _map_point(const double* M, double x, double y, const double* R, double f, const double* K,
+                            const double* D, double theta_max, Py_ssize_t W, Py_ssize_t H, double* u,
+                            double* v) noexcept nogil:
     if not _project_point(M, x, y, R, f, K, D, theta_max, u, v) or not _in_frame(u[0], v[0], W, H):
         u[0] = 0.0
         v[0] = 0.0
@@ -47,16 +49,17 @@ cdef inline bint _map_point(mat_t M, double x, double y, mat_t R, double f, mat_
     return True
 
 
-cdef inline int _map_pixel(mat_t M, Py_ssize_t i, Py_ssize_t j, mat_t R, double f, mat_t K, vec_t D, double theta_max,
-                           Py_ssize_t W, Py_ssize_t H, float[:, ::1] mx, float[:, ::1] my) noexcept nogil:
-    """Exact map of patch pixel (i, j) into ``mx, my`` (-10 where invalid); 1 if valid, else 0."""
+cdef inline int _map_pixel(const double* M, Py_ssize_t i, Py_ssize_t j, const double* R, double f, const double* K,
+                           const double* D, double theta_max, Py_ssize_t W, Py_ssize_t H, float* mx, float* my,
+                           Py_ssize_t n) noexcept nogil:
+    """Exact map of patch pixel (i, j) into ``mx, my`` (n x n, -10 where invalid); 1 if valid, else 0."""
     cdef double u, v
     if _map_point(M, <double>j, <double>i, R, f, K, D, theta_max, W, H, &u, &v):
-        mx[i, j] = <float>u
-        my[i, j] = <float>v
+        mx[i * n + j] = <float>u
+        my[i * n + j] = <float>v
         return 1
-    mx[i, j] = -10.0
-    my[i, j] = -10.0
+    mx[i * n + j] = -10.0
+    my[i * n + j] = -10.0
     return 0
 
 
@@ -72,49 +75,51 @@ def patch_map_kb(mat_t M, mat_t R, double f, mat_t K, vec_t D, double theta_max,
     with nogil:
         for i in range(n):
             for j in range(n):
-                valid += _map_pixel(M, i, j, R, f, K, D, theta_max, W, H, mx, my)
+                valid += _map_pixel(&M[0, 0], i, j, &R[0, 0], f, &K[0, 0], &D[0], theta_max, W, H, &mx[0, 0], &my[0, 0],
+                                    n)
     return valid
 
 
-cdef void _node_bends(const double[:, ::1] cx, const double[:, ::1] cy, const unsigned char[:, ::1] ok_n,
-                      double[:, ::1] bj, double[:, ::1] bi) noexcept nogil:
+cdef void _node_bends(const double* cx, const double* cy, const unsigned char* ok_n, double* bj, double* bi,
+                      Py_ssize_t m) noexcept nogil:
     """|second difference| (u plus v) of the node map at each node along j (``bj``) and i (``bi``);
     -1 where a neighbour is missing (grid border, invalid node)."""
-    cdef Py_ssize_t m = cx.shape[0], i, j
+    cdef Py_ssize_t i, j
     for i in range(m):
         for j in range(m):
-            bj[i, j] = -1.0
-            bi[i, j] = -1.0
-            if not ok_n[i, j]:
+            bj[(i) * m + j] = -1.0
+            bi[(i) * m + j] = -1.0
+            if not ok_n[(i) * m + j]:
                 continue
-            if 0 < j < m - 1 and ok_n[i, j - 1] and ok_n[i, j + 1]:
-                bj[i, j] = (fabs(cx[i, j - 1] - 2.0 * cx[i, j] + cx[i, j + 1])
-                            + fabs(cy[i, j - 1] - 2.0 * cy[i, j] + cy[i, j + 1]))
-            if 0 < i < m - 1 and ok_n[i - 1, j] and ok_n[i + 1, j]:
-                bi[i, j] = (fabs(cx[i - 1, j] - 2.0 * cx[i, j] + cx[i + 1, j])
-                            + fabs(cy[i - 1, j] - 2.0 * cy[i, j] + cy[i + 1, j]))
+            if 0 < j < m - 1 and ok_n[(i) * m + j - 1] and ok_n[(i) * m + j + 1]:
+                bj[(i) * m + j] = (fabs(cx[(i) * m + j - 1] - 2.0 * cx[(i) * m + j] + cx[(i) * m + j + 1])
+                            + fabs(cy[(i) * m + j - 1] - 2.0 * cy[(i) * m + j] + cy[(i) * m + j + 1]))
+            if 0 < i < m - 1 and ok_n[(i - 1) * m + j] and ok_n[(i + 1) * m + j]:
+                bi[(i) * m + j] = (fabs(cx[(i - 1) * m + j] - 2.0 * cx[(i) * m + j] + cx[(i + 1) * m + j])
+                            + fabs(cy[(i - 1) * m + j] - 2.0 * cy[(i) * m + j] + cy[(i + 1) * m + j]))
 
 
-cdef inline bint _beyond_edge(const double[:, ::1] cx, const double[:, ::1] cy, const unsigned char[:, ::1] ok_n,
+cdef inline bint _beyond_edge(const double* cx, const double* cy, const unsigned char* ok_n, Py_ssize_t m,
                               double e0, double e1, double e2, double e3, Py_ssize_t a, Py_ssize_t b, Py_ssize_t W,
                               Py_ssize_t H) noexcept nogil:
-    """The four nodes of cell (a, b) lie beyond one and the same frame edge, farther than the map can
-    bend between them: by more than one pixel plus the largest bend of the cell's edges (``e0..e3``,
+    """The four nodes of cell (a, b) (of the m x m node grids) lie beyond one and the same frame edge, farther than
+    the map can bend between them: by more than one pixel plus the largest bend of the cell's edges (``e0..e3``,
     eight times the bilinear error bound)."""
     cdef double margin, u0, u1, u2, u3, v0, v1, v2, v3, lo_u, hi_u, lo_v, hi_v
-    if not (ok_n[a, b] and ok_n[a + 1, b] and ok_n[a, b + 1] and ok_n[a + 1, b + 1]):
+    cdef Py_ssize_t k = a * m + b
+    if not (ok_n[k] and ok_n[k + m] and ok_n[k + 1] and ok_n[k + m + 1]):
         return False
     if min(e0, e1, e2, e3) < 0.0:
         return False  # a bend unknown (grid border next to a missing node)
     margin = 1.0 + max(e0, e1, e2, e3)
-    u0 = cx[a, b]
-    u1 = cx[a + 1, b]
-    u2 = cx[a, b + 1]
-    u3 = cx[a + 1, b + 1]
-    v0 = cy[a, b]
-    v1 = cy[a + 1, b]
-    v2 = cy[a, b + 1]
-    v3 = cy[a + 1, b + 1]
+    u0 = cx[k]
+    u1 = cx[k + m]
+    u2 = cx[k + 1]
+    u3 = cx[k + m + 1]
+    v0 = cy[k]
+    v1 = cy[k + m]
+    v2 = cy[k + 1]
+    v3 = cy[k + m + 1]
     lo_u = -0.5 - margin
     hi_u = W - 0.5 + margin
     lo_v = -0.5 - margin
@@ -123,7 +128,7 @@ cdef inline bint _beyond_edge(const double[:, ::1] cx, const double[:, ::1] cy, 
             or (v0 < lo_v and v1 < lo_v and v2 < lo_v and v3 < lo_v) or (v0 > hi_v and v1 > hi_v and v2 > hi_v and v3 > hi_v))
 
 
-cdef inline void _fill(float[:, ::1] mx, float[:, ::1] my, Py_ssize_t r0, Py_ssize_t r1, Py_ssize_t c0, Py_ssize_t c1,
+cdef inline void _fill(float* mx, float* my, Py_ssize_t n, Py_ssize_t r0, Py_ssize_t r1, Py_ssize_t c0, Py_ssize_t c1,
                        Py_ssize_t h, double u00, double v00, double u01, double v01, double u10, double v10, double u11,
                        double v11) noexcept nogil:
     """Bilinear fill of rows r0..r1-1, columns c0..c1-1 from the map at (r0, c0), (r0, c0 + h), (r0 + h, c0), (r0 + h, c0 + h)."""
@@ -137,8 +142,8 @@ cdef inline void _fill(float[:, ::1] mx, float[:, ::1] my, Py_ssize_t r0, Py_ssi
         sy = (v01 + k * (v11 - v01) - vl) * inv
         for j in range(c0, c1):
             t = j - c0
-            mx[i, j] = <float>(ul + t * sx)
-            my[i, j] = <float>(vl + t * sy)
+            mx[i * n + j] = <float>(ul + t * sx)
+            my[i * n + j] = <float>(vl + t * sy)
 
 
 def patch_map_kb_coarse(mat_t M, Py_ssize_t step, double tol, double tol_patch, mat_t R, double f, mat_t K, vec_t D,
@@ -159,59 +164,72 @@ def patch_map_kb_coarse(mat_t M, Py_ssize_t step, double tol, double tol_patch, 
     """
     cdef Py_ssize_t n = mx.shape[0]
     cdef Py_ssize_t m = (n - 1 + step - 1) // step + 1
-    cx_a = np.zeros((m, m), np.float64)
-    cy_a = np.zeros((m, m), np.float64)
-    ok_a = np.zeros((m, m), np.uint8)
-    inside_a = np.zeros((m, m), np.uint8)
-    bj_a = np.zeros((m, m), np.float64)
-    bi_a = np.zeros((m, m), np.float64)
-    # split cells' edge midpoints, each shared by two cells: projected once (NaN: not yet)
-    hu_a = np.full((m, m), np.nan)  # midpoint of the grid edge from node (a, b) to (a, b + 1)
-    hv_a = np.zeros((m, m))
-    hk_a = np.zeros((m, m), np.uint8)
-    vu_a = np.full((m, m), np.nan)  # midpoint of the grid edge from node (a, b) to (a + 1, b)
-    vv_a = np.zeros((m, m))
-    vk_a = np.zeros((m, m), np.uint8)
-    cdef double[:, ::1] cx = cx_a, cy = cy_a, bj = bj_a, bi = bi_a, hu = hu_a, hv = hv_a, vu = vu_a, vv = vv_a
-    cdef unsigned char[:, ::1] ok_n = ok_a, inside = inside_a, hk = hk_a, vk = vk_a
+    # scratch, m x m each: node maps, bends, split cells' edge midpoints (projected once; NaN: not yet)
+    cdef double* dbuf = <double*>malloc(max(8 * m * m, 1) * sizeof(double))
+    cdef unsigned char* ubuf = <unsigned char*>malloc(max(4 * m * m, 1))
+    if dbuf == NULL or ubuf == NULL:
+        free(dbuf)
+        free(ubuf)
+        raise MemoryError()
+    cdef double* cx = dbuf
+    cdef double* cy = dbuf + m * m
+    cdef double* bj = dbuf + 2 * m * m
+    cdef double* bi = dbuf + 3 * m * m
+    cdef double* hu = dbuf + 4 * m * m  # midpoint of the grid edge from node (a, b) to (a, b + 1)
+    cdef double* hv = dbuf + 5 * m * m
+    cdef double* vu = dbuf + 6 * m * m  # midpoint of the grid edge from node (a, b) to (a + 1, b)
+    cdef double* vv = dbuf + 7 * m * m
+    cdef unsigned char* ok_n = ubuf
+    cdef unsigned char* inside = ubuf + m * m
+    cdef unsigned char* hk = ubuf + 2 * m * m
+    cdef unsigned char* vk = ubuf + 3 * m * m
     cdef Py_ssize_t i, j, a, b, i0, i1, j0, j1, hh, q, aa, bb
     cdef double u, v, e0, e1, e2, e3, sc, lc, inv = 1.0 / step
     cdef double u00, v00, u01, v01, u10, v10, u11, v11, u12, v12, u21, v21, u02, v02, u20, v20, u22, v22
     cdef bint ok, smooth, k01, k10, k11, k12, k21
     cdef bint split = step % 2 == 0
     cdef long valid = 0
+    cdef const double* Mp = &M[0, 0]
+    cdef const double* Rp = &R[0, 0]
+    cdef const double* Kp = &K[0, 0]
+    cdef const double* Dp = &D[0]
+    cdef float* mxp = &mx[0, 0]
+    cdef float* myp = &my[0, 0]
     with nogil:
+        for i in range(4 * m * m):
+            dbuf[4 * m * m + i] = NAN if i < m * m or 2 * m * m <= i < 3 * m * m else 0.0
+            ubuf[i] = 0
         for i in range(m):
             for j in range(m):
-                ok = _project_point(M, <double>(j * step), <double>(i * step), R, f, K, D, theta_max, &u, &v)
-                cx[i, j] = u
-                cy[i, j] = v
-                ok_n[i, j] = ok
-                inside[i, j] = ok and _in_frame(u, v, W, H)
-        _node_bends(cx, cy, ok_n, bj, bi)
+                ok = _project_point(Mp, <double>(j * step), <double>(i * step), Rp, f, Kp, Dp, theta_max, &u, &v)
+                cx[(i) * m + j] = u
+                cy[(i) * m + j] = v
+                ok_n[(i) * m + j] = ok
+                inside[(i) * m + j] = ok and _in_frame(u, v, W, H)
+        _node_bends(cx, cy, ok_n, bj, bi, m)
         for a in range(m - 1):
             i0 = a * step
             i1 = min(n if a == m - 2 else (a + 1) * step, n)
             for b in range(m - 1):
                 j0 = b * step
                 j1 = min(n if b == m - 2 else (b + 1) * step, n)
-                e0 = max(bj[a, b], bj[a, b + 1])
-                e1 = max(bj[a + 1, b], bj[a + 1, b + 1])
-                e2 = max(bi[a, b], bi[a + 1, b])
-                e3 = max(bi[a, b + 1], bi[a + 1, b + 1])
-                if _beyond_edge(cx, cy, ok_n, e0, e1, e2, e3, a, b, W, H):
+                e0 = max(bj[(a) * m + b], bj[(a) * m + b + 1])
+                e1 = max(bj[(a + 1) * m + b], bj[(a + 1) * m + b + 1])
+                e2 = max(bi[(a) * m + b], bi[(a + 1) * m + b])
+                e3 = max(bi[(a) * m + b + 1], bi[(a + 1) * m + b + 1])
+                if _beyond_edge(cx, cy, ok_n, m, e0, e1, e2, e3, a, b, W, H):
                     # all four nodes well beyond the same frame edge: the whole cell is off the frame
                     for i in range(i0, i1):
                         for j in range(j0, j1):
                             mx[i, j] = -10.0
                             my[i, j] = -10.0
                     continue
-                smooth = inside[a, b] and inside[a + 1, b] and inside[a, b + 1] and inside[a + 1, b + 1]
+                smooth = inside[(a) * m + b] and inside[(a + 1) * m + b] and inside[(a) * m + b + 1] and inside[(a + 1) * m + b + 1]
                 lc = 0.0
                 if smooth:
                     # tolerance: tol image pixels or tol_patch patch pixels (sc image px each), whichever is larger
-                    sc = (fabs(cx[a, b + 1] - cx[a, b]) + fabs(cy[a, b + 1] - cy[a, b])
-                          + fabs(cx[a + 1, b] - cx[a, b]) + fabs(cy[a + 1, b] - cy[a, b])) * inv * 0.5
+                    sc = (fabs(cx[(a) * m + b + 1] - cx[(a) * m + b]) + fabs(cy[(a) * m + b + 1] - cy[(a) * m + b])
+                          + fabs(cx[(a + 1) * m + b] - cx[(a) * m + b]) + fabs(cy[(a + 1) * m + b] - cy[(a) * m + b])) * inv * 0.5
                     lc = 8.0 * max(tol, tol_patch * sc)
                     smooth = (e0 >= 0.0 and e1 >= 0.0 and e2 >= 0.0 and e3 >= 0.0
                               and e0 <= lc and e1 <= lc and e2 <= lc and e3 <= lc)
@@ -221,50 +239,52 @@ def patch_map_kb_coarse(mat_t M, Py_ssize_t step, double tol, double tol_patch, 
                     hh = step // 2
                     for q in range(2):
                         aa = a + q
-                        if isnan(hu[aa, b]):
-                            hk[aa, b] = _map_point(M, <double>(j0 + hh), <double>(aa * step), R, f, K, D, theta_max,
-                                                   W, H, &hu[aa, b], &hv[aa, b])
+                        if isnan(hu[(aa) * m + b]):
+                            hk[(aa) * m + b] = _map_point(Mp, <double>(j0 + hh), <double>(aa * step), Rp, f, Kp, Dp, theta_max,
+                                                   W, H, &hu[(aa) * m + b], &hv[(aa) * m + b])
                     for q in range(2):
                         bb = b + q
-                        if isnan(vu[a, bb]):
-                            vk[a, bb] = _map_point(M, <double>(bb * step), <double>(i0 + hh), R, f, K, D, theta_max,
-                                                   W, H, &vu[a, bb], &vv[a, bb])
-                    u01 = hu[a, b]
-                    v01 = hv[a, b]
-                    k01 = hk[a, b]
-                    u10 = vu[a, b]
-                    v10 = vv[a, b]
-                    k10 = vk[a, b]
-                    k11 = _map_point(M, <double>(j0 + hh), <double>(i0 + hh), R, f, K, D, theta_max, W, H, &u11, &v11)
-                    u12 = vu[a, b + 1]
-                    v12 = vv[a, b + 1]
-                    k12 = vk[a, b + 1]
-                    u21 = hu[a + 1, b]
-                    v21 = hv[a + 1, b]
-                    k21 = hk[a + 1, b]
+                        if isnan(vu[(a) * m + bb]):
+                            vk[(a) * m + bb] = _map_point(Mp, <double>(bb * step), <double>(i0 + hh), Rp, f, Kp, Dp, theta_max,
+                                                   W, H, &vu[(a) * m + bb], &vv[(a) * m + bb])
+                    u01 = hu[(a) * m + b]
+                    v01 = hv[(a) * m + b]
+                    k01 = hk[(a) * m + b]
+                    u10 = vu[(a) * m + b]
+                    v10 = vv[(a) * m + b]
+                    k10 = vk[(a) * m + b]
+                    k11 = _map_point(Mp, <double>(j0 + hh), <double>(i0 + hh), Rp, f, Kp, Dp, theta_max, W, H, &u11, &v11)
+                    u12 = vu[(a) * m + b + 1]
+                    v12 = vv[(a) * m + b + 1]
+                    k12 = vk[(a) * m + b + 1]
+                    u21 = hu[(a + 1) * m + b]
+                    v21 = hv[(a + 1) * m + b]
+                    k21 = hk[(a + 1) * m + b]
                     if k01 and k10 and k11 and k12 and k21:
-                        u00 = cx[a, b]
-                        v00 = cy[a, b]
-                        u02 = cx[a, b + 1]
-                        v02 = cy[a, b + 1]
-                        u20 = cx[a + 1, b]
-                        v20 = cy[a + 1, b]
-                        u22 = cx[a + 1, b + 1]
-                        v22 = cy[a + 1, b + 1]
-                        _fill(mx, my, i0, i0 + hh, j0, j0 + hh, hh, u00, v00, u01, v01, u10, v10, u11, v11)
-                        _fill(mx, my, i0, i0 + hh, j0 + hh, j1, hh, u01, v01, u02, v02, u11, v11, u12, v12)
-                        _fill(mx, my, i0 + hh, i1, j0, j0 + hh, hh, u10, v10, u11, v11, u20, v20, u21, v21)
-                        _fill(mx, my, i0 + hh, i1, j0 + hh, j1, hh, u11, v11, u12, v12, u21, v21, u22, v22)
+                        u00 = cx[(a) * m + b]
+                        v00 = cy[(a) * m + b]
+                        u02 = cx[(a) * m + b + 1]
+                        v02 = cy[(a) * m + b + 1]
+                        u20 = cx[(a + 1) * m + b]
+                        v20 = cy[(a + 1) * m + b]
+                        u22 = cx[(a + 1) * m + b + 1]
+                        v22 = cy[(a + 1) * m + b + 1]
+                        _fill(mxp, myp, n, i0, i0 + hh, j0, j0 + hh, hh, u00, v00, u01, v01, u10, v10, u11, v11)
+                        _fill(mxp, myp, n, i0, i0 + hh, j0 + hh, j1, hh, u01, v01, u02, v02, u11, v11, u12, v12)
+                        _fill(mxp, myp, n, i0 + hh, i1, j0, j0 + hh, hh, u10, v10, u11, v11, u20, v20, u21, v21)
+                        _fill(mxp, myp, n, i0 + hh, i1, j0 + hh, j1, hh, u11, v11, u12, v12, u21, v21, u22, v22)
                         valid += (i1 - i0) * (j1 - j0)
                         continue
                 if not smooth:
                     for i in range(i0, i1):
                         for j in range(j0, j1):
-                            valid += _map_pixel(M, i, j, R, f, K, D, theta_max, W, H, mx, my)
+                            valid += _map_pixel(Mp, i, j, Rp, f, Kp, Dp, theta_max, W, H, mxp, myp, n)
                     continue
-                _fill(mx, my, i0, i1, j0, j1, step, cx[a, b], cy[a, b], cx[a, b + 1], cy[a, b + 1],
-                      cx[a + 1, b], cy[a + 1, b], cx[a + 1, b + 1], cy[a + 1, b + 1])
+                _fill(mxp, myp, n, i0, i1, j0, j1, step, cx[(a) * m + b], cy[(a) * m + b], cx[(a) * m + b + 1], cy[(a) * m + b + 1],
+                      cx[(a + 1) * m + b], cy[(a + 1) * m + b], cx[(a + 1) * m + b + 1], cy[(a + 1) * m + b + 1])
                 valid += (i1 - i0) * (j1 - j0)
+    free(dbuf)
+    free(ubuf)
     return valid
 
 
@@ -319,6 +339,7 @@ def radial_edges(const unsigned char[:, ::1] img, const unsigned char[:, ::1] va
         raise MemoryError()
     cdef double ang, ca, sa, r, x, y
     cdef bint ok
+    cdef Image im = image_of(img)
     with nogil:
         for a in range(rays):
             ang = 2 * M_PI * a / rays
@@ -334,7 +355,7 @@ def radial_edges(const unsigned char[:, ::1] img, const unsigned char[:, ::1] va
                 if not valid[yn, xn]:
                     ok = False
                     break
-                prof[k] = bilinear(img, x, y)
+                prof[k] = bilinear(im, x, y)
             r = _strongest_step(prof, g, n_r, span, step, r_lo, rising) if ok else -1.0  # -1: off the image, no step
             if r < 0:
                 continue
@@ -346,19 +367,20 @@ def radial_edges(const unsigned char[:, ::1] img, const unsigned char[:, ::1] va
     return out_a_a[:cnt], out_r_a[:cnt]
 
 
-cdef inline bint _unit_to_image(mat_t G, double x, double y, bint camera, mat_t R, double f, mat_t K, vec_t D,
-                                double theta_max, double* u, double* v) noexcept nogil:
+cdef inline bint _unit_to_image(const double* G, double x, double y, bint camera, const double* R, double f,
+                                const double* K, const double* D, double theta_max, double* u,
+                                double* v) noexcept nogil:
     """Unit point (x, y) -(G)-> virtual view (-(R, f)-> ray -(Kannala-Brandt)-> pixel with ``camera``): (u, v, ok)."""
     cdef double q2
     if camera:
         return _project_point(G, x, y, R, f, K, D, theta_max, u, v)
-    q2 = G[2, 0] * x + G[2, 1] * y + G[2, 2]
+    q2 = G[6] * x + G[7] * y + G[8]
     if q2 <= 0:
         u[0] = 0.0
         v[0] = 0.0
         return False
-    u[0] = (G[0, 0] * x + G[0, 1] * y + G[0, 2]) / q2
-    v[0] = (G[1, 0] * x + G[1, 1] * y + G[1, 2]) / q2
+    u[0] = (G[0] * x + G[1] * y + G[2]) / q2
+    v[0] = (G[3] * x + G[4] * y + G[5]) / q2
     return True
 
 
@@ -388,14 +410,19 @@ def radial_edges_mapped(const unsigned char[:, ::1] gray, mat_t G, bint camera, 
         raise MemoryError()
     cdef double r_mid = 0.5 * (r_lo + r_hi), ang, ca, sa, u0, v0, u1, v1, u2, v2, bu, bv, cu, cv, s, x, y, r, q2
     cdef bint ok0, ok1, ok2, ok
+    cdef Image im = image_of(gray)
+    cdef const double* Gp = &G[0, 0]
+    cdef const double* Rp = &R[0, 0]
+    cdef const double* Kp = &K[0, 0]
+    cdef const double* Dp = &D[0]
     with nogil:
         for a in range(rays):
             ang = 2 * M_PI * a / rays
             ca = cos(ang)
             sa = sin(ang)
-            ok0 = _unit_to_image(G, ca * r_lo, sa * r_lo, camera, R, f, K, D, theta_max, &u0, &v0)
-            ok1 = _unit_to_image(G, ca * r_mid, sa * r_mid, camera, R, f, K, D, theta_max, &u1, &v1)
-            ok2 = _unit_to_image(G, ca * r_hi, sa * r_hi, camera, R, f, K, D, theta_max, &u2, &v2)
+            ok0 = _unit_to_image(Gp, ca * r_lo, sa * r_lo, camera, Rp, f, Kp, Dp, theta_max, &u0, &v0)
+            ok1 = _unit_to_image(Gp, ca * r_mid, sa * r_mid, camera, Rp, f, Kp, Dp, theta_max, &u1, &v1)
+            ok2 = _unit_to_image(Gp, ca * r_hi, sa * r_hi, camera, Rp, f, Kp, Dp, theta_max, &u2, &v2)
             if not (ok0 and ok1 and ok2):
                 continue
             # p(s) = p1 + s (p2 - p0) / 2 + s^2 (p2 - 2 p1 + p0) / 2, s in [-1, 1]
@@ -411,7 +438,7 @@ def radial_edges_mapped(const unsigned char[:, ::1] gray, mat_t G, bint camera, 
                 if not (-0.5 <= x <= W - 0.5 and -0.5 <= y <= H - 0.5):
                     ok = False
                     break
-                prof[k] = bilinear(gray, x, y)
+                prof[k] = bilinear(im, x, y)
             r = _strongest_step(prof, g, n_r, span, step, r_lo, rising) if ok else -1.0  # -1: off the image, no step
             if r < 0:
                 continue
@@ -669,7 +696,8 @@ def virtual_from_lut(const double[:, ::1] pts, const double[:, ::1] R, double f,
     cdef bint ok
     with nogil:
         for i in range(pts.shape[0]):
-            ok = lut_point_c(pts[i, 0], pts[i, 1], table, inv_step, fx_inv, fy_inv, cx, cy, skew, &x, &y)
+            ok = lut_point_c(pts[i, 0], pts[i, 1], &table[0], table.shape[0], inv_step, fx_inv, fy_inv, cx, cy, skew,
+                              &x, &y)
             miss[i] = not ok
             if not ok:
                 n_miss += 1
@@ -696,7 +724,7 @@ def project_patch_points(const double[:, ::1] M, const double[:, ::1] pts, const
     cdef double u, v
     with nogil:
         for i in range(pts.shape[0]):
-            if _project_point(M, pts[i, 0], pts[i, 1], R, f, K, D, theta_max, &u, &v):
+            if _project_point(&M[0, 0], pts[i, 0], pts[i, 1], &R[0, 0], f, &K[0, 0], &D[0], theta_max, &u, &v):
                 out[i, 0] = u
                 out[i, 1] = v
             else:

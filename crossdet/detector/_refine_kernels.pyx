@@ -6,7 +6,7 @@ import numpy as np
 from libc.math cimport NAN, atan2, ceil, cos, fabs, floor, hypot, isfinite, sin, sqrt
 from libc.stdlib cimport free, malloc
 
-from crossdet.detector._sampling cimport bilinear, median_of
+from crossdet.detector._sampling cimport Image, bilinear, image_of, median_of
 
 __all__ = ["bar_crossing", "bar_edge_line", "bar_nodes", "bar_profiles", "edge_line", "edge_pair_midpoints"]
 
@@ -253,6 +253,7 @@ def bar_profiles(const unsigned char[:, ::1] gray, const double[:, :, ::1] q3, P
     cdef double[:, ::1] prof = prof_a
     cdef unsigned char[::1] ok = ok_a.view(np.uint8)
     cdef double x0, y0, x1, y1, x2, y2, u, x, y
+    cdef Image im = image_of(gray)
     with nogil:
         for p in range(P):
             x0 = q3[p, 0, 0]
@@ -268,7 +269,7 @@ def bar_profiles(const unsigned char[:, ::1] gray, const double[:, :, ::1] q3, P
                 if not (x >= 0.0 and y >= 0.0 and x <= W - 1 and y <= H - 1):  # NaN fails too
                     ok[p] = False
                     break
-                prof[p, i] = bilinear(gray, x, y)
+                prof[p, i] = bilinear(im, x, y)
     return prof_a, ok_a
 
 

@@ -15,18 +15,19 @@ five calls and two boolean masks, about 60 us a region).
 import numpy as np
 
 from libc.stdint cimport int32_t, int64_t, uint64_t
+from libc.stdlib cimport free, malloc
 
 __all__ = ["blob_stats", "region_boxes", "keep_near_bright"]
 
 
-cdef inline int32_t _root(int32_t[::1] parent, int32_t x) noexcept nogil:
+cdef inline int32_t _root(int32_t* parent, int32_t x) noexcept nogil:
     while parent[x] != x:
         parent[x] = parent[parent[x]]
         x = parent[x]
     return x
 
 
-cdef inline void _join(int32_t[::1] parent, int32_t a, int32_t b) noexcept nogil:
+cdef inline void _join(int32_t* parent, int32_t a, int32_t b) noexcept nogil:
     """Union by the smaller index: a set's root is its first run in raster order."""
     a = _root(parent, a)
     b = _root(parent, b)
@@ -36,12 +37,12 @@ cdef inline void _join(int32_t[::1] parent, int32_t a, int32_t b) noexcept nogil
         parent[a] = b
 
 
-cdef Py_ssize_t _runs_into(const unsigned char[:, ::1] b, const uint64_t[:, ::1] words, int32_t[::1] rs,
-                           int32_t[::1] re, int32_t[::1] ry) noexcept nogil:
+cdef Py_ssize_t _runs_into(const unsigned char[:, ::1] b, const uint64_t[:, ::1] words, int32_t* rs, int32_t* re,
+                           int32_t* ry, Py_ssize_t cap) noexcept nogil:
     """Runs of nonzero pixels into ``rs``, ``re``, ``ry`` (start, end (exclusive), row; raster order); their
-    number, or -1 if there are more than the arrays hold. ``b`` is as wide as a multiple of 8 (its last column
-    zero if it was padded), ``words`` the same pixels as uint64: 8 at a time where they are all 0 or all 255."""
-    cdef Py_ssize_t H = b.shape[0], W = b.shape[1], cap = rs.shape[0], n = 0, y, k, x
+    number, or -1 if there are more than ``cap``. ``b`` is as wide as a multiple of 8 (its last column zero if it
+    was padded), ``words`` the same pixels as uint64: 8 at a time where they are all 0 or all 255."""
+    cdef Py_ssize_t H = b.shape[0], W = b.shape[1], n = 0, y, k, x
     cdef bint inrun, v
     cdef uint64_t wv
     for y in range(H):
@@ -80,71 +81,56 @@ cdef Py_ssize_t _runs_into(const unsigned char[:, ::1] b, const uint64_t[:, ::1]
     return n
 
 
-cdef _runs(const unsigned char[:, ::1] b, const uint64_t[:, ::1] words):
-    """``(starts, ends, rows)`` of the nonzero runs (``_runs_into``); room for a few thousand first (a frame's
-    bright binary), for every other pixel if that is not enough."""
-    cdef Py_ssize_t H = b.shape[0], W = b.shape[1], n
-    runs = np.zeros((3, 4096), np.int32)
-    n = _runs_into(b, words, runs[0], runs[1], runs[2])
-    if n < 0:
-        runs = np.zeros((3, H * ((W + 1) // 2) + 1), np.int32)  # at most every other pixel starts a run
-        n = _runs_into(b, words, runs[0], runs[1], runs[2])
-    return runs[0, :n], runs[1, :n], runs[2, :n]
-
-
-cdef _gaps(const int32_t[::1] rs, const int32_t[::1] re, const int32_t[::1] ry, Py_ssize_t H, Py_ssize_t W):
-    """The runs of zero pixels, in raster order, from the nonzero runs (the gaps of each row)."""
-    cdef Py_ssize_t n = rs.shape[0], cap = n + H, m = 0, k = 0, y, x
-    zs_a = np.zeros(cap, np.int32)
-    ze_a = np.zeros(cap, np.int32)
-    zy_a = np.zeros(cap, np.int32)
-    cdef int32_t[::1] zs = zs_a, ze = ze_a, zy = zy_a
-    with nogil:
-        for y in range(H):
-            x = 0
-            while k < n and ry[k] == y:
-                if rs[k] > x:
-                    zs[m] = x
-                    ze[m] = rs[k]
-                    zy[m] = y
-                    m += 1
-                x = re[k]
-                k += 1
-            if x < W:
+cdef Py_ssize_t _gaps(const int32_t* rs, const int32_t* re, const int32_t* ry, Py_ssize_t n, Py_ssize_t H,
+                      Py_ssize_t W, int32_t* zs, int32_t* ze, int32_t* zy) noexcept nogil:
+    """The runs of zero pixels, in raster order, from the nonzero runs (the gaps of each row; room for ``n + H``);
+    their number."""
+    cdef Py_ssize_t m = 0, k = 0, y, x
+    for y in range(H):
+        x = 0
+        while k < n and ry[k] == y:
+            if rs[k] > x:
                 zs[m] = x
-                ze[m] = W
+                ze[m] = rs[k]
                 zy[m] = y
                 m += 1
-    return zs_a[:m], ze_a[:m], zy_a[:m]
+            x = re[k]
+            k += 1
+        if x < W:
+            zs[m] = x
+            ze[m] = W
+            zy[m] = y
+            m += 1
+    return m
 
 
-cdef _label(const int32_t[::1] rs, const int32_t[::1] re, const int32_t[::1] ry, bint diagonal):
-    """Union-find over runs: runs in adjacent rows that overlap (``diagonal``: or touch at a corner, 8-connectivity)."""
-    cdef Py_ssize_t n = rs.shape[0], lo = 0, k = 0, row_start, p, q, c, i
-    parent_a = np.arange(n).astype(np.int32)
-    cdef int32_t[::1] parent = parent_a
+cdef void _label(const int32_t* rs, const int32_t* re, const int32_t* ry, Py_ssize_t n, bint diagonal,
+                 int32_t* parent) noexcept nogil:
+    """Union-find over runs into ``parent`` (each run's root): runs in adjacent rows that overlap (``diagonal``: or
+    touch at a corner, 8-connectivity)."""
+    cdef Py_ssize_t lo = 0, k = 0, row_start, p, q, c, i
     cdef int d = 1 if diagonal else 0
     cdef int32_t y
-    with nogil:
-        while k < n:
-            y = ry[k]
-            row_start = k
-            while k < n and ry[k] == y:
-                k += 1
-            # runs row_start..k-1 of row y against the previous row's runs lo..row_start-1 (if that row is y - 1)
-            if row_start > 0 and ry[row_start - 1] == y - 1:
-                p = lo
-                for c in range(row_start, k):
-                    while p < row_start and re[p] + d <= rs[c]:
-                        p += 1
-                    q = p
-                    while q < row_start and rs[q] < re[c] + d:
-                        _join(parent, q, c)
-                        q += 1
-            lo = row_start
-        for i in range(n):
-            parent[i] = _root(parent, i)
-    return parent_a
+    for i in range(n):
+        parent[i] = i
+    while k < n:
+        y = ry[k]
+        row_start = k
+        while k < n and ry[k] == y:
+            k += 1
+        # runs row_start..k-1 of row y against the previous row's runs lo..row_start-1 (if that row is y - 1)
+        if row_start > 0 and ry[row_start - 1] == y - 1:
+            p = lo
+            for c in range(row_start, k):
+                while p < row_start and re[p] + d <= rs[c]:
+                    p += 1
+                q = p
+                while q < row_start and rs[q] < re[c] + d:
+                    _join(parent, q, c)
+                    q += 1
+        lo = row_start
+    for i in range(n):
+        parent[i] = _root(parent, i)
 
 
 def blob_stats(const unsigned char[:, ::1] b, const uint64_t[:, ::1] words, Py_ssize_t W):
@@ -159,56 +145,88 @@ def blob_stats(const unsigned char[:, ::1] b, const uint64_t[:, ::1] words, Py_s
     above its first pixel.
     ``b`` is the binary, ``W`` wide, padded with zero columns to a multiple of 8; ``words`` the same as uint64.
     """
-    cdef Py_ssize_t H = b.shape[0], n, m = 0, i, j, nz, y, x, k
+    cdef Py_ssize_t H = b.shape[0], cap = 4096, n, m = 0, i, j, nz, y, x, k
     cdef int64_t side
-    rs_a, re_a, ry_a = _runs(b, words)
-    cdef const int32_t[::1] rs = rs_a, re = re_a, ry = ry_a
-    cdef const int32_t[::1] parent = _label(rs, re, ry, True)
-    n = rs.shape[0]
-    slot_a = np.full(n, -1, np.int64)  # run root -> blob index (OpenCV's order)
-    cdef int64_t[::1] slot = slot_a
-    for i in range(n - 1, -1, -1):
-        if parent[i] == i:
-            slot[i] = m
-            m += 1
+    cdef int32_t r
+    # the runs: room for a few thousand first (a frame's bright binary), for every other pixel if that is not enough
+    cdef int32_t* runs = <int32_t*>malloc(3 * cap * sizeof(int32_t))
+    if runs == NULL:
+        raise MemoryError()
+    n = _runs_into(b, words, runs, runs + cap, runs + 2 * cap, cap)
+    if n < 0:
+        free(runs)
+        cap = H * ((b.shape[1] + 1) // 2) + 1  # at most every other pixel starts a run
+        runs = <int32_t*>malloc(3 * cap * sizeof(int32_t))
+        if runs == NULL:
+            raise MemoryError()
+        n = _runs_into(b, words, runs, runs + cap, runs + 2 * cap, cap)
+    cdef int32_t* rs = runs
+    cdef int32_t* re = runs + cap
+    cdef int32_t* ry = runs + 2 * cap
+    # scratch: run roots, blob slots, the gaps (zero runs) and their roots, per-blob and per-hole extents
+    cdef Py_ssize_t zcap = n + H
+    cdef int32_t* ibuf = <int32_t*>malloc(max(n + 4 * zcap, 1) * sizeof(int32_t))
+    cdef int64_t* lbuf = <int64_t*>malloc(max(n + 3 * n + 3 * zcap + H + 1, 1) * sizeof(int64_t))
+    cdef unsigned char* edge = <unsigned char*>malloc(max(zcap, 1))
+    if ibuf == NULL or lbuf == NULL or edge == NULL:
+        free(runs)
+        free(ibuf)
+        free(lbuf)
+        free(edge)
+        raise MemoryError()
+    cdef int32_t* parent = ibuf
+    cdef int32_t* zs = ibuf + n
+    cdef int32_t* ze = zs + zcap
+    cdef int32_t* zy = ze + zcap
+    cdef int32_t* zp = zy + zcap
+    cdef int64_t* slot = lbuf  # run root -> blob index (OpenCV's order)
+    cdef int64_t* x1 = lbuf + n
+    cdef int64_t* y1 = x1 + n
+    cdef int64_t* count = y1 + n
+    cdef int64_t* hx0 = count + n
+    cdef int64_t* hx1 = hx0 + zcap
+    cdef int64_t* hy1 = hx1 + zcap
+    cdef int64_t* row_first = hy1 + zcap
+    with nogil:
+        _label(rs, re, ry, n, True, parent)
+        for i in range(n - 1, -1, -1):
+            slot[i] = -1
+            if parent[i] == i:
+                slot[i] = m
+                m += 1
     x0_a = np.full(m, 1 << 30, np.int64)
     y0_a = np.full(m, 1 << 30, np.int64)
-    x1_a = np.full(m, -1, np.int64)
-    y1_a = np.full(m, -1, np.int64)
-    count_a = np.zeros(m, np.int64)
-    cdef int64_t[::1] x0 = x0_a, y0 = y0_a, x1 = x1_a, y1 = y1_a, count = count_a
-    for i in range(n):
-        j = slot[parent[i]]
-        x0[j] = min(x0[j], <int64_t>rs[i])
-        x1[j] = max(x1[j], <int64_t>re[i] - 1)
-        y0[j] = min(y0[j], <int64_t>ry[i])
-        y1[j] = max(y1[j], <int64_t>ry[i])
-        count[j] += re[i] - rs[i]
-    w_a = x1_a - x0_a + 1
-    h_a = y1_a - y0_a + 1
-    cdef const int64_t[::1] w = w_a, h = h_a
+    w_a = np.zeros(m, np.int64)
+    h_a = np.zeros(m, np.int64)
     speck_a = np.zeros(m, np.bool_)
-    cdef unsigned char[::1] speck = speck_a.view(np.uint8)
-    for j in range(m):
-        speck[j] = w[j] == 1 or h[j] == 1 or (w[j] == h[j] and count[j] == w[j])
     hole_a = np.zeros(m, np.int64)
     holed_a = np.zeros(m, np.bool_)
-    cdef int64_t[::1] hole = hole_a
-    cdef unsigned char[::1] holed = holed_a.view(np.uint8)
-    # holes: zero runs, 4-connected, not reaching the edge
-    zs_a, ze_a, zy_a = _gaps(rs, re, ry, H, W)
-    cdef const int32_t[::1] zs = zs_a, ze = ze_a, zy = zy_a
-    cdef const int32_t[::1] zp = _label(zs, ze, zy, False)
-    nz = zs.shape[0]
-    edge_a = np.zeros(nz, np.uint8)
-    hx0_a = np.full(nz, 1 << 30, np.int64)
-    hx1_a = np.full(nz, -1, np.int64)
-    hy1_a = np.full(nz, -1, np.int64)
-    row_first_a = np.full(H + 1, n, np.int64)
-    cdef unsigned char[::1] edge = edge_a
-    cdef int64_t[::1] hx0 = hx0_a, hx1 = hx1_a, hy1 = hy1_a, row_first = row_first_a
-    cdef int32_t r
+    cdef int64_t[::1] x0 = x0_a, y0 = y0_a, w = w_a, h = h_a, hole = hole_a
+    cdef unsigned char[::1] speck = speck_a.view(np.uint8), holed = holed_a.view(np.uint8)
     with nogil:
+        for j in range(m):
+            x1[j] = -1
+            y1[j] = -1
+            count[j] = 0
+        for i in range(n):
+            j = slot[parent[i]]
+            x0[j] = min(x0[j], <int64_t>rs[i])
+            x1[j] = max(x1[j], <int64_t>re[i] - 1)
+            y0[j] = min(y0[j], <int64_t>ry[i])
+            y1[j] = max(y1[j], <int64_t>ry[i])
+            count[j] += re[i] - rs[i]
+        for j in range(m):
+            w[j] = x1[j] - x0[j] + 1
+            h[j] = y1[j] - y0[j] + 1
+            speck[j] = w[j] == 1 or h[j] == 1 or (w[j] == h[j] and count[j] == w[j])
+        # holes: zero runs, 4-connected, not reaching the edge
+        nz = _gaps(rs, re, ry, n, H, W, zs, ze, zy)
+        _label(zs, ze, zy, nz, False, zp)
+        for i in range(nz):
+            edge[i] = False
+            hx0[i] = 1 << 30
+            hx1[i] = -1
+            hy1[i] = -1
         for i in range(nz):
             r = zp[i]
             if zy[i] == 0 or zy[i] == H - 1 or zs[i] == 0 or ze[i] == W:
@@ -217,6 +235,8 @@ def blob_stats(const unsigned char[:, ::1] b, const uint64_t[:, ::1] words, Py_s
             hx1[r] = max(hx1[r], <int64_t>ze[i] - 1)
             hy1[r] = max(hy1[r], <int64_t>zy[i])
         # the nonzero run holding the pixel above a hole's first pixel: scanned from the first run of that row
+        for y in range(H + 1):
+            row_first[y] = n
         for i in range(n - 1, -1, -1):
             row_first[ry[i]] = i
         for y in range(H - 1, -1, -1):
@@ -233,6 +253,10 @@ def blob_stats(const unsigned char[:, ::1] b, const uint64_t[:, ::1] words, Py_s
             side = max(hx1[i] - hx0[i] + 3, hy1[i] - y + 3)
             hole[j] = max(hole[j], side)
             holed[j] = True
+    free(runs)
+    free(ibuf)
+    free(lbuf)
+    free(edge)
     return x0_a, y0_a, w_a, h_a, speck_a, hole_a, holed_a
 
 

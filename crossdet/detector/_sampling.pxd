@@ -1,18 +1,37 @@
 # Image sampling shared by the compiled kernels (``cimport crossdet.detector._sampling``).
 
 
-cdef inline double bilinear(const unsigned char[:, ::1] gray, double x, double y) noexcept nogil:
+cdef struct Image:
+    const unsigned char* data
+    Py_ssize_t H
+    Py_ssize_t W
+
+
+cdef inline Image image_of(const unsigned char[:, ::1] gray) noexcept nogil:
+    """A C-contiguous uint8 image as a pointer and its size (no per-sample memoryview cost)."""
+    cdef Image im
+    im.data = &gray[0, 0]
+    im.H = gray.shape[0]
+    im.W = gray.shape[1]
+    return im
+
+
+cdef inline double bilinear(Image gray, double x, double y) noexcept nogil:
     """Bilinear sample of ``gray`` at (x, y), clamped to the image (border replicated)."""
-    cdef Py_ssize_t H = gray.shape[0], W = gray.shape[1], j0, i0
+    cdef Py_ssize_t H = gray.H, W = gray.W, j0, i0
     cdef double fx, fy
+    cdef const unsigned char* r0
+    cdef const unsigned char* r1
     x = min(max(x, 0.0), W - 1.0)
     y = min(max(y, 0.0), H - 1.0)
     j0 = min(<Py_ssize_t>x, W - 2)
     i0 = min(<Py_ssize_t>y, H - 2)
     fx = x - j0
     fy = y - i0
-    return ((1 - fy) * ((1 - fx) * gray[i0, j0] + fx * gray[i0, j0 + 1])
-            + fy * ((1 - fx) * gray[i0 + 1, j0] + fx * gray[i0 + 1, j0 + 1]))
+    r0 = gray.data + i0 * W + j0
+    r1 = r0 + W
+    return ((1 - fy) * ((1 - fx) * r0[0] + fx * r0[1])
+            + fy * ((1 - fx) * r1[0] + fx * r1[1]))
 
 
 cdef inline double median_of(double* v, Py_ssize_t n) noexcept nogil:
