@@ -310,8 +310,8 @@ import numpy as np, crossdet, fisheye
 det = crossdet.Detector(fisheye.default_camera())
 found = [det.detect(np.load(r"{tmp_path}/" + f)) for f in ("whole.npy", "cut.npy")]
 assert all(found), "test frames not detected"
-kernels = [m for k, m in sys.modules.items() if k.split(".")[0] in ("crossdet", "fisheye") and "kernels" in k]
-print("numba" in sys.modules, len(kernels), sorted(m.__file__.rsplit(".", 1)[1] for m in kernels)[-1])
+kernels = [m for k, m in sys.modules.items() if k.split(".")[0] in ("crossdet", "fisheye") and "._" in k and "kernels" in k]
+print("numba" in sys.modules, len(kernels), ",".join(sorted({{m.__file__.rsplit(".", 1)[1] for m in kernels}})))
 """
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
