@@ -1,4 +1,9 @@
-"""The compiled kernels give, call for call, the bytes the numba kernels they replace gave (``kernel_calls``)."""
+"""The compiled kernels give, call for call, the bytes the numba kernels they replace gave (``kernel_calls``).
+
+"outputs differ" is a kernel that changed. "recorded inputs not seen" with no output differing upstream means the
+frames reach the kernels differently: a kernel upstream changed, or OpenCV or numpy (the record was made with
+opencv-python-headless 5.1 and numpy 2.4) gives other contours or thresholds.
+"""
 
 import gzip
 import json
