@@ -28,7 +28,7 @@ def _drone_inside(qx, qy, motors, body_r, arm_r, motor_r):  # pragma: no cover -
 @njit(cache=True, nogil=True)
 def shade_samples(albedo, cls, rays_c, depth, axis_cos, Rwc, origin, board_h, sun, ambient, sky, car_direct,
                   drone_on, d_o, d_R, motors, body_r, arm_r, motor_r, reach, sun_diam,
-                  car_c, car_R, car_half, car_top, haze_m, sky_gradient, gloss, out_L, out_shadow):  # pragma: no cover
+                  boxes, haze_m, sky_gradient, gloss, out_L, out_shadow):  # pragma: no cover
     n = albedo.shape[0]
     cos_i = max(sun[2], 0.0)
     horizon = sky * (cos_i + ambient)  # the sky at the horizon, and the haze that distant ground fades into
@@ -69,32 +69,36 @@ def shade_samples(albedo, cls, rays_c, depth, axis_cos, Rwc, origin, board_h, su
                     inside = _drone_inside(qx, qy, motors, body_r, arm_r, motor_r)
                     frac = min(max(0.5 + inside / w, 0.0), 1.0)
         blocked = False
-        if c == 0 and sun[2] > 0:
-            # slab test against the car box, in the car frame
-            lx = (px - car_c[0]) * car_R[0, 0] + (py - car_c[1]) * car_R[1, 0]
-            ly = (px - car_c[0]) * car_R[0, 1] + (py - car_c[1]) * car_R[1, 1]
-            lz = pz
-            sx = sun[0] * car_R[0, 0] + sun[1] * car_R[1, 0]
-            sy = sun[0] * car_R[0, 1] + sun[1] * car_R[1, 1]
-            sz = sun[2]
-            tmin, tmax = 1e-4, 1e9
-            ok = True
-            for (q, d, lo, hi) in ((lx, sx, -car_half[0], car_half[0]), (ly, sy, -car_half[1], car_half[1]),
-                                   (lz, sz, 0.0, car_top)):
-                if abs(d) < 1e-12:
-                    if q < lo or q > hi:
-                        ok = False
-                else:
-                    a = (lo - q) / d
-                    b = (hi - q) / d
-                    if a > b:
-                        a, b = b, a
-                    tmin = max(tmin, a)
-                    tmax = min(tmax, b)
-            blocked = ok and tmax >= tmin
+        if (c == 0 or c == 1) and sun[2] > 0:
+            # slab tests against the shadow boxes, each in its own frame: the car's (row 0) on the ground only,
+            # the clutter's on the ground and the board
+            for k in range(0 if c == 0 else 1, boxes.shape[0]):
+                lx = (px - boxes[k, 0]) * boxes[k, 2] + (py - boxes[k, 1]) * boxes[k, 4]
+                ly = (px - boxes[k, 0]) * boxes[k, 3] + (py - boxes[k, 1]) * boxes[k, 5]
+                lz = pz
+                sx = sun[0] * boxes[k, 2] + sun[1] * boxes[k, 4]
+                sy = sun[0] * boxes[k, 3] + sun[1] * boxes[k, 5]
+                sz = sun[2]
+                tmin, tmax = 1e-4, 1e9
+                ok = True
+                for (q, d, lo, hi) in ((lx, sx, -boxes[k, 6], boxes[k, 6]), (ly, sy, -boxes[k, 7], boxes[k, 7]),
+                                       (lz, sz, 0.0, boxes[k, 8])):
+                    if abs(d) < 1e-12:
+                        if q < lo or q > hi:
+                            ok = False
+                    else:
+                        a = (lo - q) / d
+                        b = (hi - q) / d
+                        if a > b:
+                            a, b = b, a
+                        tmin = max(tmin, a)
+                        tmax = min(tmax, b)
+                if ok and tmax >= tmin:
+                    blocked = True
+                    break
         lit = 0.0 if blocked else direct * (1.0 - frac)
         L = albedo[i] * (lit + ambient)
-        if c == 1 and gloss > 0.0 and sun[2] > 0:
+        if c == 1 and gloss > 0.0 and sun[2] > 0 and not blocked:  # no glare where a thing shades the board
             # the board's paint reflects the sun: mirror direction (-sx, -sy, sz) against the view (-ray)
             m = -(-sun[0] * rx - sun[1] * ry + sun[2] * rz)
             if m > 0:

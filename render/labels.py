@@ -51,8 +51,16 @@ def _glare(p: SceneParams, T: np.ndarray, c: np.ndarray) -> float:
     return float(p.board_gloss * max(m, 0.0) ** GLOSS_EXPONENT)
 
 
-def make_label(p: SceneParams, camera: fisheye.CameraModel, *, exposure: float, distractors: list) -> dict:
-    """The label of a frame, from the scene geometry and the camera model only (see README: dataset format)."""
+def _disc(c: np.ndarray, radius: float) -> np.ndarray:
+    """800 points spread evenly over the disc of ``radius`` around ``c`` (horizontal)."""
+    rr, aa = np.meshgrid(np.sqrt(np.linspace(0.0025, 1, 20)) * radius, np.linspace(0, 2 * np.pi, 40, endpoint=False))
+    return c + np.column_stack([rr.ravel() * np.cos(aa.ravel()), rr.ravel() * np.sin(aa.ravel()), np.zeros(rr.size)])
+
+
+def make_label(p: SceneParams, camera: fisheye.CameraModel, *, exposure: float, distractors: list,
+               shadow_boxes=()) -> dict:
+    """The label of a frame, from the scene geometry and the camera model only (see README: dataset format);
+    ``shadow_boxes`` are the clutter's (``scene.shadow_box``), for ``clutter_shadow_on_pattern``."""
     T = T_world_camera(p)
     c = board_center(p)
     Rc = rot_z(np.radians(p.car_heading_deg))
@@ -81,9 +89,16 @@ def make_label(p: SceneParams, camera: fisheye.CameraModel, *, exposure: float, 
     # fraction of the pattern disc in the drone's shadow
     shadow = 0.0
     if has and p.drone_shadow:
-        rr, aa = np.meshgrid(np.sqrt(np.linspace(0.0025, 1, 20)) * RING_OUTER_M, np.linspace(0, 2 * np.pi, 40, endpoint=False))
-        disc = c + np.column_stack([rr.ravel() * np.cos(aa.ravel()), rr.ravel() * np.sin(aa.ravel()), np.zeros(rr.size)])
+        disc = _disc(c, RING_OUTER_M)
         shadow = float(DroneShadow(p).fraction(disc, sun_direction(p)).mean())
+    clutter_shadow = 0.0  # fraction of the pattern disc in the shadow of a piece of clutter
+    if has and len(shadow_boxes) and sun_direction(p)[2] > 0:
+        from .shade import shade_points
+
+        disc = _disc(c, RING_OUTER_M)
+        board = np.ones(len(disc), np.int8)
+        lit = shade_points(p, disc, board)
+        clutter_shadow = float((shade_points(p, disc, board, boxes=shadow_boxes) < lit - 1e-9).mean())
     return {
         "center_px": [float(center[0]), float(center[1])] if p.pattern != "none" and center_ok else None,
         "in_view": in_view,
@@ -103,6 +118,7 @@ def make_label(p: SceneParams, camera: fisheye.CameraModel, *, exposure: float, 
         "sun_elevation_deg": float(p.sun_elevation_deg),
         "sun_azimuth_deg": float(p.sun_azimuth_deg),
         "shadow_on_pattern": shadow,
+        "clutter_shadow_on_pattern": clutter_shadow,
         "drone_shadow": bool(p.drone_shadow),
         "ground": p.ground,
         "distractors": distractors,

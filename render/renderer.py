@@ -81,7 +81,8 @@ class Renderer:
         if not isinstance(cam, fisheye.CameraModel):
             raise TypeError(f"camera must be a fisheye camera model, got {type(cam).__name__}")
         rig = rig_for(cam, p.supersample, p.face_px, p.side_face_px)
-        scene, placed = build_scene(p)
+        boxes: list = []
+        scene, placed = build_scene(p, shadow_boxes=boxes)
         T = T_world_camera(p)
         color, depth = self._faces(scene, T, rig)
         albedo = cv2.remap(color[..., 0], rig.map_x, rig.map_y, cv2.INTER_LINEAR).astype(np.float32) / 255.0
@@ -89,7 +90,8 @@ class Renderer:
         cls = cv2.remap(decode_classes(color[..., 1:3]), rig.map_x, rig.map_y, cv2.INTER_NEAREST)
         zf = cv2.remap(depth, rig.map_x, rig.map_y, cv2.INTER_NEAREST)
         Hs, Ws = albedo.shape
-        L = shade_rays(p, albedo.ravel(), cls.ravel(), rig.rays.reshape(-1, 3), zf.ravel(), rig.axis_cos)
+        L = shade_rays(p, albedo.ravel(), cls.ravel(), rig.rays.reshape(-1, 3), zf.ravel(), rig.axis_cos,
+                       boxes=boxes)
         L = L.reshape(Hs, Ws)
         ss = p.supersample
         L = (L * rig.valid_weights).reshape(Hs // ss, ss, Ws // ss, ss).mean(axis=(1, 3))
@@ -101,7 +103,7 @@ class Renderer:
             tint = {"sand": (0.85, 0.97, 1.08), "concrete": (1.0, 1.0, 1.0), "dry_grass": (0.8, 1.02, 1.08),
                     "gravel": (0.98, 1.0, 1.02)}.get(p.ground, (1.02, 1.0, 0.98))
             img = np.clip(img[..., None] * np.array(tint)[None, None, :], 0, 255).astype(np.uint8)
-        label = make_label(p, cam, exposure=gain, distractors=placed)
+        label = make_label(p, cam, exposure=gain, distractors=placed, shadow_boxes=boxes)
         label["blur_px"], label["blur_angle_deg"] = float(blur[0]), float(blur[1])
         return img, label
 

@@ -221,12 +221,21 @@ def _placed(tm, x: float, y: float, z: float, yaw: float = 0.0):
     return tm
 
 
-def _clutter(prims: list, p: SceneParams, rng: np.random.Generator) -> list[dict]:
+def shadow_box(x: float, y: float, yaw: float, half_x: float, half_y: float, top: float) -> np.ndarray:
+    """The box a thing on the ground casts its shadow with: ``(cx, cy, R00, R01, R10, R11, half_x, half_y, top)``
+    (``R`` its yaw's rotation in the ground plane; from the ground up to ``top``), as the shading kernel reads it.
+    Round things get the square of the same area, a bush the box inside its ellipsoid."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([x, y, c, -s, s, c, half_x, half_y, top], np.float64)
+
+
+def _clutter(prims: list, p: SceneParams, rng: np.random.Generator, boxes: list | None = None) -> list[dict]:
     """Things standing 3-25 m from the car, 2-5 of each kind of ``p.clutter``, at seeded places (shaded as the car
-    is, from the depth buffer; they cast no shadow)."""
+    is, from the depth buffer). Each but the flat boards casts a shadow: its box in ``boxes`` (``shadow_box``)."""
     import trimesh
 
     placed = []
+    boxes = [] if boxes is None else boxes
     for kind in p.clutter:
         for _ in range(int(rng.integers(2, 6))):
             r, a, yaw = rng.uniform(3.0, 25.0), rng.uniform(0, 2 * np.pi), rng.uniform(0, 2 * np.pi)
@@ -234,22 +243,28 @@ def _clutter(prims: list, p: SceneParams, rng: np.random.Generator) -> list[dict
             if kind == "poles":
                 h = rng.uniform(3.0, 6.0)
                 prims += _mesh(_placed(trimesh.creation.cylinder(0.06, h, sections=12), x, y, h / 2), 0.35, CLASS_CAR)
+                boxes.append(shadow_box(x, y, 0.0, 0.053, 0.053, h))  # the square of the disc's area
             elif kind == "cones":
                 prims += _mesh(_placed(trimesh.creation.cone(0.18, 0.7, sections=16), x, y, CAR_UNDERSIDE_M),
                                rng.uniform(0.4, 0.6), CLASS_CAR)
+                boxes.append(shadow_box(x, y, 0.0, 0.08, 0.08, 0.45))  # the cone's middle third, its mean width
             elif kind == "bushes":
                 rad = rng.uniform(0.4, 1.2)
+                sy = rng.uniform(0.7, 1.2)
                 b = trimesh.creation.icosphere(subdivisions=2, radius=rad)
-                b.apply_scale([1.0, rng.uniform(0.7, 1.2), 0.7])
+                b.apply_scale([1.0, sy, 0.7])
                 prims += _mesh(_placed(b, x, y, 0.6 * rad), rng.uniform(0.06, 0.15), CLASS_CAR)
+                boxes.append(shadow_box(x, y, 0.0, 0.7 * rad, 0.7 * rad * sy, 1.1 * rad))
             elif kind == "people":
                 alb = rng.uniform(0.15, 0.5)
                 prims += _mesh(_placed(trimesh.creation.cylinder(0.22, 1.45, sections=12), x, y, 0.75), alb, CLASS_CAR)
                 prims += _mesh(_placed(trimesh.creation.icosphere(subdivisions=1, radius=0.12), x, y, 1.62), 0.3,
                                CLASS_CAR)
+                boxes.append(shadow_box(x, y, 0.0, 0.195, 0.195, 1.74))
             elif kind == "vehicles":
                 prims += _mesh(_placed(trimesh.creation.box(extents=(4.4, 1.8, 1.45)), x, y, 0.735, yaw),
                                rng.uniform(0.08, 0.7), CLASS_CAR)
+                boxes.append(shadow_box(x, y, yaw, 2.2, 0.9, 1.46))
             elif kind == "boards":
                 prims.append(_quad((x, y), rot_z(yaw), 1.5, 1.5, 0.05 + 0.001 * len(placed),
                                    encode(pattern_texture(256, pattern="none"), CLASS_GROUND)))
@@ -284,8 +299,9 @@ def _frame_car(prims: list, p: SceneParams, Rc: np.ndarray) -> None:
     prims.append(_quad((cx, cy), Rc, W - 0.05, H - 0.05, top - 0.25, encode(mesh, CLASS_CAR)))
 
 
-def build_scene(p: SceneParams):
-    """A pyrender.Scene for ``p`` (without cameras); returns (scene, distractor list).
+def build_scene(p: SceneParams, *, shadow_boxes: list | None = None):
+    """A pyrender.Scene for ``p`` (without cameras); returns (scene, distractor list). ``shadow_boxes``, when
+    given, receives the shadow box (``shadow_box``) of every piece of clutter.
 
     The whole world is one mesh node whose primitives are drawn in the order they are listed here (pyrender draws
     separate nodes in the order of a set hashed by memory address when their distances tie, which made frames
@@ -315,6 +331,6 @@ def build_scene(p: SceneParams):
         prims.append(_quad((p.car_x_m, p.car_y_m), Rc, board, board, p.board_height_m, tex))
     placed = _distractors(prims, p, rng)
     if p.clutter:  # its own seeded stream, so that scenes without clutter are unchanged
-        placed += _clutter(prims, p, np.random.default_rng([p.seed, 13]))
+        placed += _clutter(prims, p, np.random.default_rng([p.seed, 13]), shadow_boxes)
     scene.add(pyrender.Mesh(prims))
     return scene, placed

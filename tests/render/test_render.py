@@ -187,6 +187,46 @@ def test_shading_kernel_matches_numpy_references():
     np.testing.assert_allclose(Lb, s[2] * (1 - DroneShadow(p).fraction(board, s)) + p.ambient, atol=1e-9)
 
 
+def test_clutter_casts_its_shadow_where_the_sun_puts_it():
+    """A pole (a thin box 4 m high): ground points on the pole's shadow line, closer to its foot than
+    4 m / tan(elevation), get no direct sun; points past its tip or 0.3 m beside the line do; the board's centre
+    in a tall thing's shadow is shaded too. Closed form: the shadow runs from the foot away from the sun."""
+    from render.geometry import sun_direction
+    from render.scene import shadow_box
+    from render.shade import shade_points
+
+    p = SceneParams(height_above_board_m=3.0, sun_elevation_deg=30.0, sun_azimuth_deg=120.0, ambient=0.2,
+                    drone_shadow=False)
+    s = sun_direction(p)
+    away = -s[:2] / np.hypot(*s[:2])  # along the ground, away from the sun
+    side = np.array([-away[1], away[0]])
+    foot = np.array([30.0, -20.0])  # far from the car and its shadow
+    reach = 4.0 / np.tan(np.radians(30.0))  # 6.93 m
+    pole = shadow_box(foot[0], foot[1], 0.3, 0.05, 0.05, 4.0)
+    d = np.linspace(0.2, reach - 0.2, 40)
+    on = np.column_stack([foot + np.outer(d, away), np.zeros(40)])
+    past = np.column_stack([foot + np.outer(reach + np.linspace(0.3, 3.0, 20), away), np.zeros(20)])
+    beside = np.column_stack([foot + np.outer(d, away) + 0.3 * side, np.zeros(40)])
+    L = shade_points(p, np.vstack([on, past, beside]), np.zeros(100, np.int8), boxes=[pole])
+    np.testing.assert_allclose(L[:40], p.ambient, atol=1e-12)
+    np.testing.assert_allclose(L[40:], s[2] + p.ambient, atol=1e-12)
+    assert np.array_equal(shade_points(p, on, np.zeros(40, np.int8)), np.full(40, s[2] + p.ambient))  # no box
+    # a thing 5 m high 1.5 m from the board's centre towards the sun shades the board there
+    tall = shadow_box(*(-1.5 * away), 0.0, 0.5, 0.5, 5.0)
+    board = np.array([[0.0, 0.0, p.board_height_m]])
+    assert shade_points(p, board, np.ones(1, np.int8), boxes=[tall])[0] == p.ambient
+    assert shade_points(p, board, np.ones(1, np.int8))[0] == s[2] + p.ambient
+    # the label: the share of the pattern's disc in a thing's shadow; all of it behind the tall thing, none with
+    # the thing on the side away from the sun
+    from render.labels import make_label
+
+    cam = fisheye.default_camera()
+    wide = shadow_box(*(-1.5 * away), 0.0, 1.0, 1.0, 5.0)
+    behind = shadow_box(*(3.0 * away), 0.0, 1.0, 1.0, 5.0)
+    assert make_label(p, cam, exposure=1.0, distractors=[], shadow_boxes=[wide])["clutter_shadow_on_pattern"] == 1.0
+    assert make_label(p, cam, exposure=1.0, distractors=[], shadow_boxes=[behind])["clutter_shadow_on_pattern"] == 0.0
+
+
 
 
 @pytest.mark.render
