@@ -28,7 +28,7 @@ class CameraModel:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "K", as_matrix3(self.K))
-        D = np.asarray(self.D, dtype=np.float64).ravel()
+        D = np.array(self.D, dtype=np.float64).ravel()
         if not np.all(np.isfinite(D)):
             raise ValueError(f"D (distortion coefficients) contains NaN or infinite values: {D}")
         object.__setattr__(self, "D", D)

@@ -9,14 +9,37 @@ from libc.math cimport INFINITY, NAN, cos, fabs, sin, sqrt
 __all__ = ["lut_undistort", "lut_point", "forward_map_kb", "kb_project", "kb_unproject"]
 
 
-def kb_project(double X, double Y, double Z, const double[:, ::1] K, const double[::1] D, double theta_max):
+cdef inline void _mat3(const double[:, :] A, double* out) except *:
+    """A 3 x 3 matrix in any memory layout, row-major, into ``out``."""
+    if A.shape[0] != 3 or A.shape[1] != 3:
+        raise ValueError(f"expected a 3 x 3 matrix, got {A.shape[0]} x {A.shape[1]}")
+    cdef int i, j
+    for i in range(3):
+        for j in range(3):
+            out[3 * i + j] = A[i, j]
+
+
+cdef inline void _kb4(const double[:] D, double* out) except *:
+    """Kannala-Brandt's k1..k4 into ``out``."""
+    if D.shape[0] < 4:
+        raise ValueError(f"expected the 4 Kannala-Brandt coefficients, got {D.shape[0]}")
+    cdef int i
+    for i in range(4):
+        out[i] = D[i]
+
+
+def kb_project(double X, double Y, double Z, const double[:, :] K, const double[:] D, double theta_max):
     """One camera-frame point through the Kannala-Brandt model: (u, v, ok); atan2, valid to theta_max."""
     cdef double u, v
-    cdef bint ok = kb_project_c(X, Y, Z, &K[0, 0], &D[0], theta_max, &u, &v)
+    cdef double Kp[9]
+    cdef double Dp[4]
+    _mat3(K, Kp)
+    _kb4(D, Dp)
+    cdef bint ok = kb_project_c(X, Y, Z, Kp, Dp, theta_max, &u, &v)
     return u, v, ok
 
 
-def kb_unproject(const double[:, ::1] pts, double[:, ::1] out, const double[:, ::1] K, const double[::1] D,
+def kb_unproject(const double[:, ::1] pts, double[:, ::1] out, const double[:, :] K, const double[:] D,
                  double theta_max, double rho_max, long iters, double tol):
     """Pixels (N, 2) -> unit rays ``out`` (N, 3): Newton inverse of the Kannala-Brandt radius, per point.
 
@@ -25,7 +48,11 @@ def kb_unproject(const double[:, ::1] pts, double[:, ::1] out, const double[:, :
     below ``tol``, valid when the residual is below 1e-9 and rho within ``rho_max``); NaN rows
     where invalid.
     """
-    cdef double k1 = D[0], k2 = D[1], k3 = D[2], k4 = D[3]
+    cdef double Dp[4]
+    _kb4(D, Dp)
+    if K.shape[0] != 3 or K.shape[1] != 3:
+        raise ValueError(f"expected a 3 x 3 matrix, got {K.shape[0]} x {K.shape[1]}")
+    cdef double k1 = Dp[0], k2 = Dp[1], k3 = Dp[2], k4 = Dp[3]
     cdef double x, y, rho, th, t2, f, df, step, t, resid, s
     cdef bint done
     cdef Py_ssize_t i
@@ -87,18 +114,22 @@ def lut_undistort(const double[:, ::1] pts, double[:, ::1] out, const double[::1
                 out[i, 1] = NAN
 
 
-def forward_map_kb(float[:, ::1] map_x, float[:, ::1] map_y, const double[:, ::1] kinv, const double[:, ::1] k,
-                   const double[::1] d, double theta_max):
+def forward_map_kb(float[:, ::1] map_x, float[:, ::1] map_y, const double[:, :] kinv, const double[:, :] k,
+                   const double[:] d, double theta_max):
     """For each output pixel of a pinhole view, the source pixel in a Kannala-Brandt image."""
     cdef Py_ssize_t h = map_x.shape[0], w = map_x.shape[1], u, v
     cdef double X, Y, Z, pu, pv
+    cdef double Kp[9]
+    cdef double Dp[4]
+    _mat3(k, Kp)
+    _kb4(d, Dp)
     with nogil:
         for v in range(h):
             for u in range(w):
                 X = kinv[0, 0] * u + kinv[0, 1] * v + kinv[0, 2]
                 Y = kinv[1, 0] * u + kinv[1, 1] * v + kinv[1, 2]
                 Z = kinv[2, 0] * u + kinv[2, 1] * v + kinv[2, 2]
-                if kb_project_c(X, Y, Z, &k[0, 0], &d[0], theta_max, &pu, &pv):
+                if kb_project_c(X, Y, Z, Kp, Dp, theta_max, &pu, &pv):
                     map_x[v, u] = <float>pu
                     map_y[v, u] = <float>pv
                 else:

@@ -30,8 +30,9 @@ def restore_shape(out: np.ndarray, lead: tuple[int, ...]) -> np.ndarray:
 
 
 def as_matrix3(K, *, name: str = "K") -> np.ndarray:
-    """Validate a 3x3 intrinsic matrix with positive, finite focal lengths."""
-    arr = np.asarray(K, dtype=np.float64)
+    """Validate a 3x3 intrinsic matrix with positive, finite focal lengths; a C-ordered float64 copy (the caller's
+    array is never kept, nor made read-only with the camera's)."""
+    arr = np.array(K, dtype=np.float64, order="C")
     if arr.shape != (3, 3):
         raise ValueError(f"{name} must be a 3x3 matrix, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):

@@ -13,9 +13,29 @@ __all__ = ["conic_of", "patch_map_kb", "patch_map_kb_coarse", "project_patch_poi
            "radial_edges_mapped", "send_line_to_infinity", "two_circle_back", "two_circle_line", "vanishing_line",
            "virtual_from_lut"]
 
-ctypedef const double[:, ::1] mat_t
-ctypedef const double[::1] vec_t
-# the per-point helpers take pointers: a memoryview argument costs a reference count per call
+# small matrices and vectors in any memory layout (copied into C arrays once per call); the per-point helpers take
+# pointers: a memoryview argument costs a reference count per call
+ctypedef const double[:, :] mat_t
+ctypedef const double[:] vec_t
+
+
+cdef inline void _mat3(mat_t A, double* out) except *:
+    """A 3 x 3 matrix, row-major, into ``out``."""
+    if A.shape[0] != 3 or A.shape[1] != 3:
+        raise ValueError(f"expected a 3 x 3 matrix, got {A.shape[0]} x {A.shape[1]}")
+    cdef int i, j
+    for i in range(3):
+        for j in range(3):
+            out[3 * i + j] = A[i, j]
+
+
+cdef inline void _kb4(vec_t D, double* out) except *:
+    """Kannala-Brandt's k1..k4 into ``out``."""
+    if D.shape[0] < 4:
+        raise ValueError(f"expected the 4 Kannala-Brandt coefficients, got {D.shape[0]}")
+    cdef int i
+    for i in range(4):
+        out[i] = D[i]
 
 
 cdef inline bint _project_point(const double* M, double x, double y, const double* R, double f, const double* K,
@@ -72,11 +92,18 @@ def patch_map_kb(mat_t M, mat_t R, double f, mat_t K, vec_t D, double theta_max,
     """
     cdef Py_ssize_t n = mx.shape[0], i, j
     cdef long valid = 0
+    cdef double Mp[9]
+    cdef double Rp[9]
+    cdef double Kp[9]
+    cdef double Dp[4]
+    _mat3(M, Mp)
+    _mat3(R, Rp)
+    _mat3(K, Kp)
+    _kb4(D, Dp)
     with nogil:
         for i in range(n):
             for j in range(n):
-                valid += _map_pixel(&M[0, 0], i, j, &R[0, 0], f, &K[0, 0], &D[0], theta_max, W, H, &mx[0, 0], &my[0, 0],
-                                    n)
+                valid += _map_pixel(Mp, i, j, Rp, f, Kp, Dp, theta_max, W, H, &mx[0, 0], &my[0, 0], n)
     return valid
 
 
@@ -189,10 +216,14 @@ def patch_map_kb_coarse(mat_t M, Py_ssize_t step, double tol, double tol_patch, 
     cdef bint ok, smooth, k01, k10, k11, k12, k21
     cdef bint split = step % 2 == 0
     cdef long valid = 0
-    cdef const double* Mp = &M[0, 0]
-    cdef const double* Rp = &R[0, 0]
-    cdef const double* Kp = &K[0, 0]
-    cdef const double* Dp = &D[0]
+    cdef double Mp[9]
+    cdef double Rp[9]
+    cdef double Kp[9]
+    cdef double Dp[4]
+    _mat3(M, Mp)
+    _mat3(R, Rp)
+    _mat3(K, Kp)
+    _kb4(D, Dp)
     cdef float* mxp = &mx[0, 0]
     cdef float* myp = &my[0, 0]
     with nogil:
@@ -411,10 +442,15 @@ def radial_edges_mapped(const unsigned char[:, ::1] gray, mat_t G, bint camera, 
     cdef double r_mid = 0.5 * (r_lo + r_hi), ang, ca, sa, u0, v0, u1, v1, u2, v2, bu, bv, cu, cv, s, x, y, r, q2
     cdef bint ok0, ok1, ok2, ok
     cdef Image im = image_of(gray)
-    cdef const double* Gp = &G[0, 0]
-    cdef const double* Rp = &R[0, 0]
-    cdef const double* Kp = &K[0, 0]
-    cdef const double* Dp = &D[0]
+    cdef double Gp[9]
+    cdef double Rp[9]
+    cdef double Kp[9]
+    cdef double Dp[4]
+    _mat3(G, Gp)
+    if camera:
+        _mat3(R, Rp)
+        _mat3(K, Kp)
+        _kb4(D, Dp)
     with nogil:
         for a in range(rays):
             ang = 2 * M_PI * a / rays
@@ -684,7 +720,7 @@ def two_circle_back(const double[::1] e_r, double c0x, double c0y, double s, con
     return G_a
 
 
-def virtual_from_lut(const double[:, ::1] pts, const double[:, ::1] R, double f, double[:, ::1] out,
+def virtual_from_lut(const double[:, ::1] pts, mat_t R, double f, double[:, ::1] out,
                      unsigned char[::1] miss, const double[::1] table, double inv_step, double fx_inv, double fy_inv,
                      double cx, double cy, double skew):
     """Image pixels (N, 2) -> virtual-view coordinates ``out`` (N, 2): lookup-table ray ``(x, y, 1)``, rotated
@@ -716,15 +752,23 @@ def virtual_from_lut(const double[:, ::1] pts, const double[:, ::1] R, double f,
     return n_miss
 
 
-def project_patch_points(const double[:, ::1] M, const double[:, ::1] pts, const double[:, ::1] R, double f,
-                         const double[:, ::1] K, const double[::1] D, double theta_max, double[:, ::1] out):
+def project_patch_points(mat_t M, const double[:, ::1] pts, mat_t R, double f, mat_t K, vec_t D, double theta_max,
+                         double[:, ::1] out):
     """Canonical patch points (N, 2) -(M)-> virtual view -(R, f)-> Kannala-Brandt image pixels into ``out``
     (N, 2); NaN where the point is behind the view or beyond the lens' field (``Patch.to_pixels``, compiled)."""
     cdef Py_ssize_t i
     cdef double u, v
+    cdef double Mp[9]
+    cdef double Rp[9]
+    cdef double Kp[9]
+    cdef double Dp[4]
+    _mat3(M, Mp)
+    _mat3(R, Rp)
+    _mat3(K, Kp)
+    _kb4(D, Dp)
     with nogil:
         for i in range(pts.shape[0]):
-            if _project_point(&M[0, 0], pts[i, 0], pts[i, 1], &R[0, 0], f, &K[0, 0], &D[0], theta_max, &u, &v):
+            if _project_point(Mp, pts[i, 0], pts[i, 1], Rp, f, Kp, Dp, theta_max, &u, &v):
                 out[i, 0] = u
                 out[i, 1] = v
             else:

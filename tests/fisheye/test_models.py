@@ -131,6 +131,29 @@ class TestKannalaBrandtBeyondOpenCV:
         cam.undistort_points(px)
         np.testing.assert_array_equal(px, keep)
 
+    @pytest.mark.parametrize("order", ["F", "strided"])
+    def test_any_memory_layout_of_K_and_D(self, order, rng):
+        ref = fisheye.default_camera()
+        if order == "F":
+            K, D = np.array(ref.K, order="F"), np.array(ref.D)
+        else:  # every other element of larger arrays
+            big = np.zeros((6, 6))
+            big[::2, ::2] = ref.K
+            K = big[::2, ::2]
+            D = np.repeat(ref.D, 2)[::2]
+        assert not K.flags.c_contiguous or not D.flags.c_contiguous
+        cam = fisheye.KannalaBrandt(K, D, ref.size)
+        px = rng.uniform(0, 1, (500, 2)) * ref.size
+        np.testing.assert_array_equal(cam.unproject(px), ref.unproject(px))
+        rays = random_rays(rng, 500, 80)
+        np.testing.assert_array_equal(cam.project(rays), ref.project(rays))
+        # the camera keeps its own copy: the caller's arrays stay writeable and do not change the camera
+        assert K.flags.writeable and D.flags.writeable
+        K[0, 0] += 100.0
+        D[0] += 0.5
+        np.testing.assert_array_equal(cam.K, ref.K)
+        np.testing.assert_array_equal(cam.D, ref.D)
+
 
 class TestPinholeAgainstOpenCV:
     K = np.array([[520.0, 0, 318], [0, 515.0, 242], [0, 0, 1]])
