@@ -7,6 +7,12 @@ arguments after it (kernels write into output arrays). ``tests/detector/data/ker
 digests recorded with the numba kernels these compiled ones replace; ``test_kernel_parity`` records again and
 compares. Regenerate (only when a kernel's behaviour is meant to change) with
 ``python -m tests.detector.kernel_calls``.
+
+numpy picks its SIMD loops for ``tan``, ``arctan2``, ``exp`` and the like by the CPU at import, and the AVX-512
+loops round differently in the last bit from the AVX2 ones: the lens tables, and through them the inputs of the
+lookup-table kernels, then differ. Records are therefore made and checked in a subprocess whose numpy runs at the
+x86-64-v3 level (AVX2 and FMA, ``NPY_DISABLE_CPU_FEATURES``), the level most x86 machines of the last ten years
+have.
 """
 
 from __future__ import annotations
@@ -15,7 +21,10 @@ import gzip
 import hashlib
 import importlib
 import json
+import os
 import pkgutil
+import subprocess
+import sys
 from collections import defaultdict
 from pathlib import Path
 
@@ -32,6 +41,11 @@ from tests.detector.drawn import board_pattern, draw_pattern, draw_pattern_on
 from tests.helpers import CMU_DATA
 
 GOLDEN = Path(__file__).parent / "data" / "kernel_calls.json.gz"
+
+#: numpy's SIMD level for records: x86-64-v3 (AVX2, FMA), no AVX-512 loops
+NUMPY_ENV = {"NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}
+#: exit code of the recording subprocess when the machine cannot run numpy at that level
+NO_LEVEL = 3
 
 #: the kernels called from Python, by the module that defines them
 KERNELS = {
@@ -162,8 +176,43 @@ def _detector_modules():
         yield importlib.import_module(info.name)
 
 
+def numpy_at_the_record_level() -> bool:
+    """Whether this process' numpy dispatches to x86-64-v3 loops and no AVX-512 ones."""
+    from numpy._core._multiarray_umath import __cpu_features__ as features
+
+    return bool(features.get("X86_V3")) and not any(features.get(k) for k in ("X86_V4", "AVX512_ICL", "AVX512_SPR"))
+
+
+def record_at_the_record_level(out: Path) -> bool:
+    """:func:`record` in a subprocess with numpy at the record's SIMD level, written to ``out`` (JSON); False when
+    the machine has no such level (not an x86-64-v3 CPU)."""
+    root = Path(__file__).resolve().parents[2]
+    env = {**os.environ, **NUMPY_ENV, "PYTHONPATH": os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.run([sys.executable, "-m", "tests.detector.kernel_calls", "--out", str(out)], cwd=root, env=env,
+                          capture_output=True, text=True)
+    if proc.returncode == NO_LEVEL:
+        return False
+    if proc.returncode:
+        raise RuntimeError(f"recording the kernel calls failed:\n{proc.stderr[-4000:]}")
+    return True
+
+
 def main() -> None:
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, help="write the calls as JSON here instead of the gzipped record")
+    args = ap.parse_args()
+    if not numpy_at_the_record_level():
+        if os.environ.get("NPY_DISABLE_CPU_FEATURES") is None and args.out is None:
+            raise SystemExit(f"record with numpy at the record's level: "
+                             f"NPY_DISABLE_CPU_FEATURES='{NUMPY_ENV['NPY_DISABLE_CPU_FEATURES']}' python -m "
+                             "tests.detector.kernel_calls")
+        raise SystemExit(NO_LEVEL)
     calls = record()
+    if args.out is not None:
+        args.out.write_text(json.dumps(calls, sort_keys=True))
+        return
     GOLDEN.parent.mkdir(exist_ok=True)
     with gzip.open(GOLDEN, "wt") as f:
         json.dump(calls, f, sort_keys=True)
