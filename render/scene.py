@@ -156,9 +156,9 @@ def _curved_board(p: SceneParams, R: np.ndarray, tex: np.ndarray, segments: int 
                               material=mat)
 
 
-def _lane_lines():
-    """Figure-8 track: two 20 m circles, centres 55 m apart; 0.15 m white lines at both track edges."""
-    pyrender = _pr()
+@lru_cache(maxsize=1)
+def _lane_geometry() -> tuple[np.ndarray, np.ndarray]:
+    """The lane lines' vertices (float32) and triangles, the same every frame (made once per process)."""
     positions, faces = [], []
     for cx in (-27.5, 27.5):
         for radius in (17.0, 23.0):
@@ -172,13 +172,20 @@ def _lane_lines():
             pts[1::2, :2] = outer
             pts[:, 2] = 0.02
             positions.append(pts)
-            for k in range(n):
-                i = base + 2 * k
-                faces.append([i, i + 1, i + 3])
-                faces.append([i, i + 3, i + 2])
+            k = base + 2 * np.arange(n)
+            faces.append(np.column_stack([k, k + 1, k + 3, k, k + 3, k + 2]).reshape(-1, 3))
+    pos, idx = np.vstack(positions).astype(np.float32), np.vstack(faces)
+    pos.setflags(write=False)
+    idx.setflags(write=False)
+    return pos, idx
+
+
+def _lane_lines():
+    """Figure-8 track: two 20 m circles, centres 55 m apart; 0.15 m white lines at both track edges."""
+    pyrender = _pr()
+    pos, idx = _lane_geometry()
     mat = pyrender.MetallicRoughnessMaterial(baseColorFactor=_flat_color(0.75, CLASS_GROUND), doubleSided=True)
-    return pyrender.Primitive(positions=np.vstack(positions).astype(np.float32), indices=np.array(faces),
-                              material=mat)
+    return pyrender.Primitive(positions=pos, indices=idx, material=mat)
 
 
 def _distractors(prims: list, p: SceneParams, rng: np.random.Generator) -> list[dict]:
