@@ -1,7 +1,8 @@
 """Recall per rendered spec on its tuning seed and its frozen held-out seed, by target band, and false positives.
 
 Renders ``--count`` frames of each spec for both splits into ``--sets`` (kept and resumed between runs), runs the
-detector (told the pattern each set's labels show) and writes ``benchmarks/results/generalization.json`` and a
+detector (told the pattern each set's labels show; "ring visible": the positives whose ring is at least
+``crossdet.evaluate.RING_WASHED_OUT_GRAY`` gray levels darker than the board beside it) and writes ``benchmarks/results/generalization.json`` and a
 Markdown table to stdout::
 
     python benchmarks/generalization.py --count 100 --sets /tmp/gen-sets --workers 2
@@ -20,7 +21,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = ("default", "descent", "oblique", "perspective", "clutter", "thin-pattern", "negatives")
-BANDS = ("whole ring >= 12 px", "ring cut by the border", "whole ring 8-12 px")
+BANDS = ("whole ring >= 12 px", "ring cut by the border", "whole ring 8-12 px", "ring visible")
 
 
 def _generate(spec: str, split: str, out: Path, count: int, workers: int) -> None:
@@ -49,6 +50,9 @@ def _score(path: Path) -> dict:
         b = r["groups"].get("target", "other")
         bands[b][0] += bool(r["hit"])
         bands[b][1] += 1
+        if r["groups"].get("ink") == "ring visible":  # at least ``RING_WASHED_OUT_GRAY`` deep in the image
+            bands["ring visible"][0] += bool(r["hit"])
+            bands["ring visible"][1] += 1
     ms = sorted(r["ms"] for r in recs)
     return {"positives": pos, "hits": hits, "negatives": neg, "false_positives": fp,
             "median_ms": ms[len(ms) // 2] if ms else None, "bands": {k: list(v) for k, v in bands.items()}}

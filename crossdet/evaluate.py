@@ -15,7 +15,8 @@ import fisheye
 from .detector import Detector
 from .detector import DetectorParams
 
-__all__ = ["evaluate", "format_table", "compare_table", "ALT_BANDS", "RING_BANDS", "board_clipped", "write_report"]
+__all__ = ["evaluate", "format_table", "compare_table", "ALT_BANDS", "RING_BANDS", "RING_WASHED_OUT_GRAY", "board_clipped",
+           "ring_depth", "write_report"]
 
 ALT_BANDS = ((0.0, 1.5), (1.5, 4.0), (4.0, 8.0), (8.0, 15.5))
 SUN_BANDS = ((0.0, 30.0), (30.0, 60.0), (60.0, 90.0))
@@ -39,6 +40,37 @@ def board_clipped(gray: np.ndarray, outer_ellipse: dict, *, level: int = 255) ->
         y = np.clip(np.rint(cy + np.sin(t) * u + np.cos(t) * v), 0, gray.shape[0] - 1).astype(int)
         vals.append(gray[y, x])
     return float(np.mean(np.concatenate(vals) >= level))
+
+
+#: a labelled ring less than this many gray levels darker than the board beside it is washed out of the image
+RING_WASHED_OUT_GRAY = 3.0
+
+
+def ring_depth(gray: np.ndarray, outer_ellipse: dict) -> float:
+    """How much darker the labelled ring is than the board just outside it, in gray levels (median over 90
+    directions); NaN when no direction is in the image.
+
+    In each direction the ring is the darkest bilinear sample from 0.9 to 1.04 of the outer ellipse (the ink of
+    any ring width, and a label a few hundredths off), the board the median of samples at 1.12-1.24 (the white
+    margin every pattern has between ring and board edge). A thin ring on a clipped board can be under a gray level
+    deep: no detector can find it there (``RING_WASHED_OUT_GRAY``).
+    """
+    (cx, cy), (w, h), ang = outer_ellipse["center"], outer_ellipse["axes"], outer_ellipse["angle_deg"]
+    t = np.radians(ang)
+    a = np.linspace(0, 2 * np.pi, 90, endpoint=False)
+    img = np.asarray(gray, np.float32)
+
+    def sample(k: float) -> np.ndarray:
+        u, v = k * w / 2 * np.cos(a), k * h / 2 * np.sin(a)
+        x = (cx + np.cos(t) * u - np.sin(t) * v).astype(np.float32)[None]
+        y = (cy + np.sin(t) * u + np.cos(t) * v).astype(np.float32)[None]
+        return cv2.remap(img, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)[0]
+
+    ring = np.min([sample(k) for k in np.linspace(0.9, 1.04, 8)], axis=0)  # NaN where any sample is off the image
+    board = np.median([sample(k) for k in (1.12, 1.18, 1.24)], axis=0)
+    depth = board - ring
+    depth = depth[np.isfinite(depth)]
+    return float(np.median(depth)) if len(depth) else float("nan")
 
 
 LABEL_KEYS = ("image", "has_pattern", "height_above_board_m", "sun_elevation_deg")  #: what evaluation reads
@@ -278,6 +310,9 @@ def evaluate(dataset: str | os.PathLike, *, fmt: str = "labels", variants=None, 
         groups = dict(truth["groups"])
         if truth.get("outer_ellipse"):
             groups["board"] = "board clipped" if board_clipped(img, truth["outer_ellipse"]) >= 0.5 else "board not clipped"
+            depth = ring_depth(img, truth["outer_ellipse"])
+            if np.isfinite(depth):
+                groups["ink"] = "ring washed out" if depth < RING_WASHED_OUT_GRAY else "ring visible"
         rec = {"image": str(path), "positive": truth["positive"], "hit": hit, "error_px": err, "false_positives": fp,
                "ms": ms, "stages_ms": {k: v * 1000 for k, v in tm.items() if k not in ("candidates_n", "budget")},
                "work": tm["budget"]["work"] if ours else None, "stage": stage,

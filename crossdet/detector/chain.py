@@ -107,6 +107,16 @@ class Verifier:
         half = not small and not partial
         patch = Patch(gray, view, ell_v, R // 2 if half else R, extent=extent)
         lv0 = patch_levels(patch, self.params.proportions)
+        if (lv0 is None or lv0.contrast < 0.5 * self.params.min_contrast) and self.params.proportions.thin_ring:
+            # a thin ring's stroke is a few hundredths of its radius wide: an outline a few hundredths off (a
+            # coarse level's, a bar's shadow on it) samples the board beside it. Its outer edge, found first
+            # within a fifth of the radius, puts the patch on it
+            edge = patch.edge(rising=True, r_lo=0.8, r_hi=1.2)
+            e_ring = fit_ellipse(edge) if edge is not None else None
+            if e_ring is not None and min(e_ring[1]) > 0 and 0.8 < max(e_ring[1]) / max(ell_v[1]) < 1.25:
+                ell_v = e_ring
+                patch = Patch(gray, view, ell_v, R // 2 if half else R, extent=extent)
+                lv0 = patch_levels(patch, self.params.proportions)
         if lv0 is None or lv0.contrast < 0.5 * self.params.min_contrast:
             return patch  # no ring-on-white here: rejected by the caller, skip the refits
         r_hi = 1.65 if small else 1.27

@@ -107,6 +107,40 @@ def test_a_ring_without_its_cross_is_not_a_pattern_in_any_proportions():
         assert Detector(None, pattern=spec).detect(img) == []
 
 
+def test_a_thin_ring_is_found_from_an_outline_a_tenth_too_large():
+    """A thin ring's stroke (2.5 % of its diameter) lies outside the ring band of an outline 10 % too large along
+    one axis (a coarse level's): its outer edge is found first, then the pattern."""
+    from crossdet.detector.candidates import RingCandidate, ellipse_points
+
+    img = draw_pattern(fisheye.THIN, 220.0, angle_deg=17.0, shape=(480, 752), center=(376.0, 240.0))
+    det = Detector(None, pattern=fisheye.THIN)
+    t = {k: 0.0 for k in ("threshold", "candidates", "verification", "refinement")}
+    ell = ((376.0, 240.0), (242.0, 220.0), 30.0)
+    d = det.verifier.verify(img, RingCandidate(ellipse_points(ell), ell, 0.02, 0.6, 0), t)
+    assert d is not None
+    assert math.hypot(d.center[0] - 376.0 - 3.5 / 8, d.center[1] - 240.0 - 3.5 / 8) < 1.0
+    # the same outline on the board without the pattern's ink is nothing
+    bare = fisheye.PatternSpec(**{**fisheye.THIN.to_dict(), "bar_width_m": 1e-4, "ring_width_m": 1e-4})
+    blank = draw_pattern(bare, 220.0, angle_deg=17.0, shape=(480, 752), center=(376.0, 240.0))
+    assert det.verifier.verify(blank, RingCandidate(ellipse_points(ell), ell, 0.02, 0.6, 0), t) is None
+
+
+def test_a_small_thin_pattern_on_an_overexposed_board_is_found():
+    """A 16 px thin pattern whose board the exposure clips (gain 1.4: the white at 255, the ring about 11 gray levels
+    deep): the clipping cuts the strokes' fitted depth to a fraction of the white, which the pattern model allows on
+    a clipped board; the same frame without the cross is still nothing."""
+    rng = np.random.default_rng(1)
+    img = draw_pattern(fisheye.THIN, 16.0, blur=0.6, noise=0.0).astype(float)
+    img = np.clip(img * 1.4 + rng.normal(0, 2, img.shape), 0, 255).astype(np.uint8)
+    found = Detector(None, pattern=fisheye.THIN).detect(img)
+    assert len(found) == 1 and found[0].variant == "closing"
+    assert math.hypot(found[0].center[0] - 331.3 - 3.5 / 8, found[0].center[1] - 236.7 - 3.5 / 8) < 1.0
+    bare = fisheye.PatternSpec(**{**fisheye.THIN.to_dict(), "bar_width_m": 1e-4})
+    img = draw_pattern(bare, 16.0, blur=0.6, noise=0.0).astype(float)
+    img = np.clip(img * 1.4 + rng.normal(0, 2, img.shape), 0, 255).astype(np.uint8)
+    assert Detector(None, pattern=fisheye.THIN).detect(img) == []
+
+
 # --- rendered frames ---------------------------------------------------------------------------------------------
 
 #: thin-pattern frames (tuning seed 40) whose ring is whole and 30-215 px across

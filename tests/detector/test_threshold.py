@@ -489,3 +489,25 @@ def test_compiled_board_regions_match_the_plain_opencv_version(seed):
         want = _board_rois_reference(img, params, (480, 752), large=large_b, **kw)
         assert [(r.box, r.holed, r.hole_px) for r in got] == want
         assert [(r.box, r.holed, r.hole_px) for r in large_a] == large_b
+
+
+def test_ring_depth_reads_the_drawn_ring_and_nothing_on_a_blank_board():
+    """The labelled ring's depth below the board beside it: the drawn gray levels (235 board, 20 ink: 215 deep,
+    less the area-averaging at its edges), a fraction of a stroke's contrast for a thin ring, 0 on a blank board."""
+    from crossdet.evaluate import RING_WASHED_OUT_GRAY, ring_depth
+
+    from tests.detector.drawn import draw_pattern, draw_pattern_on
+
+    ell = {"center": [200.0, 150.0], "axes": [60.0, 60.0], "angle_deg": 0.0}
+    img = draw_pattern_on(np.full((300, 400), 90, np.uint8), (200.0, 150.0), 60)
+    assert ring_depth(img, ell) == pytest.approx(215, abs=3)
+    blank = img.copy()
+    cv2.rectangle(blank, (130, 80), (270, 220), 235, -1)
+    assert abs(ring_depth(blank, ell)) < RING_WASHED_OUT_GRAY
+    # a thin ring (2.5 % of its diameter: 1.5 px at 60 px) is still tens of gray levels deep
+    thin = draw_pattern(fisheye.THIN, 60.0, noise=0.0, angle_deg=0.0)
+    ell_t = {"center": [331.3, 236.7], "axes": [60.0, 60.0], "angle_deg": 0.0}
+    assert 40 < ring_depth(thin, ell_t) < 200
+    # half the ring off the image: the half in view is measured; none in view is NaN
+    assert ring_depth(img[:, :200], ell) == pytest.approx(215, abs=3)
+    assert np.isnan(ring_depth(img, {"center": [-500.0, -500.0], "axes": [60.0, 60.0], "angle_deg": 0.0}))

@@ -11,7 +11,7 @@ from ..params import DetectorParams
 from ..proportions import Proportions
 from ..rectify import Patch
 from ._pattern_fit import PHI_TABLE, pattern_fit, pattern_search, pattern_shape
-from .levels import CrossEvidence
+from .levels import CLIPPED_WHITE, CrossEvidence
 
 __all__ = ["MODEL_PSF_FIT_PX", "MODEL_PSF_PX", "verify_model"]
 
@@ -31,6 +31,9 @@ _MODEL_Z_RING = 5.0    #: the ring's own t value
 _MODEL_Z_BAR = 3.0     #: ... each bar's arms' (0.3-0.76 ring radii out; the crossing is fitted apart)
 _MODEL_INK = (0.5, 2.0)  #: each bar's arms' depth over the ring's (the same black ink)
 _MODEL_MIN_INK = 0.3   #: the ring's depth over the board's white
+#: ... on a clipped board (white at ``levels.CLIPPED_WHITE`` or above): the sensor cut the white short, and a stroke
+#: covering part of a pixel darkens it from beyond 255, so the fitted depth is a fraction of the ink's
+_MODEL_MIN_INK_CLIPPED = 0.15
 _MODEL_MAX_INK = 1.25  #: no depth beyond the white (black is 0), but for the model's blur (a Gaussian for a pixel's box)
 
 
@@ -155,7 +158,8 @@ def verify_model(gray: np.ndarray, p: Patch, params: DetectorParams, *, major_px
     lo, hi = _MODEL_INK
     if ring <= 0 or not (lo * ring <= min(arms1, arms2) and max(arms1, arms2) <= hi * ring):
         return None
-    if ring < _MODEL_MIN_INK * white or max(ring, arms1, arms2) > _MODEL_MAX_INK * white:
+    min_ink = _MODEL_MIN_INK_CLIPPED if white >= CLIPPED_WHITE else _MODEL_MIN_INK
+    if ring < min_ink * white or max(ring, arms1, arms2) > _MODEL_MAX_INK * white:
         return None  # ink is black on the white board: far darker than it (a texture's shade is not), never below 0
     evidence = min(1.0, t_cross / (2 * params.model_z))
     center = (float(p.c + sx * p.R), float(p.c + sy * p.R))
