@@ -91,6 +91,28 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     return got
 
 
+def _border_hollow_ring(cnt, contours, hier, child: int, params: DetectorParams, max_res: float, W: int, H: int):
+    """A ring that only touches the border keeps its holes: its outline has no inner arc for ``_partial_ring`` to
+    split off, but it is a clean hollow ring. ``(pts, ellipse, residual, hole fraction, cut)``, ``cut`` when its
+    ellipse leaves the frame (``_leaves_frame``), or None."""
+    cand = _hollow_ring(cnt, contours, hier, child, params, max_res)
+    if cand is None:
+        return None
+    pts, ell, res, frac = cand
+    return pts, ell, res, frac, _leaves_frame(ell, W, H)
+
+
+def _leaves_frame(ell, W: int, H: int, *, share: float = 0.02) -> bool:
+    """Whether more than ``share`` of an ellipse's circumference (72 points) lies outside a W x H image."""
+    (cx, cy), (w, h), ang = ell
+    t = np.radians(ang)
+    a = np.linspace(0, 2 * np.pi, 72, endpoint=False)
+    u, v = w / 2 * np.cos(a), h / 2 * np.sin(a)
+    x, y = cx + np.cos(t) * u - np.sin(t) * v, cy + np.sin(t) * u + np.cos(t) * v
+    out = (x < -0.5) | (y < -0.5) | (x > W - 0.5) | (y > H - 0.5)
+    return bool(np.count_nonzero(out) > share * len(a))
+
+
 def _longest_off_border_runs(off: np.ndarray) -> list[np.ndarray]:
     """Indices of the two longest runs of consecutive ``off`` points along a closed outline (at least one point is
     on the border), shorter first; of runs equally long, the later along the outline counts as longer."""
@@ -268,6 +290,12 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
                     pts, ell, res = got
                     out.append(RingCandidate(pts * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res, 0.5, level,
                                              partial=True))
+                elif child >= 0:
+                    cand = _border_hollow_ring(cnt, contours, hier, child, params, res_lim, W, H)
+                    if cand is not None:
+                        pts, ell, res, frac, cut = cand
+                        out.append(RingCandidate(pts * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res, frac,
+                                                 level, partial=cut))
             continue  # cut by the border
         if child >= 0:
             cand = _hollow_ring(cnt, contours, hier, child, params, res_lim)

@@ -5,8 +5,9 @@ families, a few real photos) under several settings, with each kernel that the d
 :mod:`fisheye` hold wrapped: the wrapper digests the arguments before the call, and the result with the
 arguments after it (kernels write into output arrays). ``tests/detector/data/kernel_calls.json.gz`` holds the
 digests recorded with the numba kernels these compiled ones replace; ``test_kernel_parity`` records again and
-compares. Regenerate (only when a kernel's behaviour is meant to change) with
-``python -m tests.detector.kernel_calls``.
+compares. Regenerate from the numba kernels (when the detector's calls change: new frames, a changed search) with
+``python -m tests.detector.kernel_calls --numba``, or from the compiled ones (only when a kernel's behaviour is
+meant to change) without ``--numba``.
 
 numpy picks its SIMD loops for ``tan``, ``arctan2``, ``exp`` and the like by the CPU at import, and the AVX-512
 loops round differently in the last bit from the AVX2 ones: the lens tables, and through them the inputs of the
@@ -128,12 +129,17 @@ def _wrap(fn, name, calls):
     return wrapper
 
 
-def record() -> dict[str, dict[str, str]]:
-    """Run the detector on every frame with the kernels wrapped; the output digest of each input digest, per kernel."""
+def record(substitutes: dict | None = None) -> dict[str, dict[str, str]]:
+    """Run the detector on every frame with the kernels wrapped; the output digest of each input digest, per kernel.
+
+    ``substitutes`` (full kernel name -> function) are the kernels the detector's modules hold instead of the
+    compiled ones (the numba kernels, swapped in by :func:`numba_kernels`): those are wrapped and recorded.
+    """
     calls: dict[str, dict] = defaultdict(dict)
     originals = {}
     crossdet.Detector(fisheye.default_camera()).warmup()  # compiled kernels that call kernels bind them first
     kernels = {f"{d}.{n}": getattr(importlib.import_module(d), n) for d, names in KERNELS.items() for n in names}
+    kernels = {**kernels, **(substitutes or {})}
     wrapped = {full: _wrap(fn, full, calls) for full, fn in kernels.items()}
     for m in [*_detector_modules(), *(importlib.import_module(f"fisheye.{n}") for n in ("_kernels", "lut", "kannala_brandt"))]:
         for full, fn in kernels.items():
@@ -144,28 +150,34 @@ def record() -> dict[str, dict[str, str]]:
     empty, empty_like = np.empty, np.empty_like
     np.empty, np.empty_like = np.zeros, np.zeros_like  # output buffers are inputs too: no uninitialised bytes
     try:
-        for name, img, det in _frames():
-            det.detect(img)
-            det.detect(img, 5.0)
-            found = det.detect(img)
-            if found:
-                det.detect(img, roi=found[0])
-        cam = fisheye.default_camera()
-        pts = np.random.default_rng(2).uniform([0, 0], [752, 480], (64, 2))
-        cam.unproject(pts)
-        m = np.array([[0.02, 0.0, -0.1], [0.0, 0.02, -0.1], [0.0, 0.0, 1.0]])  # a 10 px patch near the axis
-        for tilt in (0.0, 1.2):
-            c, s = np.cos(tilt), np.sin(tilt)
-            R = np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
-            importlib.import_module("crossdet.detector._rectify_kernels").patch_map_kb(
-                m, R, 1.0, cam.K, cam.D, float(cam.theta_max), 752, 480, *np.zeros((2, 10, 10), np.float32))
-        fisheye.LutUndistorter(cam)(pts)
-        fisheye.lut.init_undistort_map(cam, np.array([[300.0, 0, 376], [0, 300, 240], [0, 0, 1]]), (160, 100))
+        _exercise()
     finally:
         np.empty, np.empty_like = empty, empty_like
         for (m, n), fn in originals.items():
             setattr(m, n, fn)
     return dict(calls)
+
+
+def _exercise() -> None:
+    """Every call of the record: the detector on every frame (with and without the altitude, tracking), and the
+    lens' own kernels."""
+    for name, img, det in _frames():
+        det.detect(img)
+        det.detect(img, 5.0)
+        found = det.detect(img)
+        if found:
+            det.detect(img, roi=found[0])
+    cam = fisheye.default_camera()
+    pts = np.random.default_rng(2).uniform([0, 0], [752, 480], (64, 2))
+    cam.unproject(pts)
+    m = np.array([[0.02, 0.0, -0.1], [0.0, 0.02, -0.1], [0.0, 0.0, 1.0]])  # a 10 px patch near the axis
+    for tilt in (0.0, 1.2):
+        c, s = np.cos(tilt), np.sin(tilt)
+        R = np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
+        importlib.import_module("crossdet.detector._rectify_kernels").patch_map_kb(
+            m, R, 1.0, cam.K, cam.D, float(cam.theta_max), 752, 480, *np.zeros((2, 10, 10), np.float32))
+    fisheye.LutUndistorter(cam)(pts)
+    fisheye.lut.init_undistort_map(cam, np.array([[300.0, 0, 376], [0, 300, 240], [0, 0, 1]]), (160, 100))
 
 
 def _detector_modules():
@@ -197,11 +209,31 @@ def record_at_the_record_level(out: Path) -> bool:
     return True
 
 
+def numba_kernels(where: Path) -> dict:
+    """The numba kernels the compiled ones replaced (``benchmarks/kernels_vs_numba.py``: read from git into a
+    package under ``where``), swapped into the detector's modules; full kernel name -> numba function. The
+    ``render`` extra's numba compiles them on their first calls."""
+    from benchmarks.kernels_vs_numba import OLD, _old_package, _swap
+
+    sys.setrecursionlimit(max(sys.getrecursionlimit(), 20000))  # numba's control-flow walk of the large kernels
+    pkg = _old_package(where)
+    by_module = {p.replace("/", ".")[:-3]: n for p, n in OLD.items()}
+    subs = {f"{d}.{n}": getattr(importlib.import_module(f"{pkg}.{by_module[d]}"), n) for d, ns in KERNELS.items()
+            for n in ns}
+    to_numba, _ = _swap(pkg)
+    to_numba()
+    _exercise()  # numba compiles here, before ``record`` points np.empty at np.zeros (numba's zeros are its empty)
+    return subs
+
+
 def main() -> None:
     import argparse
+    import tempfile
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, help="write the calls as JSON here instead of the gzipped record")
+    ap.add_argument("--numba", action="store_true", help="record the numba kernels (the record's reference) "
+                                                          "swapped in, instead of the compiled ones")
     args = ap.parse_args()
     if not numpy_at_the_record_level():
         if os.environ.get("NPY_DISABLE_CPU_FEATURES") is None and args.out is None:
@@ -209,7 +241,11 @@ def main() -> None:
                              f"NPY_DISABLE_CPU_FEATURES='{NUMPY_ENV['NPY_DISABLE_CPU_FEATURES']}' python -m "
                              "tests.detector.kernel_calls")
         raise SystemExit(NO_LEVEL)
-    calls = record()
+    if args.numba:
+        with tempfile.TemporaryDirectory() as tmp:
+            calls = record(numba_kernels(Path(tmp)))
+    else:
+        calls = record()
     if args.out is not None:
         args.out.write_text(json.dumps(calls, sort_keys=True))
         return

@@ -22,6 +22,24 @@ def test_ring_cut_by_border_is_a_partial_candidate():
     assert abs(cx - 150) < 1.5 and abs(cy - 20) < 1.5 and abs(max(w, h) / 2 - 66) < 2.0
 
 
+@pytest.mark.parametrize("left, cut", [(1, False), (-3, True)])
+def test_a_ring_that_touches_the_border_is_a_candidate_from_its_holes(left, cut):
+    """A ring whose outline reaches the frame's edge but stays closed (its holes whole) has no inner arc on its
+    outline for the cut-ring fit: the hole test finds it, a cut candidate when its ellipse leaves the frame."""
+    R, w = 50, 10
+    img = np.full((200, 300), 255, np.uint8)
+    cv2.circle(img, (left + R, 100), R - w // 2, 0, w)  # outer edge at x = left
+    cv2.line(img, (left + R - 30, 70), (left + R + 30, 130), 0, w)  # the bars keep the ring closed where it is cut
+    cv2.line(img, (left + R - 30, 130), (left + R + 30, 70), 0, w)
+    b = np.where(img < 128, 255, 0).astype(np.uint8)
+    p = DetectorParams()
+    assert ring_candidates(b, 0, p) == []  # not whole inside the frame
+    cands = ring_candidates(b, 0, p, partial=True)
+    assert len(cands) == 1 and cands[0].partial == cut
+    (cx, cy), (ew, eh), _ = cands[0].ellipse
+    assert abs(cx - (left + R)) < 2.0 and abs(cy - 100) < 1.5 and abs(max(ew, eh) / 2 - R) < 2.5
+
+
 def test_whole_ring_candidate_and_hole_test():
     img = np.full((200, 300), 255, np.uint8)
     cv2.circle(img, (150, 100), 40, 0, 8)

@@ -443,8 +443,8 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
     by the lines variant; without the runs (``_longest_off_border_runs``) it is missed there. The default search
     (cut rings down to x1/8: ``partial_max_level=3``) finds it within 1 px either way: at x1/8 the ring is a clean
     cut outline; with cut rings looked for down to x1/4 only (``partial_max_level=2``) it needs the runs. (The
-    counterfactuals leave out the full-resolution cut-ring search in board regions, ``partial_in_regions``, which
-    finds it too.)"""
+    counterfactuals leave out the full-resolution cut-ring search in board regions, ``partial_in_regions``, and the
+    hollow ring that touches the border, ``_border_hollow_ring``, which find it too.)"""
     import crossdet.detector.candidates as C
 
     img, lab = render.render(SceneParams(
@@ -457,9 +457,12 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
     found = det.detect(img)
     assert found and found[0].variant == "lines"
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
-    saved = C._longest_off_border_runs
+    saved, saved_hollow = C._longest_off_border_runs, C._border_hollow_ring
     try:
         C._longest_off_border_runs = lambda off: []
+        assert any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 1.0
+                   for d in det.detect(img))  # the hollow ring touching the border
+        C._border_hollow_ring = lambda *a: None
         assert not any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 10
                        for d in det.detect(img))
         det4 = crossdet.Detector(fisheye.default_camera(),
@@ -469,7 +472,7 @@ def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_i
         found = crossdet.Detector(fisheye.default_camera()).detect(img)
         assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
     finally:
-        C._longest_off_border_runs = saved
+        C._longest_off_border_runs, C._border_hollow_ring = saved, saved_hollow
     found = det4.detect(img)
     assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
 
