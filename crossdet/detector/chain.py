@@ -246,14 +246,21 @@ class Verifier:
         ok = lv is not None and lv.contrast >= p.min_contrast and lv.ring_fill >= p.min_ring_fill
         ev = _VERIFY[variant](patch, lv, p) if ok else None
         if ev is None and ok and partial and recentre and variant == "lines" and "recentre" in p.rescues:
-            far = _VERIFY[variant](patch, lv, replace(p, max_center_offset=2 * p.max_center_offset))
+            far = _VERIFY[variant](patch, lv, replace(p, max_center_offset=p.recentre_max_offset))
             if far is not None:
                 _, axes, ang = ell_v
                 c_v = patch.to_virtual(np.array([far.center]))[0]
                 t["verification"] += clock() - t0
-                return self.verify_view(gray, view, ((float(c_v[0]), float(c_v[1])), axes, ang), variant, residual,
+                moved = self.verify_view(gray, view, ((float(c_v[0]), float(c_v[1])), axes, ang), variant, residual,
                                          ellipse_px, major_px, partial=True, t=t, t0=clock(), recentre=False,
                                          work=work)
+                if moved[1] is not None:
+                    return moved
+                # the moved patch's outer edge, found again, can put it back where it was: a ring close by and
+                # tilted has the centre of its image's ellipse that far off the pattern's. The crossing found here
+                # is then judged as it is, within ``partial_max_center_offset`` (below)
+                t0 = clock()
+                ev = far
         if ev is None and ok and "shade" in p.rescues and is_shaded(patch):
             # a shadow's edge (or glare) across the pattern: the patch at one contrast on both sides of it
             if work is not None:

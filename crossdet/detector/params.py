@@ -171,6 +171,9 @@ class DetectorParams:
     partial_max_center_offset: float = 0.4  #: a cut ring's refined crossing may be this far (patch radii) off its
     #: patch centre (whole rings: ``max_center_offset``): the patch sits on the outer ellipse fitted to an arc, not
     #: rectified from two edges, and a ring close by and tilted 75 degrees away has its ellipse's centre 0.25 radii off
+    recentre_max_offset: float = 0.5  #: ``recentre``: a cut ring whose bars cross up to this far (patch radii) off
+    #: its patch centre is moved onto the crossing and verified again (an ellipse fitted to a third of the ring, the
+    #: rest out of view, can sit 0.4 radii off it)
     partial_in_regions: bool = True  #: board regions reaching the frame's edge are searched for cut rings at full
     #: resolution too (a ring cut near its centre, squeezed 3-4:1 at 75 degrees off-axis, is a pixel thick and broken
     #: up on the coarse levels)
@@ -208,6 +211,9 @@ class DetectorParams:
         pc = self.partial_max_center_offset
         if not (isinstance(pc, (int, float)) and not isinstance(pc, bool) and 0 < pc <= 1):
             raise ValueError(f"partial_max_center_offset must be in (0, 1] (patch radii), got {pc!r}")
+        ro = self.recentre_max_offset
+        if not (isinstance(ro, (int, float)) and not isinstance(ro, bool) and 0 < ro <= 1):
+            raise ValueError(f"recentre_max_offset must be in (0, 1] (patch radii), got {ro!r}")
         pm = self.partial_max_level
         if not isinstance(pm, int) or isinstance(pm, bool) or pm < 0:
             raise ValueError(f"partial_max_level must be an integer >= 0 (0: no ring cut by the border is looked "

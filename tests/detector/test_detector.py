@@ -435,6 +435,27 @@ def test_the_board_blob_last_resort_also_looks_at_board_regions_too_many_to_narr
 
 
 @pytest.mark.render
+def test_a_cut_ring_close_by_whose_ellipse_centre_is_far_off_the_crossing_is_found():
+    """Rendered 490 px ring 0.78 m below a perspective camera (the action-camera preset) pitched 37 degrees, 40 % of
+    it in view (the perspective spec, seed 5000, frame 64): its image's ellipse, fitted to the arc in view, is
+    centred 0.4 ring radii off the pattern's centre. The bars crossing that far off send the patch onto the
+    crossing (``recentre``), where the ring's outer edge, found again, puts it back; the crossing found first is
+    then judged as it is, within ``partial_max_center_offset``. Without ``recentre`` it is missed."""
+    from crossdet.dataset.spec import load_spec, sample_params
+    from tests.helpers import ROOT
+
+    params = sample_params(load_spec(ROOT / "datasets" / "specs" / "perspective.toml"), 64, seed=5000)
+    cam = fisheye.camera_preset("action-640x360")
+    img, lab = render.render(params, cam)
+    assert lab["in_view"] == "partial" and lab["ring_in_view_fraction"] < 0.5
+    found = crossdet.Detector(cam).detect(img)
+    assert found and found[0].variant == "lines"
+    assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.5
+    p = crossdet.DetectorParams()
+    assert crossdet.Detector(cam, crossdet.DetectorParams(rescues=p.rescues - {"recentre"})).detect(img) == []
+
+
+@pytest.mark.render
 def test_a_thin_ring_squashed_far_off_axis_and_cut_by_the_border_is_found_from_its_outer_arc():
     """Rendered 172 px ring 0.54 m below the camera, 72 deg off-axis and cut by the frame's top edge (the partial
     spec, seed 2, frame 48): squashed 3:1, its two edges are too close in the first fit's frame to be split by
