@@ -109,7 +109,6 @@ def ground_texture(kind: str, rng: np.random.Generator, size_px: int = 1024) -> 
     contrast = {"asphalt": 0.18, "fresh_asphalt": 0.2, "sand": 0.10, "concrete": 0.08, "dry_grass": 0.22,
                 "gravel": 0.12}[kind]
     alb = mean * (1 + contrast * img)
-    yy, xx = np.mgrid[0:size_px, 0:size_px].astype(np.float32)
     if kind in ("asphalt", "fresh_asphalt"):
         for _ in range(int(rng.integers(1, 4))):  # patches of newer or older asphalt
             x0, y0 = rng.integers(0, size_px - 200, 2)
@@ -120,6 +119,7 @@ def ground_texture(kind: str, rng: np.random.Generator, size_px: int = 1024) -> 
         alb *= 1 - 0.5 * mask
     elif kind == "sand":  # wind ripples, about 10 cm apart, slowly turning
         turn = 0.6 * _noise(rng, size_px, ((256, 1.0),))
+        yy, xx = np.mgrid[0:size_px, 0:size_px].astype(np.float32)
         phase = (xx * np.cos(0.4) + yy * np.sin(0.4)) * (2 * np.pi / 13.0) + turn
         alb *= 1 + 0.06 * np.sin(phase)
     elif kind == "dry_grass":
