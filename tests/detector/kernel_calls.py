@@ -197,7 +197,11 @@ def numpy_at_the_record_level() -> bool:
 
 def record_at_the_record_level(out: Path) -> bool:
     """:func:`record` in a subprocess with numpy at the record's SIMD level, written to ``out`` (JSON); False when
-    the machine has no such level (not an x86-64-v3 CPU)."""
+    the machine has no such level (not an x86-64-v3 CPU, or not x86 at all: numpy knows no x86 features there)."""
+    import platform
+
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return False
     root = Path(__file__).resolve().parents[2]
     env = {**os.environ, **NUMPY_ENV, "PYTHONPATH": os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")])}
     proc = subprocess.run([sys.executable, "-m", "tests.detector.kernel_calls", "--out", str(out)], cwd=root, env=env,

@@ -22,7 +22,7 @@ def test_every_kernel_call_matches_the_record(tmp_path):
         golden = json.load(f)
     out = tmp_path / "calls.json"
     if not record_at_the_record_level(out):
-        pytest.skip("numpy cannot run at the record's SIMD level (x86-64-v3) on this machine")
+        pytest.skip("numpy cannot run at the record's SIMD level (x86-64-v3) on this machine (not an x86-64-v3 CPU)")
     now = json.loads(out.read_text())
     assert sorted(golden) == sorted(f"{m}.{n}" for m, ns in KERNELS.items() for n in ns)
     report = []
