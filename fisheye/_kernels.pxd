@@ -41,3 +41,22 @@ cdef inline bint lut_point_c(double u, double v, const double* table, Py_ssize_t
     x[0] = 0.0
     y[0] = 0.0
     return False
+
+
+cdef inline void mat3_c(const double[:, :] A, double* out) except *:
+    """A 3 x 3 matrix in any memory layout, row-major, into ``out``; ValueError for another shape."""
+    if A.shape[0] != 3 or A.shape[1] != 3:
+        raise ValueError(f"expected a 3 x 3 matrix, got {A.shape[0]} x {A.shape[1]}")
+    cdef int i, j
+    for i in range(3):
+        for j in range(3):
+            out[3 * i + j] = A[i, j]
+
+
+cdef inline void kb4_c(const double[:] D, double* out) except *:
+    """Kannala-Brandt's k1..k4 (of a vector in any layout) into ``out``; ValueError for fewer."""
+    if D.shape[0] < 4:
+        raise ValueError(f"expected the 4 Kannala-Brandt coefficients, got {D.shape[0]}")
+    cdef int i
+    for i in range(4):
+        out[i] = D[i]

@@ -1,7 +1,8 @@
 # cython: language_level=3, boundscheck=False, wraparound=False, initializedcheck=False, cdivision=True, embedsignature=True
 """Compiled per-point kernels (Cython) for the camera models and the lookup-table undistorter.
 
-Compiled callers ``cimport fisheye._kernels`` for ``kb_project_c`` and ``lut_point_c`` (``_kernels.pxd``).
+Compiled callers ``cimport fisheye._kernels`` for ``kb_project_c``, ``lut_point_c`` and the copies of small matrices
+and vectors in any layout, ``mat3_c`` and ``kb4_c`` (``_kernels.pxd``).
 """
 
 from libc.math cimport INFINITY, NAN, cos, fabs, sin, sqrt
@@ -9,32 +10,13 @@ from libc.math cimport INFINITY, NAN, cos, fabs, sin, sqrt
 __all__ = ["lut_undistort", "lut_point", "forward_map_kb", "kb_project", "kb_unproject"]
 
 
-cdef inline void _mat3(const double[:, :] A, double* out) except *:
-    """A 3 x 3 matrix in any memory layout, row-major, into ``out``."""
-    if A.shape[0] != 3 or A.shape[1] != 3:
-        raise ValueError(f"expected a 3 x 3 matrix, got {A.shape[0]} x {A.shape[1]}")
-    cdef int i, j
-    for i in range(3):
-        for j in range(3):
-            out[3 * i + j] = A[i, j]
-
-
-cdef inline void _kb4(const double[:] D, double* out) except *:
-    """Kannala-Brandt's k1..k4 into ``out``."""
-    if D.shape[0] < 4:
-        raise ValueError(f"expected the 4 Kannala-Brandt coefficients, got {D.shape[0]}")
-    cdef int i
-    for i in range(4):
-        out[i] = D[i]
-
-
 def kb_project(double X, double Y, double Z, const double[:, :] K, const double[:] D, double theta_max):
     """One camera-frame point through the Kannala-Brandt model: (u, v, ok); atan2, valid to theta_max."""
     cdef double u, v
     cdef double Kp[9]
     cdef double Dp[4]
-    _mat3(K, Kp)
-    _kb4(D, Dp)
+    mat3_c(K, Kp)
+    kb4_c(D, Dp)
     cdef bint ok = kb_project_c(X, Y, Z, Kp, Dp, theta_max, &u, &v)
     return u, v, ok
 
@@ -49,7 +31,7 @@ def kb_unproject(const double[:, ::1] pts, double[:, ::1] out, const double[:, :
     where invalid.
     """
     cdef double Dp[4]
-    _kb4(D, Dp)
+    kb4_c(D, Dp)
     if K.shape[0] != 3 or K.shape[1] != 3:
         raise ValueError(f"expected a 3 x 3 matrix, got {K.shape[0]} x {K.shape[1]}")
     cdef double k1 = Dp[0], k2 = Dp[1], k3 = Dp[2], k4 = Dp[3]
@@ -121,8 +103,8 @@ def forward_map_kb(float[:, ::1] map_x, float[:, ::1] map_y, const double[:, :] 
     cdef double X, Y, Z, pu, pv
     cdef double Kp[9]
     cdef double Dp[4]
-    _mat3(k, Kp)
-    _kb4(d, Dp)
+    mat3_c(k, Kp)
+    kb4_c(d, Dp)
     with nogil:
         for v in range(h):
             for u in range(w):

@@ -7,7 +7,7 @@ from libc.math cimport M_PI, NAN, acos, cbrt, cos, fabs, isnan, rint, sin, sqrt
 from libc.stdlib cimport free, malloc
 
 from crossdet.detector._sampling cimport Image, bilinear, image_of
-from fisheye._kernels cimport kb_project_c, lut_point_c
+from fisheye._kernels cimport kb4_c, kb_project_c, lut_point_c, mat3_c
 
 __all__ = ["conic_of", "patch_map_kb", "patch_map_kb_coarse", "project_patch_points", "radial_edges",
            "radial_edges_mapped", "send_line_to_infinity", "two_circle_back", "two_circle_line", "vanishing_line",
@@ -19,23 +19,13 @@ ctypedef const double[:, :] mat_t
 ctypedef const double[:] vec_t
 
 
-cdef inline void _mat3(mat_t A, double* out) except *:
-    """A 3 x 3 matrix, row-major, into ``out``."""
-    if A.shape[0] != 3 or A.shape[1] != 3:
-        raise ValueError(f"expected a 3 x 3 matrix, got {A.shape[0]} x {A.shape[1]}")
-    cdef int i, j
-    for i in range(3):
-        for j in range(3):
-            out[3 * i + j] = A[i, j]
-
-
-cdef inline void _kb4(vec_t D, double* out) except *:
-    """Kannala-Brandt's k1..k4 into ``out``."""
-    if D.shape[0] < 4:
-        raise ValueError(f"expected the 4 Kannala-Brandt coefficients, got {D.shape[0]}")
-    cdef int i
-    for i in range(4):
-        out[i] = D[i]
+cdef inline void _view_and_lens(mat_t M, mat_t R, mat_t K, vec_t D, double* Mp, double* Rp, double* Kp,
+                                double* Dp) except *:
+    """The patch frame ``M``, the view's rotation ``R`` and the lens' ``K`` and ``D`` into C arrays."""
+    mat3_c(M, Mp)
+    mat3_c(R, Rp)
+    mat3_c(K, Kp)
+    kb4_c(D, Dp)
 
 
 cdef inline bint _project_point(const double* M, double x, double y, const double* R, double f, const double* K,
@@ -96,10 +86,7 @@ def patch_map_kb(mat_t M, mat_t R, double f, mat_t K, vec_t D, double theta_max,
     cdef double Rp[9]
     cdef double Kp[9]
     cdef double Dp[4]
-    _mat3(M, Mp)
-    _mat3(R, Rp)
-    _mat3(K, Kp)
-    _kb4(D, Dp)
+    _view_and_lens(M, R, K, D, Mp, Rp, Kp, Dp)
     with nogil:
         for i in range(n):
             for j in range(n):
@@ -220,10 +207,7 @@ def patch_map_kb_coarse(mat_t M, Py_ssize_t step, double tol, double tol_patch, 
     cdef double Rp[9]
     cdef double Kp[9]
     cdef double Dp[4]
-    _mat3(M, Mp)
-    _mat3(R, Rp)
-    _mat3(K, Kp)
-    _kb4(D, Dp)
+    _view_and_lens(M, R, K, D, Mp, Rp, Kp, Dp)
     cdef float* mxp = &mx[0, 0]
     cdef float* myp = &my[0, 0]
     with nogil:
@@ -446,11 +430,10 @@ def radial_edges_mapped(const unsigned char[:, ::1] gray, mat_t G, bint camera, 
     cdef double Rp[9]
     cdef double Kp[9]
     cdef double Dp[4]
-    _mat3(G, Gp)
     if camera:
-        _mat3(R, Rp)
-        _mat3(K, Kp)
-        _kb4(D, Dp)
+        _view_and_lens(G, R, K, D, Gp, Rp, Kp, Dp)
+    else:
+        mat3_c(G, Gp)
     with nogil:
         for a in range(rays):
             ang = 2 * M_PI * a / rays
@@ -762,10 +745,7 @@ def project_patch_points(mat_t M, const double[:, ::1] pts, mat_t R, double f, m
     cdef double Rp[9]
     cdef double Kp[9]
     cdef double Dp[4]
-    _mat3(M, Mp)
-    _mat3(R, Rp)
-    _mat3(K, Kp)
-    _kb4(D, Dp)
+    _view_and_lens(M, R, K, D, Mp, Rp, Kp, Dp)
     with nogil:
         for i in range(pts.shape[0]):
             if _project_point(Mp, pts[i, 0], pts[i, 1], Rp, f, Kp, Dp, theta_max, &u, &v):
