@@ -30,16 +30,22 @@ def board_clipped(gray: np.ndarray, outer_ellipse: dict, *, level: int = 255) ->
     clipped board then bleeds over a 1-2 px ring in the optics, which is where small
     rings become invisible. Reported so recall can be read with and without such frames.
     """
-    (cx, cy), (w, h), ang = outer_ellipse["center"], outer_ellipse["axes"], outer_ellipse["angle_deg"]
-    t = np.radians(ang)
-    a = np.linspace(0, 2 * np.pi, 48, endpoint=False)
     vals = []
     for k in (1.1, 1.25, 1.4):
-        u, v = k * w / 2 * np.cos(a), k * h / 2 * np.sin(a)
-        x = np.clip(np.rint(cx + np.cos(t) * u - np.sin(t) * v), 0, gray.shape[1] - 1).astype(int)
-        y = np.clip(np.rint(cy + np.sin(t) * u + np.cos(t) * v), 0, gray.shape[0] - 1).astype(int)
+        x, y = _on_ellipse(outer_ellipse, k, 48)
+        x = np.clip(np.rint(x), 0, gray.shape[1] - 1).astype(int)
+        y = np.clip(np.rint(y), 0, gray.shape[0] - 1).astype(int)
         vals.append(gray[y, x])
     return float(np.mean(np.concatenate(vals) >= level))
+
+
+def _on_ellipse(ellipse: dict, k: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` points, evenly spaced in angle, on a label's ellipse scaled by ``k`` about its centre: (x, y)."""
+    (cx, cy), (w, h), ang = ellipse["center"], ellipse["axes"], ellipse["angle_deg"]
+    t = np.radians(ang)
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    u, v = k * w / 2 * np.cos(a), k * h / 2 * np.sin(a)
+    return cx + np.cos(t) * u - np.sin(t) * v, cy + np.sin(t) * u + np.cos(t) * v
 
 
 #: a labelled ring less than this many gray levels darker than the board beside it is washed out of the image
@@ -55,19 +61,14 @@ def ring_depth(gray: np.ndarray, outer_ellipse: dict) -> float:
     margin every pattern has between ring and board edge). A thin ring on a clipped board can be under a gray level
     deep: no detector can find it there (``RING_WASHED_OUT_GRAY``).
     """
-    (cx, cy), (w, h), ang = outer_ellipse["center"], outer_ellipse["axes"], outer_ellipse["angle_deg"]
-    t = np.radians(ang)
-    a = np.linspace(0, 2 * np.pi, 90, endpoint=False)
     img = np.asarray(gray, np.float32)
-
-    def sample(k: float) -> np.ndarray:
-        u, v = k * w / 2 * np.cos(a), k * h / 2 * np.sin(a)
-        x = (cx + np.cos(t) * u - np.sin(t) * v).astype(np.float32)[None]
-        y = (cy + np.sin(t) * u + np.cos(t) * v).astype(np.float32)[None]
-        return cv2.remap(img, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)[0]
-
-    ring = np.min([sample(k) for k in np.linspace(0.9, 1.04, 8)], axis=0)  # NaN where any sample is off the image
-    board = np.median([sample(k) for k in (1.12, 1.18, 1.24)], axis=0)
+    scales = [*np.linspace(0.9, 1.04, 8), 1.12, 1.18, 1.24]
+    xy = [_on_ellipse(outer_ellipse, k, 90) for k in scales]  # one bilinear pass over every ring of samples
+    x = np.array([p[0] for p in xy], np.float32)
+    y = np.array([p[1] for p in xy], np.float32)
+    s = cv2.remap(img, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+    ring = s[:8].min(axis=0)  # NaN where any sample is off the image
+    board = np.median(s[8:], axis=0)
     depth = board - ring
     depth = depth[np.isfinite(depth)]
     return float(np.median(depth)) if len(depth) else float("nan")

@@ -102,15 +102,11 @@ def _border_hollow_ring(cnt, contours, hier, child: int, params: DetectorParams,
     return pts, ell, res, frac, _leaves_frame(ell, W, H)
 
 
-def _leaves_frame(ell, W: int, H: int, *, share: float = 0.02) -> bool:
-    """Whether more than ``share`` of an ellipse's circumference (72 points) lies outside a W x H image."""
-    (cx, cy), (w, h), ang = ell
-    t = np.radians(ang)
-    a = np.linspace(0, 2 * np.pi, 72, endpoint=False)
-    u, v = w / 2 * np.cos(a), h / 2 * np.sin(a)
-    x, y = cx + np.cos(t) * u - np.sin(t) * v, cy + np.sin(t) * u + np.cos(t) * v
+def _leaves_frame(ell, W: int, H: int, *, share: float = 0.02, n: int = 72) -> bool:
+    """Whether more than ``share`` of an ellipse's circumference (``n`` points) lies outside a W x H image."""
+    x, y = ellipse_points(ell, n).T
     out = (x < -0.5) | (y < -0.5) | (x > W - 0.5) | (y > H - 0.5)
-    return bool(np.count_nonzero(out) > share * len(a))
+    return bool(np.count_nonzero(out) > share * n)
 
 
 def _longest_off_border_runs(off: np.ndarray) -> list[np.ndarray]:
@@ -366,16 +362,22 @@ def _arc_rings(arcs: list, params: DetectorParams, max_res: float) -> list:
 #: most of a board blob's ring disk that may be as bright as the board (the pattern darkens 55% of it)
 _BLOB_MAX_FILL = 0.9
 
-_UNIT = np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 32, endpoint=False)),
-                         np.sin(np.linspace(0, 2 * np.pi, 32, endpoint=False))])
+def _unit_circle(n: int) -> np.ndarray:
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    return np.column_stack([np.cos(a), np.sin(a)])
 
 
-def ellipse_points(ell) -> np.ndarray:
-    """32 points (N, 2) on the ellipse ``((cx, cy), (w, h), angle_deg)`` (cv2 convention: full axes)."""
+_UNIT = _unit_circle(32)
+
+
+def ellipse_points(ell, n: int = 32) -> np.ndarray:
+    """``n`` points (N, 2) evenly spaced in angle on the ellipse ``((cx, cy), (w, h), angle_deg)`` (cv2 convention:
+    full axes)."""
     (cx, cy), (w, h), ang = ell
     t = np.radians(ang)
     c, s = np.cos(t), np.sin(t)
-    u, v = _UNIT[:, 0] * (w / 2), _UNIT[:, 1] * (h / 2)
+    unit = _UNIT if n == 32 else _unit_circle(n)
+    u, v = unit[:, 0] * (w / 2), unit[:, 1] * (h / 2)
     return np.column_stack([cx + c * u - s * v, cy + s * u + c * v])
 
 
