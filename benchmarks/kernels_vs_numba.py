@@ -61,16 +61,22 @@ def _old_package(where: Path) -> str:
     return pkg.name
 
 
-def _swap(old_pkg: str):
-    """(to_numba, to_compiled): callables that point the detector's modules at one or the other kernel set."""
-    from tests.detector.kernel_calls import KERNELS, _detector_modules
+def _numba_functions(old_pkg: str) -> dict:
+    """Each kernel's full name (``module.name``, as in ``tests.detector.kernel_calls.KERNELS``) -> its numba
+    version in the package ``_old_package`` wrote."""
+    from tests.detector.kernel_calls import KERNELS
 
     by_module = {p.replace("/", ".")[:-3]: n for p, n in OLD.items()}
-    pairs = []
-    for defining, names in KERNELS.items():
-        mod = importlib.import_module(f"{old_pkg}.{by_module[defining]}")
-        for n in names:
-            pairs.append((getattr(importlib.import_module(defining), n), getattr(mod, n)))
+    return {f"{d}.{n}": getattr(importlib.import_module(f"{old_pkg}.{by_module[d]}"), n)
+            for d, names in KERNELS.items() for n in names}
+
+
+def _swap(old_pkg: str):
+    """(to_numba, to_compiled): callables that point the detector's modules at one or the other kernel set."""
+    from tests.detector.kernel_calls import _detector_modules
+
+    pairs = [(getattr(importlib.import_module(full.rsplit(".", 1)[0]), full.rsplit(".", 1)[1]), fn)
+             for full, fn in _numba_functions(old_pkg).items()]
     modules = [*_detector_modules(), *(importlib.import_module(f"fisheye.{m}") for m in ("_kernels", "lut", "kannala_brandt"))]
     sites = [(m, n, new, old) for m in modules for n, v in vars(m).copy().items() for new, old in pairs if v is new]
 

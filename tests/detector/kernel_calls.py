@@ -217,13 +217,11 @@ def numba_kernels(where: Path) -> dict:
     """The numba kernels the compiled ones replaced (``benchmarks/kernels_vs_numba.py``: read from git into a
     package under ``where``), swapped into the detector's modules; full kernel name -> numba function. The
     ``render`` extra's numba compiles them on their first calls."""
-    from benchmarks.kernels_vs_numba import OLD, _old_package, _swap
+    from benchmarks.kernels_vs_numba import _numba_functions, _old_package, _swap
 
     sys.setrecursionlimit(max(sys.getrecursionlimit(), 20000))  # numba's control-flow walk of the large kernels
     pkg = _old_package(where)
-    by_module = {p.replace("/", ".")[:-3]: n for p, n in OLD.items()}
-    subs = {f"{d}.{n}": getattr(importlib.import_module(f"{pkg}.{by_module[d]}"), n) for d, ns in KERNELS.items()
-            for n in ns}
+    subs = _numba_functions(pkg)
     to_numba, _ = _swap(pkg)
     to_numba()
     _exercise()  # numba compiles here, before ``record`` points np.empty at np.zeros (numba's zeros are its empty)
