@@ -16,7 +16,7 @@ from .level_ring import level_ring_shape
 from .params import DetectorParams
 
 __all__ = ["RingCandidate", "ring_candidates", "find_contours", "fit_residual", "board_blob_candidates", "board_hole_candidates",
-           "board_hull_candidates", "ellipse_points"]
+           "board_hull_candidates", "bounding_boxes", "ellipse_points"]
 
 
 @dataclass(frozen=True)
@@ -225,6 +225,19 @@ def _hollow_ring(cnt, contours, hier, child: int, params: DetectorParams, max_re
     return pts, ell, res, float(frac)
 
 
+def bounding_boxes(contours) -> np.ndarray:
+    """``(N, 4)`` int array of ``cv2.boundingRect`` ``(x, y, w, h)`` of each of N outlines, in one pass (a frame of
+    look-alikes has thousands)."""
+    if not len(contours):
+        return np.zeros((0, 4), np.int64)
+    lengths = np.fromiter(map(len, contours), np.int64, len(contours))
+    pts = np.concatenate(contours).reshape(-1, 2)
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    x0, y0 = np.minimum.reduceat(pts[:, 0], starts), np.minimum.reduceat(pts[:, 1], starts)
+    x1, y1 = np.maximum.reduceat(pts[:, 0], starts), np.maximum.reduceat(pts[:, 1], starts)
+    return np.column_stack([x0, y0, x1 - x0 + 1, y1 - y0 + 1]).astype(np.int64)
+
+
 def find_contours(binary: np.ndarray):
     """``(contours, hierarchy)`` of a binary's dark components and their holes (two-level, every point)."""
     return cv2.findContours(binary, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
@@ -238,7 +251,8 @@ def _to_level0(ell, scale: float, ox: float, oy: float):
 
 def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
                     offset: tuple[int, int] = (0, 0), partial: bool = False, hull: bool = False,
-                    hollow: bool = True, max_residual: float | None = None, contours=None) -> list[RingCandidate]:
+                    hollow: bool = True, max_residual: float | None = None, contours=None,
+                    work=None) -> list[RingCandidate]:
     """Outer contours of dark components that are ellipses with a hole of the right size.
 
     Cheap filters first (contour length, bounding box), then the ellipse fit,
@@ -251,7 +265,9 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     costlier pass after the clean rings of the same binary failed). ``max_residual`` (default ``params.max_fit_residual``)
     loosens the ellipse test in the image for rings of 40 px and more, for lenses that bend a ring's image away from an
     ellipse: the detector then tests the fit again in the undistorted view. ``contours`` reuses
-    ``find_contours(binary)`` from an earlier pass over the same binary.
+    ``find_contours(binary)`` from an earlier pass over the same binary. ``work`` (the search's ``afford(step)`` and ``outlines(n)``)
+    is charged each outline tested (``budget.COST``: ``fit``, ``cut_fit`` for one cut by the border); once it
+    refuses, the outlines left are not tested.
     """
     max_res = params.max_fit_residual if max_residual is None else float(max_residual)
     contours, hier = find_contours(binary) if contours is None else contours
@@ -271,13 +287,21 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     keep = outer_contours(lengths, hier, params.min_contour_points, partial or hull or thin)
     ox, oy = offset
     arcs: list = []  # a thin ring's pieces (``_arc_rings``)
-    for i in keep:
+    # the size and border tests of every outline at once (a frame of look-alikes has thousands)
+    boxes = bounding_boxes([contours[i] for i in keep])
+    bx, by, bw, bh = boxes.T if len(boxes) else (np.zeros(0, np.int64),) * 4
+    within = (bx > 1) & (by > 1) & (bx + bw < W - 1) & (by + bh < H - 1)
+    sel = np.flatnonzero((np.maximum(bw, bh) >= min_px) & (within | partial))
+    for k in sel:
+        i = int(keep[k])
         cnt = contours[i]
         child = hier[i, 2]
-        x, y, w, h = cv2.boundingRect(cnt)
-        if max(w, h) < min_px:
-            continue
-        inside = x > 1 and y > 1 and x + w < W - 1 and y + h < H - 1
+        x, y, w, h = (int(v) for v in boxes[k])
+        inside = bool(within[k])
+        if work is not None:
+            step = "cut_fit" if not inside else "fit" if child >= 0 or thin or (hull and max(w, h) <= 40) else None
+            if step is not None and not work.afford(step):
+                break  # the budget is spent: no more outlines are tested
         res_lim = max_res if max(w, h) * scale >= 40 else params.max_fit_residual  # bent: large rings only
         if not inside:
             if partial:
@@ -398,7 +422,7 @@ def _hull_board_sides(m: dict) -> tuple[float, float, float]:
 
 
 def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], params: DetectorParams, *,
-                          quantile: float = 0.99) -> list[RingCandidate]:
+                          quantile: float = 0.99, work=None) -> list[RingCandidate]:
     """Ring hypotheses from the boards themselves: the brightest compact blobs of a region.
 
     A board clipped white over a bright car roof merges with the roof in the board binary, and its small
@@ -409,7 +433,8 @@ def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], para
     ``s`` has variance ``s**2 / 12`` along each axis), and the ring is the ellipse ``board_ring_ratio`` of them
     on the blob's centroid, unless nine tenths of that ellipse are as bright as the board (a plain bright blob: the
     ring and the cross darken over half of it, and a tenth even when blurred into a clipped board). In level-0
-    pixels, largest board first.
+    pixels, largest board first. ``work`` (the search's ``afford(step)`` and ``outlines(n)``) is charged a ``fit`` for each blob of a
+    board's size tested; once it refuses, the blobs left are not tested.
     """
     x0, y0, x1, y1 = box
     crop = gray[y0:y1, x0:x1]
@@ -419,17 +444,21 @@ def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], para
     p99 = int(np.searchsorted(hist, quantile * hist[-1]))  # the 99th percentile's gray level
     b = (crop >= min(250.0, p99 - params.blob_margin)).astype(np.uint8)
     contours, _ = cv2.findContours(b, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if work is not None:
+        work.outlines(len(contours))
     ratio = params.board_ring_band
     lo, hi = params.min_ring_px / ratio, 2 * params.closing_max_px / ratio
     out = []
     # a pattern with less ink than MBZIRC's (thinner strokes) leaves more of the disk as bright as the board
     max_fill = 1.0 - (1.0 - _BLOB_MAX_FILL) * params.proportions.ink_scale
-    for cnt in contours:
-        if len(cnt) < 2 * (lo - 1):
-            continue  # the outline of a blob s px across has at least 2 (s - 1) points: a speck
-        _, _, w, h = cv2.boundingRect(cnt)
-        if not lo <= max(w, h) <= hi or max(w, h) > 3 * min(w, h):
-            continue
+    # the outline of a blob s px across has at least 2 (s - 1) points: shorter ones are specks
+    contours = [c for c in contours if len(c) >= 2 * (lo - 1)]
+    wh = bounding_boxes(contours)[:, 2:]
+    side, short = wh.max(axis=1), wh.min(axis=1)
+    for i in np.flatnonzero((side >= lo) & (side <= hi) & (side <= 3 * short)):
+        if work is not None and not work.afford("fit"):
+            break
+        cnt = contours[i]
         hull = cv2.convexHull(cnt)
         m = cv2.moments(hull)
         if m["m00"] <= 0 or cv2.contourArea(cnt) < 0.85 * m["m00"]:
@@ -462,7 +491,7 @@ HOLE_RING_GROW = 1.0
 
 
 def board_hole_candidates(bright: np.ndarray, box: tuple[int, int, int, int], *,
-                          grow: float = HOLE_RING_GROW) -> list[RingCandidate]:
+                          grow: float = HOLE_RING_GROW, work=None) -> list[RingCandidate]:
     """Ring hypotheses from the holes of a small board's bright blob: the dark ring and cross inside it.
 
     A grey board a few pixels across on a dark car roof is brighter than the roof but not than the ground
@@ -474,13 +503,16 @@ def board_hole_candidates(bright: np.ndarray, box: tuple[int, int, int, int], *,
     beyond the hole's (default ``HOLE_RING_GROW``: at half resolution the ring's edge blurs into the board's white
     margin by about the blur's width, and the threshold cuts the hole inside it). ``box`` is the region
     (full-resolution px); rings of 6-24 px (full resolution) are kept, as level-0 candidates, largest first. The
-    caller snaps and verifies them.
+    caller snaps and verifies them. ``work`` (the search's ``afford(step)`` and ``outlines(n)``) is charged a ``hole_ring`` for each
+    hole measured; once it refuses, the holes left are not.
     """
     x0, y0, x1, y1 = (v // 2 for v in box)
     crop = np.ascontiguousarray(bright[y0:y1, x0:x1])
     if crop.size == 0:
         return []
     contours, hierarchy = cv2.findContours(crop, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    if work is not None:
+        work.outlines(len(contours))
     if hierarchy is None:
         return []
     lo, hi = _HOLE_RING_PX
@@ -488,6 +520,8 @@ def board_hole_candidates(bright: np.ndarray, box: tuple[int, int, int, int], *,
     for cnt, (_, _, _, parent) in zip(contours, hierarchy[0]):
         if parent < 0:
             continue  # an outer outline, not a hole
+        if work is not None and not work.afford("hole_ring"):
+            break
         m = cv2.moments(cnt)
         if m["m00"] < 2:
             continue
@@ -509,7 +543,7 @@ HULL_BOARD_PX = (8.0, 30.0)
 
 
 def board_hull_candidates(bright: np.ndarray, params: DetectorParams, *, camera: fisheye.CameraModel | None = None,
-                          max_blobs: int | None = None) -> list[RingCandidate]:
+                          max_blobs: int | None = None, work=None) -> list[RingCandidate]:
     """Ring hypotheses centred on the board-sized blobs of a narrow-block bright binary at half resolution.
 
     A grey board a few pixels across on a dark car roof is a blob of such a binary, but its white margin
@@ -525,19 +559,25 @@ def board_hull_candidates(bright: np.ndarray, params: DetectorParams, *, camera:
     pixel under a camera looking straight down (``level_ring.level_ring_shape``): at half resolution a
     blob a few pixels across says little about its shape, the lens says more, a tilted drone less.
     In level-0 pixels, largest board first (its hypotheses in that order). The caller snaps and verifies.
+    ``work`` (the search's ``afford(step)`` and ``outlines(n)``) is charged a ``fit`` for each board-sized blob measured; once it
+    refuses, the blobs left are not.
     """
     n_max = params.hull_max_blobs if max_blobs is None else max_blobs
     if n_max <= 0 or bright.size == 0:
         return []
     contours, _ = cv2.findContours(bright, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if work is not None:
+        work.outlines(len(contours))
     if not contours:
         return []
     lo, hi = HULL_BOARD_PX[0] / 2, HULL_BOARD_PX[1] / 2  # half-resolution px
     ratio = params.board_ring_band
-    wh = np.array([cv2.boundingRect(c)[2:] for c in contours])
+    wh = bounding_boxes(contours)[:, 2:]
     side, short = wh.max(axis=1), wh.min(axis=1)
     boards = []
     for i in np.flatnonzero((side >= lo) & (side <= hi) & (side <= 3 * short)):  # a cheap first cut: board-sized boxes
+        if work is not None and not work.afford("fit"):
+            break
         m = cv2.moments(cv2.convexHull(contours[i]))
         if m["m00"] <= 0:
             continue

@@ -24,7 +24,6 @@ import numpy as np
 
 from ._precheck_kernels import snap_ring
 from ._stats import percentile
-from .budget import COST
 from .candidates import RingCandidate, ellipse_points, fit_residual, ring_candidates
 from .detection import Detection
 from .ellipse_fit import fit_ellipse
@@ -70,6 +69,13 @@ class Verifier:
     def candidate_variant(self, minor_px: float, partial: bool) -> str:
         """A ring cut by the border goes to ``lines`` (when allowed), any other by its size."""
         return "lines" if partial and "lines" in self.params.variants else self.choose_variant(minor_px)
+
+    def patch_step(self, variant: str, major_px: float) -> str:
+        """The work-budget step (``budget.COST``) of one patch and its cross test: a small ring's (``closing``), a
+        larger one's, or one rectified from its two edges or tested for lines (``rectify_min_px`` and up, or cut)."""
+        if variant == "closing":
+            return "patch"
+        return "patch_large" if variant == "lines" or major_px >= self.params.rectify_min_px else "patch_ring"
 
     def choose_variant(self, minor_px: float) -> str:
         """The paper's size bands (axis < 30 px closing, 30-150 thinning, else lines), within ``params.variants``."""
@@ -171,6 +177,8 @@ class Verifier:
         # rounded square): the ellipse of its shape, moved and scaled onto the darkest ring on white nearby, then
         # its shape fitted to the ring
         for base in (1.0, p.frame_ratio) if frame else (1.0,):
+            if work is not None and not work.afford("snap"):
+                return None
             t0 = time.perf_counter()
             sc, x, y, k = snap_ring(gray, float(cx), float(cy), float(w), float(h), float(ang), base * _SNAP_RATIOS,
                                     float(p.snap_shift), _SNAP_COS, _SNAP_SIN)
@@ -202,7 +210,7 @@ class Verifier:
             t["verification"] += clock() - t0
             return None
         if work is not None:
-            work.charge("patch")
+            work.charge(self.patch_step(variant, cand.major_px))
         try:
             view = self.geometry.virtual(cand.ellipse[0])
         except ValueError:
@@ -251,6 +259,8 @@ class Verifier:
                 _, axes, ang = ell_v
                 c_v = patch.to_virtual(np.array([far.center]))[0]
                 t["verification"] += clock() - t0
+                if work is not None:
+                    work.charge(self.patch_step(variant, major_px))
                 moved = self.verify_view(gray, view, ((float(c_v[0]), float(c_v[1])), axes, ang), variant, residual,
                                          ellipse_px, major_px, partial=True, t=t, t0=clock(), recentre=False,
                                          work=work)
@@ -264,7 +274,7 @@ class Verifier:
         if ev is None and ok and "shade" in p.rescues and is_shaded(patch):
             # a shadow's edge (or glare) across the pattern: the patch at one contrast on both sides of it
             if work is not None:
-                work.charge("patch")
+                work.charge(self.patch_step(variant, major_px))
             flat = normalized(patch, p.proportions)
             lv_f = patch_levels(flat, p.proportions)
             if lv_f is not None and lv_f.contrast >= p.min_contrast and lv_f.ring_fill >= p.min_ring_fill:
@@ -368,12 +378,14 @@ class Verifier:
         block = max(11, 2 * (patch.n // 16) + 1)
         b = cv2.adaptiveThreshold(img, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY_INV, block, p.offset)
         b[~patch.valid] = 0
+        if work is not None:
+            work.charge("nested")
         sub = ring_candidates(b, 0, p, partial=True)
         t["verification"] += time.perf_counter() - t0
         for c in sorted(sub, key=lambda c: -c.major_px):
             if c.major_px > 0.85 * patch.n or c.major_px < 0.15 * patch.n:
                 continue
-            if work is not None and not work.budget.spend(work.stage, COST["nested"]):
+            if work is not None and not work.afford("patch_large"):
                 return None
             t0 = time.perf_counter()
             pts_v = patch.to_virtual(c.contour)

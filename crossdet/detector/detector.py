@@ -113,7 +113,8 @@ class Detector:
         if p.max_step_fraction < 1 and step_fraction(gray) > p.max_step_fraction:
             # noise, not a scene (corrupted transmission, impulse noise): patterns "verified" in it are chance
             if timings is not None:
-                nothing = WorkBudget(max_work=p.max_work, max_stage_work=p.max_stage_work).report()
+                nothing = WorkBudget(max_work=p.max_work, max_stage_work=p.max_stage_work,
+                                     stage_work=p.stage_work).report()
                 timings.update(t, total=clock() - t0, candidates_n=0, budget=nothing)
             return []
         fr = new_frame(self, gray, altitude_m, t)

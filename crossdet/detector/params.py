@@ -12,7 +12,7 @@ from fisheye import MBZIRC, PatternSpec, pattern_spec
 
 from .proportions import Proportions, proportions
 
-__all__ = ["DEFAULT_STAGES", "DetectorParams", "FALLBACKS", "RESCUES", "SEARCH_STAGES", "VARIANTS"]
+__all__ = ["DEFAULT_STAGES", "DetectorParams", "FALLBACKS", "RESCUES", "SEARCH_STAGES", "STAGE_WORK", "VARIANTS"]
 
 VARIANTS = ("closing", "thinning", "lines")
 #: the search stages, in the order a frame runs them (``crossdet.detector.search``; ``Detection.stage``)
@@ -28,6 +28,14 @@ DEFAULT_STAGES = tuple(s for s in SEARCH_STAGES if s not in ("roof_blobs", "full
 FALLBACKS = ("narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "full_frame")
 #: the rescues the verification chain may give a failed hypothesis (``crossdet.detector.chain``)
 RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "shade", "faint", "model", "edge_refine")
+#: each stage's share of the frame's work budget (units; ``DetectorParams.stage_work``), from the units each stage
+#: had spent when it found its pattern on 3,300 rendered positives (tuning and held-out seeds of every spec, fresh
+#: seeds of oblique, descent and perspective) and the CMU photos: about 1.3 times the most any stage needed
+#: (quick boards 111, board levels 103, regions 390, levels 744, frame 972, region hulls 539, wide 394, board blobs
+#: 781, board hulls 413, narrow boards 72), 150 for ``board_holes``, which found none of them
+STAGE_WORK = {"roi": 900, "quick_boards": 150, "board_levels": 150, "regions": 500, "levels": 950, "frame": 1300,
+              "region_hulls": 700, "narrow_boards": 150, "wide": 520, "board_blobs": 1000, "roof_blobs": 500,
+              "board_holes": 150, "board_hulls": 540}
 
 
 @dataclass(frozen=True)
@@ -89,9 +97,13 @@ class DetectorParams:
     max_ring_candidates: int = 320  #: ring candidates grouped per traced binary, best ellipse fit first (a frame of
     #: tiled boards traces thousands, and grouping them is quadratic)
     max_detections: int = 1       #: stop once this many patterns are verified (the arena has one); 0: search everything
-    max_work: int = 800           #: the frame's work budget (``crossdet.detector.budget``; units of about 0.1 ms): once
-    #: spent the search stops and returns what it has
-    max_stage_work: int = 500     #: ... and any one search stage's (``Detection.stage``)
+    max_work: int = 1600          #: the frame's work budget (``crossdet.detector.budget``; units of about 10 us): once
+    #: spent the search stops and returns what it has (the positives measured for ``STAGE_WORK`` needed 1,445 at most)
+    max_stage_work: int = 800     #: ... and any one search stage's not named in ``stage_work``
+    #: each named stage's share (units), a mapping ``{stage: units}`` (stored as sorted ``(stage, units)`` pairs;
+    #: ``STAGE_WORK``): a stage that has spent its share yields to the next, so that no stage spends on a frame of
+    #: look-alikes what the stages after it need
+    stage_work: tuple = tuple(sorted(STAGE_WORK.items()))
     deadline_ms: float | None = None  #: wall-clock limit of one ``detect()`` (ms), checked before each verification;
     #: None: none (results then depend only on the frame, not on the machine's speed)
     edge_min_px: float = 40.0     #: ``edge_refine``: rings this large (px): centre from the bars' edges at full resolution
@@ -197,6 +209,18 @@ class DetectorParams:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        sw = self.stage_work
+        items = sw.items() if hasattr(sw, "items") else sw
+        try:
+            pairs = tuple(sorted((str(k), v) for k, v in items))
+        except (TypeError, ValueError):
+            raise ValueError(f"stage_work must map search stages to work units, got {sw!r}") from None
+        for k, v in pairs:
+            if k not in SEARCH_STAGES:
+                raise ValueError(f"stage_work: unknown stage {k!r}; known: {SEARCH_STAGES}")
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"stage_work[{k!r}] must be an integer >= 1, got {v!r}")
+        object.__setattr__(self, "stage_work", pairs)
         wc = self.whole_cross_min_px
         if isinstance(wc, bool) or not isinstance(wc, (int, float)) or not math.isfinite(wc) or wc < 0:
             raise ValueError(f"whole_cross_min_px must be a size in pixels >= 0, got {wc!r}")
@@ -319,6 +343,7 @@ class DetectorParams:
         d = asdict(self)
         d["stages"] = [n for n in SEARCH_STAGES if n in self.stages]
         d["rescues"] = [n for n in RESCUES if n in self.rescues]
+        d["stage_work"] = dict(self.stage_work)
         return d
 
     @classmethod

@@ -32,7 +32,7 @@ from typing import Iterator
 
 import numpy as np
 
-from .budget import COST, WorkBudget
+from .budget import BLOB_PX_PER_UNIT, COST, WorkBudget
 from .candidates import (RingCandidate, board_blob_candidates, board_hole_candidates, board_hull_candidates,
                          find_contours, ring_candidates)
 from .detection import Detection
@@ -69,6 +69,14 @@ class _Work:
     def charge(self, step: str) -> None:
         """Charge a step of a verification already started (``budget.COST``)."""
         self.budget.charge(self.stage, COST[step])
+
+    def afford(self, step: str) -> bool:
+        """Start a step (``budget.COST``) of the current stage; False once its share or the frame's budget is spent."""
+        return self.budget.spend(self.stage, COST[step])
+
+    def outlines(self, n: int) -> None:
+        """Charge tracing ``n`` outlines (done: ``cv2.findContours`` returned them)."""
+        self.budget.charge(self.stage, n // CONTOURS_PER_UNIT)
 
 
 @dataclass
@@ -145,7 +153,9 @@ class TraceStage(Stage):
             box = None if reg is None else reg.box
             key = (L, box, kind in ("wide", "full"))
             if key not in fr.traced:
-                if not fr.work.budget.spend(self.name, trace_cost(box, fr.gray.shape, L)):
+                cost = trace_cost(box, fr.gray.shape, L, fine=L == 0 and kind not in ("wide", "full"),
+                                  prefilter=kind in ("wide", "full") or (L == 0 and box is None))
+                if not fr.work.budget.spend(self.name, cost):
                     return
                 if kind == "full":
                     off, b = (0, 0), threshold(fr.gray, p, prefilter=True)
@@ -161,7 +171,7 @@ class TraceStage(Stage):
                 t["threshold"] += t2 - t1
                 contours = find_contours(b)
                 fr.traced[key] = (off, b, contours)
-                fr.work.budget.charge(self.name, len(contours[0]) // CONTOURS_PER_UNIT)  # the ring fits to come
+                fr.work.outlines(len(contours[0]))
                 t1 = t2
             off, b, contours = fr.traced[key]
             kw = _PASSES.get(kind) or {"partial": 0 < L <= p.partial_max_level and fr.cut}
@@ -171,7 +181,7 @@ class TraceStage(Stage):
                 # centre and squeezed far off-axis is a pixel thick, broken up on the coarse levels (the crop's
                 # other edges count as a border too: a ring the crop cuts is fitted from its arc as well)
                 kw = {**kw, "partial": True}
-            cands = ring_candidates(b, L, p, offset=off, max_residual=fr.loose, contours=contours, **kw)
+            cands = ring_candidates(b, L, p, offset=off, max_residual=fr.loose, contours=contours, work=fr.work, **kw)
             if len(cands) > p.max_ring_candidates:  # best fit first: the grouping below is quadratic in their number
                 cands = sorted(cands, key=lambda c: c.residual)[: p.max_ring_candidates]
             groups = [g for g in _group(cands) if not _covered(g[0], fr.found)][: p.max_candidates]
@@ -205,10 +215,10 @@ class BlobStage(Stage):
 
     def groups(self, det, fr: Frame):
         for reg in fr.boards:
-            if not fr.work.budget.spend(self.name, trace_cost(reg.box, fr.gray.shape, 0)):
+            if not fr.work.budget.spend(self.name, COST["blob"] + _area(reg.box) // BLOB_PX_PER_UNIT):
                 return
             t1 = time.perf_counter()
-            cands = board_blob_candidates(fr.gray, reg.box, fr.params)
+            cands = board_blob_candidates(fr.gray, reg.box, fr.params, work=fr.work)
             fr.t["candidates"] += time.perf_counter() - t1
             for c in cands:
                 yield [c], True
@@ -225,8 +235,10 @@ class RoofBlobStage(Stage):
         t1 = time.perf_counter()
         cands: list = []
         for box in roof_blobs(fr.bright, p, fr.gray.shape):  # a blob in another's hole: the same boards twice
+            if not fr.work.budget.spend(self.name, COST["blob"] + _area(box) // BLOB_PX_PER_UNIT):
+                break
             q = max(0.99, 1 - p.roof_top_px / _area(box))
-            cands += [c for c in board_blob_candidates(fr.gray, box, p, quantile=q)
+            cands += [c for c in board_blob_candidates(fr.gray, box, p, quantile=q, work=fr.work)
                       if not any(math.dist(c.ellipse[0], o.ellipse[0]) < 0.25 * o.major_px for o in cands)]
         fr.t["candidates"] += time.perf_counter() - t1
         for c in cands:
@@ -242,11 +254,17 @@ class HoleStage(Stage):
 
     def groups(self, det, fr: Frame):
         p, hp = fr.params, det.holes_params
+        if not fr.work.budget.spend(self.name, COST["narrow"]):  # the hole binary and its boards
+            return
         t1 = time.perf_counter()
         hb = det.hole_binary(fr)
         regs = [r for r in board_rois(fr.pyr[1], hp, fr.gray.shape, bright=hb,
                                       size_px=(p.board_min_px, p.hole_board_max_px)) if r.holed][: p.hole_max_regions]
-        cands = [c for r in regs for c in board_hole_candidates(hb, r.box)]
+        cands = []
+        for r in regs:
+            if not fr.work.budget.spend(self.name, COST["hole"]):
+                break
+            cands += board_hole_candidates(hb, r.box, work=fr.work)
         fr.t["candidates"] += time.perf_counter() - t1
         for c in cands:
             yield [c], True
@@ -259,8 +277,10 @@ class HullStage(Stage):
     name = "board_hulls"
 
     def groups(self, det, fr: Frame):
+        if not fr.work.budget.spend(self.name, COST["hull"]):
+            return
         t1 = time.perf_counter()
-        cands = board_hull_candidates(det.hole_binary(fr), fr.params, camera=det.camera)
+        cands = board_hull_candidates(det.hole_binary(fr), fr.params, camera=det.camera, work=fr.work)
         fr.t["candidates"] += time.perf_counter() - t1
         for c in cands:
             yield [c], True
@@ -295,7 +315,8 @@ def plan(det, fr: Frame, roi=None) -> Iterator[Stage]:
     if run_:
         yield TraceStage(run_[0], run_[1], mask="bright")
     levels0 = 0 in fr.levels
-    if "narrow_boards" in p.stages and fr.bright is not None and fr.regions and None not in fr.regions:
+    if "narrow_boards" in p.stages and fr.bright is not None and fr.regions and None not in fr.regions \
+            and not fr.found and fr.work.budget.spend("narrow_boards", COST["narrow"]):
         # a board darker than a wide neighbourhood (grey on a dark car in bright sand) makes no region with the
         # wide block; look again with a narrower one, in the small regions not searched yet
         t1 = clock()
@@ -366,7 +387,8 @@ def new_frame(det, gray: np.ndarray, altitude_m: float | None, t: dict) -> Frame
     focal = None if det.camera is None else det.camera.fx
     levels = levels_for_altitude(altitude_m, focal, p)
     pyr = pyramid(gray, max(max(levels) + 1, 2))
-    work = _Work(WorkBudget(max_work=p.max_work, max_stage_work=p.max_stage_work, deadline_ms=p.deadline_ms))
+    work = _Work(WorkBudget(max_work=p.max_work, max_stage_work=p.max_stage_work, stage_work=p.stage_work,
+                            deadline_ms=p.deadline_ms))
     return Frame(gray, p, det.camera, altitude_m, levels, pyr, work, t)
 
 
@@ -446,15 +468,21 @@ def board_sizes(camera, altitude_m: float | None, p: DetectorParams) -> tuple[fl
     return max(p.board_min_px, 0.15 * board), min(p.board_max_px, 3.5 * board)
 
 
-#: the ring candidates' fits of a traced binary cost a work unit per this many contours
-CONTOURS_PER_UNIT = 40
+#: tracing a binary's outlines costs a work unit per this many outlines (``cv2.findContours``: 0.7-1.9 us each, the
+#: more the longer they are: 1.4 us on the noisiest frames of rendered and adversarial sets)
+CONTOURS_PER_UNIT = 7
+#: thresholding costs a work unit per this many pixels: the adaptive threshold of a coarse level, that of the whole
+#: frame at full resolution or a region's wide block (smoothed first), and a region's at full resolution (denoised)
+TRACE_PX_PER_UNIT = {"coarse": 25000, "prefilter": 12500, "fine": 8000}
 
 
-def trace_cost(box, shape: tuple[int, int], level: int) -> int:
-    """Work units of thresholding and tracing a full-resolution box (None: the whole frame) at a pyramid level:
-    one, and one more per 20 000 pixels traced (``budget.COST``'s unit, about 0.1 ms)."""
+def trace_cost(box, shape: tuple[int, int], level: int, *, fine: bool = False, prefilter: bool = False) -> int:
+    """Work units of thresholding a full-resolution box (None: the whole frame) at a pyramid level: one, and one
+    more per ``TRACE_PX_PER_UNIT`` pixels of that level (its outlines are charged once traced:
+    ``CONTOURS_PER_UNIT``)."""
     area = shape[0] * shape[1] if box is None else _area(box)
-    return 1 + int(area / 4**level) // 20000
+    kind = "prefilter" if prefilter else "fine" if fine else "coarse"
+    return 1 + int(area / 4**level) // TRACE_PX_PER_UNIT[kind]
 
 
 def _area(box) -> int:

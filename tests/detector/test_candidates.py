@@ -180,3 +180,16 @@ def test_a_squashed_cut_ring_whose_cross_joins_it_is_a_candidate_from_its_outer_
     cv2.rectangle(img, (150, 0), (180, 90), 30, -1)
     assert any(c.partial for c in C.ring_candidates(np.where(img < 128, 255, 0).astype(np.uint8), 0, p, partial=True))
     assert crossdet.Detector(None).detect(img) == []
+
+
+@pytest.mark.parametrize("mode", [cv2.RETR_CCOMP, cv2.RETR_EXTERNAL])
+@pytest.mark.parametrize("approx", [cv2.CHAIN_APPROX_NONE, cv2.CHAIN_APPROX_SIMPLE])
+def test_bounding_boxes_are_opencvs_for_thousands_of_outlines(mode, approx):
+    from crossdet.detector.candidates import bounding_boxes
+
+    rng = np.random.default_rng(3)
+    b = (cv2.GaussianBlur(rng.random((240, 376)).astype(np.float32), (3, 3), 0) > 0.5).astype(np.uint8)
+    contours, _ = cv2.findContours(b, mode, approx)
+    assert len(contours) > 300
+    assert np.array_equal(bounding_boxes(contours), np.array([cv2.boundingRect(c) for c in contours]))
+    assert bounding_boxes([]).shape == (0, 4)

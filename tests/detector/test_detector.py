@@ -127,7 +127,7 @@ def test_noise_frames_give_no_detection():
     nothing with the default ``max_step_fraction``."""
     det = crossdet.Detector(fisheye.default_camera())
     off = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(max_step_fraction=1.0, max_work=10**9,
-                                                                              max_stage_work=10**9))
+                                                                              max_stage_work=10**9, stage_work={}))
     for seed, density in ((2, 0.3), (7, 0.3), (3, 0.5), (15, 0.5)):
         g = _impulse_noise(seed, density)
         assert off.detect(g) != []

@@ -84,7 +84,7 @@ def test_work_budget_counts_per_frame_and_per_stage():
     assert [b.verify("b") for _ in range(2)] == [True, True]
     assert b.spend("c", 1) and not b.spend("c", 1)  # a step of another kind: counted as work, not as a verification
     assert b.exhausted and b.report() == {"work": 6, "verifications": 5, "per_stage": {"a": 3, "b": 2, "c": 1},
-                                          "cut": {"a": 1, "c": 1}, "deadline_hit": False}
+                                          "cut": {"a": 1, "c": 1}, "deadline_hit": False, "largest_step": 1}
 
 
 def test_a_started_step_is_charged_in_full_and_the_next_refused():
@@ -92,6 +92,7 @@ def test_a_started_step_is_charged_in_full_and_the_next_refused():
     assert b.spend("a", 1)
     b.charge("a", 15)  # a verification once begun is finished
     assert b.work == 16 and not b.spend("a") and b.report()["cut"] == {"a": 1}
+    assert b.report()["largest_step"] == 15
 
 
 @pytest.mark.parametrize("field, bad", [("max_work", 0), ("max_work", 2.5),
@@ -107,36 +108,75 @@ def test_bad_budget_and_cross_params_are_value_errors_naming_the_field(field, ba
 @pytest.mark.parametrize("family", sorted(FAMILIES))
 def test_adversarial_frames_stay_within_the_work_budget_and_give_no_pattern(det, family):
     """Frames made of parts of the pattern: never a detection, and the work of one frame never exceeds the
-    frame's budget, nor any stage's its share, by more than one verification (work counted, not time)."""
-    from crossdet.detector.budget import COST
+    frame's budget, nor any stage's its share, by more than one verification or one binary's outlines (work
+    counted, not time)."""
+    from crossdet.detector.budget import MAX_VERIFICATION, WorkBudget
 
     p = det.params
-    one = sum(COST.values())
+    shares = WorkBudget(max_work=p.max_work, max_stage_work=p.max_stage_work, stage_work=p.stage_work)
     for seed in range(2):
         tm: dict = {}
         assert det.detect(adversarial_frame(family, seed=seed), timings=tm) == [], (family, seed)
         b = tm["budget"]
-        assert b["work"] <= p.max_work + one
-        assert max(b["per_stage"].values(), default=0) <= p.max_stage_work + one
+        over = max(MAX_VERIFICATION, b["largest_step"])
+        assert b["largest_step"] <= 600  # the outlines of a whole frame of look-alikes, traced at full resolution
+        assert b["work"] <= p.max_work + over
+        for stage, units in b["per_stage"].items():
+            assert units <= shares.share(stage) + over, (stage, units)
         assert b["work"] == sum(b["per_stage"].values())
 
 
 def test_the_budget_cuts_the_tiled_boards_and_reports_it():
-    """On tiled boards with a ring and one bar each, a small budget stops the search within a verification of
-    its cap, the rest is reported as cut, and a larger budget does more."""
-    from crossdet.detector.budget import COST
+    """On tiled boards with a ring and one bar each, a small budget stops the search within a verification (or a
+    binary's outlines) of its cap, the rest is reported as cut, and a larger budget tests more of the outlines."""
+    from crossdet.detector.budget import MAX_VERIFICATION
 
-    one = sum(COST.values())
     img = adversarial_frame("one_bar_tiles", seed=0)
-    small = crossdet.Detector(CAM, crossdet.DetectorParams(max_work=200, max_stage_work=80))
+    small = crossdet.Detector(CAM, crossdet.DetectorParams(max_work=400, max_stage_work=150, stage_work={}))
     tm: dict = {}
     assert small.detect(img, timings=tm) == []
-    assert 200 <= tm["budget"]["work"] <= 200 + one and sum(tm["budget"]["cut"].values()) >= 1
-    assert all(v <= 80 + one for v in tm["budget"]["per_stage"].values())
-    big = crossdet.Detector(CAM, crossdet.DetectorParams(max_work=600, max_stage_work=300))
+    over = max(MAX_VERIFICATION, tm["budget"]["largest_step"])
+    assert 400 <= tm["budget"]["work"] <= 400 + over and sum(tm["budget"]["cut"].values()) >= 1
+    assert all(v <= 150 + over for v in tm["budget"]["per_stage"].values())
+    big = crossdet.Detector(CAM, crossdet.DetectorParams(max_work=1200, max_stage_work=600, stage_work={}))
     tm2: dict = {}
     big.detect(img, timings=tm2)
-    assert tm2["budget"]["work"] >= 600 and tm2["budget"]["verifications"] > tm["budget"]["verifications"]
+    # on these frames the work is in fitting the outlines of thousands of boards: a larger budget fits more
+    assert tm2["budget"]["work"] >= 1200 and tm2["candidates_n"] > tm["candidates_n"]
+
+
+def test_a_stage_share_bounds_that_stage_and_leaves_the_rest_to_the_others():
+    """``stage_work`` caps the named stage (the coarse levels of a mosaic here) and not the others."""
+    from crossdet.detector.budget import MAX_VERIFICATION
+
+    img = adversarial_frame("mosaic", seed=0)
+    free = crossdet.Detector(CAM, crossdet.DetectorParams(max_work=10**6, max_stage_work=10**6, stage_work={}))
+    tight = crossdet.Detector(CAM, crossdet.DetectorParams(max_work=10**6, max_stage_work=10**6,
+                                                           stage_work={"levels": 100}))
+    t_free: dict = {}
+    t_tight: dict = {}
+    free.detect(img, timings=t_free)
+    tight.detect(img, timings=t_tight)
+    over = max(MAX_VERIFICATION, t_tight["budget"]["largest_step"])
+    assert t_free["budget"]["per_stage"]["levels"] > 100 + over
+    assert t_tight["budget"]["per_stage"]["levels"] <= 100 + over
+    assert t_tight["budget"]["cut"].get("levels", 0) >= 1 and "levels" not in t_free["budget"]["cut"]
+    others = {k: v for k, v in t_tight["budget"]["per_stage"].items() if k != "levels"}
+    assert others and all(v > 0 for v in others.values())
+
+
+@pytest.mark.parametrize("bad, match", [({"levelz": 10}, "unknown stage"), ({"levels": 0}, "levels"),
+                                        ({"levels": 2.5}, "levels"), ({"levels": True}, "levels"), (5, "stage_work")])
+def test_bad_stage_shares_are_value_errors_naming_them(bad, match):
+    with pytest.raises(ValueError, match=match):
+        crossdet.DetectorParams(stage_work=bad)
+
+
+def test_stage_shares_round_trip_through_a_dict():
+    p = crossdet.DetectorParams(stage_work={"levels": 300, "frame": 200})
+    assert dict(p.stage_work) == {"levels": 300, "frame": 200}
+    assert p.to_dict()["stage_work"] == {"frame": 200, "levels": 300}
+    assert crossdet.DetectorParams.from_dict(p.to_dict()) == p
 
 
 def test_a_deadline_returns_early_and_says_so():
@@ -205,7 +245,10 @@ def test_rings_inside_rings_cut_by_the_border_are_not_a_cross(camera):
     seed = 12 if camera == "fisheye" else 19
     img = adversarial_frame("many_rings", seed=seed)
     assert crossdet.Detector(cam).detect(img) == []
-    assert crossdet.Detector(cam, crossdet.DetectorParams(max_broken_arms=4)).detect(img) != []
+    # the whole search, not cut by the work budget: the arms test, not the budget, is what rejects them
+    free = dict(max_work=10**6, max_stage_work=10**6, stage_work={})
+    assert crossdet.Detector(cam, crossdet.DetectorParams(**free)).detect(img) == []
+    assert crossdet.Detector(cam, crossdet.DetectorParams(max_broken_arms=4, **free)).detect(img) != []
 
 
 @pytest.mark.render
