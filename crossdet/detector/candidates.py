@@ -228,8 +228,8 @@ def _hollow_ring(cnt, contours, hier, child: int, params: DetectorParams, max_re
 def bounding_boxes(contours) -> np.ndarray:
     """``(N, 4)`` int array of ``cv2.boundingRect`` ``(x, y, w, h)`` of each of N outlines, in one pass (a frame of
     look-alikes has thousands)."""
-    if not len(contours):
-        return np.zeros((0, 4), np.int64)
+    if len(contours) < 100:  # one call each is quicker for a few
+        return np.array([cv2.boundingRect(c) for c in contours], np.int64).reshape(-1, 4)
     lengths = np.fromiter(map(len, contours), np.int64, len(contours))
     pts = np.concatenate(contours).reshape(-1, 2)
     starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
@@ -287,17 +287,15 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     keep = outer_contours(lengths, hier, params.min_contour_points, partial or hull or thin)
     ox, oy = offset
     arcs: list = []  # a thin ring's pieces (``_arc_rings``)
-    # the size and border tests of every outline at once (a frame of look-alikes has thousands)
-    boxes = bounding_boxes([contours[i] for i in keep])
-    bx, by, bw, bh = boxes.T if len(boxes) else (np.zeros(0, np.int64),) * 4
-    within = (bx > 1) & (by > 1) & (bx + bw < W - 1) & (by + bh < H - 1)
-    sel = np.flatnonzero((np.maximum(bw, bh) >= min_px) & (within | partial))
-    for k in sel:
-        i = int(keep[k])
+    for i in keep:
         cnt = contours[i]
         child = hier[i, 2]
-        x, y, w, h = (int(v) for v in boxes[k])
-        inside = bool(within[k])
+        x, y, w, h = cv2.boundingRect(cnt)
+        if max(w, h) < min_px:
+            continue
+        inside = x > 1 and y > 1 and x + w < W - 1 and y + h < H - 1
+        if not inside and not partial:
+            continue  # cut by the border, and no cut rings wanted
         if work is not None:
             step = "cut_fit" if not inside else "fit" if child >= 0 or thin or (hull and max(w, h) <= 40) else None
             if step is not None and not work.afford(step):

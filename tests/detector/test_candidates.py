@@ -192,4 +192,5 @@ def test_bounding_boxes_are_opencvs_for_thousands_of_outlines(mode, approx):
     contours, _ = cv2.findContours(b, mode, approx)
     assert len(contours) > 300
     assert np.array_equal(bounding_boxes(contours), np.array([cv2.boundingRect(c) for c in contours]))
+    assert np.array_equal(bounding_boxes(contours[:7]), np.array([cv2.boundingRect(c) for c in contours[:7]]))
     assert bounding_boxes([]).shape == (0, 4)
