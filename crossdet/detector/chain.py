@@ -203,7 +203,10 @@ class Verifier:
         t0 = clock()
         variant = self.candidate_variant(cand.minor_px, cand.partial)
         small = variant == "closing"
-        need = p.faint_min_contrast if small else 0.5 * p.min_contrast
+        # a small ring's precheck: darker than the white outside it on the ellipse and at the crossing (a thin
+        # ring's strokes, a pixel or less, by the faint test's floor only)
+        need = (p.faint_min_contrast if p.proportions.thin_ring else p.small_precheck_contrast) if small \
+            else 0.5 * p.min_contrast
         bent = cand.residual > p.max_fit_residual  # not an ellipse in the image: the precheck's samples would miss it
         if not cand.partial and not bent and not _ring_contrast_ok(gray, cand.ellipse, need,
                                                                     thin=p.proportions.thin_ring):

@@ -70,7 +70,10 @@ class DetectorParams:
     hole_board_block_size: int = 7  #: ``board_holes``: small boards from this narrower block, their holes as rings
     hole_board_max_px: float = 30.0  #: ... boards up to this size (full-resolution px; rings to ~20 px)
     hole_max_regions: int = 10    #: ... at most this many holed regions, most likely first
-    hull_max_blobs: int = 12      #: ``board_hulls``: rings on the hulls of this many board-sized blobs of that binary
+    hull_max_blobs: int = 4       #: ``board_hulls``: rings on the hulls of this many board-sized blobs of that binary,
+    #: largest first (the stage's patterns on the far, default, thin-pattern and clutter tuning sets were on the first
+    #: two; on their held-out and fresh seeds on the first three; 12 cost frames without the pattern about 6% more
+    #: time, in an interleaved A/B on 100 of them)
     wide_min_px: float = 60.0    #: ``wide``: holed board regions this wide searched at full resolution, coarse block
     board_min_px: float = 8.0     #: board size range at full resolution (px) searched at full resolution
     board_max_px: float = 160.0  #: large: a saturated car roof merges with the board
@@ -131,6 +134,10 @@ class DetectorParams:
     variants: tuple[str, ...] = VARIANTS  #: allowed variants; force one to test its working range
     faint_z: float = 4.0          #: closing fallback for faint small rings: ring and arms this many noise sigmas deep
     faint_min_contrast: float = 6.0  #: ... and at least this ring-board contrast (gray levels)
+    small_precheck_contrast: float = 9.0  #: a closing-band hypothesis is patched only when its ring (and the crossing
+    #: at its centre) is this much darker than the white just outside it in the image (``precheck``; rings thinner
+    #: than MBZIRC's: ``faint_min_contrast``). The small rings verified on the far, default and clutter tuning sets
+    #: measured 12 and more; on frames without the pattern four in ten of the hypotheses patched measured 6-9
     clipped_min_contrast: float = 4.0  #: ... or this much on a clipped board (its white at ``verify.CLIPPED_WHITE``
     #: or above): the clipping cuts the upper half of its noise off, and a 1 px stroke on it fades to a few gray levels
     model_max_px: float = 16.0    #: ``model``: rings under this many px across that fail both: the pattern's image
@@ -290,6 +297,9 @@ class DetectorParams:
             raise ValueError(f"board_ring_ratio must be in (0, 1), got {self.board_ring_ratio!r}")
         if not (isinstance(self.model_z, (int, float)) and self.model_z > 0):
             raise ValueError(f"model_z must be a positive number of standard errors, got {self.model_z!r}")
+        sp = self.small_precheck_contrast
+        if isinstance(sp, bool) or not isinstance(sp, (int, float)) or not math.isfinite(sp) or sp < 0:
+            raise ValueError(f"small_precheck_contrast must be a number of gray levels >= 0, got {sp!r}")
         if not (isinstance(self.clipped_min_contrast, (int, float)) and math.isfinite(self.clipped_min_contrast)
                 and self.clipped_min_contrast >= 0):
             raise ValueError(f"clipped_min_contrast must be a number of gray levels >= 0, got {self.clipped_min_contrast!r}")

@@ -99,7 +99,9 @@ def test_a_started_step_is_charged_in_full_and_the_next_refused():
                                         ("max_work", True), ("max_stage_work", -1),
                                         ("deadline_ms", 0), ("deadline_ms", float("nan")), ("deadline_ms", "5"),
                                         ("whole_cross_min_px", -1.0), ("max_continued_arms", -1), ("max_dark_quadrants", 5),
-                                        ("max_dark_quadrants", 1.0), ("max_broken_arms", 5)])
+                                        ("max_dark_quadrants", 1.0), ("max_broken_arms", 5),
+                                        ("small_precheck_contrast", -1.0), ("small_precheck_contrast", "9"),
+                                        ("small_precheck_contrast", float("nan"))])
 def test_bad_budget_and_cross_params_are_value_errors_naming_the_field(field, bad):
     with pytest.raises(ValueError, match=field):
         crossdet.DetectorParams(**{field: bad})
