@@ -119,6 +119,9 @@ class DetectorParams:
     snap_shape_squeeze: float = 0.1  #: ... and its minor axis made this share shorter or longer, twice
     snap_min_contrast: float = 10.0  #: ... when a ring that much darker than the white around it is found there
     #: (a faint grey-board ring of 8-12 px measures 10-15)
+    blob_max_regions: int = 6     #: ``board_blobs``: the board regions looked at, most likely first (the stage's
+    #: patterns on the far, default, thin and clutter tuning sets were in their first three; on the held-out and
+    #: fresh seeds in the first four; frames without the pattern have 9 a frame, mean)
     blob_margin: float = 12.0     #: ``board_blobs``: a board region's brightest blobs (within this many gray levels of
     #: its 99th percentile, at most 250: a clipped board) are boards, their ring ``board_ring_ratio`` of their size
     roof_blob_max_px: float = 400.0  #: ``roof_blobs``: the bright blobs too large for a board region
@@ -265,7 +268,7 @@ class DetectorParams:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 3 or v % 2 == 0:
                 raise ValueError(f"{name} must be an odd integer >= 3 (turn its stage off in stages), got {v!r}")
-        for name in ("hull_max_blobs", "hole_max_regions"):
+        for name in ("hull_max_blobs", "hole_max_regions", "blob_max_regions"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be an integer >= 1 (turn its stage off in stages), got {v!r}")

@@ -208,13 +208,13 @@ class TraceStage(Stage):
 
 class BlobStage(Stage):
     """``board_blobs``: a board clipped white over a bright roof leaves its faint small ring no outline; the
-    board itself, the brightest blob of its region, says where the ring is and how large (every board region,
-    also when they were too many to narrow the search)."""
+    board itself, the brightest blob of its region, says where the ring is and how large (the first
+    ``params.blob_max_regions`` board regions, also when they were too many to narrow the search)."""
 
     name = "board_blobs"
 
     def groups(self, det, fr: Frame):
-        for reg in fr.boards:
+        for reg in fr.boards[: fr.params.blob_max_regions]:
             if not fr.work.budget.spend(self.name, COST["blob"] + _area(reg.box) // BLOB_PX_PER_UNIT):
                 return
             t1 = time.perf_counter()

@@ -101,7 +101,8 @@ def test_a_started_step_is_charged_in_full_and_the_next_refused():
                                         ("whole_cross_min_px", -1.0), ("max_continued_arms", -1), ("max_dark_quadrants", 5),
                                         ("max_dark_quadrants", 1.0), ("max_broken_arms", 5),
                                         ("small_precheck_contrast", -1.0), ("small_precheck_contrast", "9"),
-                                        ("small_precheck_contrast", float("nan"))])
+                                        ("small_precheck_contrast", float("nan")), ("blob_max_regions", 0),
+                                        ("blob_max_regions", 2.0)])
 def test_bad_budget_and_cross_params_are_value_errors_naming_the_field(field, bad):
     with pytest.raises(ValueError, match=field):
         crossdet.DetectorParams(**{field: bad})
@@ -172,6 +173,29 @@ def test_a_stage_share_bounds_that_stage_and_leaves_the_rest_to_the_others():
 def test_bad_stage_shares_are_value_errors_naming_them(bad, match):
     with pytest.raises(ValueError, match=match):
         crossdet.DetectorParams(stage_work=bad)
+
+
+def test_the_board_blobs_look_at_their_first_regions_only(monkeypatch):
+    """``blob_max_regions``: on a frame of many boards, the board-blob stage scans at most that many regions (its
+    calls counted)."""
+    from crossdet.detector import search
+
+    seen = []
+    orig = search.board_blob_candidates
+
+    def counted(gray, box, params, **kw):
+        seen.append(box)
+        return orig(gray, box, params, **kw)
+
+    monkeypatch.setattr(search, "board_blob_candidates", counted)
+    img = adversarial_frame("many_rings", seed=1)  # 23 board regions
+    free = dict(max_work=10**6, max_stage_work=10**6, stage_work={})
+    for n in (1, 6, 50):
+        seen.clear()
+        crossdet.Detector(CAM, crossdet.DetectorParams(blob_max_regions=n, **free)).detect(img)
+        assert 1 <= len(seen) <= n, (n, len(seen))
+        if n == 50:
+            assert len(seen) > 6  # the frame has more board regions than the default looks at
 
 
 def test_stage_shares_round_trip_through_a_dict():
