@@ -205,8 +205,10 @@ class Verifier:
         small = variant == "closing"
         # a small ring's precheck: darker than the white outside it on the ellipse and at the crossing (a thin
         # ring's strokes, a pixel or less, by the faint test's floor only)
-        need = (p.faint_min_contrast if p.proportions.thin_ring else p.small_precheck_contrast) if small \
-            else 0.5 * p.min_contrast
+        if small:
+            need = p.faint_min_contrast if p.proportions.thin_ring else p.small_precheck_contrast
+        else:  # a ring over 40 px has a sharp outline: its image samples see the ring as the patch will
+            need = p.large_precheck_contrast if cand.major_px > 40 else 0.5 * p.min_contrast
         bent = cand.residual > p.max_fit_residual  # not an ellipse in the image: the precheck's samples would miss it
         if not cand.partial and not bent and not _ring_contrast_ok(gray, cand.ellipse, need,
                                                                     thin=p.proportions.thin_ring):

@@ -141,6 +141,10 @@ class DetectorParams:
     #: at its centre) is this much darker than the white just outside it in the image (``precheck``; rings thinner
     #: than MBZIRC's: ``faint_min_contrast``). The small rings verified on the far, default and clutter tuning sets
     #: measured 12 and more; on frames without the pattern four in ten of the hypotheses patched measured 6-9
+    large_precheck_contrast: float = 18.0  #: ... and a whole ring over 40 px only when its ring is this much darker
+    #: than the white outside it (smaller rings of the thinning band: half ``min_contrast``). The rings over 40 px
+    #: verified on six rendered tuning sets measured 28 and more (thin strokes) and 113 and more (MBZIRC's), on the
+    #: CMU photos 60 and more; on frames without the pattern a third of those patched measured 9-18
     clipped_min_contrast: float = 4.0  #: ... or this much on a clipped board (its white at ``verify.CLIPPED_WHITE``
     #: or above): the clipping cuts the upper half of its noise off, and a 1 px stroke on it fades to a few gray levels
     model_max_px: float = 16.0    #: ``model``: rings under this many px across that fail both: the pattern's image
@@ -300,9 +304,10 @@ class DetectorParams:
             raise ValueError(f"board_ring_ratio must be in (0, 1), got {self.board_ring_ratio!r}")
         if not (isinstance(self.model_z, (int, float)) and self.model_z > 0):
             raise ValueError(f"model_z must be a positive number of standard errors, got {self.model_z!r}")
-        sp = self.small_precheck_contrast
-        if isinstance(sp, bool) or not isinstance(sp, (int, float)) or not math.isfinite(sp) or sp < 0:
-            raise ValueError(f"small_precheck_contrast must be a number of gray levels >= 0, got {sp!r}")
+        for name in ("small_precheck_contrast", "large_precheck_contrast"):
+            sp = getattr(self, name)
+            if isinstance(sp, bool) or not isinstance(sp, (int, float)) or not math.isfinite(sp) or sp < 0:
+                raise ValueError(f"{name} must be a number of gray levels >= 0, got {sp!r}")
         if not (isinstance(self.clipped_min_contrast, (int, float)) and math.isfinite(self.clipped_min_contrast)
                 and self.clipped_min_contrast >= 0):
             raise ValueError(f"clipped_min_contrast must be a number of gray levels >= 0, got {self.clipped_min_contrast!r}")
