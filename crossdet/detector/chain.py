@@ -28,7 +28,8 @@ from .candidates import RingCandidate, ellipse_points, fit_residual, ring_candid
 from .detection import Detection
 from .ellipse_fit import fit_ellipse
 from .params import RESCUES, VARIANTS, DetectorParams
-from .precheck import _SNAP_COS, _SNAP_MAX_AXIS_RATIO, _SNAP_RATIOS, _SNAP_SIN, _ring_contrast_ok, _scaled, _snap_shape
+from .precheck import (_SNAP_COS, _SNAP_MAX_AXIS_RATIO, _SNAP_RATIOS, _SNAP_SIN, _arm_crossings, _ring_contrast_ok,
+                       _scaled, _snap_shape)
 from .rectify import Patch, ViewGeometry, _circle_through, _two_circle_frame, ellipse_affine, ring_edge
 from .refine import refine_center, refine_center_edges
 from .shade import is_shaded, normalized
@@ -214,6 +215,10 @@ class Verifier:
                                                                     thin=p.proportions.thin_ring):
             t["verification"] += clock() - t0
             return None
+        if not cand.partial and not bent and cand.major_px > 40 and p.precheck_min_arms \
+                and _arm_crossings(gray, cand.ellipse) < p.precheck_min_arms:
+            t["verification"] += clock() - t0
+            return None  # no bars cross the inner disk: a lone ring, a tyre, a dark disk
         if work is not None:
             work.charge(self.patch_step(variant, cand.major_px))
         try:

@@ -145,6 +145,10 @@ class DetectorParams:
     #: than the white outside it (smaller rings of the thinning band: half ``min_contrast``). The rings over 40 px
     #: verified on six rendered tuning sets measured 28 and more (thin strokes) and 113 and more (MBZIRC's), on the
     #: CMU photos 60 and more; on frames without the pattern a third of those patched measured 9-18
+    precheck_min_arms: int = 3    #: ... and a whole ring over 40 px only when at least this many dark runs (the
+    #: bars' arms) cross the ellipse 0.6 of its size (``precheck._arm_crossings``); 0: off. Every ring over 40 px
+    #: verified on five rendered tuning sets, the thin-pattern set and the CMU photos (555) had 4; of the hypotheses
+    #: over 40 px that failed on frames without the pattern, 73% had fewer than 3
     clipped_min_contrast: float = 4.0  #: ... or this much on a clipped board (its white at ``verify.CLIPPED_WHITE``
     #: or above): the clipping cuts the upper half of its noise off, and a 1 px stroke on it fades to a few gray levels
     model_max_px: float = 16.0    #: ``model``: rings under this many px across that fail both: the pattern's image
@@ -272,6 +276,9 @@ class DetectorParams:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 3 or v % 2 == 0:
                 raise ValueError(f"{name} must be an odd integer >= 3 (turn its stage off in stages), got {v!r}")
+        pa = self.precheck_min_arms
+        if isinstance(pa, bool) or not isinstance(pa, int) or not 0 <= pa <= 4:
+            raise ValueError(f"precheck_min_arms must be an integer in 0..4 (0: off), got {pa!r}")
         for name in ("hull_max_blobs", "hole_max_regions", "blob_max_regions"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:

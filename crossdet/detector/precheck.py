@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from ._precheck_kernels import ellipse_ring_score, ring_contrast
@@ -77,3 +78,29 @@ def _ring_contrast_ok(gray: np.ndarray, ellipse, need: float, *, thin: bool = Fa
         return True  # large rings: perspective moves the ellipse centre off the crossing; verified later
     # the bars cross at the centre: it is dark too (a lone ring, a tyre or a blob of noise mostly is not)
     return centre_c >= need
+
+
+_ARM_ANGLES = np.linspace(0, 2 * np.pi, 48, endpoint=False)
+
+
+def _ellipse_samples(gray: np.ndarray, ellipse, r: float) -> np.ndarray:
+    """Gray levels (bilinear) at 48 angles on the ellipse scaled by ``r`` about its centre."""
+    (cx, cy), (w, h), ang = ellipse
+    t = np.radians(ang)
+    c, s = np.cos(t), np.sin(t)
+    u, v = r * np.cos(_ARM_ANGLES) * (w / 2), r * np.sin(_ARM_ANGLES) * (h / 2)
+    x = (cx + c * u - s * v).astype(np.float32)[None]
+    y = (cy + s * u + c * v).astype(np.float32)[None]
+    return cv2.remap(gray, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0].astype(np.float64)
+
+
+def _arm_crossings(gray: np.ndarray, ellipse, *, r: float = 0.6) -> int:
+    """How many dark runs cross the ellipse scaled by ``r`` (0.6 ring radii: the bars' four arms, 0.2 radii wide,
+    cross it; a lone ring, a tyre or a dark disk has none or one), dark meaning below the midpoint of the ring
+    (0.9 radii) and the white outside it (1.2 radii), medians of 48 samples each."""
+    thr = 0.5 * (np.median(_ellipse_samples(gray, ellipse, 0.9)) + np.median(_ellipse_samples(gray, ellipse, 1.2)))
+    dark = _ellipse_samples(gray, ellipse, r) < thr
+    if dark.all():
+        return 1
+    return int(np.count_nonzero(dark & ~np.roll(dark, 1)))
+
