@@ -215,7 +215,8 @@ class Verifier:
                                                                     thin=p.proportions.thin_ring):
             t["verification"] += clock() - t0
             return None
-        if not cand.partial and not bent and cand.major_px > 40 and p.precheck_min_arms \
+        arms_from = 40 if p.proportions.thin_bars else 20  # thinner bars are a pixel or less at 20-40 px
+        if not cand.partial and not bent and cand.major_px > arms_from and p.precheck_min_arms \
                 and _arm_crossings(gray, cand.ellipse) < p.precheck_min_arms:
             t["verification"] += clock() - t0
             return None  # no bars cross the inner disk: a lone ring, a tyre, a dark disk

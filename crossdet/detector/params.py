@@ -145,10 +145,11 @@ class DetectorParams:
     #: than the white outside it (smaller rings of the thinning band: half ``min_contrast``). The rings over 40 px
     #: verified on six rendered tuning sets measured 28 and more (thin strokes) and 113 and more (MBZIRC's), on the
     #: CMU photos 60 and more; on frames without the pattern a third of those patched measured 9-18
-    precheck_min_arms: int = 3    #: ... and a whole ring over 40 px only when at least this many dark runs (the
-    #: bars' arms) cross the ellipse 0.6 of its size (``precheck._arm_crossings``); 0: off. Every ring over 40 px
-    #: verified on five rendered tuning sets, the thin-pattern set and the CMU photos (555) had 4; of the hypotheses
-    #: over 40 px that failed on frames without the pattern, 73% had fewer than 3
+    precheck_min_arms: int = 3    #: ... and a whole ring over 20 px (over 40 px for bars thinner than MBZIRC's) only
+    #: when at least this many dark runs (the bars' arms) cross the ellipse 0.6 of its size
+    #: (``precheck._arm_crossings``); 0: off. Every ring over 40 px verified on five rendered tuning sets, the
+    #: thin-pattern set and the CMU photos (555) had 4, every one of 20-40 px on four of the MBZIRC sets (132) 3 or
+    #: more; of the hypotheses over 40 px that failed on frames without the pattern, 73% had fewer than 3
     clipped_min_contrast: float = 4.0  #: ... or this much on a clipped board (its white at ``verify.CLIPPED_WHITE``
     #: or above): the clipping cuts the upper half of its noise off, and a 1 px stroke on it fades to a few gray levels
     model_max_px: float = 16.0    #: ``model``: rings under this many px across that fail both: the pattern's image

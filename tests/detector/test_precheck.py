@@ -27,7 +27,7 @@ def _drawn(r: float, *, bars: int = 2, fill: bool = False, angle: float = 0.3, s
     return img, (centre, (2 * r, 2 * r * squeeze), 0.0)
 
 
-@pytest.mark.parametrize("r", [21.0, 30.0, 60.0])
+@pytest.mark.parametrize("r", [11.0, 21.0, 30.0, 60.0])
 @pytest.mark.parametrize("squeeze", [1.0, 0.5])
 def test_the_arms_of_a_cross_cross_the_inner_disk_and_nothing_else_does(r, squeeze):
     img, ell = _drawn(r, squeeze=squeeze)
