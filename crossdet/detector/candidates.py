@@ -15,8 +15,8 @@ from .ellipse_fit import fit_ellipse
 from .level_ring import level_ring_shape
 from .params import DetectorParams
 
-__all__ = ["RingCandidate", "ring_candidates", "find_contours", "fit_residual", "board_blob_candidates", "board_hole_candidates",
-           "board_hull_candidates", "bounding_boxes", "ellipse_points"]
+__all__ = ["RingCandidate", "ring_candidates", "find_contours", "fit_residual", "board_blob_candidates",
+           "board_hole_candidates", "board_hull_candidates", "bounding_boxes", "ellipse_points"]
 
 
 @dataclass(frozen=True)
@@ -265,9 +265,9 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     costlier pass after the clean rings of the same binary failed). ``max_residual`` (default ``params.max_fit_residual``)
     loosens the ellipse test in the image for rings of 40 px and more, for lenses that bend a ring's image away from an
     ellipse: the detector then tests the fit again in the undistorted view. ``contours`` reuses
-    ``find_contours(binary)`` from an earlier pass over the same binary. ``work`` (the search's ``afford(step)`` and ``outlines(n)``)
-    is charged each outline tested (``budget.COST``: ``fit``, ``cut_fit`` for one cut by the border); once it
-    refuses, the outlines left are not tested.
+    ``find_contours(binary)`` from an earlier pass over the same binary. ``work`` (the search's ``afford(step)``
+    and ``outlines(n)``) is charged each outline tested (``budget.COST``: ``fit``, ``cut_fit`` for one cut by the
+    border); once it refuses, the outlines left are not tested.
     """
     max_res = params.max_fit_residual if max_residual is None else float(max_residual)
     contours, hier = find_contours(binary) if contours is None else contours
@@ -431,8 +431,8 @@ def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], para
     ``s`` has variance ``s**2 / 12`` along each axis), and the ring is the ellipse ``board_ring_ratio`` of them
     on the blob's centroid, unless nine tenths of that ellipse are as bright as the board (a plain bright blob: the
     ring and the cross darken over half of it, and a tenth even when blurred into a clipped board). In level-0
-    pixels, largest board first. ``work`` (the search's ``afford(step)`` and ``outlines(n)``) is charged a ``fit`` for each blob of a
-    board's size tested; once it refuses, the blobs left are not tested.
+    pixels, largest board first. ``work`` (the search's ``afford(step)`` and ``outlines(n)``) is charged a ``fit``
+    for each blob of a board's size tested; once it refuses, the blobs left are not tested.
     """
     x0, y0, x1, y1 = box
     crop = gray[y0:y1, x0:x1]
@@ -501,8 +501,8 @@ def board_hole_candidates(bright: np.ndarray, box: tuple[int, int, int, int], *,
     beyond the hole's (default ``HOLE_RING_GROW``: at half resolution the ring's edge blurs into the board's white
     margin by about the blur's width, and the threshold cuts the hole inside it). ``box`` is the region
     (full-resolution px); rings of 6-24 px (full resolution) are kept, as level-0 candidates, largest first. The
-    caller snaps and verifies them. ``work`` (the search's ``afford(step)`` and ``outlines(n)``) is charged a ``hole_ring`` for each
-    hole measured; once it refuses, the holes left are not.
+    caller snaps and verifies them. ``work`` (the search's ``afford(step)`` and ``outlines(n)``) is charged a
+    ``hole_ring`` for each hole measured; once it refuses, the holes left are not.
     """
     x0, y0, x1, y1 = (v // 2 for v in box)
     crop = np.ascontiguousarray(bright[y0:y1, x0:x1])
@@ -557,8 +557,8 @@ def board_hull_candidates(bright: np.ndarray, params: DetectorParams, *, camera:
     pixel under a camera looking straight down (``level_ring.level_ring_shape``): at half resolution a
     blob a few pixels across says little about its shape, the lens says more, a tilted drone less.
     In level-0 pixels, largest board first (its hypotheses in that order). The caller snaps and verifies.
-    ``work`` (the search's ``afford(step)`` and ``outlines(n)``) is charged a ``fit`` for each board-sized blob measured; once it
-    refuses, the blobs left are not.
+    ``work`` (the search's ``afford(step)`` and ``outlines(n)``) is charged a ``fit`` for each board-sized blob
+    measured; once it refuses, the blobs left are not.
     """
     n_max = params.hull_max_blobs if max_blobs is None else max_blobs
     if n_max <= 0 or bright.size == 0:

@@ -101,7 +101,8 @@ def test_a_started_step_is_charged_in_full_and_the_next_refused():
                                         ("whole_cross_min_px", -1.0), ("max_continued_arms", -1), ("max_dark_quadrants", 5),
                                         ("max_dark_quadrants", 1.0), ("max_broken_arms", 5),
                                         ("small_precheck_contrast", -1.0), ("small_precheck_contrast", "9"),
-                                        ("small_precheck_contrast", float("nan")), ("blob_max_regions", 0), ("large_precheck_contrast", -2),
+                                        ("small_precheck_contrast", float("nan")), ("blob_max_regions", 0),
+                                        ("large_precheck_contrast", -2),
                                         ("blob_max_regions", 2.0)])
 def test_bad_budget_and_cross_params_are_value_errors_naming_the_field(field, bad):
     with pytest.raises(ValueError, match=field):
