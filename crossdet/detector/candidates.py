@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -384,12 +385,13 @@ def _arc_rings(arcs: list, params: DetectorParams, max_res: float) -> list:
 #: most of a board blob's ring disk that may be as bright as the board (the pattern darkens 55% of it)
 _BLOB_MAX_FILL = 0.9
 
+@lru_cache(maxsize=8)
 def _unit_circle(n: int) -> np.ndarray:
+    """``n`` points (N, 2) evenly spaced on the unit circle (read-only, made once per ``n``)."""
     a = np.linspace(0, 2 * np.pi, n, endpoint=False)
-    return np.column_stack([np.cos(a), np.sin(a)])
-
-
-_UNIT = _unit_circle(32)
+    out = np.column_stack([np.cos(a), np.sin(a)])
+    out.setflags(write=False)
+    return out
 
 
 def ellipse_points(ell, n: int = 32) -> np.ndarray:
@@ -398,7 +400,7 @@ def ellipse_points(ell, n: int = 32) -> np.ndarray:
     (cx, cy), (w, h), ang = ell
     t = np.radians(ang)
     c, s = np.cos(t), np.sin(t)
-    unit = _UNIT if n == 32 else _unit_circle(n)
+    unit = _unit_circle(n)
     u, v = unit[:, 0] * (w / 2), unit[:, 1] * (h / 2)
     return np.column_stack([cx + c * u - s * v, cy + s * u + c * v])
 

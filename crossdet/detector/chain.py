@@ -28,8 +28,7 @@ from .candidates import RingCandidate, ellipse_points, fit_residual, ring_candid
 from .detection import Detection
 from .ellipse_fit import fit_ellipse
 from .params import RESCUES, VARIANTS, DetectorParams
-from .precheck import (_SNAP_COS, _SNAP_MAX_AXIS_RATIO, _SNAP_RATIOS, _SNAP_SIN, _arm_crossings, _ring_contrast_ok,
-                       _scaled, _snap_shape)
+from .precheck import _SNAP_COS, _SNAP_MAX_AXIS_RATIO, _SNAP_RATIOS, _SNAP_SIN, _scaled, _snap_shape, ring_precheck
 from .rectify import Patch, ViewGeometry, _circle_through, _two_circle_frame, ellipse_affine, ring_edge
 from .refine import refine_center, refine_center_edges
 from .shade import is_shaded, normalized
@@ -204,22 +203,10 @@ class Verifier:
         t0 = clock()
         variant = self.candidate_variant(cand.minor_px, cand.partial)
         small = variant == "closing"
-        # a small ring's precheck: darker than the white outside it on the ellipse and at the crossing (a thin
-        # ring's strokes, a pixel or less, by the faint test's floor only)
-        if small:
-            need = p.faint_min_contrast if p.proportions.thin_ring else p.small_precheck_contrast
-        else:  # a ring over 40 px has a sharp outline: its image samples see the ring as the patch will
-            need = p.large_precheck_contrast if cand.major_px > 40 else 0.5 * p.min_contrast
         bent = cand.residual > p.max_fit_residual  # not an ellipse in the image: the precheck's samples would miss it
-        if not cand.partial and not bent and not _ring_contrast_ok(gray, cand.ellipse, need,
-                                                                    thin=p.proportions.thin_ring):
+        if not cand.partial and not bent and not ring_precheck(gray, cand, p, small=small):
             t["verification"] += clock() - t0
             return None
-        arms_from = 40 if p.proportions.thin_bars else 20  # thinner bars are a pixel or less at 20-40 px
-        if not cand.partial and not bent and cand.major_px > arms_from and p.precheck_min_arms \
-                and _arm_crossings(gray, cand.ellipse) < p.precheck_min_arms:
-            t["verification"] += clock() - t0
-            return None  # no bars cross the inner disk: a lone ring, a tyre, a dark disk
         if work is not None:
             work.charge(self.patch_step(variant, cand.major_px))
         try:

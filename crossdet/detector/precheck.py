@@ -8,7 +8,7 @@ import numpy as np
 from ._precheck_kernels import ellipse_ring_score, ring_contrast
 from .candidates import RingCandidate, ellipse_points
 
-__all__ = []
+__all__ = ["ring_precheck"]
 
 
 
@@ -63,6 +63,10 @@ def _smooth_ring_contrast(gray, ellipse) -> float:
     return float(ellipse_ring_score(gray, float(cx), float(cy), float(w), float(h), float(ang), _SNAP_COS, _SNAP_SIN))
 
 
+#: rings over this many px (major axis): sharp outlines, their centre often off the crossing (perspective)
+_LARGE_PX = 40
+
+
 def _ring_contrast_ok(gray: np.ndarray, ellipse, need: float, *, thin: bool = False) -> bool:
     """Cheap early test in image pixels: dark on the contour's ellipse, brighter just outside (24 spokes; for
     rings up to 40 px the bilinear ``ring_score`` may pass it instead), and, for small rings, a dark centre where
@@ -72,35 +76,47 @@ def _ring_contrast_ok(gray: np.ndarray, ellipse, need: float, *, thin: bool = Fa
     ring_c, centre_c = ring_contrast(gray, float(cx), float(cy), float(w), float(h), float(ang), uc, us)
     # a small ring's nearest-pixel samples are a pixel or so apart: at 10-15 px a shift of the ellipse by a third of
     # a pixel can fail them where the bilinear mean of the ring still shows it
-    if ring_c < need and not (max(w, h) <= 40 and _smooth_ring_contrast(gray, ellipse) >= need):
+    if ring_c < need and not (max(w, h) <= _LARGE_PX and _smooth_ring_contrast(gray, ellipse) >= need):
         return False
-    if max(w, h) > 40:
+    if max(w, h) > _LARGE_PX:
         return True  # large rings: perspective moves the ellipse centre off the crossing; verified later
     # the bars cross at the centre: it is dark too (a lone ring, a tyre or a blob of noise mostly is not)
     return centre_c >= need
 
 
-_ARM_ANGLES = np.linspace(0, 2 * np.pi, 48, endpoint=False)
+def ring_precheck(gray: np.ndarray, cand: RingCandidate, params, *, small: bool) -> bool:
+    """Whether a whole ring's hypothesis is worth its patch, from cheap tests in image pixels: its ring darker than
+    the white outside it (``params.small_precheck_contrast`` for the closing band, ``faint_min_contrast`` for a
+    thin ring's strokes; over ``_LARGE_PX``, ``large_precheck_contrast``; between, half ``min_contrast``), and over
+    20 px (``_LARGE_PX`` for bars thinner than MBZIRC's, a pixel or less below) ``precheck_min_arms`` of the bars'
+    arms across its inner disk (``_arm_crossings``)."""
+    p, shape = params, params.proportions
+    if small:
+        need = p.faint_min_contrast if shape.thin_ring else p.small_precheck_contrast
+    else:  # a large ring has a sharp outline: its image samples see the ring as the patch will
+        need = p.large_precheck_contrast if cand.major_px > _LARGE_PX else 0.5 * p.min_contrast
+    if not _ring_contrast_ok(gray, cand.ellipse, need, thin=shape.thin_ring):
+        return False
+    arms_from = _LARGE_PX if shape.thin_bars else 20
+    return not (p.precheck_min_arms and cand.major_px > arms_from
+                and _arm_crossings(gray, cand.ellipse) < p.precheck_min_arms)
 
 
-def _ellipse_samples(gray: np.ndarray, ellipse, r: float) -> np.ndarray:
-    """Gray levels (bilinear) at 48 angles on the ellipse scaled by ``r`` about its centre."""
-    (cx, cy), (w, h), ang = ellipse
-    t = np.radians(ang)
-    c, s = np.cos(t), np.sin(t)
-    u, v = r * np.cos(_ARM_ANGLES) * (w / 2), r * np.sin(_ARM_ANGLES) * (h / 2)
-    x = (cx + c * u - s * v).astype(np.float32)[None]
-    y = (cy + s * u + c * v).astype(np.float32)[None]
-    return cv2.remap(gray, x, y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0].astype(np.float64)
+#: the arms test's samples: the ring (0.9 radii), the white outside it (1.2) and the circle the arms cross (0.6)
+_ARM_RADII = (0.9, 1.2, 0.6)
+_ARM_SAMPLES = 48
 
 
 def _arm_crossings(gray: np.ndarray, ellipse, *, r: float = 0.6) -> int:
     """How many dark runs cross the ellipse scaled by ``r`` (0.6 ring radii: the bars' four arms, 0.2 radii wide,
     cross it; a lone ring, a tyre or a dark disk has none or one), dark meaning below the midpoint of the ring
-    (0.9 radii) and the white outside it (1.2 radii), medians of 48 samples each."""
-    thr = 0.5 * (np.median(_ellipse_samples(gray, ellipse, 0.9)) + np.median(_ellipse_samples(gray, ellipse, 1.2)))
-    dark = _ellipse_samples(gray, ellipse, r) < thr
+    (0.9 radii) and the white outside it (1.2 radii), medians of 48 samples each (bilinear, in one remap)."""
+    (cx, cy), (w, h), ang = ellipse
+    pts = np.concatenate([ellipse_points(((cx, cy), (k * w, k * h), ang), _ARM_SAMPLES)
+                          for k in (_ARM_RADII[0], _ARM_RADII[1], r)]).astype(np.float32)
+    g = cv2.remap(gray, pts[None, :, 0], pts[None, :, 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0]
+    ring, white, arms = g.reshape(3, _ARM_SAMPLES).astype(np.float64)
+    dark = arms < 0.5 * (np.median(ring) + np.median(white))
     if dark.all():
         return 1
     return int(np.count_nonzero(dark & ~np.roll(dark, 1)))
-
