@@ -13,6 +13,7 @@ import numpy as np
 import fisheye
 
 from .detector import Detector
+from .detector.candidates import ellipse_points
 from .detector import DetectorParams
 
 __all__ = ["evaluate", "format_table", "compare_table", "ALT_BANDS", "RING_BANDS", "RING_WASHED_OUT_GRAY", "board_clipped",
@@ -42,10 +43,7 @@ def board_clipped(gray: np.ndarray, outer_ellipse: dict, *, level: int = 255) ->
 def _on_ellipse(ellipse: dict, k: float, n: int) -> tuple[np.ndarray, np.ndarray]:
     """``n`` points, evenly spaced in angle, on a label's ellipse scaled by ``k`` about its centre: (x, y)."""
     (cx, cy), (w, h), ang = ellipse["center"], ellipse["axes"], ellipse["angle_deg"]
-    t = np.radians(ang)
-    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
-    u, v = k * w / 2 * np.cos(a), k * h / 2 * np.sin(a)
-    return cx + np.cos(t) * u - np.sin(t) * v, cy + np.sin(t) * u + np.cos(t) * v
+    return ellipse_points(((cx, cy), (k * w, k * h), ang), n).T
 
 
 #: a labelled ring less than this many gray levels darker than the board beside it is washed out of the image
