@@ -29,7 +29,7 @@ from crossdet.detector import budget, candidates, chain, search
 
 #: the timed steps: (module, function, the step's name in ``COST``); a patch and its cross test
 #: (``Verifier.verify_view``) is timed by its kind (``Verifier.patch_step``)
-STEPS = ((chain.Verifier, "verify_view", None), (chain, "verify_faint", "faint"),
+STEPS = ((chain.Verifier, "verify_view", None), (chain, "view_precheck", "view_precheck"), (chain, "verify_faint", "faint"),
          (chain, "verify_model", "model"), (chain.Verifier, "nested", "nested"), (chain, "snap_ring", "snap"),
          (candidates, "_hollow_ring", "fit"), (candidates, "_partial_ring", "cut_fit"),
          (search, "board_hull_candidates", "hull"), (search, "board_hole_candidates", "hole"),

@@ -17,7 +17,8 @@ __all__ = ["BLOB_PX_PER_UNIT", "COST", "MAX_VERIFICATION", "WorkBudget"]
 
 #: work units charged per step (about 10 microseconds each: each step's mean time on the reference machine, over
 #: 492 frames of rendered positives and negatives of five specs and the adversarial families;
-#: ``benchmarks/work_units.py``): a verification's start (the contrast precheck and its set-up), the rectified
+#: ``benchmarks/work_units.py``): a verification's start (the contrast precheck and its set-up), the precheck of a
+#: whole ring bent by the lens on its ellipse in the virtual view (``view_precheck``), the rectified
 #: patch and cross test of a hypothesis that passes it (``patch`` for a small ring's closing test, ``patch_ring``
 #: for a larger one's thinning, ``patch_large`` for a ring rectified from its two edges or tested for lines; again
 #: for a patch re-lit by the ``shade`` rescue or moved by ``recentre``), the
@@ -28,7 +29,7 @@ __all__ = ["BLOB_PX_PER_UNIT", "COST", "MAX_VERIFICATION", "WorkBudget"]
 #: each hole measured), the board-sized blobs of the hole binary (``hull``) and a narrower board binary and its
 #: boards (``narrow``). Thresholding a binary is charged by its size (``search.trace_cost``), tracing it by the
 #: outlines found (``search.CONTOURS_PER_UNIT``)
-COST = {"precheck": 1, "patch": 20, "patch_ring": 32, "patch_large": 40, "faint": 20, "model": 45, "nested": 43,
+COST = {"precheck": 1, "view_precheck": 3, "patch": 20, "patch_ring": 32, "patch_large": 40, "faint": 20, "model": 45, "nested": 43,
         "snap": 4, "fit": 2, "cut_fit": 6, "blob": 5, "hole": 3, "hole_ring": 1, "hull": 10, "narrow": 18}
 #: ``blob``: pixels of the region per further unit
 BLOB_PX_PER_UNIT = 4000

@@ -28,7 +28,8 @@ from .candidates import RingCandidate, ellipse_points, fit_residual, ring_candid
 from .detection import Detection
 from .ellipse_fit import fit_ellipse
 from .params import RESCUES, VARIANTS, DetectorParams
-from .precheck import _SNAP_COS, _SNAP_MAX_AXIS_RATIO, _SNAP_RATIOS, _SNAP_SIN, _scaled, _snap_shape, ring_precheck
+from .precheck import (_SNAP_COS, _SNAP_MAX_AXIS_RATIO, _SNAP_RATIOS, _SNAP_SIN, _scaled, _snap_shape, ring_precheck,
+                       view_precheck)
 from .rectify import Patch, ViewGeometry, _circle_through, _two_circle_frame, ellipse_affine, ring_edge
 from .refine import refine_center, refine_center_edges
 from .shade import is_shaded, normalized
@@ -207,8 +208,9 @@ class Verifier:
         if not cand.partial and not bent and not ring_precheck(gray, cand, p, small=small):
             t["verification"] += clock() - t0
             return None
+        in_view = bent and not cand.partial  # a whole ring bent by the lens: prechecked on its ellipse in the view
         if work is not None:
-            work.charge(self.patch_step(variant, cand.major_px))
+            work.charge("view_precheck" if in_view else self.patch_step(variant, cand.major_px))
         try:
             view = self.geometry.virtual(cand.ellipse[0])
         except ValueError:
@@ -227,6 +229,12 @@ class Verifier:
         residual = fit_residual(pts_v, ell_v) if bent else cand.residual
         if residual > (1.5 if bent else 1.0) * p.max_fit_residual:
             return None
+        if in_view:
+            if not view_precheck(gray, view, ell_v, cand.major_px, p):
+                t["verification"] += clock() - t0
+                return None
+            if work is not None:
+                work.charge(self.patch_step(variant, cand.major_px))
         patch, det = self.verify_view(gray, view, ell_v, variant, residual, cand.ellipse, cand.major_px,
                                        partial=cand.partial, t=t, t0=t0, work=work)
         if det is None and cand.partial and "nested" in p.rescues:

@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 
+import fisheye
+
 from ._precheck_kernels import ellipse_ring_score, ring_contrast
+from ._rectify_kernels import project_patch_points
 from .candidates import RingCandidate, ellipse_points
 
-__all__ = ["ring_precheck"]
-
-
+__all__ = ["ring_precheck", "view_precheck"]
 
 
 def _snap_shape(gray: np.ndarray, ell, *, turn_deg: float = 8.0, squeeze: float = 0.1):
@@ -116,7 +119,66 @@ def _arm_crossings(gray: np.ndarray, ellipse, *, r: float = 0.6) -> int:
                           for k in (_ARM_RADII[0], _ARM_RADII[1], r)]).astype(np.float32)
     g = cv2.remap(gray, pts[None, :, 0], pts[None, :, 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0]
     ring, white, arms = g.reshape(3, _ARM_SAMPLES).astype(np.float64)
-    dark = arms < 0.5 * (np.median(ring) + np.median(white))
+    return _runs(arms < 0.5 * (np.median(ring) + np.median(white)))
+
+
+def _view_unit(thin: bool) -> np.ndarray:
+    """The unit-circle samples (N, 2) of ``view_precheck``: 24 spokes at each ring radius (``_RADII``, or
+    ``_THIN_RADII``), then 48 at each of the arms test's (``_ARM_RADII``)."""
+    a24, a48 = _SPOKES, np.linspace(0, 2 * np.pi, _ARM_SAMPLES, endpoint=False)
+    ring = _THIN_RADII if thin else _RADII
+    r = np.concatenate([np.repeat(ring, a24.size), np.repeat(_ARM_RADII, a48.size)])
+    a = np.concatenate([np.tile(a24, ring.size), np.tile(a48, len(_ARM_RADII))])
+    out = np.column_stack([r * np.cos(a), r * np.sin(a)])
+    out.setflags(write=False)
+    return out
+
+
+_VIEW_UNIT = {thin: _view_unit(thin) for thin in (False, True)}
+
+
+def _median(a: np.ndarray) -> float:
+    """The median of a 1-D array of even length (``np.median``'s value, without its overhead)."""
+    k = a.size // 2
+    q = np.partition(a, (k - 1, k))
+    return 0.5 * (q[k - 1] + q[k])
+
+
+def view_precheck(gray: np.ndarray, view, ell_v, major_px: float, params) -> bool:
+    """``ring_precheck`` of a whole ring over ``_LARGE_PX`` whose outline is not an ellipse in the image (a large
+    ring bent by the lens near the fisheye's rim, which ``ring_precheck``'s image ellipse would miss): the same
+    ring contrast (``params.large_precheck_contrast``; medians over 24 spokes, sampled bilinearly) and arms
+    (``precheck_min_arms``), sampled on its ellipse ``ell_v`` in the virtual view ``view`` and mapped back to the
+    image. Smaller rings pass (their tests are the patch's)."""
+    if major_px <= _LARGE_PX:
+        return True
+    p = params
+    (cx, cy), (w, h), ang = ell_v
+    t = math.radians(ang)
+    c, s = math.cos(t), math.sin(t)
+    unit = _VIEW_UNIT[bool(p.proportions.thin_ring)]
+    M = np.array([[c * w / 2, -s * h / 2, cx], [s * w / 2, c * h / 2, cy], [0.0, 0.0, 1.0]])  # unit circle -> ellipse
+    cam = getattr(view.geo, "camera", None)
+    if view.R is not None and isinstance(cam, fisheye.KannalaBrandt):  # compiled: view -> ray -> lens, one call
+        px = np.empty_like(unit)
+        project_patch_points(M, unit, view.R, float(view.f), cam.K, cam.D, float(cam.theta_max), px)
+    else:
+        px = view.to_pixels(unit @ M[:2, :2].T + M[:2, 2])
+    px = px.astype(np.float32)
+    g = cv2.remap(gray, px[None, :, 0], px[None, :, 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0]
+    g = g.astype(np.float64)
+    n = _SPOKES.size
+    if _median(np.maximum(g[2 * n:3 * n], g[3 * n:4 * n])) - _median(np.minimum(g[:n], g[n:2 * n])) \
+            < p.large_precheck_contrast:
+        return False
+    if not p.precheck_min_arms:
+        return True
+    ring, white, arms = g[4 * n:].reshape(3, _ARM_SAMPLES)
+    return _runs(arms < 0.5 * (_median(ring) + _median(white))) >= p.precheck_min_arms
+
+
+def _runs(dark: np.ndarray) -> int:
+    """Dark runs around a closed circle of samples (all dark: one)."""
     if dark.all():
         return 1
     return int(np.count_nonzero(dark & ~np.roll(dark, 1)))

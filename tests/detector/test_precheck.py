@@ -64,3 +64,83 @@ def test_a_lone_large_ring_is_not_patched():
 def test_bad_arm_counts_are_value_errors_naming_the_field(bad):
     with pytest.raises(ValueError, match="precheck_min_arms"):
         crossdet.DetectorParams(precheck_min_arms=bad)
+
+
+def _bent(kind: str, *, height_m: float = 0.3, off_axis_deg: float = 75.0, radius_m: float = 0.5):
+    """A board flat on the ground seen far off-axis and close by through the default fisheye (nadir camera
+    ``height_m`` above the board; the ring's centre ``off_axis_deg`` off the axis; outer radius ``radius_m``, 0.2 of
+    it wide): a ring with the cross (``"pattern"``), without (``"lone"``), or a grey one 10 levels darker than the
+    board, with the cross (``"faint"``). Each pixel is the board point its ray meets (the camera model's
+    ``unproject``), sampled from the board drawn at 5 mm a texel. Returns the image, the virtual view along the
+    ring's ray and the ring's ellipse in it (fitted to its outer edge, projected)."""
+    from crossdet.detector.ellipse_fit import fit_ellipse
+    from crossdet.detector.rectify import ViewGeometry
+
+    cam = fisheye.default_camera()
+    H, W = cam.height, cam.width
+    x0 = height_m * np.tan(np.radians(off_axis_deg))
+    ink = {"pattern": 20, "lone": 20, "faint": 215}[kind]
+    mm, n = 0.005, 320  # the board: 1.6 m square, 5 mm a texel
+    board = np.full((n, n), 225, np.uint8)
+    c, R = n // 2, radius_m / mm
+    w = int(round(0.2 * R))
+    cv2.circle(board, (c, c), int(round(R - w / 2)), ink, w)
+    if kind != "lone":
+        for a in (0.3, 0.3 + np.pi / 2):
+            d = 0.8 * R * np.array([np.cos(a), np.sin(a)])
+            cv2.line(board, tuple(int(v) for v in c - d), tuple(int(v) for v in c + d), ink, w)
+    yy, xx = np.mgrid[0:H, 0:W]
+    rays = cam.unproject(np.column_stack([xx.ravel(), yy.ravel()]).astype(np.float64))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(rays[:, 2] > 1e-6, height_m / rays[:, 2], np.nan)
+    u = (t * rays[:, 0] - x0) / mm + c
+    v = t * rays[:, 1] / mm + c
+    maps = np.nan_to_num(np.column_stack([u, v]), nan=-1e6).astype(np.float32).reshape(H, W, 2)
+    img = cv2.remap(board, maps[..., 0], maps[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                    borderValue=90)
+    a = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+    edge = cam.project(np.column_stack([x0 + radius_m * np.cos(a), radius_m * np.sin(a), np.full(a.size, height_m)]))
+    view = ViewGeometry(cam, None).virtual(edge.mean(axis=0))
+    return img, view, fit_ellipse(view.from_pixels(edge)), edge
+
+
+def test_a_ring_bent_by_the_lens_is_prechecked_on_its_ellipse_in_the_view():
+    """A whole ring whose image outline is not an ellipse skips the image precheck; its ellipse in the virtual view,
+    mapped back to the image, carries the same tests: the pattern passes, a lone ring (no arms) and a ring 10 grey
+    levels darker than the board fail; 40 px and under they are left to the patch."""
+    from crossdet.detector.candidates import fit_residual
+    from crossdet.detector.precheck import view_precheck
+
+    p = crossdet.DetectorParams()
+    img, view, ell_v, edge = _bent("pattern")
+    image_fit = cv2.fitEllipseDirect(edge.astype(np.float32))
+    assert fit_residual(edge, image_fit) > p.max_fit_residual  # bent: no ellipse in the image
+    major = float(max(image_fit[1]))
+    assert major > 40
+    assert view_precheck(img, view, ell_v, major, p)
+    lone, faint = _bent("lone")[0], _bent("faint")[0]
+    assert not view_precheck(lone, view, ell_v, major, p)
+    assert not view_precheck(faint, view, ell_v, major, p)
+    assert view_precheck(lone, view, ell_v, major, crossdet.DetectorParams(precheck_min_arms=0))
+    assert view_precheck(faint, view, ell_v, 40.0, p)
+
+
+def test_the_view_precheck_maps_the_view_through_the_lens_as_the_view_does():
+    """The compiled projection of the precheck's samples equals ``VirtualView.to_pixels`` (the Python model)."""
+    from crossdet.detector.precheck import _VIEW_UNIT
+    from crossdet.detector._rectify_kernels import project_patch_points
+    from crossdet.detector.rectify import ViewGeometry
+
+    cam = fisheye.default_camera()
+    geo = ViewGeometry(cam, None)
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        view = geo.virtual(rng.uniform([0, 0], [cam.width, cam.height]))
+        (cx, cy), w, h, t = rng.uniform(-40, 40, 2), *rng.uniform(40, 300, 2), rng.uniform(0, np.pi)
+        M = np.array([[np.cos(t) * w / 2, -np.sin(t) * h / 2, cx], [np.sin(t) * w / 2, np.cos(t) * h / 2, cy],
+                      [0, 0, 1.0]])
+        out = np.empty_like(_VIEW_UNIT[False])
+        project_patch_points(M, _VIEW_UNIT[False], view.R, float(view.f), cam.K, cam.D, float(cam.theta_max), out)
+        ref = view.to_pixels(_VIEW_UNIT[False] @ M[:2, :2].T + M[:2, 2])
+        np.testing.assert_array_equal(np.isfinite(out), np.isfinite(ref))
+        np.testing.assert_allclose(out[np.isfinite(ref)], ref[np.isfinite(ref)], atol=1e-8)
