@@ -402,7 +402,10 @@ def ellipse_points(ell, n: int = 32) -> np.ndarray:
     c, s = np.cos(t), np.sin(t)
     unit = _unit_circle(n)
     u, v = unit[:, 0] * (w / 2), unit[:, 1] * (h / 2)
-    return np.column_stack([cx + c * u - s * v, cy + s * u + c * v])
+    out = np.empty((n, 2))
+    out[:, 0] = cx + c * u - s * v
+    out[:, 1] = cy + s * u + c * v
+    return out
 
 
 def _principal_variances(m: dict) -> tuple[float, float, float]:

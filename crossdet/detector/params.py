@@ -18,12 +18,20 @@ VARIANTS = ("closing", "thinning", "lines")
 #: the search stages, in the order a frame runs them (``crossdet.detector.search``; ``Detection.stage``)
 SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "frame", "region_hulls",
                  "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "full_frame")
-#: the stages run by default: all but ``roof_blobs``, which found none of the 1,900 positive frames rendered for
-#: its measurement (default, partial, low-altitude and far seeds never seen before; the CMU photos) and costs 7.5%
-#: on frames without the pattern (``docs/results.md``, *What each stage finds*), and ``full_frame``, which finds
-#: 5 and 4 more of the 87 and 86 positives of the oblique spec's tuning and held-out seeds (boards merged with a
-#: bright roof, squeezed far off-axis) and costs 20% on frames without the pattern (median, 200 negatives)
-DEFAULT_STAGES = tuple(s for s in SEARCH_STAGES if s not in ("roof_blobs", "full_frame"))
+#: the stages run by default: all but
+#:
+#: - ``roof_blobs``, which found none of the 1,900 positive frames rendered for its measurement (default, partial,
+#:   low-altitude and far seeds never seen before; the CMU photos) and costs 7.5% on frames without the pattern
+#:   (``docs/results.md``, *What each stage finds*);
+#: - ``narrow_boards`` and ``board_holes``: without them, alone or together, no frame's result changed on 3,743
+#:   frames (tuning, held-out and fresh seeds of every spec, the CMU photos; commit ``3da8b27``), the stages after
+#:   them finding what they found; they cost 6-8% on frames without the pattern (``wide``, which found nothing
+#:   alone there either, costs under 1% since and finds a ring the drone's shadow joins to the board's frame);
+#: - ``full_frame``, which finds 5 and 4 more of the 87 and 86 positives of the oblique spec's tuning and held-out
+#:   seeds (boards merged with a bright roof, squeezed far off-axis) and costs 20% on frames without the pattern
+#:   (median, 200 negatives).
+DEFAULT_STAGES = tuple(s for s in SEARCH_STAGES
+                       if s not in ("roof_blobs", "narrow_boards", "board_holes", "full_frame"))
 #: the stages run only when the stages before them found nothing
 FALLBACKS = ("narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "full_frame")
 #: the rescues the verification chain may give a failed hypothesis (``crossdet.detector.chain``)
@@ -363,6 +371,14 @@ class DetectorParams:
         if bad:
             raise ValueError(f"without: unknown stages or rescues {bad}; known: {SEARCH_STAGES + RESCUES}")
         return replace(self, stages=self.stages - set(names), rescues=self.rescues - set(names))
+
+    def including(self, *names: str) -> "DetectorParams":
+        """A copy with the named search stages and rescues turned on (``"full_frame"``, ``"roof_blobs"``, ...)."""
+        bad = sorted(n for n in names if n not in SEARCH_STAGES and n not in RESCUES)
+        if bad:
+            raise ValueError(f"including: unknown stages or rescues {bad}; known: {SEARCH_STAGES + RESCUES}")
+        return replace(self, stages=self.stages | {n for n in names if n in SEARCH_STAGES},
+                       rescues=self.rescues | {n for n in names if n in RESCUES})
 
     def to_dict(self) -> dict:
         """The fields as JSON-ready values (the enabled sets as sorted lists)."""

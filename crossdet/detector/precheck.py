@@ -119,7 +119,7 @@ def _arm_crossings(gray: np.ndarray, ellipse, *, r: float = 0.6) -> int:
                           for k in (_ARM_RADII[0], _ARM_RADII[1], r)]).astype(np.float32)
     g = cv2.remap(gray, pts[None, :, 0], pts[None, :, 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0]
     ring, white, arms = g.reshape(3, _ARM_SAMPLES).astype(np.float64)
-    return _runs(arms < 0.5 * (np.median(ring) + np.median(white)))
+    return _runs(arms < 0.5 * (_median(ring) + _median(white)))
 
 
 def _view_unit(thin: bool) -> np.ndarray:

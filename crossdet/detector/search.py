@@ -20,7 +20,8 @@ The stages, in the order a frame runs them (``SEARCH_STAGES``):
   ``roof_blobs`` (a board merged with a bright roof), ``board_holes`` (a small board's hole is its ring),
   ``board_hulls`` (the hull of a small board open on one side) and ``full_frame`` (the whole frame at full
   resolution with the coarse block, hulls and cut rings too: a board merged with a bright roof, or squeezed far
-  off-axis, that no board region covers; off by default, ``params.DEFAULT_STAGES``).
+  off-axis, that no board region covers). ``narrow_boards``, ``roof_blobs``, ``board_holes`` and ``full_frame``
+  are off by default (``params.DEFAULT_STAGES`` says why).
 """
 
 from __future__ import annotations
@@ -277,7 +278,9 @@ class HullStage(Stage):
     name = "board_hulls"
 
     def groups(self, det, fr: Frame):
-        if not fr.work.budget.spend(self.name, COST["hull"]):
+        # the hole binary is thresholded here unless ``board_holes`` made it
+        cost = COST["hull"] + (0 if "hole_binary" in fr.traced else trace_cost(None, fr.gray.shape, 1))
+        if not fr.work.budget.spend(self.name, cost):
             return
         t1 = time.perf_counter()
         cands = board_hull_candidates(det.hole_binary(fr), fr.params, camera=det.camera, work=fr.work)

@@ -123,11 +123,12 @@ def test_step_fraction_counts_the_large_steps_between_neighbours():
 
 def test_noise_frames_give_no_detection():
     """Salt-and-pepper frames (30% and 50% of the pixels) in which the search "verifies" a tiny pattern by chance
-    (each seed here does with the noise check off and no work budget; the default budget stops two of them first):
-    nothing with the default ``max_step_fraction``."""
+    (each seed here does with the noise check off, no work budget and the fallbacks ``narrow_boards`` and
+    ``board_holes`` on; the default budget stops two of them first): nothing with the default ``max_step_fraction``."""
     det = crossdet.Detector(fisheye.default_camera())
-    off = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(max_step_fraction=1.0, max_work=10**9,
-                                                                              max_stage_work=10**9, stage_work={}))
+    off = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams(
+        max_step_fraction=1.0, max_work=10**9, max_stage_work=10**9, stage_work={}).including("narrow_boards",
+                                                                                               "board_holes"))
     for seed, density in ((2, 0.3), (7, 0.3), (3, 0.5), (15, 0.5)):
         g = _impulse_noise(seed, density)
         assert off.detect(g) != []
@@ -344,19 +345,23 @@ def test_small_ring_inside_the_board_frame_outline_is_found(scene):
 
 @pytest.mark.render
 @pytest.mark.parametrize("seed,index", [(0, 287), (2, 277)], ids=["10px-a", "10px-b"])  # frames of the default spec
-def test_board_without_a_wide_block_region_is_found_by_the_narrow_fallback(seed, index):
+def test_board_without_a_wide_block_region_is_found_by_the_board_hulls(seed, index):
     """A grey board on a dark car among bright ground is not brighter than the wide board block's mean: no
-    board region holds it, and the 10 px ring is not found; with nothing found, the narrower block's regions
-    are searched and the ring is (the board-hull last resort finds both too: off without the narrow block)."""
+    board region holds it, and the 10 px ring is not found by the regions; the board-hull last resort finds it.
+    The narrower block's regions (``narrow_boards``, made for these frames, off by default since) do not."""
     from tests.helpers import dataset_frame
 
     cam = fisheye.default_camera()
     img, lab = dataset_frame("default", seed, index)
     c = lab["center_px"]
-    without = crossdet.Detector(cam, crossdet.DetectorParams().without("narrow_boards", "board_hulls")).detect(img)
-    assert not any(np.hypot(d.center[0] - c[0], d.center[1] - c[1]) < 3 for d in without)
+    assert "narrow_boards" not in crossdet.DetectorParams().stages
+    for params in (crossdet.DetectorParams().without("board_hulls"),
+                   crossdet.DetectorParams().including("narrow_boards").without("board_hulls")):
+        found = crossdet.Detector(cam, params).detect(img)
+        assert not any(np.hypot(d.center[0] - c[0], d.center[1] - c[1]) < 3 for d in found)
     found = crossdet.Detector(cam).detect(img)
-    assert found and np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
+    assert found and found[0].stage == "board_hulls"
+    assert np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
 
 
 @pytest.mark.render

@@ -285,8 +285,9 @@ def test_board_hole_candidates_need_a_hole():
 @pytest.mark.parametrize("spec,seed,index", [("default", 2, 215), ("default", 0, 71), ("default", 2, 174)])
 def test_small_grey_boards_on_dark_cars_are_found_from_their_holes(spec, seed, index):
     """Rendered frames with a 9-10 px ring on a grey board on a dark car roof (a dark frame over sand or concrete):
-    no board region and no ring outline, but a hole in the narrow-block board binary. Found at the labelled centre
-    with the holes fallback; not without it."""
+    no board region and no ring outline, but a board blob in the narrow-block board binary. Found at the labelled
+    centre by the board-hull last resort; not without it. The holes fallback (``board_holes``, made for these
+    frames and off by default since: the hulls find all it found) finds one of them alone."""
     import crossdet
     import fisheye
 
@@ -300,5 +301,7 @@ def test_small_grey_boards_on_dark_cars_are_found_from_their_holes(spec, seed, i
         return [d for d in found if np.hypot(d.center[0] - centre[0], d.center[1] - centre[1]) <= tol], found
 
     with_holes, found = hits(crossdet.DetectorParams())
-    assert len(with_holes) == 1 and len(found) == 1
-    assert hits(crossdet.DetectorParams().without("board_holes", "board_hulls"))[0] == []
+    assert len(with_holes) == 1 and len(found) == 1 and found[0].stage == "board_hulls"
+    assert hits(crossdet.DetectorParams().without("board_hulls"))[0] == []
+    holes_alone = hits(crossdet.DetectorParams().including("board_holes").without("board_hulls"))[0]
+    assert [d.stage for d in holes_alone] == (["board_holes"] if (seed, index) == (2, 174) else [])
