@@ -26,7 +26,7 @@ SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "fr
 #: - ``narrow_boards`` and ``board_holes``: without them, alone or together, no frame's result changed on 3,743
 #:   frames (tuning, held-out and fresh seeds of every spec, the CMU photos; commit ``3da8b27``), the stages after
 #:   them finding what they found; they cost 6-8% on frames without the pattern (``wide``, which found nothing
-#:   alone there either, costs under 1% since and finds a ring the drone's shadow joins to the board's frame);
+#:   alone there either, stays: it finds a ring that the drone's shadow joins to the board's frame, for about 6%);
 #: - ``full_frame``, which finds 5 and 4 more of the 87 and 86 positives of the oblique spec's tuning and held-out
 #:   seeds (boards merged with a bright roof, squeezed far off-axis) and costs 20% on frames without the pattern
 #:   (median, 200 negatives).
