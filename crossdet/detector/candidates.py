@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -253,7 +255,8 @@ def _to_level0(ell, scale: float, ox: float, oy: float):
 def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
                     offset: tuple[int, int] = (0, 0), partial: bool = False, hull: bool = False,
                     hollow: bool = True, max_residual: float | None = None, contours=None,
-                    work=None) -> list[RingCandidate]:
+                    work=None, edges: tuple[bool, bool, bool, bool] | None = None,
+                    max_px: float | None = None) -> list[RingCandidate]:
     """Outer contours of dark components that are ellipses with a hole of the right size.
 
     Cheap filters first (contour length, bounding box), then the ellipse fit,
@@ -268,7 +271,9 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     ellipse: the detector then tests the fit again in the undistorted view. ``contours`` reuses
     ``find_contours(binary)`` from an earlier pass over the same binary. ``work`` (the search's ``afford(step)``
     and ``outlines(n)``) is charged each outline tested (``budget.COST``: ``fit``, ``cut_fit`` for one cut by the
-    border); once it refuses, the outlines left are not tested.
+    border); once it refuses, the outlines left are not tested. ``edges`` (left, top, right, bottom) says which
+    sides of the binary are the frame's edges (default: all): an outline that reaches only the other sides (a
+    crop's inside edges) is not a cut ring. ``max_px`` (level-0 px): outlines whose box is larger are not tested.
     """
     max_res = params.max_fit_residual if max_residual is None else float(max_residual)
     contours, hier = find_contours(binary) if contours is None else contours
@@ -277,6 +282,7 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     hier = hier[0]
     scale = float(2**level)
     min_px = params.min_ring_px / scale
+    max_box = math.inf if max_px is None else max_px / scale
     out: list[RingCandidate] = []
     H, W = binary.shape
     if not hollow and not hull and not partial:
@@ -292,11 +298,14 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
         cnt = contours[i]
         child = hier[i, 2]
         x, y, w, h = cv2.boundingRect(cnt)
-        if max(w, h) < min_px:
+        if max(w, h) < min_px or max(w, h) > max_box:
             continue
         inside = x > 1 and y > 1 and x + w < W - 1 and y + h < H - 1
         if not inside and not partial:
             continue  # cut by the border, and no cut rings wanted
+        if not inside and edges is not None and not ((edges[0] and x <= 1) or (edges[1] and y <= 1)
+                                                     or (edges[2] and x + w >= W - 1) or (edges[3] and y + h >= H - 1)):
+            continue  # cut by a crop's inside edge only
         if work is not None:
             step = "cut_fit" if not inside else "fit" if child >= 0 or thin or (hull and max(w, h) <= 40) else None
             if step is not None and not work.afford(step):

@@ -14,10 +14,25 @@ from __future__ import annotations
 import numpy as np
 
 import fisheye
+from fisheye.kernels import kb_project
 
 __all__ = ["level_ring_shape"]
 
 _STEP = 1e-4  #: finite-difference step on the plane z = 1 (relative to the point's distance from the axis, + 1)
+
+
+def _project(camera: fisheye.CameraModel, pts: np.ndarray) -> np.ndarray:
+    """``camera.project`` of a few points (N, 3); one compiled call a point for a Kannala-Brandt lens (the same
+    model, without numpy's per-call overhead on a handful of points)."""
+    if not isinstance(camera, fisheye.KannalaBrandt):
+        return camera.project(pts)
+    K, D, theta_max = camera.K, camera.D, float(camera.theta_max)
+    out = np.full((len(pts), 2), np.nan)
+    for i, (x, y, z) in enumerate(pts.tolist()):
+        u, v, ok = kb_project(x, y, z, K, D, theta_max)
+        if ok:
+            out[i] = u, v
+    return out
 
 
 def level_ring_shape(camera: fisheye.CameraModel, pixels) -> tuple[np.ndarray, np.ndarray]:
@@ -65,7 +80,7 @@ def level_ring_shape(camera: fisheye.CameraModel, pixels) -> tuple[np.ndarray, n
     probe[1, :, 0] -= h
     probe[2, :, 1] += h
     probe[3, :, 1] -= h
-    q = camera.project(probe.reshape(4 * m, 3)).reshape(4, m, 2)
+    q = _project(camera, probe.reshape(4 * m, 3)).reshape(4, m, 2)
     Jx = (q[0] - q[1]) / (2 * h[:, None])  # d pixel / d x on the plane
     Jy = (q[2] - q[3]) / (2 * h[:, None])
     # J J^T: the image of the unit circle is the ellipse with these second moments

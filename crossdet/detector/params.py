@@ -17,7 +17,8 @@ __all__ = ["DEFAULT_STAGES", "DetectorParams", "FALLBACKS", "RESCUES", "SEARCH_S
 VARIANTS = ("closing", "thinning", "lines")
 #: the search stages, in the order a frame runs them (``crossdet.detector.search``; ``Detection.stage``)
 SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "frame", "region_hulls",
-                 "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "full_frame")
+                 "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "border",
+                 "full_frame")
 #: the stages run by default: all but
 #:
 #: - ``roof_blobs``, which found none of the 1,900 positive frames rendered for its measurement (default, partial,
@@ -33,17 +34,19 @@ SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "fr
 DEFAULT_STAGES = tuple(s for s in SEARCH_STAGES
                        if s not in ("roof_blobs", "narrow_boards", "board_holes", "full_frame"))
 #: the stages run only when the stages before them found nothing
-FALLBACKS = ("narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "full_frame")
+FALLBACKS = ("narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "border",
+             "full_frame")
 #: the rescues the verification chain may give a failed hypothesis (``crossdet.detector.chain``)
 RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "shade", "faint", "model", "edge_refine")
 #: each stage's share of the frame's work budget (units; ``DetectorParams.stage_work``), from the units each stage
 #: had spent when it found its pattern on 3,300 rendered positives (tuning and held-out seeds of every spec, fresh
 #: seeds of oblique, descent and perspective) and the CMU photos: about 1.3 times the most any stage needed
 #: (quick boards 111, board levels 103, regions 390, levels 744, frame 972, region hulls 539, wide 394, board blobs
-#: 781, board hulls 413, narrow boards 72), 150 for ``board_holes``, which found none of them
+#: 781, board hulls 413, narrow boards 72), 150 for ``board_holes``, which found none of them; 220 for ``border``
+#: (its 9 finds on 3,743 frames needed 50-167)
 STAGE_WORK = {"roi": 900, "quick_boards": 150, "board_levels": 150, "regions": 500, "levels": 950, "frame": 1300,
               "region_hulls": 700, "narrow_boards": 150, "wide": 520, "board_blobs": 1000, "roof_blobs": 500,
-              "board_holes": 150, "board_hulls": 540}
+              "board_holes": 150, "board_hulls": 540, "border": 220}
 
 
 @dataclass(frozen=True)
@@ -216,6 +219,9 @@ class DetectorParams:
     partial_in_regions: bool = True  #: board regions reaching the frame's edge are searched for cut rings at full
     #: resolution too (a ring cut near its centre, squeezed 3-4:1 at 75 degrees off-axis, is a pixel thick and broken
     #: up on the coarse levels)
+    border_band_px: int = 40      #: ``border``: the bands along the frame's edges searched at full resolution for
+    #: rings cut by the edge (or touching it) that no board region holds, this many px deep: the part in view of a
+    #: ring that ``ring_level`` leaves at full resolution (under 36 px across) with its centre in view
     # --- geometry --------------------------------------------------------------------------
     pattern: PatternSpec = MBZIRC  #: the pattern looked for (``fisheye.PatternSpec``): its proportions set the
     #: stages' bands (``proportions``), its ring's diameter the distance
@@ -288,7 +294,7 @@ class DetectorParams:
         pa = self.precheck_min_arms
         if isinstance(pa, bool) or not isinstance(pa, int) or not 0 <= pa <= 4:
             raise ValueError(f"precheck_min_arms must be an integer in 0..4 (0: off), got {pa!r}")
-        for name in ("hull_max_blobs", "hole_max_regions", "blob_max_regions"):
+        for name in ("hull_max_blobs", "hole_max_regions", "blob_max_regions", "border_band_px"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be an integer >= 1 (turn its stage off in stages), got {v!r}")

@@ -18,9 +18,10 @@ The stages, in the order a frame runs them (``SEARCH_STAGES``):
 - fallbacks, with nothing found: ``narrow_boards`` (boards from a narrower block), ``wide`` (large holed
   regions, coarse block at full resolution), ``board_blobs`` (a region's brightest blob is the board),
   ``roof_blobs`` (a board merged with a bright roof), ``board_holes`` (a small board's hole is its ring),
-  ``board_hulls`` (the hull of a small board open on one side) and ``full_frame`` (the whole frame at full
-  resolution with the coarse block, hulls and cut rings too: a board merged with a bright roof, or squeezed far
-  off-axis, that no board region covers). ``narrow_boards``, ``roof_blobs``, ``board_holes`` and ``full_frame``
+  ``board_hulls`` (the hull of a small board open on one side), ``border`` (bands along the frame's edges at full
+  resolution with the coarse block: a ring cut by the edge, or touching it, whose board no region holds) and
+  ``full_frame`` (the whole frame at full resolution with the coarse block, hulls and cut rings too: a board merged
+  with a bright roof, or squeezed far off-axis, that no board region covers). ``narrow_boards``, ``roof_blobs``, ``board_holes`` and ``full_frame``
   are off by default (``params.DEFAULT_STAGES`` says why).
 """
 
@@ -44,14 +45,16 @@ from .threshold import (BoardRegion, board_rois, bright_binary, levels_for_altit
                         ring_min_px, roof_blobs, threshold)
 
 __all__ = ["FALLBACKS", "SEARCH_STAGES", "BlobStage", "Frame", "HoleStage", "HullStage", "RoofBlobStage", "Stage",
-           "TraceStage", "plan", "run"]
+           "TraceStage", "border_bands", "plan", "run"]
 
 #: a board region's candidate passes: its clean rings, the hulls of broken ones, and the coarse block at full
 #: resolution (``wide``)
 #: the stages whose groups, from all their binaries, are verified in one order, darkest ring first
 _RANKED = {"region_hulls"}
 _PASSES = {"clean": {"hull": False}, "hulls": {"hull": True, "hollow": False}, "wide": {"hull": False},
-           "full": {"hull": True, "partial": True}}
+           "full": {"hull": True, "partial": True}, "border": {"hull": True, "partial": True}}
+#: the passes thresholded with the coarse block at full resolution, smoothed first (a crop, or the whole frame)
+_COARSE_FULL = ("wide", "full", "border")
 
 
 class _Work:
@@ -152,15 +155,15 @@ class TraceStage(Stage):
                 return  # the stage's share or the frame's budget is spent: trace nothing more
             t1 = clock()
             box = None if reg is None else reg.box
-            key = (L, box, kind in ("wide", "full"))
+            key = (L, box, kind in _COARSE_FULL)
             if key not in fr.traced:
-                cost = trace_cost(box, fr.gray.shape, L, fine=L == 0 and kind not in ("wide", "full"),
-                                  prefilter=kind in ("wide", "full") or (L == 0 and box is None))
+                cost = trace_cost(box, fr.gray.shape, L, fine=L == 0 and kind not in _COARSE_FULL,
+                                  prefilter=kind in _COARSE_FULL or (L == 0 and box is None))
                 if not fr.work.budget.spend(self.name, cost):
                     return
                 if kind == "full":
                     off, b = (0, 0), threshold(fr.gray, p, prefilter=True)
-                elif kind == "wide":
+                elif kind in ("wide", "border"):
                     off, b = (box[0], box[1]), threshold(fr.gray[box[1]:box[3], box[0]:box[2]], p, prefilter=True)
                 elif L == 0:
                     off, b = det.fine_binary(fr.gray, reg, mask)
@@ -182,6 +185,9 @@ class TraceStage(Stage):
                 # centre and squeezed far off-axis is a pixel thick, broken up on the coarse levels (the crop's
                 # other edges count as a border too: a ring the crop cuts is fitted from its arc as well)
                 kw = {**kw, "partial": True}
+            if kind == "border":  # only the frame's own edges cut a ring here, and larger rings are the coarse levels'
+                kw = {**kw, "edges": (box[0] <= 0, box[1] <= 0, box[2] >= fr.gray.shape[1], box[3] >= fr.gray.shape[0]),
+                      "max_px": 2 * ring_min_px(1, p)}
             cands = ring_candidates(b, L, p, offset=off, max_residual=fr.loose, contours=contours, work=fr.work, **kw)
             if len(cands) > p.max_ring_candidates:  # best fit first: the grouping below is quadratic in their number
                 cands = sorted(cands, key=lambda c: c.residual)[: p.max_ring_candidates]
@@ -347,6 +353,12 @@ def plan(det, fr: Frame, roi=None) -> Iterator[Stage]:
             yield HoleStage()
         if "board_hulls" in p.stages:
             yield HullStage()
+    if levels0 and "border" in p.stages:
+        # a ring cut by the frame's edge (or touching it) whose board no region holds: squeezed far off-axis at the
+        # top or bottom of a fisheye frame it is a few pixels thick, broken up on the coarse levels
+        bands = border_bands(fr.gray, p.border_band_px)
+        if bands:
+            yield TraceStage("border", [(0, BoardRegion(b, False, 0.0), "border") for b in bands])
     if levels0 and "full_frame" in p.stages:
         # a board merged with a bright roof or squeezed far off-axis makes no board region that covers its ring:
         # the whole frame at full resolution with the coarse block, rings cut by the border included
@@ -486,6 +498,33 @@ def trace_cost(box, shape: tuple[int, int], level: int, *, fine: bool = False, p
     area = shape[0] * shape[1] if box is None else _area(box)
     kind = "prefilter" if prefilter else "fine" if fine else "coarse"
     return 1 + int(area / 4**level) // TRACE_PX_PER_UNIT[kind]
+
+
+#: ``border_bands``: a band whose gray levels (quarter resolution) spread less than this is blank (beyond a
+#: fisheye's image circle) and is not searched
+_BLANK_SPREAD = 8
+
+
+def border_bands(gray: np.ndarray, depth: int) -> list[tuple[int, int, int, int]]:
+    """Boxes ``(x0, y0, x1, y1)`` of the bands ``depth`` px deep along the frame's top, bottom, left and right edges
+    (the side bands between the top and bottom ones), without the blank ones (gray levels spreading less than
+    ``_BLANK_SPREAD`` at quarter resolution: a fisheye's black surround).
+
+    >>> g = np.zeros((480, 752), np.uint8); g[:, 100:650] = np.arange(550) % 200
+    >>> border_bands(g, 56)
+    [(0, 0, 752, 56), (0, 424, 752, 480)]
+    """
+    H, W = gray.shape
+    d = int(min(depth, H // 2, W // 2))
+    if d < 4:
+        return []
+    boxes = [(0, 0, W, d), (0, H - d, W, H), (0, d, d, H - d), (W - d, d, W, H - d)]
+    out = []
+    for x0, y0, x1, y1 in boxes:
+        q = gray[y0:y1:4, x0:x1:4]
+        if q.size and int(q.max()) - int(q.min()) >= _BLANK_SPREAD:
+            out.append((x0, y0, x1, y1))
+    return out
 
 
 def _area(box) -> int:
