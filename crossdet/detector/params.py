@@ -24,15 +24,15 @@ SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "fr
 #: - ``roof_blobs``, which found none of the 1,900 positive frames rendered for its measurement (default, partial,
 #:   low-altitude and far seeds never seen before; the CMU photos) and costs 7.5% on frames without the pattern
 #:   (``docs/results.md``, *What each stage finds*);
-#: - ``narrow_boards`` and ``board_holes``: without them, alone or together, no frame's result changed on 3,743
-#:   frames (tuning, held-out and fresh seeds of every spec, the CMU photos; commit ``3da8b27``), the stages after
-#:   them finding what they found; they cost 6-8% on frames without the pattern (``wide``, which found nothing
-#:   alone there either, stays: it finds a ring that the drone's shadow joins to the board's frame, for about 6%);
+#: - ``narrow_boards``, ``wide`` and ``board_holes``: without them, alone or together, no frame's result changed on
+#:   3,743 frames (tuning, held-out and fresh seeds of every spec, the CMU photos; commit ``3da8b27``), the stages
+#:   after them finding what they found; they cost 6-8% (the first and last) and 5-6% (``wide``) on frames without
+#:   the pattern. ``wide`` finds a rendered ring that the drone's shadow joins to the board's frame, made for it;
 #: - ``full_frame``, which finds 5 and 4 more of the 87 and 86 positives of the oblique spec's tuning and held-out
 #:   seeds (boards merged with a bright roof, squeezed far off-axis) and costs 20% on frames without the pattern
 #:   (median, 200 negatives).
 DEFAULT_STAGES = tuple(s for s in SEARCH_STAGES
-                       if s not in ("roof_blobs", "narrow_boards", "board_holes", "full_frame"))
+                       if s not in ("roof_blobs", "narrow_boards", "wide", "board_holes", "full_frame"))
 #: the stages run only when the stages before them found nothing
 FALLBACKS = ("narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "border",
              "full_frame")

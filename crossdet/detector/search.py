@@ -21,8 +21,8 @@ The stages, in the order a frame runs them (``SEARCH_STAGES``):
   ``board_hulls`` (the hull of a small board open on one side), ``border`` (bands along the frame's edges at full
   resolution with the coarse block: a ring cut by the edge, or touching it, whose board no region holds) and
   ``full_frame`` (the whole frame at full resolution with the coarse block, hulls and cut rings too: a board merged
-  with a bright roof, or squeezed far off-axis, that no board region covers). ``narrow_boards``, ``roof_blobs``, ``board_holes`` and ``full_frame``
-  are off by default (``params.DEFAULT_STAGES`` says why).
+  with a bright roof, or squeezed far off-axis, that no board region covers). ``narrow_boards``, ``wide``,
+  ``roof_blobs``, ``board_holes`` and ``full_frame`` are off by default (``params.DEFAULT_STAGES`` says why).
 """
 
 from __future__ import annotations

@@ -582,17 +582,20 @@ def test_a_half_faded_bar_on_a_clipped_board_still_counts_as_faded():
 def test_a_ring_joined_to_the_board_frame_by_the_drone_shadow_is_found_at_full_resolution():
     """Rendered 59 px ring at 2.8 m whose drone shadow joins it to the board's dark frame (the default spec,
     seed 2, frame 199): at the ring's own pyramid level ring, shadow and frame are one dark component and no ring
-    outline exists. With nothing found, holed board regions are searched at full resolution with the coarse
-    block (``wide_min_px``), where the ring is a clean outline; without it the frame is missed."""
+    outline exists. With nothing found, ``wide`` searches holed board regions at full resolution with the coarse
+    block (``wide_min_px``), where the ring is a clean outline. ``wide`` is off by default (it found nothing else
+    on 3,743 frames of every spec and the CMU photos, and costs 5-6 % on frames without the pattern): the default
+    detector misses this frame."""
     img, lab = render.render(SceneParams(
         blur_px=0.8693, car_heading_deg=337.6114, ground="concrete", height_above_board_m=2.8046, noise=0.0061,
         offset_x_m=0.6152, offset_y_m=-1.2163, pitch_deg=2.001, roll_deg=-2.0729, seed=109963928,
         sun_azimuth_deg=176.4408, sun_elevation_deg=70.2338, yaw_deg=194.5361))
     assert lab["shadow_on_pattern"] > 0.01 and 50 < lab["ring_diameter_px"] < 70
     cam = fisheye.default_camera()
-    assert crossdet.Detector(cam, crossdet.DetectorParams().without("wide")).detect(img) == []
-    found = crossdet.Detector(cam).detect(img)
-    assert found
+    assert "wide" not in crossdet.DetectorParams().stages
+    assert crossdet.Detector(cam).detect(img) == []
+    found = crossdet.Detector(cam, crossdet.DetectorParams().including("wide")).detect(img)
+    assert found and found[0].stage == "wide"
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 0.5
 
 
