@@ -299,3 +299,14 @@ def test_the_full_frame_stage_finds_a_board_merged_with_a_bright_roof():
     neg, nlabel = dataset_frame("negatives", 3, 0)
     assert not nlabel["has_pattern"]
     assert crossdet.Detector(cam, replace(p, stages=p.stages | {"full_frame"})).detect(neg) == []
+
+
+def test_stages_and_rescues_are_turned_on_and_off_by_name():
+    p = crossdet.DetectorParams()
+    on = p.including("roof_blobs", "full_frame", "board_frame")
+    assert {"roof_blobs", "full_frame"} <= on.stages and "board_frame" in on.rescues
+    assert on.without("roof_blobs", "full_frame") == p  # back to the defaults
+    assert p.without("snap").including("snap") == p
+    with pytest.raises(ValueError, match="including: unknown stages or rescues \\['nope'\\]"):
+        p.including("roof_blobs", "nope")
+    assert set(crossdet.DetectorParams().stages) == set(crossdet.detector.params.DEFAULT_STAGES)
