@@ -21,9 +21,9 @@ SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "fr
                  "full_frame")
 #: the stages run by default: all but
 #:
-#: - ``roof_blobs``, which found none of the 1,900 positive frames rendered for its measurement (default, partial,
-#:   low-altitude and far seeds never seen before; the CMU photos) and costs 7.5% on frames without the pattern
-#:   (``docs/results.md``, *What each stage finds*);
+#: - ``roof_blobs``, which finds 15 more of 3,743 frames (9 of them on held-out and fresh seeds: boards merged with
+#:   a bright roof, far or oblique; commit ``1aba9c0``) and costs 7.5-8.5% on frames without the pattern, which would
+#:   take them over ArUco's time (``docs/results.md``, *What each stage finds*);
 #: - ``narrow_boards``, ``wide`` and ``board_holes``: without them, alone or together, no frame's result changed on
 #:   3,743 frames (tuning, held-out and fresh seeds of every spec, the CMU photos; commit ``3da8b27``), the stages
 #:   after them finding what they found; they cost 6-8% (the first and last) and 5-6% (``wide``) on frames without
