@@ -1,9 +1,10 @@
 """What each search stage and rescue earns: the frames only it finds, and what it costs on frames without the pattern.
 
-For every name in ``SEARCH_STAGES`` and ``RESCUES`` the detector runs again with that one turned off
-(``DetectorParams().without(name)``) on the given sets; a frame the default detector finds and the reduced one
-does not is a frame only that stage (or rescue) finds. On the negatives sets the two are timed in one process,
-frame by frame, in alternating order, and the table gives the median per-frame ratio and the work units saved.
+For every name in ``SEARCH_STAGES`` and ``RESCUES`` the detector runs with and without that one: the default
+detector against ``DetectorParams().without(name)``, or, for the stages off by default, ``including(name)``
+against the default. A frame found with it and not without is a frame only that stage (or rescue) finds (for one
+off by default: a frame it would add). On the negatives sets the two are timed in one process, frame by frame, in
+alternating order, and the table gives the median per-frame ratio and the work units it spends.
 
 Usage::
 
@@ -53,6 +54,10 @@ def main(argv=None) -> int:
     cv2.setNumThreads(1)
     sets = [(s, "labels") for s in a.sets] + ([(a.cmu, "cmu")] if a.cmu else [])
     names = list(SEARCH_STAGES) + list(RESCUES)
+    default = crossdet.DetectorParams()
+    off = {n for n in names if n not in default.stages and n not in default.rescues}
+    # (with it, without it) for each name
+    pairs = {n: (default.including(n), default) if n in off else (default, default.without(n)) for n in names}
     found = {n: {} for n in names}
     totals = {}
     for path, fmt in sets:
@@ -61,18 +66,21 @@ def main(argv=None) -> int:
         label = path.name
         totals[label] = (sum(base), sum(t["positive"] for _, t in items))
         for n in names:
-            red = _hits(crossdet.Detector(cam, crossdet.DetectorParams().without(n)), items)
-            found[n][label] = (sum(b and not r for b, r in zip(base, red)), sum(r and not b for b, r in zip(base, red)))
+            on_p, off_p = pairs[n]
+            with_ = base if on_p is default else _hits(crossdet.Detector(cam, on_p), items)
+            red = base if off_p is default else _hits(crossdet.Detector(cam, off_p), items)
+            found[n][label] = (sum(b and not r for b, r in zip(with_, red)),
+                               sum(r and not b for b, r in zip(with_, red)))
             print(f"{label:24s} {n:14s} only it: {found[n][label][0]:3d}  found without it only: {found[n][label][1]:3d}",
                   file=sys.stderr, flush=True)
     cost = {}
     for path in a.negatives:
         cam, items = _frames(path, "labels")
         imgs = [img for img, t in items if not t["positive"]]
-        full = crossdet.Detector(cam)
-        full.warmup()
         for n in names:
-            red = crossdet.Detector(cam, crossdet.DetectorParams().without(n))
+            full = crossdet.Detector(cam, pairs[n][0])
+            full.warmup()
+            red = crossdet.Detector(cam, pairs[n][1])
             ratios, saved = [], []
             for k, img in enumerate(imgs):
                 pair = (full, red) if k % 2 == 0 else (red, full)
@@ -91,7 +99,7 @@ def main(argv=None) -> int:
              " | frames without the pattern: time with / without (median), work units it spends (mean) |",
              "|---|" + "---|" * len(labels) + "---|"]
     for n in names:
-        kind = "stage" if n in SEARCH_STAGES else "rescue"
+        kind = ("stage" if n in SEARCH_STAGES else "rescue") + (", off by default" if n in off else "")
         cells = [f"{found[n][s][0]}" + (f" (+{found[n][s][1]})" if found[n][s][1] else "") for s in labels]
         c = "; ".join(f"{name}: {r:.3f}, {w:.0f}" for name, r, w in cost[n])
         lines.append(f"| `{n}` ({kind}) | " + " | ".join(cells) + f" | {c} |")
