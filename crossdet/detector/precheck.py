@@ -118,18 +118,17 @@ def _arm_crossings(gray: np.ndarray, ellipse, *, r: float = 0.6) -> int:
     pts = np.concatenate([ellipse_points(((cx, cy), (k * w, k * h), ang), _ARM_SAMPLES)
                           for k in (_ARM_RADII[0], _ARM_RADII[1], r)]).astype(np.float32)
     g = cv2.remap(gray, pts[None, :, 0], pts[None, :, 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0]
-    ring, white, arms = g.reshape(3, _ARM_SAMPLES).astype(np.float64)
-    return _runs(arms < 0.5 * (_median(ring) + _median(white)))
+    return _dark_runs(*g.reshape(3, _ARM_SAMPLES).astype(np.float64))
 
 
 def _view_unit(thin: bool) -> np.ndarray:
-    """The unit-circle samples (N, 2) of ``view_precheck``: 24 spokes at each ring radius (``_RADII``, or
-    ``_THIN_RADII``), then 48 at each of the arms test's (``_ARM_RADII``)."""
-    a24, a48 = _SPOKES, np.linspace(0, 2 * np.pi, _ARM_SAMPLES, endpoint=False)
-    ring = _THIN_RADII if thin else _RADII
-    r = np.concatenate([np.repeat(ring, a24.size), np.repeat(_ARM_RADII, a48.size)])
-    a = np.concatenate([np.tile(a24, ring.size), np.tile(a48, len(_ARM_RADII))])
-    out = np.column_stack([r * np.cos(a), r * np.sin(a)])
+    """The unit-circle samples (N, 2) of ``view_precheck``: the image precheck's 24 spokes at each ring radius
+    (``_UC``, ``_US``; thin: ``_THIN_UC``, ``_THIN_US``), then the arms test's 48 at each of ``_ARM_RADII``."""
+    uc, us = (_THIN_UC, _THIN_US) if thin else (_UC, _US)
+    a48 = np.linspace(0, 2 * np.pi, _ARM_SAMPLES, endpoint=False)
+    r = np.repeat(_ARM_RADII, a48.size)
+    arms = np.column_stack([r * np.tile(np.cos(a48), len(_ARM_RADII)), r * np.tile(np.sin(a48), len(_ARM_RADII))])
+    out = np.concatenate([np.column_stack([uc.ravel(), us.ravel()]), arms])
     out.setflags(write=False)
     return out
 
@@ -173,12 +172,13 @@ def view_precheck(gray: np.ndarray, view, ell_v, major_px: float, params) -> boo
         return False
     if not p.precheck_min_arms:
         return True
-    ring, white, arms = g[4 * n:].reshape(3, _ARM_SAMPLES)
-    return _runs(arms < 0.5 * (_median(ring) + _median(white))) >= p.precheck_min_arms
+    return _dark_runs(*g[4 * n:].reshape(3, _ARM_SAMPLES)) >= p.precheck_min_arms
 
 
-def _runs(dark: np.ndarray) -> int:
-    """Dark runs around a closed circle of samples (all dark: one)."""
+def _dark_runs(ring: np.ndarray, white: np.ndarray, arms: np.ndarray) -> int:
+    """The arms test on its samples: how many runs of ``arms`` (a closed circle) are darker than the midpoint of the
+    ``ring``'s and the ``white``'s medians (all dark: one)."""
+    dark = arms < 0.5 * (_median(ring) + _median(white))
     if dark.all():
         return 1
     return int(np.count_nonzero(dark & ~np.roll(dark, 1)))

@@ -186,8 +186,7 @@ class TraceStage(Stage):
                 # other edges count as a border too: a ring the crop cuts is fitted from its arc as well)
                 kw = {**kw, "partial": True}
             if kind == "border":  # only the frame's own edges cut a ring here, and larger rings are the coarse levels'
-                kw = {**kw, "edges": (box[0] <= 0, box[1] <= 0, box[2] >= fr.gray.shape[1], box[3] >= fr.gray.shape[0]),
-                      "max_px": 2 * ring_min_px(1, p)}
+                kw = {**kw, "edges": _frame_edges(box, fr.gray.shape), "max_px": 2 * ring_min_px(1, p)}
             cands = ring_candidates(b, L, p, offset=off, max_residual=fr.loose, contours=contours, work=fr.work, **kw)
             if len(cands) > p.max_ring_candidates:  # best fit first: the grouping below is quadratic in their number
                 cands = sorted(cands, key=lambda c: c.residual)[: p.max_ring_candidates]
@@ -537,10 +536,16 @@ def _inside(box, outer) -> bool:
     return outer[0] <= cx < outer[2] and outer[1] <= cy < outer[3]
 
 
+def _frame_edges(box: tuple[int, int, int, int], shape: tuple[int, int]) -> tuple[bool, bool, bool, bool]:
+    """Which sides (left, top, right, bottom) of a full-resolution box ``(x0, y0, x1, y1)`` lie on the edges of a
+    frame of ``shape`` (H, W)."""
+    x0, y0, x1, y1 = box
+    return x0 <= 0, y0 <= 0, x1 >= shape[1], y1 >= shape[0]
+
+
 def _at_border(box: tuple[int, int, int, int], shape: tuple[int, int]) -> bool:
     """Whether a full-resolution box ``(x0, y0, x1, y1)`` reaches the edge of a frame of ``shape`` (H, W)."""
-    x0, y0, x1, y1 = box
-    return x0 <= 0 or y0 <= 0 or x1 >= shape[1] or y1 >= shape[0]
+    return any(_frame_edges(box, shape))
 
 
 def _level_binary(img: np.ndarray, level: int, box: tuple[int, int, int, int],

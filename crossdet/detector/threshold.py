@@ -152,8 +152,8 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
         large.sort(key=lambda r: -r.hole_px)
     # highest priority first ((holed, area), as merged); ties in order
     boxes, holed, area, hole = boxes[:m].tolist(), holed[:m].tolist(), area[:m].tolist(), hole[:m].tolist()
-    order = sorted(range(m), key=lambda k: (bool(holed[k]), int(area[k])), reverse=True)
-    return [BoardRegion(tuple(boxes[k]), bool(holed[k]), float(hole[k])) for k in order]
+    order = sorted(range(m), key=lambda k: (holed[k], area[k]), reverse=True)
+    return [BoardRegion(tuple(boxes[k]), holed[k], hole[k]) for k in order]
 
 
 _LEVEL_RING_PX = 2.5  #: the stroke width (px) the coarse threshold's block segments best, at a ring's own level
