@@ -221,7 +221,7 @@ class BlobStage(Stage):
 
     def groups(self, det, fr: Frame):
         for reg in fr.boards[: fr.params.blob_max_regions]:
-            if not fr.work.budget.spend(self.name, COST["blob"] + _area(reg.box) // BLOB_PX_PER_UNIT):
+            if not fr.work.budget.spend(self.name, _blob_cost(reg.box)):
                 return
             t1 = time.perf_counter()
             cands = board_blob_candidates(fr.gray, reg.box, fr.params, work=fr.work)
@@ -241,7 +241,7 @@ class RoofBlobStage(Stage):
         t1 = time.perf_counter()
         cands: list = []
         for box in roof_blobs(fr.bright, p, fr.gray.shape):  # a blob in another's hole: the same boards twice
-            if not fr.work.budget.spend(self.name, COST["blob"] + _area(box) // BLOB_PX_PER_UNIT):
+            if not fr.work.budget.spend(self.name, _blob_cost(box)):
                 break
             q = max(0.99, 1 - p.roof_top_px / _area(box))
             cands += [c for c in board_blob_candidates(fr.gray, box, p, quantile=q, work=fr.work)
@@ -524,6 +524,12 @@ def border_bands(gray: np.ndarray, depth: int) -> list[tuple[int, int, int, int]
         if q.size and int(q.max()) - int(q.min()) >= _BLANK_SPREAD:
             out.append((x0, y0, x1, y1))
     return out
+
+
+def _blob_cost(box) -> int:
+    """Work units of a region's brightest blobs (``board_blob_candidates``): ``blob``, and one per
+    ``BLOB_PX_PER_UNIT`` pixels of the box."""
+    return COST["blob"] + _area(box) // BLOB_PX_PER_UNIT
 
 
 def _area(box) -> int:
