@@ -51,6 +51,13 @@ def fit_residual(points: np.ndarray, ellipse) -> float:
     return float(ellipse_residual(pts, float(cx), float(cy), float(w), float(h), float(ang)))
 
 
+#: ``_partial_ring``: the share of its circumference a cut ring's outer arc must cover when the outline's two longest
+#: runs off the border are its outer and inner arcs (a nested, concentric pair, each an ellipse). Close to a
+#: perspective camera, with the cross centre in view, a ring can show a quarter of its outer arc
+#: (``perspective`` spec: 28 %); a single arc needs 35 % (the radius split) or half (the outer arc alone)
+TWO_RUN_MIN_COVERAGE = 0.25
+
+
 def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_res: float):
     """Ellipse of a ring cut by the frame border, from the outer arc of its C-shaped outline, or None.
 
@@ -60,8 +67,8 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     35 % of its circumference, with an inner arc of 0.55-0.92 of its size (0.8 on the pattern; the border cuts
     the inner arc shorter, and a fit to a shorter arc of a squashed ring comes out smaller). A thin ring squashed
     far off-axis defeats the radius split (its two edges are a pixel or two apart in the first fit's
-    frame): then the outline's two longest runs off the border are taken for the two arcs, and if the
-    inner one is no arc (the cross joined to the ring breaks it up), the longest run alone may be the outer
+    frame): then the outline's two longest runs off the border are taken for the two arcs (the outer one need cover
+    only ``TWO_RUN_MIN_COVERAGE`` of its circumference there), and if the inner one is no arc (the cross joined to the ring breaks it up), the longest run alone may be the outer
     arc: an ellipse of at least 40 points covering half its circumference.
     """
     off = (pts[:, 0] > 1) & (pts[:, 1] > 1) & (pts[:, 0] < W - 2) & (pts[:, 1] < H - 2)
@@ -87,7 +94,7 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     runs = _longest_off_border_runs(off)
     if len(runs) >= 2 and len(runs[-2]) >= 12:
         # the outer arc is the longer one (on a ring cut by the border, the inner arc is cut shorter)
-        got = _ring_arcs(pts[runs[-1]], pts[runs[-2]], max_res, 0.35,
+        got = _ring_arcs(pts[runs[-1]], pts[runs[-2]], max_res, TWO_RUN_MIN_COVERAGE,
                          inner_ratio=params.cut_inner_band)
     if got is None and runs and len(runs[-1]) >= 40:
         got = _ring_arcs(pts[runs[-1]], None, max_res, 0.5, max_axis_ratio=params.max_axis_ratio)

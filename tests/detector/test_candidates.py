@@ -194,3 +194,28 @@ def test_bounding_boxes_are_opencvs_for_thousands_of_outlines(mode, approx):
     assert np.array_equal(bounding_boxes(contours), np.array([cv2.boundingRect(c) for c in contours]))
     assert np.array_equal(bounding_boxes(contours[:7]), np.array([cv2.boundingRect(c) for c in contours[:7]]))
     assert bounding_boxes([]).shape == (0, 4)
+
+
+@pytest.mark.parametrize("axes, angle", [((112, 112), 0), ((112, 80), 30)])
+def test_a_ring_cut_by_a_corner_to_a_quarter_of_its_outer_arc_is_a_candidate_from_its_two_arcs(axes, angle):
+    """A ring centred near the frame's corner, 25 px wide, shows about 28 % of its outer arc and its inner arc: the
+    outline's two runs off the border give a cut candidate within a tenth of the radius of the drawn centre and
+    10 % of the drawn outer axes; with the single-arc coverage (0.35) there is none."""
+    import crossdet.detector.candidates as C
+
+    b = np.zeros((200, 300), np.uint8)
+    cv2.ellipse(b, (4, 195), axes, angle, 0, 360, 255, 25)
+    p = DetectorParams()
+    got = C.ring_candidates(b, 0, p, partial=True)
+    assert len(got) == 1 and got[0].partial
+    (x, y), (w, h), _ = got[0].ellipse
+    outer = 2 * np.array(axes, float) + 25
+    assert np.hypot(x - 4, y - 195) < 0.1 * outer[0] / 2
+    assert np.all(np.abs(np.sort([w, h]) / np.sort(outer) - 1) < 0.1)
+    assert C.TWO_RUN_MIN_COVERAGE < 0.35
+    saved = C.TWO_RUN_MIN_COVERAGE
+    try:
+        C.TWO_RUN_MIN_COVERAGE = 0.35
+        assert C.ring_candidates(b, 0, p, partial=True) == []
+    finally:
+        C.TWO_RUN_MIN_COVERAGE = saved
