@@ -1,4 +1,5 @@
-"""fisheye: camera models (Kannala-Brandt, pinhole, unified, double sphere), the lookup-table undistorter, camera files.
+"""fisheye: camera models (Kannala-Brandt, pinhole, unified, double sphere), the lookup-table undistorter, camera files,
+bilinear sampling that is the same on every OpenCV version.
 
 Light on purpose: numpy, OpenCV and PyYAML only; its kernels are compiled when the package is built.
 """
@@ -12,6 +13,7 @@ from .lut import LutUndistorter, init_undistort_map
 from .pattern import MBZIRC, THIN, PatternSpec, pattern_spec
 from .pinhole import Pinhole
 from .presets import CAMERA_PRESETS, camera_preset
+from .sampling import remap_linear
 from .unified import Unified
 
 __all__ = [
@@ -31,5 +33,6 @@ __all__ = [
     "init_undistort_map",
     "load_camera",
     "pattern_spec",
+    "remap_linear",
     "save_camera",
 ]

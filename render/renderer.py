@@ -85,7 +85,9 @@ class Renderer:
         scene, placed = build_scene(p, shadow_boxes=boxes)
         T = T_world_camera(p)
         color, depth = self._faces(scene, T, rig)
-        albedo = cv2.remap(color[..., 0], rig.map_x, rig.map_y, cv2.INTER_LINEAR).astype(np.float32) / 255.0
+        # the lens warp of the atlas: OpenCV 5's bilinear arithmetic on any OpenCV (``fisheye.remap_linear``), so that
+        # a spec and seed give the same bytes whichever is installed
+        albedo = fisheye.remap_linear(color[..., 0], rig.map_x, rig.map_y, border="constant").astype(np.float32) / 255.0
         albedo = albedo ** 2.2
         cls = cv2.remap(decode_classes(color[..., 1:3]), rig.map_x, rig.map_y, cv2.INTER_NEAREST)
         zf = cv2.remap(depth, rig.map_x, rig.map_y, cv2.INTER_NEAREST)

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import math
 
-import cv2
 import numpy as np
 
 import fisheye
+from fisheye.kernels import remap_linear
 
 from ._precheck_kernels import ellipse_ring_score, ring_contrast
 from ._rectify_kernels import project_patch_points
@@ -117,7 +117,9 @@ def _arm_crossings(gray: np.ndarray, ellipse, *, r: float = 0.6) -> int:
     (cx, cy), (w, h), ang = ellipse
     pts = np.concatenate([ellipse_points(((cx, cy), (k * w, k * h), ang), _ARM_SAMPLES)
                           for k in (_ARM_RADII[0], _ARM_RADII[1], r)]).astype(np.float32)
-    g = cv2.remap(gray, pts[None, :, 0], pts[None, :, 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0]
+    g = np.empty((1, len(pts)), np.uint8)
+    remap_linear(gray, pts[None, :, 0].copy(), pts[None, :, 1].copy(), g, True)
+    g = g[0]
     return _dark_runs(*g.reshape(3, _ARM_SAMPLES).astype(np.float64))
 
 
@@ -164,7 +166,9 @@ def view_precheck(gray: np.ndarray, view, ell_v, major_px: float, params) -> boo
     else:
         px = view.to_pixels(unit @ M[:2, :2].T + M[:2, 2])
     px = px.astype(np.float32)
-    g = cv2.remap(gray, px[None, :, 0], px[None, :, 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0]
+    g = np.empty((1, len(px)), np.uint8)
+    remap_linear(gray, px[None, :, 0].copy(), px[None, :, 1].copy(), g, True)
+    g = g[0]
     g = g.astype(np.float64)
     n = _SPOKES.size
     if _median(np.maximum(g[2 * n:3 * n], g[3 * n:4 * n])) - _median(np.minimum(g[:n], g[n:2 * n])) \

@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 import fisheye
-from fisheye.kernels import lut_point
+from fisheye.kernels import lut_point, remap_linear, warp_linear
 
 from ._rectify_kernels import conic_of, patch_map_kb, patch_map_kb_coarse, project_patch_points, radial_edges, radial_edges_mapped, two_circle_back, two_circle_line, vanishing_line, virtual_from_lut
 
@@ -219,20 +219,18 @@ class Patch:
         M = G @ S
         self.M = M  #: canonical patch pixel (homogeneous) -> virtual view
         H, W = gray.shape
+        # bilinear samples through ``fisheye.kernels`` (OpenCV 5's arithmetic on any OpenCV: a patch has the same
+        # bytes whichever is installed)
+        self.img = np.empty((n, n), np.uint8)
         if view.R is None:
-            self.img = cv2.warpPerspective(gray, M, (n, n), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                                           borderMode=cv2.BORDER_REPLICATE)
-            corners = np.array([[0, 0, 1], [n - 1, 0, 1], [0, n - 1, 1], [n - 1, n - 1, 1.0]]) @ M.T
-            cxy = corners[:, :2] / corners[:, 2:3]
-            if (cxy.min(axis=0) >= -0.5).all() and cxy[:, 0].max() <= W - 0.5 and cxy[:, 1].max() <= H - 0.5:
-                self.valid = _ones(n)
-            else:  # the patch runs off the frame (partial view)
-                self.valid = cv2.warpPerspective(np.ones_like(gray), M, (n, n), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
-                                                 borderMode=cv2.BORDER_CONSTANT, borderValue=0) > 0
+            valid = np.empty((n, n), np.uint8)
+            count = warp_linear(gray, M, self.img, valid)
+            # the patch runs off the frame (partial view) where some pixel does not fall on it
+            self.valid = _ones(n) if count == n * n else valid > 0
         elif isinstance(view.geo.camera, fisheye.KannalaBrandt):
             cam = view.geo.camera
             mx, my, count = _kb_map(M, view, cam, n, W, H)
-            self.img = cv2.remap(gray, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            remap_linear(gray, mx, my, self.img, True)
             self.valid = _ones(n) if count == n * n else (mx > -9.0)
         else:
             jj, ii = np.meshgrid(np.arange(n, dtype=np.float64), np.arange(n, dtype=np.float64))
@@ -245,7 +243,7 @@ class Patch:
             px[~ok] = -10
             mx = px[:, 0].reshape(n, n).astype(np.float32)
             my = px[:, 1].reshape(n, n).astype(np.float32)
-            self.img = cv2.remap(gray, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            remap_linear(gray, mx, my, self.img, True)
             self.valid = ok.reshape(n, n)
         # read-only like the cached all-valid mask: one array type for the compiled kernels (a writable
         # mask would compile, or load, a second specialisation of each mid-flight)
