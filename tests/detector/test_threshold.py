@@ -38,7 +38,9 @@ def test_a_large_ring_joined_to_the_drone_s_shadow_is_a_clean_contour_at_one_eig
     """Rendered frames of the default spec: a whole 182 px / 236 px ring 0.6-0.85 m below the camera, the drone's
     shadow touching it. At x1/4 (level 2) the ring's contour runs into the shadow and no candidate of the ring's
     size is left; at x1/8 (level 3) the ring is a clean contour, fitted to within 10% of its labelled diameter. The
-    default search (``pyramid_levels=4``) finds the pattern within 0.5 px; down to x1/4 only, it is missed."""
+    default search (``pyramid_levels=4``) finds the pattern within 0.5 px. Down to x1/4 only, the board region's
+    search finds it too (frame 261): cut by the region's edge, the ring's outline keeps its outer and inner arcs
+    (``candidates.TWO_RUN_MIN_COVERAGE``); without that, it is missed."""
     from crossdet.detector.candidates import ring_candidates
     from crossdet.detector.threshold import pyramid, threshold
 
@@ -57,7 +59,18 @@ def test_a_large_ring_joined_to_the_drone_s_shadow_is_a_clean_contour_at_one_eig
     assert ring_sized(2) == [] and len(ring_sized(3)) == 1
     found = crossdet.Detector(fisheye.default_camera()).detect(image)
     assert found and np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
-    assert crossdet.Detector(fisheye.default_camera(), DetectorParams(pyramid_levels=3)).detect(image) == []
+    import crossdet.detector.candidates as C
+
+    three = crossdet.Detector(fisheye.default_camera(), DetectorParams(pyramid_levels=3))
+    saved = C.TWO_RUN_MIN_COVERAGE
+    try:
+        C.TWO_RUN_MIN_COVERAGE = 0.35
+        assert three.detect(image) == []
+    finally:
+        C.TWO_RUN_MIN_COVERAGE = saved
+    if index == 261:
+        found = three.detect(image)
+        assert found and np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
 
 
 def test_board_clipped_share():

@@ -169,7 +169,11 @@ class TestPinholeAgainstOpenCV:
         und = cam.undistort_points(ours)
         np.testing.assert_allclose(und, rays[:, :2] / rays[:, 2:], atol=1e-9)
         crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-15)
-        refu = cv2.undistortPoints(ours.reshape(-1, 1, 2), self.K, d, None, None, None, crit).reshape(-1, 2)
+        if hasattr(cv2, "undistortPointsIter"):  # OpenCV 4 takes the stopping criteria there
+            refu = cv2.undistortPointsIter(ours.reshape(-1, 1, 2), self.K, d, None, None, crit)
+        else:  # OpenCV 5, in undistortPoints
+            refu = cv2.undistortPoints(ours.reshape(-1, 1, 2), self.K, d, None, None, None, crit)
+        refu = refu.reshape(-1, 2)
         np.testing.assert_allclose(und * 520, refu * 520, atol=1e-5, rtol=0)
 
     def test_behind_camera_is_nan(self):

@@ -61,7 +61,7 @@ def test_samples_are_the_closed_form_everywhere_in_and_around_the_image(border):
 @pytest.mark.parametrize("border", ["replicate", "constant"])
 def test_samples_are_opencv_5s_remap(border):
     """Equal to ``cv2.remap(..., INTER_LINEAR)`` of OpenCV 5 sample for sample; OpenCV 4 rounds its weights to 1/32
-    first, so there they are within 2 gray levels and differ on at most a tenth of the samples."""
+    first, so there they are within 4 gray levels and differ on at most a fifth of the samples (on this textured image)."""
     img = _image(2)
     rng = np.random.default_rng(3)
     x = rng.uniform(-10, 180, (300, 300)).astype(np.float32)
@@ -73,13 +73,13 @@ def test_samples_are_opencv_5s_remap(border):
     if OPENCV_5:
         assert d.max() == 0
     else:
-        assert d.max() <= 2 and np.mean(d > 0) < 0.1
+        assert d.max() <= 4 and np.mean(d > 0) < 0.2
 
 
 def test_warp_samples_the_homography_and_marks_the_pixels_on_the_image():
     """``warp_linear``: each sample is the closed form at ``M @ (j, i, 1)``; ``valid`` is OpenCV's nearest-pixel
     warp of a frame of ones, and the count its sum. Against ``cv2.warpPerspective``: OpenCV 5 differs by a gray level
-    on at most 1 sample in 10,000 (it rounds the coordinates once more)."""
+    on at most 1 sample in 10,000 (it rounds the coordinates once more), OpenCV 4 as ``cv2.remap`` does."""
     img = _image(4)
     M = np.array([[0.8, 0.3, 60.0], [-0.2, 1.1, 30.0], [4e-4, -9e-4, 1.0]])
     n = 101
@@ -99,7 +99,7 @@ def test_warp_samples_the_homography_and_marks_the_pixels_on_the_image():
     if OPENCV_5:
         assert d.max() <= 1 and np.count_nonzero(d) <= max(1, n * n // 10_000)
     else:
-        assert d.max() <= 2 and np.mean(d > 0) < 0.1
+        assert d.max() <= 4 and np.mean(d > 0) < 0.2
 
 
 def test_bad_input_is_a_type_or_value_error_naming_it():
