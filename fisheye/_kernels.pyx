@@ -119,8 +119,6 @@ def forward_map_kb(float[:, ::1] map_x, float[:, ::1] map_y, const double[:, :] 
                     map_y[v, u] = -1.0
 
 
-
-
 cdef inline unsigned char _bilinear(const unsigned char* base, Py_ssize_t s0, Py_ssize_t s1, Py_ssize_t w,
                                     Py_ssize_t h, float x, float y, bint replicate) noexcept nogil:
     """One bilinear sample at ``(x, y)``: OpenCV 5's ``INTER_LINEAR`` arithmetic (see ``remap_linear``)."""

@@ -116,11 +116,17 @@ def _arm_crossings(gray: np.ndarray, ellipse, *, r: float = 0.6) -> int:
     (0.9 radii) and the white outside it (1.2 radii), medians of 48 samples each (bilinear, in one remap)."""
     (cx, cy), (w, h), ang = ellipse
     pts = np.concatenate([ellipse_points(((cx, cy), (k * w, k * h), ang), _ARM_SAMPLES)
-                          for k in (_ARM_RADII[0], _ARM_RADII[1], r)]).astype(np.float32)
-    g = np.empty((1, len(pts)), np.uint8)
-    remap_linear(gray, pts[None, :, 0].copy(), pts[None, :, 1].copy(), g, True)
-    g = g[0]
-    return _dark_runs(*g.reshape(3, _ARM_SAMPLES).astype(np.float64))
+                          for k in (_ARM_RADII[0], _ARM_RADII[1], r)])
+    return _dark_runs(*_samples(gray, pts).reshape(3, _ARM_SAMPLES))
+
+
+def _samples(gray: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Gray levels (float64) at the points ``pts`` (N, 2): bilinear, edge pixels replicated
+    (``fisheye.kernels.remap_linear``), the coordinates rounded to float32 first."""
+    xy = np.ascontiguousarray(pts.T, dtype=np.float32)  # rows x and y: two C-contiguous (1, N) maps
+    g = np.empty((1, xy.shape[1]), np.uint8)
+    remap_linear(gray, xy[0:1], xy[1:2], g, True)
+    return g[0].astype(np.float64)
 
 
 def _view_unit(thin: bool) -> np.ndarray:
@@ -165,11 +171,7 @@ def view_precheck(gray: np.ndarray, view, ell_v, major_px: float, params) -> boo
         project_patch_points(M, unit, view.R, float(view.f), cam.K, cam.D, float(cam.theta_max), px)
     else:
         px = view.to_pixels(unit @ M[:2, :2].T + M[:2, 2])
-    px = px.astype(np.float32)
-    g = np.empty((1, len(px)), np.uint8)
-    remap_linear(gray, px[None, :, 0].copy(), px[None, :, 1].copy(), g, True)
-    g = g[0]
-    g = g.astype(np.float64)
+    g = _samples(gray, px)
     n = _SPOKES.size
     if _median(np.maximum(g[2 * n:3 * n], g[3 * n:4 * n])) - _median(np.minimum(g[:n], g[n:2 * n])) \
             < p.large_precheck_contrast:

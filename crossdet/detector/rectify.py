@@ -226,7 +226,7 @@ class Patch:
             valid = np.empty((n, n), np.uint8)
             count = warp_linear(gray, M, self.img, valid)
             # the patch runs off the frame (partial view) where some pixel does not fall on it
-            self.valid = _ones(n) if count == n * n else valid > 0
+            self.valid = _ones(n) if count == n * n else valid.view(np.bool_)  # the kernel writes 0 and 1
         elif isinstance(view.geo.camera, fisheye.KannalaBrandt):
             cam = view.geo.camera
             mx, my, count = _kb_map(M, view, cam, n, W, H)
