@@ -18,15 +18,16 @@ class Detection:
     center : (float, float)
         Pattern centre (crossing of the cross bars) in the input image's pixels.
     variant : str
-        Cross verification that accepted it: ``"closing"``, ``"thinning"`` or ``"lines"``.
+        Cross verification that accepted it: ``"closing"``, ``"thinning"`` or ``"lines"``, or ``"bars"``
+        for a pattern found by its cross alone, its ring mostly out of the frame (the ``bars`` stage).
     score : float
         Confidence in 0..1.
     ellipse : ((cx, cy), (w, h), angle_deg) or None
         The ring's outer ellipse in image pixels (``cv2.fitEllipse`` convention,
         full axes); for a ring cut by the frame border, the ellipse of its visible arc.
-        None only for a detection without a ring (none of the current variants makes one).
+        None when too little of the ring was seen to fit one (``"bars"`` only: fewer than 5 points on it).
     distance_m : float or None
-        Camera-to-pattern distance from the ring's apparent size (camera known).
+        Camera-to-pattern distance from the ring's apparent size (camera known; None for ``"bars"``).
     ray : (float, float, float) or None
         Unit ray to the centre in the camera frame (camera known).
     stage : str or None

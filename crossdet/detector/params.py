@@ -16,7 +16,7 @@ __all__ = ["DEFAULT_STAGES", "DetectorParams", "FALLBACKS", "RESCUES", "SEARCH_S
 
 VARIANTS = ("closing", "thinning", "lines")
 #: the search stages, in the order a frame runs them (``crossdet.detector.search``; ``Detection.stage``)
-SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "frame", "region_hulls",
+SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "frame", "region_hulls", "bars",
                  "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "border",
                  "full_frame")
 #: the stages run by default: all but
@@ -34,7 +34,7 @@ SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "fr
 DEFAULT_STAGES = tuple(s for s in SEARCH_STAGES
                        if s not in ("roof_blobs", "narrow_boards", "wide", "board_holes", "full_frame"))
 #: the stages run only when the stages before them found nothing
-FALLBACKS = ("narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "border",
+FALLBACKS = ("bars", "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "border",
              "full_frame")
 #: the rescues the verification chain may give a failed hypothesis (``crossdet.detector.chain``)
 RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "shade", "faint", "model", "edge_refine")
@@ -46,7 +46,7 @@ RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "shade", "
 #: (its 9 finds on 3,743 frames needed 50-167)
 STAGE_WORK = {"roi": 900, "quick_boards": 150, "board_levels": 150, "regions": 500, "levels": 950, "frame": 1300,
               "region_hulls": 700, "narrow_boards": 150, "wide": 520, "board_blobs": 1000, "roof_blobs": 500,
-              "board_holes": 150, "board_hulls": 540, "border": 220}
+              "board_holes": 150, "board_hulls": 540, "border": 220, "bars": 200}
 
 
 @dataclass(frozen=True)
@@ -222,6 +222,11 @@ class DetectorParams:
     border_band_px: int = 40      #: ``border``: the bands along the frame's edges searched at full resolution for
     #: rings cut by the edge (or touching it) that no board region holds, this many px deep: the part in view of a
     #: ring that ``ring_level`` leaves at full resolution (under 36 px across) with its centre in view
+    bars_levels: tuple[int, ...] = (3,)  #: ``bars``: the pyramid levels searched for a cross by its bars alone
+    #: (``crossdet.detector.bars``; x1/8: bars 34-100 px wide at full resolution, rings of about 340 px and up)
+    bars_window: int = 25         #: ... the dark binary's neighbourhood (px on those levels)
+    bars_min_range: float = 30.0  #: ... the least range of gray levels in it for ink beside white
+    bars_max_points: int = 40     #: ... crossings followed per level, largest first
     # --- geometry --------------------------------------------------------------------------
     pattern: PatternSpec = MBZIRC  #: the pattern looked for (``fisheye.PatternSpec``): its proportions set the
     #: stages' bands (``proportions``), its ring's diameter the distance
@@ -232,6 +237,19 @@ class DetectorParams:
             raise ValueError(f"fine_block_size must be an odd integer >= 3, got {self.fine_block_size}")
         if self.block_size < 3 or self.block_size % 2 == 0:
             raise ValueError(f"block_size must be an odd integer >= 3, got {self.block_size}")
+        lv = self.bars_levels
+        if not isinstance(lv, tuple) or not all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 4
+                                                 for v in lv):
+            raise ValueError(f"bars_levels must be a tuple of pyramid levels in 0..4, got {lv!r}")
+        bw = self.bars_window
+        if isinstance(bw, bool) or not isinstance(bw, int) or bw < 3 or bw % 2 == 0:
+            raise ValueError(f"bars_window must be an odd integer >= 3, got {bw!r}")
+        mr = self.bars_min_range
+        if isinstance(mr, bool) or not isinstance(mr, (int, float)) or not 0 <= mr <= 255:
+            raise ValueError(f"bars_min_range must be in 0..255 (gray levels), got {mr!r}")
+        mp = self.bars_max_points
+        if isinstance(mp, bool) or not isinstance(mp, int) or mp < 1:
+            raise ValueError(f"bars_max_points must be an integer >= 1, got {mp!r}")
         if not isinstance(self.max_detections, int) or self.max_detections < 0:
             raise ValueError(f"max_detections must be an integer >= 0 (0: no limit), got {self.max_detections!r}")
         if not (isinstance(self.max_step_fraction, (int, float)) and 0 < self.max_step_fraction <= 1):
@@ -401,7 +419,7 @@ class DetectorParams:
         if unknown:
             raise ValueError(f"unknown DetectorParams keys: {unknown}")
         d = dict(data)
-        for k in ("variants", "bar_width_range", "cut_inner_ratio"):
+        for k in ("variants", "bar_width_range", "cut_inner_ratio", "bars_levels"):
             if k in d:
                 d[k] = tuple(d[k])
         if "pattern" in d:

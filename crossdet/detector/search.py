@@ -15,8 +15,10 @@ The stages, in the order a frame runs them (``SEARCH_STAGES``):
 - ``levels``: the coarse pyramid levels of the whole frame.
 - ``frame``: the whole frame at full resolution (when the regions do not narrow the search).
 - ``region_hulls``: the convex hulls of broken rings in the board regions.
-- fallbacks, with nothing found: ``narrow_boards`` (boards from a narrower block), ``wide`` (large holed
-  regions, coarse block at full resolution), ``board_blobs`` (a region's brightest blob is the board),
+- fallbacks, with nothing found: ``bars`` (a pattern so close that its ring is mostly out of the frame, found by
+  its cross's bars on the x1/8 level, ``crossdet.detector.bars``; it verifies what it finds itself),
+  ``narrow_boards`` (boards from a narrower block), ``wide`` (large holed regions, coarse block at full
+  resolution), ``board_blobs`` (a region's brightest blob is the board),
   ``roof_blobs`` (a board merged with a bright roof), ``board_holes`` (a small board's hole is its ring),
   ``board_hulls`` (the hull of a small board open on one side), ``border`` (bands along the frame's edges at full
   resolution with the coarse block: a ring cut by the edge, or touching it, whose board no region holds) and
@@ -34,6 +36,7 @@ from typing import Iterator
 
 import numpy as np
 
+from .bars import bar_crosses
 from .budget import BLOB_PX_PER_UNIT, COST, WorkBudget
 from .candidates import (RingCandidate, board_blob_candidates, board_hole_candidates, board_hull_candidates,
                          find_contours, ring_candidates)
@@ -44,7 +47,8 @@ from .roi import search_box
 from .threshold import (BoardRegion, board_rois, bright_binary, levels_for_altitude, nadir_level, pyramid, ring_level,
                         ring_min_px, roof_blobs, threshold)
 
-__all__ = ["FALLBACKS", "SEARCH_STAGES", "BlobStage", "Frame", "HoleStage", "HullStage", "RoofBlobStage", "Stage",
+__all__ = ["FALLBACKS", "SEARCH_STAGES", "BarsStage", "BlobStage", "Frame", "HoleStage", "HullStage", "RoofBlobStage",
+           "Stage",
            "TraceStage", "border_bands", "plan", "run"]
 
 #: a board region's candidate passes: its clean rings, the hulls of broken ones, and the coarse block at full
@@ -103,6 +107,8 @@ class Frame:
     bright: np.ndarray | None = None
     big_boards: list = field(default_factory=list)
     boards: list = field(default_factory=list)
+    #: a ring hypothesis cut by the frame's border was verified (and failed): the ``bars`` stage runs only then
+    cut_tried: bool = False
 
     @property
     def cut(self) -> bool:
@@ -251,6 +257,57 @@ class RoofBlobStage(Stage):
             yield [c], True
 
 
+class BarsStage(Stage):
+    """``bars``: a pattern so close that its ring is mostly out of the frame, found by its cross's bars on the
+    coarse levels ``params.bars_levels`` (``crossdet.detector.bars``); it verifies what it finds itself
+    (``detections``), with no ring hypothesis for the chain. It runs only on a frame where the stages before it
+    verified a ring hypothesis cut by the frame's border in vain (``Frame.cut_tried``): the arcs of a close
+    pattern's ring make one (all 8 frames it finds of 4,335), while 17-22 % of the rendered frames without the
+    pattern have one."""
+
+    name = "bars"
+
+    def groups(self, det, fr: Frame):
+        return iter(())
+
+    def detections(self, det, fr: Frame) -> list[Detection]:
+        if not fr.cut_tried:
+            return []
+        p, budget = fr.params, fr.work.budget
+        t1 = time.perf_counter()
+        out = []
+        levels = [L for L in p.bars_levels if L < len(fr.pyr) and (L in fr.levels or L == 0)]
+        for L in levels:
+            if not budget.spend(self.name, COST["bars_level"]):
+                break
+            for cross in bar_crosses(fr.pyr, (L,), p.proportions, window=p.bars_window, min_range=p.bars_min_range,
+                                     max_points=p.bars_max_points,
+                                     spend=lambda: budget.spend(self.name, COST["bars_cross"])):
+                d = bars_detection(cross, fr.gray.shape, det.camera)
+                if d is not None:
+                    out.append(d)
+            if out:
+                break
+        fr.t["candidates"] += time.perf_counter() - t1
+        return out
+
+
+def bars_detection(cross, shape: tuple[int, int], camera) -> Detection | None:
+    """A ``BarCross`` as a detection (``variant="bars"``), None when its crossing is off the frame. Its score is
+    0.5 and up: more for more of the ring found (``score = 0.5 + 0.02`` per ring point, at most 0.8)."""
+    H, W = shape
+    x, y = cross.center
+    if not (-0.5 <= x <= W - 0.5 and -0.5 <= y <= H - 0.5):
+        return None
+    ray = None
+    if camera is not None:
+        r = np.asarray(camera.unproject(np.array([[x, y]], float)), float).reshape(-1)[:3]
+        n = float(np.linalg.norm(r))
+        ray = None if not np.isfinite(n) or n == 0 else tuple(float(v) / n for v in r)
+    score = min(0.5 + 0.02 * len(cross.inner), 0.8)
+    return Detection(center=(float(x), float(y)), variant="bars", score=score, ellipse=cross.ellipse, ray=ray)
+
+
 class HoleStage(Stage):
     """``board_holes``: a grey board a few pixels across on a dark car roof is no brighter than the ground
     around the car (no region) and its ring joins the board's edge (no outline): with a narrow block the
@@ -343,6 +400,8 @@ def plan(det, fr: Frame, roi=None) -> Iterator[Stage]:
         wide = [(0, r, "wide") for r in fr.regions if r is not None and r.holed
                 and min(r.box[2] - r.box[0], r.box[3] - r.box[1]) >= p.wide_min_px]
         yield TraceStage("wide", wide, mask="bright")
+    if "bars" in p.stages:
+        yield BarsStage()
     if levels0 and "board_blobs" in p.stages:
         yield BlobStage()
         if "roof_blobs" in p.stages and fr.bright is not None:
@@ -374,11 +433,17 @@ def run(det, fr: Frame, stages) -> list[Detection]:
         if work.budget.exhausted:
             break
         work.stage = stage.name
+        if isinstance(stage, BarsStage):
+            got = stage.detections(det, fr)
+            if got:
+                fr.found.append(replace(got[0], stage=stage.name))  # a fallback gives one pattern
+            continue
         done = False
         for group, snap in stage.groups(det, fr):
             if not work.left():
                 break
             for cand in group:  # the same ring from several thresholds: best fit first, the first that verifies
+                fr.cut_tried |= cand.partial
                 d = det.verifier.verify(fr.gray, cand, fr.t, snap=snap, work=work)
                 if d is not None:
                     fr.found.append(replace(d, stage=stage.name))

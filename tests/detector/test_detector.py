@@ -445,7 +445,8 @@ def test_a_cut_ring_close_by_whose_ellipse_centre_is_far_off_the_crossing_is_fou
     it in view (the perspective spec, seed 5000, frame 64): its image's ellipse, fitted to the arc in view, is
     centred 0.4 ring radii off the pattern's centre. The bars crossing that far off send the patch onto the
     crossing (``recentre``), where the ring's outer edge, found again, puts it back; the crossing found first is
-    then judged as it is, within ``partial_max_center_offset``. Without ``recentre`` it is missed."""
+    then judged as it is, within ``partial_max_center_offset``. Without ``recentre`` the ring is not verified; only
+    the ``bars`` fallback finds the pattern then."""
     from crossdet.dataset.spec import load_spec, sample_params
     from tests.helpers import ROOT
 
@@ -457,7 +458,12 @@ def test_a_cut_ring_close_by_whose_ellipse_centre_is_far_off_the_crossing_is_fou
     assert found and found[0].variant == "lines"
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.5
     p = crossdet.DetectorParams()
-    assert crossdet.Detector(cam, crossdet.DetectorParams(rescues=p.rescues - {"recentre"})).detect(img) == []
+    no_recentre = crossdet.DetectorParams(rescues=p.rescues - {"recentre"})
+    assert crossdet.Detector(cam, no_recentre.without("bars")).detect(img) == []
+    # the cross alone (the ``bars`` fallback) finds it then, a little less precisely
+    by_bars = crossdet.Detector(cam, no_recentre).detect(img)
+    assert [d.stage for d in by_bars] == ["bars"]
+    assert np.hypot(by_bars[0].center[0] - lab["center_px"][0], by_bars[0].center[1] - lab["center_px"][1]) < 4
 
 
 @pytest.mark.render

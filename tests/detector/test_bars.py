@@ -1,0 +1,215 @@
+"""The ``bars`` stage: a pattern so close that its ring is mostly out of the frame, found by its cross.
+
+The frames are drawn: the pattern from its spec on a flat board, seen by a pinhole camera through the plane's
+homography, so the true centre is the homography's image of the board's centre (closed form)."""
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+import crossdet
+import fisheye
+from crossdet.detector import bars
+from crossdet.detector.params import DetectorParams
+from crossdet.detector.proportions import proportions
+from crossdet.detector.threshold import pyramid
+
+SHAPE = (360, 640)
+F = 420.0  # px
+K = np.array([[F, 0, 319.5], [0, F, 179.5], [0, 0, 1.0]])
+
+
+def _rot(tilt_deg: float, yaw_deg: float) -> np.ndarray:
+    a, b = math.radians(tilt_deg), math.radians(yaw_deg)
+    rx = np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+    rz = np.array([[math.cos(b), -math.sin(b), 0], [math.sin(b), math.cos(b), 0], [0, 0, 1]])
+    return rx @ rz
+
+
+def _canonical(spec: fisheye.PatternSpec, *, px_per_m: float, bars_drawn: int = 2, ring: bool = True,
+               window: bool = False) -> np.ndarray:
+    """The board seen square-on, ``px_per_m`` px a metre, its centre at the image's centre; ``bars_drawn`` of
+    the two bars, the ring or not; ``window``: a window instead, a dark square frame where the ring would be and
+    mullions from the middle of each side to the opposite one."""
+    n = int(round(spec.board_m * px_per_m)) | 1
+    img = np.full((n, n), 60, np.uint8)
+    c = (n - 1) / 2
+    s = px_per_m
+
+    def square(half, value):
+        a, b = int(round(c - half * s)), int(round(c + half * s))
+        img[a:b + 1, a:b + 1] = value
+
+    square(spec.board_m / 2, 60)
+    square(spec.board_m / 2 - spec.frame_m, 235)
+    if ring:
+        cv2.circle(img, (int(c), int(c)), int(round(spec.ring_outer_m / 2 * s)), 15, -1, cv2.LINE_AA)
+        cv2.circle(img, (int(c), int(c)), int(round(spec.ring_inner_m / 2 * s)), 235, -1, cv2.LINE_AA)
+    if window:
+        square(spec.ring_outer_m / 2, 15)
+        square(spec.ring_inner_m / 2, 235)
+    for a in ((0.0, 90.0) if window else (45.0, 135.0))[:bars_drawn]:
+        t = math.radians(a)
+        half = spec.ring_inner_m / 2 + 0.01 if window else spec.bar_length_m / 2  # mullions meet the frame
+        d = np.array([math.cos(t), math.sin(t)]) * half * s
+        nrm = np.array([-math.sin(t), math.cos(t)]) * spec.bar_width_m / 2 * s
+        pts = np.array([c + d + nrm, c + d - nrm, c - d - nrm, c - d + nrm])
+        cv2.fillConvexPoly(img, np.rint(pts * 16).astype(np.int32), 15, cv2.LINE_AA, shift=4)
+    return img
+
+
+def view(spec=fisheye.MBZIRC, *, center=(90.0, 250.0), distance_m=0.8, tilt_deg=20.0, yaw_deg=10.0,
+         noise=2.0, seed=0, gain=1.0, **kw):
+    """The board at ``distance_m`` along the ray of pixel ``center``, tilted and turned; returns the frame (uint8,
+    ground 100 with noise) and the true centre (the homography's image of the board's centre)."""
+    px_per_m = 700.0
+    canon = _canonical(spec, px_per_m=px_per_m, **kw)
+    c = (canon.shape[0] - 1) / 2
+    R = _rot(tilt_deg, yaw_deg)
+    ray = np.linalg.solve(K, [center[0], center[1], 1.0])
+    t = ray / np.linalg.norm(ray) * distance_m
+    to_m = np.array([[1 / px_per_m, 0, -c / px_per_m], [0, 1 / px_per_m, -c / px_per_m], [0, 0, 1.0]])
+    H = K @ np.column_stack([R[:, 0], R[:, 1], t]) @ to_m
+    lit = cv2.warpPerspective(canon, H, SHAPE[::-1], flags=cv2.INTER_AREA, borderValue=100).astype(float)
+    seen = cv2.warpPerspective(np.ones_like(canon), H, SHAPE[::-1], flags=cv2.INTER_NEAREST, borderValue=0) > 0
+    img = np.where(seen, lit * gain, 100.0) + np.random.default_rng(seed).normal(0, noise, SHAPE)
+    p = H @ [c, c, 1.0]
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8), (p[0] / p[2], p[1] / p[2])
+
+
+#: close views whose ring is mostly out of the frame: centre, distance, tilt, yaw
+CLOSE = [((90.0, 250.0), 0.8, 20.0, 10.0), ((560.0, 90.0), 0.9, 35.0, -25.0), ((320.0, 60.0), 1.0, 10.0, 70.0),
+         ((150.0, 290.0), 0.8, 30.0, 30.0), ((560.0, 200.0), 1.1, 0.0, 0.0), ((70.0, 180.0), 0.9, 30.0, 100.0)]
+
+
+def _ring_in_view(spec, center, distance_m, tilt, yaw) -> float:
+    """The share of the ring's outer circle inside the frame."""
+    c = (int(round(spec.board_m * 700.0)) | 1 - 1) / 2
+    R = _rot(tilt, yaw)
+    ray = np.linalg.solve(K, [center[0], center[1], 1.0])
+    t = ray / np.linalg.norm(ray) * distance_m
+    a = np.linspace(0, 2 * np.pi, 360, endpoint=False)
+    P = np.column_stack([np.cos(a), np.sin(a), np.zeros_like(a)]) * spec.ring_outer_m / 2
+    q = (K @ (P @ R.T + t).T).T
+    uv = q[:, :2] / q[:, 2:]
+    H, W = SHAPE
+    return float(((uv[:, 0] >= 0) & (uv[:, 0] < W) & (uv[:, 1] >= 0) & (uv[:, 1] < H)).mean())
+
+
+@pytest.mark.parametrize("case", CLOSE)
+def test_close_views_found_by_their_bars(case):
+    center, dist, tilt, yaw = case
+    img, truth = view(center=center, distance_m=dist, tilt_deg=tilt, yaw_deg=yaw, seed=len(center) + int(dist * 10))
+    assert _ring_in_view(fisheye.MBZIRC, center, dist, tilt, yaw) < 0.75  # mostly out of view: what the stage is for
+    found = bars.bar_crosses(pyramid(img, 4), (3,), proportions(fisheye.MBZIRC), window=25, min_range=30,
+                             max_points=40)
+    assert len(found) == 1
+    x = found[0]
+    assert math.dist(x.center, truth) < 0.25 * x.width_px  # refined on x1/2: a quarter of a bar width
+    assert len(x.inner) >= bars.MIN_RING_POINTS
+    # and by the detector, with or without a camera, as the ``bars`` stage when the others find nothing
+    for det in (crossdet.Detector(None), crossdet.Detector(fisheye.Pinhole(K, size=SHAPE[::-1]))):
+        got = det.detect(img)
+        assert len(got) == 1
+        if got[0].stage == "bars":
+            assert got[0].variant == "bars" and 0.5 <= got[0].score <= 0.8
+            assert math.dist(got[0].center, truth) < 0.25 * x.width_px
+        else:  # another stage's detection of the cut ring, within the evaluation's tolerance (0.15 diameters)
+            assert math.dist(got[0].center, truth) < 0.15 * 10 * x.width_px
+
+
+def test_the_stage_adds_what_the_others_miss():
+    """On the close views, the detector without ``bars`` misses some that the default finds (the stage's reason)."""
+    det, without = crossdet.Detector(None), crossdet.Detector(None, DetectorParams().without("bars"))
+    gained = 0
+    for center, dist, tilt, yaw in CLOSE:
+        img, truth = view(center=center, distance_m=dist, tilt_deg=tilt, yaw_deg=yaw)
+        hit = [d for d in det.detect(img) if math.dist(d.center, truth) < 10]
+        missed = not [d for d in without.detect(img) if math.dist(d.center, truth) < 10]
+        gained += bool(hit) and missed
+    assert gained >= 2
+
+
+def test_a_shadowed_close_view_is_found():
+    """The tests are ratios: the same view at a third of the light (a shadow over the board) is found too."""
+    img, truth = view(gain=0.35, noise=1.0)
+    found = bars.bar_crosses(pyramid(img, 4), (3,), proportions(fisheye.MBZIRC), window=25, min_range=30,
+                             max_points=40)
+    assert len(found) == 1 and math.dist(found[0].center, truth) < 0.25 * found[0].width_px
+
+
+def test_other_proportions_from_the_spec():
+    """Wider, shorter bars (the stage reads the bars' length over width and the ring's from the spec)."""
+    spec = fisheye.PatternSpec(bar_width_m=0.16, bar_length_m=0.7, ring_width_m=0.12)
+    img, truth = view(spec, center=(500.0, 120.0), distance_m=1.0, tilt_deg=25.0, yaw_deg=-40.0)
+    found = bars.bar_crosses(pyramid(img, 4), (3,), proportions(spec), window=25, min_range=30, max_points=40)
+    assert len(found) == 1 and math.dist(found[0].center, truth) < 0.25 * found[0].width_px
+    assert crossdet.Detector(None, pattern=spec).detect(img)
+
+
+@pytest.mark.parametrize("kw", [{"ring": False}, {"bars_drawn": 1}], ids=["no ring", "one bar"])
+def test_parts_of_a_pattern_are_not_one(kw):
+    """Two crossing bars without the ring, and one bar in the ring, give nothing."""
+    for center, dist, tilt, yaw in CLOSE:
+        img, _ = view(center=center, distance_m=dist, tilt_deg=tilt, yaw_deg=yaw, **kw)
+        assert bars.bar_crosses(pyramid(img, 4), (3,), proportions(fisheye.MBZIRC), window=25, min_range=30,
+                                max_points=40) == []
+
+
+def test_a_close_window_passes_for_the_pattern():
+    """The stage's documented limit: a window's mullions in a square frame mostly out of view pass for the
+    pattern on some views (the frame's corner in view passes for the ring's arc). If this starts failing, the
+    limit is gone: take it out of ``crossdet.detector.bars``' docstring and the README."""
+    passed = 0
+    for center, dist, tilt, yaw in CLOSE:
+        img, _ = view(center=center, distance_m=dist, tilt_deg=tilt, yaw_deg=yaw, ring=False, window=True)
+        passed += bool(bars.bar_crosses(pyramid(img, 4), (3,), proportions(fisheye.MBZIRC), window=25,
+                                        min_range=30, max_points=40))
+    assert 0 < passed < len(CLOSE)
+
+
+def test_four_arms_and_arms_on_drawn_shapes():
+    """A plus sign has four arms facing in pairs; an L, a T and a thick stripe do not."""
+    b = np.zeros((80, 80), np.uint8)
+    cv2.rectangle(b, (37, 10), (42, 70), 1, -1)
+    cv2.rectangle(b, (10, 37), (70, 42), 1, -1)
+    img = np.where(b > 0, 20, 220).astype(np.uint8)
+    shape = proportions(fisheye.MBZIRC)
+    dt = cv2.distanceTransform(b, cv2.DIST_L2, 3)
+    w = math.sqrt(2) * float(dt[40, 40])
+    assert bars.four_arms(b, img, np.array([40]), np.array([40]), np.array([w]))[0]
+    got = bars.arms(b, (40.0, 40.0), w, shape)
+    assert got is not None
+    assert all(min(math.degrees(a) % 90, 90 - math.degrees(a) % 90) < 5 for a in got[0])
+    t = b.copy()
+    t[10:37, 37:43] = 0  # a T: three arms
+    assert not bars.four_arms(t, img, np.array([40]), np.array([40]), np.array([w]))[0]
+    assert bars.arms(t, (40.0, 40.0), w, shape) is None
+    stripe = np.zeros_like(b)
+    stripe[30:50] = 1
+    assert not bars.four_arms(stripe, img, np.array([40]), np.array([40]), np.array([w]))[0]
+
+
+def test_work_is_charged_and_capped():
+    """The stage charges its level and each crossing it follows; its share caps it."""
+    img, _ = view(ring=False)  # crossings to follow, no pattern: the stage runs to its end
+    tm: dict = {}
+    crossdet.Detector(None).detect(img, timings=tm)
+    from crossdet.detector.budget import COST
+
+    spent = tm["budget"]["per_stage"].get("bars", 0)
+    assert spent >= COST["bars_level"] + COST["bars_cross"]
+    assert (spent - COST["bars_level"]) % COST["bars_cross"] == 0
+    capped = DetectorParams(stage_work=(("bars", COST["bars_level"]),))
+    tm = {}
+    crossdet.Detector(None, capped).detect(img, timings=tm)
+    assert tm["budget"]["per_stage"].get("bars", 0) == COST["bars_level"]
+
+
+@pytest.mark.parametrize("field, value", [("bars_levels", (5,)), ("bars_levels", [3]), ("bars_window", 24),
+                                          ("bars_min_range", -1.0), ("bars_max_points", 0)])
+def test_params_checked(field, value):
+    with pytest.raises(ValueError, match=field):
+        DetectorParams(**{field: value})
