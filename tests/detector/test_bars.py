@@ -116,6 +116,11 @@ def test_close_views_found_by_their_bars(case):
         if got[0].stage == "bars":
             assert got[0].variant == "bars" and 0.5 <= got[0].score <= 0.8
             assert math.dist(got[0].center, truth) < 0.25 * x.width_px
+            assert got[0].distance_m is None and (det.camera is None) == (got[0].ray is None)
+            # tracking from it: the next frame's search starts from its region (here the same frame)
+            again = det.detect(img, roi=got[0])
+            assert len(again) == 1 and math.dist(again[0].center, truth) < 0.25 * x.width_px
+            assert got[0].to_dict()["variant"] == "bars"
         else:  # another stage's detection of the cut ring, within the evaluation's tolerance (0.15 diameters)
             assert math.dist(got[0].center, truth) < 0.15 * 10 * x.width_px
 
