@@ -75,7 +75,8 @@ class BarCross:
     center : (float, float)
         The bars' crossing.
     width_px : float
-        A bar's width near the crossing.
+        A bar's width, from the crossing's largest dark disk (``sqrt(2)`` times its radius; up to 40 % more than
+        the drawn width on the blurred coarse level, where the corners between the bars fill in).
     angles : tuple of float
         The four arms' directions (radians, image axes, increasing).
     inner, outer : ndarray, shape (N, 2)
@@ -125,12 +126,12 @@ def crossing_points(binary: np.ndarray, img: np.ndarray, *, min_half: float, max
 
 #: ``four_arms``: samples per circle, and the circles' radii in bar widths
 _CIRCLE_N = 36
-_CIRCLE_RADII = (1.6, 1.3)  # (bars crossing at 60 degrees or less in the image merge on them, and such a view
-#: is missed; a third circle at 2 widths, two of three needed, finds none more of the rendered perspective frames
-#: and costs 70 % more)
+#: (bars crossing at 60 degrees or less in the image merge on them, and such a view is missed; a third circle at
+#: 2 widths, two of three needed, found none more of the rendered perspective frames and cost 70 % more)
+_CIRCLE_RADII = (1.6, 1.3)
 _CIRCLE_A = np.arange(_CIRCLE_N) * (2.0 * np.pi / _CIRCLE_N)
 _CIRCLE_COS, _CIRCLE_SIN = np.cos(_CIRCLE_A)[None, None, :], np.sin(_CIRCLE_A)[None, None, :]
-#: ... and the largest share of a circle's samples in the frame that may be dark (four arms: 0.32-0.4)
+#: ... the largest share of a circle's samples in the frame that may be dark (four arms: 0.32-0.4)
 _CIRCLE_MAX_DARK = 0.6
 #: ... opposite arcs half a turn apart within this (degrees; ten per sample)
 _CIRCLE_FACING_DEG = 30.0
