@@ -48,8 +48,7 @@ from .threshold import (BoardRegion, board_rois, bright_binary, levels_for_altit
                         ring_min_px, roof_blobs, threshold)
 
 __all__ = ["FALLBACKS", "SEARCH_STAGES", "BarsStage", "BlobStage", "Frame", "HoleStage", "HullStage", "RoofBlobStage",
-           "Stage",
-           "TraceStage", "border_bands", "plan", "run"]
+           "Stage", "TraceStage", "bars_detection", "border_bands", "plan", "run"]
 
 #: a board region's candidate passes: its clean rings, the hulls of broken ones, and the coarse block at full
 #: resolution (``wide``)
@@ -262,8 +261,8 @@ class BarsStage(Stage):
     coarse levels ``params.bars_levels`` (``crossdet.detector.bars``); it verifies what it finds itself
     (``detections``), with no ring hypothesis for the chain. It runs only on a frame where the stages before it
     verified a ring hypothesis cut by the frame's border in vain (``Frame.cut_tried``): the arcs of a close
-    pattern's ring make one (all 8 frames it finds of 4,335), while 17-22 % of the rendered frames without the
-    pattern have one."""
+    pattern's ring make one (all 8 frames it finds of 4,335), while 11-22 % of the frames of the rendered negatives
+    sets have one."""
 
     name = "bars"
 
@@ -380,6 +379,8 @@ def plan(det, fr: Frame, roi=None) -> Iterator[Stage]:
     if run_:
         yield TraceStage(run_[0], run_[1], mask="bright")
     levels0 = 0 in fr.levels
+    if "bars" in p.stages:
+        yield BarsStage()
     if "narrow_boards" in p.stages and fr.bright is not None and fr.regions and None not in fr.regions \
             and not fr.found and fr.work.budget.spend("narrow_boards", COST["narrow"]):
         # a board darker than a wide neighbourhood (grey on a dark car in bright sand) makes no region with the
@@ -400,8 +401,6 @@ def plan(det, fr: Frame, roi=None) -> Iterator[Stage]:
         wide = [(0, r, "wide") for r in fr.regions if r is not None and r.holed
                 and min(r.box[2] - r.box[0], r.box[3] - r.box[1]) >= p.wide_min_px]
         yield TraceStage("wide", wide, mask="bright")
-    if "bars" in p.stages:
-        yield BarsStage()
     if levels0 and "board_blobs" in p.stages:
         yield BlobStage()
         if "roof_blobs" in p.stages and fr.bright is not None:
