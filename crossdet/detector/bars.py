@@ -112,8 +112,9 @@ def crossing_points(binary: np.ndarray, img: np.ndarray, *, min_half: float, max
     """The bar crossings' likely centres: the distance transform's local maxima from ``min_half`` to ``max_half``
     px (a crossing's largest dark disk, ``w / sqrt(2)`` for bars ``w`` wide) around which the binary shows four
     dark arcs on circles of 1.6 and 1.3 bar widths (``four_arms``), largest first (ties in raster order), at most
-    ``max_points``: ``(points (N, 2), values (N,))``. ``pad``: as ``four_arms`` takes it. Neighbours are all kept: the largest disk near a crossing
-    may be a corner's of the bars' blurred edges, and the crossing itself the next one."""
+    ``max_points``: ``(points (N, 2), values (N,))``. ``pad``: as ``four_arms`` takes it. Neighbours are all
+    kept: the largest disk near a crossing may be a corner's of the bars' blurred edges, and the crossing itself
+    the next one."""
     dt = cv2.distanceTransform(binary, cv2.DIST_L2, 3)
     peak = cv2.dilate(dt, np.ones((3, 3), np.uint8))
     ys, xs = np.nonzero((dt >= min_half) & (dt <= max_half) & (dt >= peak))
@@ -497,7 +498,7 @@ def bar_crosses(pyr: list[np.ndarray], levels, shape: Proportions, *, window: in
                 continue
             s = 2.0 ** L
             k = 2.0 ** min(L, 2)  # the finer level's pixels per coarse one
-            sharp = refine_center(fine, (c[0] * k, c[1] * k), w * k, angles, [x * k for x in lengths])
+            sharp = refine_center(fine, (c[0] * k, c[1] * k), w * k, angles, [ln * k for ln in lengths])
             center = (c[0] * s, c[1] * s) if sharp is None else (sharp[0] * s / k, sharp[1] * s / k)
             found.append((x, y, v))
             inner, outer = ring[0] * s, ring[1] * s

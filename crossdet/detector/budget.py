@@ -28,8 +28,8 @@ __all__ = ["BLOB_PX_PER_UNIT", "COST", "MAX_VERIFICATION", "WorkBudget"]
 #: (``blob``, and one unit per ``BLOB_PX_PER_UNIT`` pixels), a small board's holes (``hole``, and ``hole_ring``
 #: each hole measured), the board-sized blobs of the hole binary (``hull``) and a narrower board binary and its
 #: boards (``narrow``), a pyramid level's bar crossings (``bars_level``: its dark binary, distance transform and
-#: circles) and each crossing followed along its arms to the ring (``bars_cross``). Thresholding a binary is charged by its size (``search.trace_cost``), tracing it by the
-#: outlines found (``search.CONTOURS_PER_UNIT``)
+#: circles) and each crossing followed along its arms to the ring (``bars_cross``). Thresholding a binary is
+#: charged by its size (``search.trace_cost``), tracing it by the outlines found (``search.CONTOURS_PER_UNIT``)
 COST = {"precheck": 1, "view_precheck": 3, "patch": 20, "patch_ring": 32, "patch_large": 40, "faint": 20,
         "model": 45, "nested": 43, "snap": 4, "fit": 2, "cut_fit": 6, "blob": 5, "hole": 3, "hole_ring": 1, "hull": 10,
         "narrow": 18, "bars_level": 25, "bars_cross": 10}

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -68,8 +67,9 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     the inner arc shorter, and a fit to a shorter arc of a squashed ring comes out smaller). A thin ring squashed
     far off-axis defeats the radius split (its two edges are a pixel or two apart in the first fit's
     frame): then the outline's two longest runs off the border are taken for the two arcs (the outer one need cover
-    only ``TWO_RUN_MIN_COVERAGE`` of its circumference there), and if the inner one is no arc (the cross joined to the ring breaks it up), the longest run alone may be the outer
-    arc: an ellipse of at least 40 points covering half its circumference.
+    only ``TWO_RUN_MIN_COVERAGE`` of its circumference there), and if the inner one is no arc (the cross joined to
+    the ring breaks it up), the longest run alone may be the outer arc: an ellipse of at least 40 points covering
+    half its circumference.
     """
     off = (pts[:, 0] > 1) & (pts[:, 1] > 1) & (pts[:, 0] < W - 2) & (pts[:, 1] < H - 2)
     q = pts[off]

@@ -123,12 +123,28 @@ class Frame:
 
 class Stage:
     """A named search stage: ``groups(detector, frame)`` yields groups of ring candidates, most likely first,
-    each as ``(candidates, snap)`` (``snap``: a small outline that fails may be snapped onto a ring nearby)."""
+    each as ``(candidates, snap)`` (``snap``: a small outline that fails may be snapped onto a ring nearby);
+    ``detections(detector, frame)`` the patterns the chain verifies among them (a stage that tests what it finds
+    itself overrides it)."""
 
     name: str = "frame"
 
     def groups(self, det, fr: Frame) -> Iterator[tuple[list[RingCandidate], bool]]:  # pragma: no cover - abstract
         raise NotImplementedError
+
+    def detections(self, det, fr: Frame) -> Iterator[Detection]:
+        """The patterns found, as found: of each group (the same ring from several thresholds, best fit first) the
+        first member that ``det.verifier`` verifies, while the stage's and the frame's budget last."""
+        work = fr.work
+        for group, snap in self.groups(det, fr):
+            if not work.left():
+                return
+            for cand in group:
+                fr.cut_tried |= cand.partial
+                d = det.verifier.verify(fr.gray, cand, fr.t, snap=snap, work=work)
+                if d is not None:
+                    yield d
+                    break
 
     @property
     def fallback(self) -> bool:
@@ -265,9 +281,6 @@ class BarsStage(Stage):
     sets have one."""
 
     name = "bars"
-
-    def groups(self, det, fr: Frame):
-        return iter(())
 
     def detections(self, det, fr: Frame) -> list[Detection]:
         if not fr.cut_tried:
@@ -432,25 +445,13 @@ def run(det, fr: Frame, stages) -> list[Detection]:
         if work.budget.exhausted:
             break
         work.stage = stage.name
-        if isinstance(stage, BarsStage):
-            got = stage.detections(det, fr)
-            if got:
-                fr.found.append(replace(got[0], stage=stage.name))  # a fallback gives one pattern
-            continue
         done = False
-        for group, snap in stage.groups(det, fr):
-            if not work.left():
-                break
-            for cand in group:  # the same ring from several thresholds: best fit first, the first that verifies
-                fr.cut_tried |= cand.partial
-                d = det.verifier.verify(fr.gray, cand, fr.t, snap=snap, work=work)
-                if d is not None:
-                    fr.found.append(replace(d, stage=stage.name))
-                    break
-            if fr.found and p.max_detections and len(nms(fr.found)) >= p.max_detections:
+        for d in stage.detections(det, fr):
+            fr.found.append(replace(d, stage=stage.name))
+            if p.max_detections and len(nms(fr.found)) >= p.max_detections:
                 done = True
                 break
-            if stage.fallback and fr.found:
+            if stage.fallback:
                 break  # a fallback gives one pattern
         if done:
             break
