@@ -32,7 +32,8 @@ __all__ = ["BLOB_PX_PER_UNIT", "COST", "MAX_VERIFICATION", "WorkBudget"]
 #: charged by its size (``search.trace_cost``), tracing it by the outlines found (``search.CONTOURS_PER_UNIT``)
 COST = {"precheck": 1, "view_precheck": 3, "patch": 20, "patch_ring": 32, "patch_large": 40, "faint": 20,
         "model": 45, "nested": 43, "snap": 4, "fit": 2, "cut_fit": 6, "blob": 5, "hole": 3, "hole_ring": 1, "hull": 10,
-        "narrow": 18, "bars_level": 25, "bars_cross": 10}
+        "narrow": 18, "bars_level": 25, "bars_cross": 10,
+        "split": 4}
 #: ``blob``: pixels of the region per further unit
 BLOB_PX_PER_UNIT = 4000
 #: the most one verification, once started, can charge: its start, two patches (``shade`` or ``recentre``), the

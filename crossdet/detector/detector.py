@@ -135,7 +135,8 @@ class Detector:
         early: list = []
         if 0 in fr.levels:
             t1 = time.perf_counter()
-            fr.regions, fr.bright, fr.big_boards, fr.boards = self._fine_regions(fr.gray, fr.pyr, fr.altitude_m)
+            fr.regions, fr.bright, fr.big_boards, fr.boards = self._fine_regions(fr.gray, fr.pyr, fr.altitude_m,
+                                                                                 merged=fr.merged)
             if "board_levels" in p.stages:
                 early = early_entries(fr.big_boards + [r for r in fr.regions if r is not None and r.holed],
                                       fr.levels, len(fr.pyr), p)
@@ -172,14 +173,16 @@ class Detector:
         return fr.traced["hole_binary"]
 
     def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray],
-                      altitude_m: float | None = None) -> tuple[list, np.ndarray | None, list, list]:
+                      altitude_m: float | None = None, *,
+                      merged: list | None = None) -> tuple[list, np.ndarray | None, list, list]:
         """Where to search at full resolution, the half-resolution bright binary, boards too large for a
         region whose hole is a large ring (``board_rois(large=...)``), and every board region found (even
         when they are too many to narrow the search: the board-blob last resort looks at them): regions
         (``BoardRegion``) where small rings sit on small bright boards (most likely first), or the
         whole frame (``[None]``) when the regions do not narrow the search. With the
         altitude, only blobs from 0.15 to 3.5 times the board's size at nadir (off-axis and tilted
-        boards look smaller, a board merged with a bright roof larger)."""
+        boards look smaller, a board merged with a bright roof larger). ``merged`` receives the boxes of holed
+        blobs too large for a region (``board_rois(merged=...)``)."""
         p = self.params
         size = board_sizes(self.camera, altitude_m, p)
         if len(pyr) < 2 or (size is not None and size[0] >= size[1]):
@@ -187,7 +190,8 @@ class Detector:
         bright = bright_binary(pyr[1], p)
         large: list = []
         rois = board_rois(pyr[1], p, gray.shape, size_px=size, bright=bright,
-                          large=large if "board_levels" in p.stages else None)
+                          large=large if "board_levels" in p.stages else None,
+                          merged=merged if "split_boards" in p.stages else None)
         if not rois or sum((r.box[2] - r.box[0]) * (r.box[3] - r.box[1]) for r in rois) > p.max_roi_fraction * gray.size:
             return [None], bright, large, rois
         return rois, bright, large, rois

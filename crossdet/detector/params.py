@@ -17,7 +17,7 @@ __all__ = ["DEFAULT_STAGES", "DetectorParams", "FALLBACKS", "RESCUES", "SEARCH_S
 VARIANTS = ("closing", "thinning", "lines")
 #: the search stages, in the order a frame runs them (``crossdet.detector.search``; ``Detection.stage``)
 SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "frame", "region_hulls", "bars",
-                 "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "border",
+                 "split_boards", "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "border",
                  "full_frame")
 #: the stages run by default: all but
 #:
@@ -34,7 +34,7 @@ SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "fr
 DEFAULT_STAGES = tuple(s for s in SEARCH_STAGES
                        if s not in ("roof_blobs", "narrow_boards", "wide", "board_holes", "full_frame"))
 #: the stages run only when the stages before them found nothing
-FALLBACKS = ("bars", "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "border",
+FALLBACKS = ("bars", "split_boards", "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "border",
              "full_frame")
 #: the rescues the verification chain may give a failed hypothesis (``crossdet.detector.chain``)
 RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "shade", "faint", "model", "edge_refine")
@@ -46,7 +46,8 @@ RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "shade", "
 #: (its 9 finds on 3,743 frames needed 50-167)
 STAGE_WORK = {"roi": 900, "quick_boards": 150, "board_levels": 150, "regions": 500, "levels": 950, "frame": 1300,
               "region_hulls": 700, "narrow_boards": 150, "wide": 520, "board_blobs": 1000, "roof_blobs": 500,
-              "board_holes": 150, "board_hulls": 540, "border": 220, "bars": 200}
+              "board_holes": 150, "board_hulls": 540, "border": 220, "bars": 200,
+              "split_boards": 130}
 
 
 @dataclass(frozen=True)

@@ -45,7 +45,7 @@ from .precheck import _smooth_ring_contrast
 from .params import FALLBACKS, SEARCH_STAGES, DetectorParams
 from .roi import search_box
 from .threshold import (BoardRegion, board_rois, bright_binary, levels_for_altitude, nadir_level, pyramid, ring_level,
-                        ring_min_px, roof_blobs, threshold)
+                        ring_min_px, roof_blobs, split_binary, threshold)
 
 __all__ = ["FALLBACKS", "SEARCH_STAGES", "BarsStage", "BlobStage", "Frame", "HoleStage", "HullStage", "RoofBlobStage",
            "Stage", "TraceStage", "bars_detection", "border_bands", "plan", "run"]
@@ -108,6 +108,8 @@ class Frame:
     boards: list = field(default_factory=list)
     #: a ring hypothesis cut by the frame's border was verified (and failed): the ``bars`` stage runs only then
     cut_tried: bool = False
+    #: the boxes (half resolution) of holed bright blobs too large for a board region (``split_boards``)
+    merged: list = field(default_factory=list)
 
     @property
     def cut(self) -> bool:
@@ -394,6 +396,19 @@ def plan(det, fr: Frame, roi=None) -> Iterator[Stage]:
     levels0 = 0 in fr.levels
     if "bars" in p.stages:
         yield BarsStage()
+    if "split_boards" in p.stages and fr.merged and fr.regions and None not in fr.regions and not fr.found \
+            and fr.work.budget.spend("split_boards", COST["split"]):
+        # a board joined to a bright roof or a lane line: one blob too large for a region; cut the thin joins off
+        t1 = clock()
+        split = split_binary(fr.bright, fr.merged)
+        searched = [r.box for r in fr.regions if r is not None]
+        extra = [r for r in board_rois(fr.pyr[1], p, fr.gray.shape, size_px=board_sizes(det.camera, fr.altitude_m, p),
+                                       bright=split)
+                 if r.holed and not any(_inside(r.box, d) for d in searched)]
+        t["threshold"] += clock() - t1
+        st = TraceStage("split_boards", region_entries(extra), mask="narrow")
+        st.narrow = split
+        yield st
     if "narrow_boards" in p.stages and fr.bright is not None and fr.regions and None not in fr.regions \
             and not fr.found and fr.work.budget.spend("narrow_boards", COST["narrow"]):
         # a board darker than a wide neighbourhood (grey on a dark car in bright sand) makes no region with the

@@ -92,6 +92,28 @@ def bright_blobs(bright: np.ndarray) -> tuple:
     return blob_stats(b, b.view(np.uint64), W)
 
 
+def split_binary(bright: np.ndarray, boxes: list[tuple[int, int, int, int]]) -> np.ndarray:
+    """The board binary inside ``boxes`` (its own pixels, ``(x0, y0, x1, y1)``) opened with a 3 x 3 square,
+    zero elsewhere: a lane line or a roof's thin rim that joins a board to other bright things into one blob
+    too large for a board region is cut off, and the board is a blob of its own again.
+
+    >>> b = np.zeros((40, 60), np.uint8); b[5:25, 5:25] = 255; b[14, 25:55] = 255  # a board and a line
+    >>> s = split_binary(b, [(0, 0, 60, 40)])
+    >>> int(s[14, 40]), int(s[14, 10]), int(s.sum() // 255)
+    (0, 255, 400)
+    """
+    out = np.zeros_like(bright)
+    for x0, y0, x1, y1 in boxes:
+        out[y0:y1, x0:x1] = cv2.morphologyEx(bright[y0:y1, x0:x1], cv2.MORPH_OPEN, _SPLIT_KERNEL,
+                                             borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    return out
+
+
+_SPLIT_KERNEL = np.ones((3, 3), np.uint8)
+#: ``split_binary``'s boxes: a merged blob's box grown by this many of its pixels on each side
+SPLIT_MARGIN = 2
+
+
 #: ``roof_blobs``: at most this many blobs, largest first ...
 ROOF_MAX_BLOBS = 4
 #: ... each box grown by this many full-resolution px on each side
@@ -119,7 +141,8 @@ def roof_blobs(bright: np.ndarray, params: DetectorParams, shape0: tuple[int, in
 
 def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int], *,
                size_px: tuple[float, float] | None = None, bright: np.ndarray | None = None,
-               large: list | None = None, scale: int = 2, min_hole_px: float = 0.0) -> list[BoardRegion]:
+               large: list | None = None, scale: int = 2, min_hole_px: float = 0.0,
+               merged: list | None = None) -> list[BoardRegion]:
     """Regions around small bright boards, most likely first (``BoardRegion``).
 
     A small pattern sits on a white board that is brighter than its surroundings:
@@ -135,7 +158,9 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     close by, its ring 0.68 of its side: that ring is searched first at its own pyramid level), as
     ``BoardRegion``, largest hole first. ``scale`` is the input's pixel size in full-resolution pixels (2: half
     resolution; 4: quarter); ``min_hole_px`` keeps only blobs whose largest hole is at least that large
-    (full-resolution px). Regions that overlap or lie less than ``params.roi_merge_gap_px`` apart are merged,
+    (full-resolution px). ``merged``, if given, receives the boxes (in the input's pixels, grown by
+    ``SPLIT_MARGIN``) of the blobs with a hole too large for a region, up to ``params.roof_blob_max_px``: a
+    board joined to a bright roof or a lane line (``split_binary`` cuts it off). Regions that overlap or lie less than ``params.roi_merge_gap_px`` apart are merged,
     repeatedly (the pieces of a board that its dark ring splits into separate bright blobs in small or grazing
     views); a merged region keeps the higher priority and the larger hole. The sizing and merging are compiled
     (``_regions.region_boxes``).
@@ -144,9 +169,19 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
         bright = bright_binary(half, params)
     H, W = shape0
     lo, hi = (params.board_min_px, params.board_max_px) if size_px is None else size_px
+    blobs = bright_blobs(bright)
     boxes, holed, area, hole, m, lboxes, lhole, n_large = region_boxes(
-        *bright_blobs(bright), lo / scale, hi / scale, float(params.board_max_px), int(scale), int(W), int(H),
+        *blobs, lo / scale, hi / scale, float(params.board_max_px), int(scale), int(W), int(H),
         float(min_hole_px), large is not None, int(params.roi_merge_gap_px))
+    if merged is not None:
+        bx0, by0, bw, bh, speck, _, has_hole = blobs
+        big = np.maximum(bw, bh)
+        keep = np.flatnonzero((speck == 0) & (has_hole != 0) & (big > hi / scale)
+                              & (big <= params.roof_blob_max_px / scale))
+        h, w = bright.shape
+        g = SPLIT_MARGIN
+        merged.extend((max(0, int(bx0[i]) - g), max(0, int(by0[i]) - g), min(w, int(bx0[i] + bw[i]) + g),
+                       min(h, int(by0[i] + bh[i]) + g)) for i in keep)
     if large is not None:
         large.extend(BoardRegion(tuple(int(v) for v in lboxes[k]), True, float(lhole[k])) for k in range(n_large))
         large.sort(key=lambda r: -r.hole_px)

@@ -282,7 +282,8 @@ def test_rings_inside_rings_cut_by_the_border_are_not_a_cross(camera):
 def test_the_full_frame_stage_finds_a_board_merged_with_a_bright_roof():
     """Oblique spec, tuning seed, frame 10: the board, squeezed 2:1 on a bright car roof, merges with it and no
     board region covers its ring; the opt-in ``full_frame`` stage (the whole frame at full resolution) finds it
-    at the label, and a frame without the pattern gives nothing with it either."""
+    at the label, and a frame without the pattern gives nothing with it either. (By default ``split_boards``
+    finds it: ``tests/detector/test_split_boards.py``.)"""
     from dataclasses import replace
 
     from crossdet.detector.params import DEFAULT_STAGES
@@ -291,8 +292,8 @@ def test_the_full_frame_stage_finds_a_board_merged_with_a_bright_roof():
     assert "full_frame" not in DEFAULT_STAGES
     img, label = dataset_frame("oblique", 30, 10)
     cam = fisheye.default_camera()
-    assert crossdet.Detector(cam).detect(img) == []
-    p = crossdet.DetectorParams()
+    p = crossdet.DetectorParams().without("split_boards")
+    assert crossdet.Detector(cam, p).detect(img) == []
     found = crossdet.Detector(cam, replace(p, stages=p.stages | {"full_frame"})).detect(img)
     assert len(found) == 1 and found[0].stage == "full_frame"
     assert np.hypot(*(np.array(found[0].center) - label["center_px"])) < 1.0
