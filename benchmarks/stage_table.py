@@ -8,9 +8,11 @@ alternating order, and the table gives the median per-frame ratio and the work u
 
 Usage::
 
-    python benchmarks/stage_table.py DIR [DIR ...] [--cmu DIR] --negatives DIR [DIR ...] [--out FILE.md]
+    python benchmarks/stage_table.py DIR [DIR ...] [--cmu DIR] --negatives DIR [DIR ...] [--only NAME ...]
+        [--out FILE.md]
 
-``DIR`` is a generated dataset (``labels.jsonl``); ``--cmu`` a folder of the CMU sequences.
+``DIR`` is a generated dataset (``labels.jsonl``); ``--cmu`` a folder of the CMU sequences; ``--only`` measures
+those stages and rescues alone (their rows of the table).
 """
 
 from __future__ import annotations
@@ -49,11 +51,16 @@ def main(argv=None) -> int:
     ap.add_argument("sets", nargs="+", type=Path)
     ap.add_argument("--cmu", type=Path)
     ap.add_argument("--negatives", nargs="+", type=Path, required=True)
+    ap.add_argument("--only", nargs="+", metavar="NAME", help="these stages and rescues only")
     ap.add_argument("--out", type=Path)
     a = ap.parse_args(argv)
+    known = list(SEARCH_STAGES) + list(RESCUES)
+    unknown = sorted(set(a.only or ()) - set(known))
+    if unknown:
+        ap.error(f"--only: unknown stages or rescues {unknown}; known: {known}")
     cv2.setNumThreads(1)
     sets = [(s, "labels") for s in a.sets] + ([(a.cmu, "cmu")] if a.cmu else [])
-    names = list(SEARCH_STAGES) + list(RESCUES)
+    names = [n for n in known if not a.only or n in a.only]
     default = crossdet.DetectorParams()
     off = {n for n in names if n not in default.stages and n not in default.rescues}
     # (with it, without it) for each name
