@@ -165,7 +165,8 @@ class DetectorParams:
     clipped_min_contrast: float = 4.0  #: ... or this much on a clipped board (its white at ``verify.CLIPPED_WHITE``
     #: or above): the clipping cuts the upper half of its noise off, and a 1 px stroke on it fades to a few gray levels
     model_max_px: float = 16.0    #: ``model``: rings under this many px across that fail both: the pattern's image
-    #: fitted to the gray levels (``verify.model``)
+    #: fitted to the gray levels (``verify.model``); also a ring cut by the border whose minor axis is under
+    #: ``closing_max_px`` (the pixels inside the frame fitted)
     model_z: float = 6.0          #: ... the cross (both bars) this many standard errors deep
     model_min_score: float = 0.45  #: ... and a ring found by that fit alone must score this much (on default seeds
     #: 0-7 and far 5 and 7 the 66 patterns it found scored 0.49 and up; noise on a car body beside a blank board 0.41)

@@ -305,3 +305,59 @@ def test_small_grey_boards_on_dark_cars_are_found_from_their_holes(spec, seed, i
     assert hits(crossdet.DetectorParams().without("board_hulls"))[0] == []
     holes_alone = hits(crossdet.DetectorParams().including("board_holes").without("board_hulls"))[0]
     assert [d.stage for d in holes_alone] == (["board_holes"] if (seed, index) == (2, 174) else [])
+
+
+def _cut_pattern(*, top: int = 3, **kw):
+    """A ring 20 px across squeezed to 0.4 (a board far off-axis), its top cut off by the frame: the image's rows
+    from ``top`` px above its centre down (ellipse and centre moved with them)."""
+    img, ell, c, A = _tiny_pattern(major=20.0, ratio=0.4, squeeze_deg=90.0, cross_deg=20.0, size=48, **kw)
+    y0 = int(round(c[1])) - top
+    (ex, ey), axes, ang = ell
+    return img[y0:], ((ex, ey - y0), axes, ang), c - np.array([0.0, y0])
+
+
+def _cut_model(img, ell, *, cut=True):
+    view = ViewGeometry(None, None).virtual(ell[0])
+    patch = Patch(img, view, ell, 14, extent=1.75)
+    return verify_model(img, patch, DetectorParams(), major_px=max(ell[1]), cut=cut), patch
+
+
+@pytest.mark.parametrize("top", [2, 4, 6])
+def test_model_finds_a_small_ring_cut_by_the_border_from_the_pixels_in_the_frame(top):
+    """A 20 x 8 px ring whose centre is 2-6 px inside the frame's top edge (over a third of it cut off): with
+    ``cut`` the pixels inside the frame give the crossing within 0.5 px; without it the patch, running off the
+    frame, is refused."""
+    for seed in range(3):
+        img, ell, c = _cut_pattern(top=top, seed=seed)
+        ev, patch = _cut_model(img, ell)
+        assert not patch.valid.all()
+        assert ev is not None, (top, seed)
+        assert np.hypot(*(patch.to_pixels(np.array([ev.center]))[0] - c)) < 0.5
+        assert _cut_model(img, ell, cut=False)[0] is None
+
+
+@pytest.mark.parametrize("kind", ["ring only", "one bar", "line across", "cross only", "blank", "grey cross"])
+def test_model_on_a_cut_ring_rejects_what_is_not_the_pattern(kind):
+    kw = {"ring only": dict(bars=0), "one bar": dict(bars=1), "line across": dict(bars=1, line=True),
+          "cross only": dict(ring=False), "blank": dict(ring=False, bars=0), "grey cross": dict(bar_ink=0.3)}[kind]
+    hits = 0
+    for seed in range(6):
+        for top in (3, 5):
+            img, ell, _ = _cut_pattern(top=top, seed=seed, **kw)
+            hits += _cut_model(img, ell)[0] is not None
+    assert hits == 0
+
+
+@pytest.mark.render
+def test_a_squeezed_ring_cut_by_the_top_edge_is_found_by_the_model_fit():
+    """Oblique spec, held-out seed, frame 79: a ring 31 x 13 px at 75 degrees off-axis, its centre 5 px below the
+    frame's top edge (82 % in view); found at the label by default, and not without the ``model`` rescue."""
+    import crossdet
+    import fisheye
+
+    img, label = dataset_frame("oblique", 1030, 79)
+    assert label["in_view"] == "partial"
+    cam = fisheye.default_camera()
+    found = crossdet.Detector(cam).detect(img)
+    assert len(found) == 1 and np.hypot(*np.subtract(found[0].center, label["center_px"])) < 1.0
+    assert crossdet.Detector(cam, DetectorParams().without("model")).detect(img) == []

@@ -90,7 +90,8 @@ def _shape(shape: Proportions) -> np.ndarray:
     return out
 
 
-def verify_model(gray: np.ndarray, p: Patch, params: DetectorParams, *, major_px: float) -> CrossEvidence | None:
+def verify_model(gray: np.ndarray, p: Patch, params: DetectorParams, *, major_px: float,
+                 cut: bool = False) -> CrossEvidence | None:
     """Cross test for rings a few pixels across: the pattern's blurred image fitted to the gray levels.
 
     Where a ring 8-12 px across has strokes under a pixel wide, the closing's areas and the faint test's
@@ -110,10 +111,11 @@ def verify_model(gray: np.ndarray, p: Patch, params: DetectorParams, *, major_px
     are not); each bar's arms 0.5-2 times as deep as the ring (the same ink); the ring at least 0.3 of the board's
     white deep and no stroke deeper than 1.25 times the white (black ink on a white board). A ring alone, a ring
     with one line through it or a blob inside, a cross alone, strokes of two inks or a shade, and ground texture
-    fail one of these. ``major_px`` is the ring's major axis in image pixels (the fitted window). The evidence's
-    centre is the fitted crossing (patch pixels).
+    fail one of these. ``major_px`` is the ring's major axis in image pixels (the fitted window). ``cut``: the
+    ring is cut by the frame's border, and only the pixels inside the frame are fitted (without it, a patch that
+    runs off the frame is refused). The evidence's centre is the fitted crossing (patch pixels).
     """
-    if not p.valid.all():
+    if not cut and not p.valid.all():
         return None
     got = _model_pixels(gray, p, major_px, params.model_extent)
     if got is None:
