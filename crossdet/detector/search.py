@@ -17,7 +17,9 @@ The stages, in the order a frame runs them (``SEARCH_STAGES``):
 - ``region_hulls``: the convex hulls of broken rings in the board regions.
 - fallbacks, with nothing found: ``bars`` (a pattern so close that its ring is mostly out of the frame, found by
   its cross's bars on the x1/8 level, ``crossdet.detector.bars``; it verifies what it finds itself),
-  ``narrow_boards`` (boards from a narrower block), ``wide`` (large holed regions, coarse block at full
+  ``split_boards`` (a board joined to a bright roof or a lane line into one holed blob too large for a region,
+  cut off by opening the board binary in that blob's box, ``threshold.split_binary``), ``narrow_boards`` (boards
+  from a narrower block), ``wide`` (large holed regions, coarse block at full
   resolution), ``board_blobs`` (a region's brightest blob is the board),
   ``roof_blobs`` (a board merged with a bright roof), ``board_holes`` (a small board's hole is its ring),
   ``board_hulls`` (the hull of a small board open on one side), ``border`` (bands along the frame's edges at full
