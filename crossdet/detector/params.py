@@ -17,8 +17,8 @@ __all__ = ["DEFAULT_STAGES", "DetectorParams", "FALLBACKS", "RESCUES", "SEARCH_S
 VARIANTS = ("closing", "thinning", "lines")
 #: the search stages, in the order a frame runs them (``crossdet.detector.search``; ``Detection.stage``)
 SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "frame", "region_hulls", "bars",
-                 "split_boards", "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "border",
-                 "full_frame")
+                 "split_boards", "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls",
+                 "border", "full_frame")
 #: the stages run by default: all but
 #:
 #: - ``roof_blobs``, which finds 15 more of 3,743 frames (9 of them on held-out and fresh seeds: boards merged with
@@ -34,8 +34,8 @@ SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "fr
 DEFAULT_STAGES = tuple(s for s in SEARCH_STAGES
                        if s not in ("roof_blobs", "narrow_boards", "wide", "board_holes", "full_frame"))
 #: the stages run only when the stages before them found nothing
-FALLBACKS = ("bars", "split_boards", "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes", "board_hulls", "border",
-             "full_frame")
+FALLBACKS = ("bars", "split_boards", "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes",
+             "board_hulls", "border", "full_frame")
 #: the rescues the verification chain may give a failed hypothesis (``crossdet.detector.chain``)
 RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "shade", "faint", "model", "edge_refine")
 #: each stage's share of the frame's work budget (units; ``DetectorParams.stage_work``), from the units each stage

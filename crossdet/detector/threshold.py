@@ -160,10 +160,10 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     resolution; 4: quarter); ``min_hole_px`` keeps only blobs whose largest hole is at least that large
     (full-resolution px). ``merged``, if given, receives the boxes (in the input's pixels, grown by
     ``SPLIT_MARGIN``) of the blobs with a hole too large for a region, up to ``params.roof_blob_max_px``: a
-    board joined to a bright roof or a lane line (``split_binary`` cuts it off). Regions that overlap or lie less than ``params.roi_merge_gap_px`` apart are merged,
-    repeatedly (the pieces of a board that its dark ring splits into separate bright blobs in small or grazing
-    views); a merged region keeps the higher priority and the larger hole. The sizing and merging are compiled
-    (``_regions.region_boxes``).
+    board joined to a bright roof or a lane line (``split_binary`` cuts it off). Regions that overlap or lie
+    less than ``params.roi_merge_gap_px`` apart are merged, repeatedly (the pieces of a board that its dark ring
+    splits into separate bright blobs in small or grazing views); a merged region keeps the higher priority and
+    the larger hole. The sizing and merging are compiled (``_regions.region_boxes``).
     """
     if bright is None:
         bright = bright_binary(half, params)
