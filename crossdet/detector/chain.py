@@ -301,20 +301,17 @@ class Verifier:
                     work.charge("model")
                 if verify_model(gray, patch, p, major_px=major_px) is None:
                     ev = None
-        by_model = modelled = False
-        if small_ok and ev is None and major_px < self.model_max_px and "model" in p.rescues:
+        # strokes under a pixel: the pattern's image fitted to the gray levels. Also for a ring cut by the border
+        # whose minor axis is in the closing band (a small ring squeezed far off-axis at the top or bottom of a
+        # fisheye frame: strokes a pixel or two across, too thin for the bars' lines), on the pixels in the frame
+        whole_fit = small_ok and major_px < self.model_max_px
+        cut_fit = not whole_fit and partial and min(ellipse_px[1]) < p.closing_max_px and lv is not None \
+            and lv.contrast >= faint_floor(p, lv.white)
+        by_model = False
+        if ev is None and (whole_fit or cut_fit) and "model" in p.rescues:
             if work is not None:
                 work.charge("model")
-            ev = verify_model(gray, patch, p, major_px=major_px)  # strokes under a pixel: fit the gray levels
-            by_model, modelled = ev is not None, True
-        if ev is None and not modelled and partial and min(ellipse_px[1]) < p.closing_max_px and lv is not None \
-                and lv.contrast >= faint_floor(p, lv.white) and "model" in p.rescues:
-            # a ring cut by the border whose minor axis is in the closing band (a small ring squeezed far
-            # off-axis at the top or bottom of a fisheye frame): its strokes are a pixel or two across, too thin
-            # for the bars' lines; the pattern's image fitted to the gray levels inside the frame
-            if work is not None:
-                work.charge("model")
-            ev = verify_model(gray, patch, p, major_px=major_px, cut=True)
+            ev = verify_model(gray, patch, p, major_px=major_px, cut=cut_fit)
             by_model = ev is not None
         t1 = clock()
         t["verification"] += t1 - t0

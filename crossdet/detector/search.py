@@ -299,7 +299,7 @@ class BarsStage(Stage):
             for cross in bar_crosses(fr.pyr, (L,), p.proportions, window=p.bars_window, min_range=p.bars_min_range,
                                      max_points=p.bars_max_points,
                                      spend=lambda: budget.spend(self.name, COST["bars_cross"])):
-                d = bars_detection(cross, fr.gray.shape, det.camera)
+                d = bars_detection(cross, fr.gray.shape, det.camera, det.verifier.geometry)
                 if d is not None:
                     out.append(d)
             if out:
@@ -308,16 +308,19 @@ class BarsStage(Stage):
         return out
 
 
-def bars_detection(cross, shape: tuple[int, int], camera) -> Detection | None:
+def bars_detection(cross, shape: tuple[int, int], camera, geometry=None) -> Detection | None:
     """A ``BarCross`` as a detection (``variant="bars"``), None when its crossing is off the frame. Its score is
-    0.5 and up: more for more of the ring found (``score = 0.5 + 0.02`` per ring point, at most 0.8)."""
+    0.5 and up: more for more of the ring found (``score = 0.5 + 0.02`` per ring point, at most 0.8). The ray
+    comes from ``geometry`` (the detector's ``rectify.ViewGeometry``, as every other detection's does), or from
+    ``camera`` without one."""
     H, W = shape
     x, y = cross.center
     if not (-0.5 <= x <= W - 0.5 and -0.5 <= y <= H - 0.5):
         return None
     ray = None
     if camera is not None:
-        r = np.asarray(camera.unproject(np.array([[x, y]], float)), float).reshape(-1)[:3]
+        px = np.array([[x, y]], float)
+        r = np.asarray(camera.unproject(px) if geometry is None else geometry.rays(px), float).reshape(-1)[:3]
         n = float(np.linalg.norm(r))
         ray = None if not np.isfinite(n) or n == 0 else tuple(float(v) / n for v in r)
     score = min(0.5 + 0.02 * len(cross.inner), 0.8)
@@ -403,28 +406,18 @@ def plan(det, fr: Frame, roi=None) -> Iterator[Stage]:
         # a board joined to a bright roof or a lane line: one blob too large for a region; cut the thin joins off
         t1 = clock()
         split = split_binary(fr.bright, fr.merged)
-        searched = [r.box for r in fr.regions if r is not None]
-        extra = [r for r in board_rois(fr.pyr[1], p, fr.gray.shape, size_px=board_sizes(det.camera, fr.altitude_m, p),
-                                       bright=split)
-                 if r.holed and not any(_inside(r.box, d) for d in searched)]
+        extra = _new_regions(det, fr, split)
         t["threshold"] += clock() - t1
-        st = TraceStage("split_boards", region_entries(extra), mask="narrow")
-        st.narrow = split
-        yield st
+        yield _binary_stage("split_boards", extra, split)
     if "narrow_boards" in p.stages and fr.bright is not None and fr.regions and None not in fr.regions \
             and not fr.found and fr.work.budget.spend("narrow_boards", COST["narrow"]):
         # a board darker than a wide neighbourhood (grey on a dark car in bright sand) makes no region with the
         # wide block; look again with a narrower one, in the small regions not searched yet
         t1 = clock()
         narrow = bright_binary(fr.pyr[1], det.narrow_params)
-        searched = [r.box for r in fr.regions if r is not None]
-        extra = [r for r in board_rois(fr.pyr[1], p, fr.gray.shape, size_px=board_sizes(det.camera, fr.altitude_m, p),
-                                       bright=narrow)
-                 if r.holed and _area(r.box) <= p.small_roi_px and not any(_inside(r.box, d) for d in searched)]
+        extra = [r for r in _new_regions(det, fr, narrow) if _area(r.box) <= p.small_roi_px]
         t["threshold"] += clock() - t1
-        st = TraceStage("narrow_boards", region_entries(extra), mask="narrow")
-        st.narrow = narrow
-        yield st
+        yield _binary_stage("narrow_boards", extra, narrow)
     if "wide" in p.stages and levels0 and fr.regions:
         # a ring whose own level merges it with something dark beside it (the drone's shadow joining it to the
         # board's frame) can be clean at full resolution with the coarse block
@@ -450,6 +443,24 @@ def plan(det, fr: Frame, roi=None) -> Iterator[Stage]:
         # a board merged with a bright roof or squeezed far off-axis makes no board region that covers its ring:
         # the whole frame at full resolution with the coarse block, rings cut by the border included
         yield TraceStage("full_frame", [(0, None, "full")])
+
+
+def _new_regions(det, fr: Frame, binary: np.ndarray) -> list[BoardRegion]:
+    """The holed board regions of another half-resolution board binary that lie inside none of the frame's
+    regions (those were searched already)."""
+    p = fr.params
+    searched = [r.box for r in fr.regions if r is not None]
+    return [r for r in board_rois(fr.pyr[1], p, fr.gray.shape, size_px=board_sizes(det.camera, fr.altitude_m, p),
+                                  bright=binary)
+            if r.holed and not any(_inside(r.box, d) for d in searched)]
+
+
+def _binary_stage(name: str, regions: list[BoardRegion], binary: np.ndarray) -> TraceStage:
+    """A stage searching ``regions`` as board regions are searched, at full resolution kept near ``binary``'s
+    bright pixels (instead of the frame's own board binary)."""
+    st = TraceStage(name, region_entries(regions), mask="narrow")
+    st.narrow = binary
+    return st
 
 
 def run(det, fr: Frame, stages) -> list[Detection]:

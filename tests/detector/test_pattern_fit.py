@@ -56,10 +56,10 @@ def _tiny_pattern(*, major=10.0, ratio=0.65, squeeze_deg=20.0, cross_deg=0.0, ri
     return np.clip(np.rint(img), 0, 255).astype(np.uint8), ell, c, A
 
 
-def _model(img, ell):
+def _model(img, ell, *, cut=False):
     view = ViewGeometry(None, None).virtual(ell[0])
     patch = Patch(img, view, ell, 14, extent=1.75)
-    return verify_model(img, patch, DetectorParams(), major_px=max(ell[1])), patch
+    return verify_model(img, patch, DetectorParams(), major_px=max(ell[1]), cut=cut), patch
 
 
 CASES = [(major, ratio, sq, cr) for major in (8.0, 9.5, 11.0) for ratio, sq, cr in
@@ -316,12 +316,6 @@ def _cut_pattern(*, top: int = 3, **kw):
     return img[y0:], ((ex, ey - y0), axes, ang), c - np.array([0.0, y0])
 
 
-def _cut_model(img, ell, *, cut=True):
-    view = ViewGeometry(None, None).virtual(ell[0])
-    patch = Patch(img, view, ell, 14, extent=1.75)
-    return verify_model(img, patch, DetectorParams(), major_px=max(ell[1]), cut=cut), patch
-
-
 @pytest.mark.parametrize("top", [2, 4, 6])
 def test_model_finds_a_small_ring_cut_by_the_border_from_the_pixels_in_the_frame(top):
     """A 20 x 8 px ring whose centre is 2-6 px inside the frame's top edge (over a third of it cut off): with
@@ -329,11 +323,11 @@ def test_model_finds_a_small_ring_cut_by_the_border_from_the_pixels_in_the_frame
     frame, is refused."""
     for seed in range(3):
         img, ell, c = _cut_pattern(top=top, seed=seed)
-        ev, patch = _cut_model(img, ell)
+        ev, patch = _model(img, ell, cut=True)
         assert not patch.valid.all()
         assert ev is not None, (top, seed)
         assert np.hypot(*(patch.to_pixels(np.array([ev.center]))[0] - c)) < 0.5
-        assert _cut_model(img, ell, cut=False)[0] is None
+        assert _model(img, ell)[0] is None
 
 
 @pytest.mark.parametrize("kind", ["ring only", "one bar", "line across", "cross only", "blank", "grey cross"])
@@ -344,7 +338,7 @@ def test_model_on_a_cut_ring_rejects_what_is_not_the_pattern(kind):
     for seed in range(6):
         for top in (3, 5):
             img, ell, _ = _cut_pattern(top=top, seed=seed, **kw)
-            hits += _cut_model(img, ell)[0] is not None
+            hits += _model(img, ell, cut=True)[0] is not None
     assert hits == 0
 
 
