@@ -73,8 +73,8 @@ class SceneParams:
     jpeg_quality: int | None = None
     color: bool = False             #: BGR output instead of gray
     # rendering quality
-    face_px: int = 512              #: front cube face size
-    side_face_px: int = 320         #: side faces
+    face_px: int | None = None      #: front cube face size (px); None: from the camera (``render.rig.face_sizes``)
+    side_face_px: int | None = None  #: side faces (px); None: from the camera
     supersample: int = 2            #: samples per pixel per axis
     seed: int = 0
 
@@ -123,8 +123,10 @@ class SceneParams:
             raise ValueError(f"jpeg_quality must be in 1..100 or None, got {self.jpeg_quality}")
         for name, lo, hi in (("face_px", 64, 4096), ("side_face_px", 32, 4096), ("supersample", 1, 4)):
             v = getattr(self, name)
-            if int(v) != v or not lo <= v <= hi:
-                raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {v!r}")
+            if v is None and name != "supersample":
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or int(v) != v or not lo <= v <= hi:
+                raise ValueError(f"{name} must be an integer in [{lo}, {hi}]{'' if name == 'supersample' else ' or None'}, got {v!r}")
         if int(self.seed) != self.seed or self.seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
 

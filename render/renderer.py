@@ -12,7 +12,7 @@ import fisheye
 from .effects import apply_camera
 from .labels import make_label
 from .params import SceneParams
-from .rig import FACES, rig_for
+from .rig import FACES, face_sizes, rig_for
 from .scene import build_scene, decode_classes
 from .geometry import T_world_camera
 from .shade import shade_rays
@@ -80,7 +80,8 @@ class Renderer:
         cam = camera or fisheye.default_camera()
         if not isinstance(cam, fisheye.CameraModel):
             raise TypeError(f"camera must be a fisheye camera model, got {type(cam).__name__}")
-        rig = rig_for(cam, p.supersample, p.face_px, p.side_face_px)
+        front, side = face_sizes(cam)
+        rig = rig_for(cam, p.supersample, int(p.face_px or front), int(p.side_face_px or side))
         boxes: list = []
         scene, placed = build_scene(p, shadow_boxes=boxes)
         T = T_world_camera(p)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 
@@ -9,7 +10,7 @@ import numpy as np
 
 import fisheye
 
-__all__ = ["FACES", "Rig", "rig_for"]
+__all__ = ["FACES", "FACE_PX_PER_PIXEL", "Rig", "face_sizes", "rig_for"]
 
 # face frame (OpenCV axes) -> camera frame: columns x_f, y_f, z_f
 FACES = {
@@ -58,6 +59,83 @@ class Rig:
         out = self.theta.reshape(H, self.ss, W, self.ss).mean(axis=(1, 3))
         out.setflags(write=False)
         return out
+
+
+#: the faces' resolution when a scene leaves it to the camera (``face_sizes``): face pixels per output pixel along
+#: the direction a face samples most coarsely, at the 90th percentile of the output pixels it serves within
+#: ``_SIZED_WITHIN_DEG`` off-axis. A face coarser than the camera blurs the pattern beyond the lens and sensor (a
+#: 320 px side face gave 0.56 face px per output pixel 75-85 deg off-axis on the default camera)
+FACE_PX_PER_PIXEL = 1.5
+_SIZED_WITHIN_DEG = 80.0
+_FACE_STEP, _FACE_MAX = 64, 2048
+
+
+def _tangent_plane(rays: np.ndarray, face: np.ndarray) -> np.ndarray:
+    loc = rays @ face
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return loc[:, :2] / loc[:, 2:3]
+
+
+@lru_cache(maxsize=8)
+def face_sizes(camera: fisheye.CameraModel, *, per_pixel: float = FACE_PX_PER_PIXEL) -> tuple[int, int]:
+    """The front and side face sizes (px) at which the rig samples a camera at ``per_pixel`` face pixels per
+    output pixel or finer.
+
+    A face of side ``S`` has ``S / 2`` pixels per unit of its tangent plane; an output pixel spans ``J`` of that
+    plane (the Jacobian of the tangent coordinates of its ray, by central differences of ``camera.unproject``),
+    so along its most squeezed direction it covers ``S / 2 * sigma_min(J)`` face pixels. Each face's size is the
+    90th percentile of ``2 * per_pixel / sigma_min(J)`` over the output pixels it serves within 80 degrees
+    off-axis (beyond that a fisheye's edge would ask for faces of thousands of pixels), rounded up to a multiple
+    of 64 and at most 2048; the side faces share the largest of theirs.
+
+    Parameters
+    ----------
+    camera : fisheye.CameraModel
+        The camera the rig renders for.
+    per_pixel : float, optional
+        Face pixels per output pixel.
+
+    Returns
+    -------
+    tuple of int
+        ``(front_px, side_px)``.
+    """
+    if not (isinstance(per_pixel, (int, float)) and 0.25 <= per_pixel <= 8):
+        raise ValueError(f"per_pixel must be a number in [0.25, 8], got {per_pixel!r}")
+    W, H = camera.size
+    uu, vv = np.meshgrid(np.arange(W, dtype=np.float64), np.arange(H, dtype=np.float64))
+    px = np.column_stack([uu.ravel(), vv.ravel()])
+    e = 0.5
+    r0 = camera.unproject(px)
+    probes = [camera.unproject(px + d) for d in ((e, 0.0), (-e, 0.0), (0.0, e), (0.0, -e))]
+    ok = np.isfinite(r0).all(axis=1)
+    for r in probes:
+        ok &= np.isfinite(r).all(axis=1)
+    z = np.where(ok, r0[:, 2], 1.0)
+    ok &= np.degrees(np.arccos(np.clip(z, -1.0, 1.0))) <= _SIZED_WITHIN_DEG
+    names = list(FACES)
+    best = np.argmax(np.stack([np.where(ok, np.nan_to_num(r0) @ FACES[n][:, 2], -2.0) for n in names], axis=1), axis=1)
+    need = {}
+    for i, n in enumerate(names):
+        sel = ok & (best == i)
+        if not sel.any():
+            continue
+        t = [_tangent_plane(r[sel], FACES[n]) for r in probes]
+        du, dv = (t[0] - t[1]) / (2 * e), (t[2] - t[3]) / (2 * e)
+        a, b, c, d = du[:, 0], dv[:, 0], du[:, 1], dv[:, 1]
+        s2, det = a * a + b * b + c * c + d * d, a * d - b * c
+        smin = np.sqrt(np.maximum(0.0, 0.5 * (s2 - np.sqrt(np.maximum(s2 * s2 - 4 * det * det, 0.0)))))
+        fine = smin > 0
+        if fine.any():
+            need[n] = float(np.quantile(2.0 * per_pixel / smin[fine], 0.9))
+
+    def size(v: float | None) -> int:
+        if v is None:
+            return _FACE_STEP
+        return int(min(_FACE_MAX, max(_FACE_STEP, _FACE_STEP * math.ceil(v / _FACE_STEP))))
+
+    sides = [v for n, v in need.items() if n != "front"]
+    return size(need.get("front")), size(max(sides) if sides else None)
 
 
 @lru_cache(maxsize=8)

@@ -46,10 +46,16 @@ def rendering_problem() -> str | None:
     return _RENDERING[0]
 
 
-def dataset_frame(spec: str, seed: int, index: int):
+#: the cube faces (front, side px) of datasets made by generator version 1 (``crossdet-dataset/1``): coarser than
+#: the default camera beyond about 60 degrees off-axis, so that a far ring there is blurred more than its spec asks
+V1_FACES = (512, 320)
+
+
+def dataset_frame(spec: str, seed: int, index: int, *, faces: tuple[int, int] | None = None):
     """Frame ``index`` of a dataset spec and seed, rendered as ``crossdet dataset generate`` renders it:
-    ``(image, label)``. Skips the test, with the reason, when rendering does not work here (mark such tests
-    ``render`` too, so that the report counts them before they run)."""
+    ``(image, label)``. ``faces``: the cube faces' sizes instead of the camera's (``V1_FACES``: as the first
+    generator version rendered it). Skips the test, with the reason, when rendering does not work here (mark such
+    tests ``render`` too, so that the report counts them before they run)."""
     import pytest
 
     problem = rendering_problem()
@@ -60,4 +66,6 @@ def dataset_frame(spec: str, seed: int, index: int):
     from crossdet.dataset.spec import load_spec, sample_params
 
     params = sample_params(load_spec(ROOT / "datasets" / "specs" / f"{spec}.toml"), index, seed=seed)
+    if faces is not None:
+        params = params.replace(face_px=faces[0], side_face_px=faces[1])
     return render.render(params, fisheye.default_camera())

@@ -16,7 +16,9 @@ from .spec import Spec, sample_params
 
 __all__ = ["generate", "read_labels", "GENERATOR_VERSION"]
 
-GENERATOR_VERSION = "crossdet-dataset/1"
+#: the generator's output version: a dataset resumes only with the version that began it. 2: the renderer's cube
+#: faces sized from the camera (``render.rig.face_sizes``), where 1 rendered them at 512 and 320 px
+GENERATOR_VERSION = "crossdet-dataset/2"
 
 
 def _camera(spec: Spec):
@@ -96,12 +98,12 @@ def _image_ok(path: Path) -> bool:
 
 
 def _check_resume(manifest_path: Path, spec: Spec, seed: int, count: int, shard: tuple[int, int]) -> None:
-    """``--resume`` continues only the same spec, seed, count and shard."""
+    """``--resume`` continues only the same generator version, spec, seed, count and shard."""
     try:
         m = json.loads(manifest_path.read_text())
     except (OSError, ValueError):
         raise ValueError(f"{manifest_path}: unreadable manifest; cannot check what --resume would continue") from None
-    want = {"spec": spec.to_dict(), "seed": seed, "count": count, "shard": f"{shard[0]}/{shard[1]}"}
+    want = {"generator": GENERATOR_VERSION, "spec": spec.to_dict(), "seed": seed, "count": count, "shard": f"{shard[0]}/{shard[1]}"}
     for key, value in want.items():
         if m.get(key) != value:
             raise ValueError(f"{manifest_path}: --resume of a different {key} (the folder has {m.get(key)!r}, this "

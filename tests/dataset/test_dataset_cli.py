@@ -333,3 +333,21 @@ def test_cli_version_prints_the_package_version(capsys):
     assert e.value.code == 0
     assert capsys.readouterr().out.strip() == f"crossdet {crossdet.__version__}"
 
+
+
+def test_resume_refuses_another_generator_version(tmp_path):
+    """A folder begun by another generator version (another renderer) is not continued: its frames would differ."""
+    from crossdet.dataset import generate as g
+    from crossdet.dataset.spec import load_spec
+
+    spec = load_spec(SPEC)
+    out = tmp_path / "d"
+    (out / "images").mkdir(parents=True)
+    begun = {"generator": "crossdet-dataset/1", "spec": spec.to_dict(), "seed": spec.seed, "count": 4,
+             "shard": "1/1", "complete": False}
+    (out / "manifest.json").write_text(json.dumps(begun))
+    with pytest.raises(ValueError, match="different generator") as err:
+        g.generate(spec, out, count=4, resume=True, progress=False)
+    assert "crossdet-dataset/1" in str(err.value) and g.GENERATOR_VERSION in str(err.value)
+    assert not (out / "labels.jsonl").exists()
+    assert main(["dataset", "generate", str(SPEC), "--out", str(out), "--count", "4", "--resume"]) == 2
