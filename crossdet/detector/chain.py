@@ -9,8 +9,8 @@ sub-pixel centre (``refine``). The rescues a failed hypothesis may get are named
 ``snap`` and ``snap_shape`` (a small outline moved, scaled and shaped onto the ring nearby), ``recentre`` (a cut
 ring moved onto the bars' crossing and verified again), ``nested`` (a cut outline's patch searched for a ring
 inside), ``shade`` (a patch lit unevenly, by a shadow's edge or glare, divided by the board's own white and tested
-again: ``crossdet.detector.shade``), ``faint`` and ``model`` (the small-ring tests) and ``edge_refine`` (a large ring's centre from the bars'
-edges). Every verification is charged to the frame's work budget.
+again: ``crossdet.detector.shade``), ``faint`` and ``model`` (the small-ring tests), ``edge_refine`` (a large ring's centre from the bars'
+edges) and ``squeezed`` (a ring in the closing band by its minor axis only: the thinning test too). Every verification is charged to the frame's work budget.
 """
 
 from __future__ import annotations
@@ -237,6 +237,15 @@ class Verifier:
                 work.charge(self.patch_step(variant, cand.major_px))
         patch, det = self.verify_view(gray, view, ell_v, variant, residual, cand.ellipse, cand.major_px,
                                        partial=cand.partial, t=t, t0=t0, work=work)
+        if det is None and small and not cand.partial and cand.major_px >= p.closing_max_px \
+                and "squeezed" in p.rescues and "thinning" in p.variants:
+            # a foreshortened ring, in the closing band by its minor axis and beyond it by its major: a dark mark
+            # in one quadrant (a shadow's arm, a scratch) splits that white area, and the four-areas count fails;
+            # the skeleton's four arms do not depend on the quadrants' areas
+            if work is not None and not work.afford(self.patch_step("thinning", cand.major_px)):
+                return None
+            patch, det = self.verify_view(gray, view, ell_v, "thinning", residual, cand.ellipse, cand.major_px,
+                                           partial=False, t=t, t0=clock(), work=work)
         if det is None and cand.partial and "nested" in p.rescues:
             det = self.nested(gray, view, patch, t, work)
         if det is not None and short and det.score < p.short_hull_min_score:

@@ -37,7 +37,8 @@ DEFAULT_STAGES = tuple(s for s in SEARCH_STAGES
 FALLBACKS = ("bars", "split_boards", "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes",
              "board_hulls", "border", "full_frame")
 #: the rescues the verification chain may give a failed hypothesis (``crossdet.detector.chain``)
-RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "shade", "faint", "model", "edge_refine")
+RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "shade", "faint", "model", "edge_refine",
+           "squeezed")
 #: each stage's share of the frame's work budget (units; ``DetectorParams.stage_work``), from the units each stage
 #: had spent when it found its pattern on 3,300 rendered positives (tuning and held-out seeds of every spec, fresh
 #: seeds of oblique, descent and perspective) and the CMU photos: about 1.3 times the most any stage needed
