@@ -10,7 +10,8 @@ sub-pixel centre (``refine``). The rescues a failed hypothesis may get are named
 ring moved onto the bars' crossing and verified again), ``nested`` (a cut outline's patch searched for a ring
 inside), ``shade`` (a patch lit unevenly, by a shadow's edge or glare, divided by the board's own white and tested
 again: ``crossdet.detector.shade``), ``faint`` and ``model`` (the small-ring tests), ``edge_refine`` (a large ring's centre from the bars'
-edges) and ``squeezed`` (a ring in the closing band by its minor axis only: the thinning test too). Every verification is charged to the frame's work budget.
+edges), ``squeezed`` (a ring in the closing band by its minor axis only: the thinning test too) and ``ink_level``
+(the thinning test again on the pixels near the ink's level: a grey shadow on the board is not ink). Every verification is charged to the frame's work budget.
 """
 
 from __future__ import annotations
@@ -296,6 +297,16 @@ class Verifier:
                 ev = _VERIFY[variant](flat, lv_f, p)
                 if ev is not None:
                     patch, lv = flat, lv_f
+        if ev is None and ok and variant == "thinning" and "ink_level" in p.rescues:
+            # the drone's shadow on the board, grey between the ink and the white: at the levels' midpoint it is
+            # ink, and its arms and body add branches to the skeleton; the pixels near the ink's own level are the
+            # ring and the bars alone
+            if work is not None:
+                work.charge(self.patch_step(variant, major_px))
+            lv_ink = replace(lv, threshold=lv.dark + p.ink_level * lv.contrast)
+            ev = _VERIFY[variant](patch, lv_ink, p)
+            if ev is not None:
+                lv = lv_ink
         # a small ring that fails its variant: the small-ring tests, when its patch shows a ring on white at all
         small_ok = ev is None and small and major_px < p.closing_max_px and lv is not None \
             and lv.contrast >= faint_floor(p, lv.white)

@@ -38,7 +38,7 @@ FALLBACKS = ("bars", "split_boards", "narrow_boards", "wide", "board_blobs", "ro
              "board_hulls", "border", "full_frame")
 #: the rescues the verification chain may give a failed hypothesis (``crossdet.detector.chain``)
 RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "shade", "faint", "model", "edge_refine",
-           "squeezed")
+           "squeezed", "ink_level")
 #: each stage's share of the frame's work budget (units; ``DetectorParams.stage_work``), from the units each stage
 #: had spent when it found its pattern on 3,300 rendered positives (tuning and held-out seeds of every spec, fresh
 #: seeds of oblique, descent and perspective) and the CMU photos: about 1.3 times the most any stage needed
@@ -165,6 +165,8 @@ class DetectorParams:
     #: more; of the hypotheses over 40 px that failed on frames without the pattern, 73% had fewer than 3
     clipped_min_contrast: float = 4.0  #: ... or this much on a clipped board (its white at ``verify.CLIPPED_WHITE``
     #: or above): the clipping cuts the upper half of its noise off, and a 1 px stroke on it fades to a few gray levels
+    ink_level: float = 0.3        #: ``ink_level``: a ring whose thinning test fails is tested again on the pixels
+    #: within this share of the ring's contrast from its ink (a shadow on the board, grey, is then not ink)
     model_max_px: float = 16.0    #: ``model``: rings under this many px across that fail both: the pattern's image
     #: fitted to the gray levels (``verify.model``); also a ring cut by the border whose minor axis is under
     #: ``closing_max_px`` (the pixels inside the frame fitted)
@@ -345,6 +347,9 @@ class DetectorParams:
             raise ValueError(f"snap_shift must be in (0, 1] ring radii (turn snap off in rescues), got {self.snap_shift!r}")
         if not (isinstance(self.board_ring_ratio, (int, float)) and 0 < self.board_ring_ratio < 1):
             raise ValueError(f"board_ring_ratio must be in (0, 1), got {self.board_ring_ratio!r}")
+        if isinstance(self.ink_level, bool) or not (isinstance(self.ink_level, (int, float)) and 0 < self.ink_level < 0.5):
+            raise ValueError(f"ink_level must be in (0, 0.5) of the ring's contrast (turn ink_level off in rescues), "
+                             f"got {self.ink_level!r}")
         if not (isinstance(self.model_z, (int, float)) and self.model_z > 0):
             raise ValueError(f"model_z must be a positive number of standard errors, got {self.model_z!r}")
         for name in ("small_precheck_contrast", "large_precheck_contrast"):

@@ -33,9 +33,10 @@ def _hit(found, ring_px) -> bool:
                                                                 (200.0, 0.3, 60, 0.1), (40.0, 0.3, 90, 0.1)])
 def test_a_shadow_edge_along_a_bar_is_read_through(ring_px, depth, normal_deg, offset):
     """The edge runs nearly along a bar (the pattern turned 17 degrees, the edge's normal 60): the whole-patch
-    levels read the shadowed board as ink and every cross test fails; the divided patch passes."""
+    levels read the shadowed board as ink and every cross test fails; the divided patch passes (the 40 px ring is
+    also found by the thinning test at the ink's level, ``ink_level``, the other rescue for shadows)."""
     img = _shadowed(ring_px, depth=depth, normal_deg=normal_deg, offset=offset)
-    assert not _hit(Detector(None, DetectorParams().without("shade")).detect(img), ring_px)
+    assert not _hit(Detector(None, DetectorParams().without("shade", "ink_level")).detect(img), ring_px)
     found = Detector(None).detect(img)
     assert _hit(found, ring_px)
 
