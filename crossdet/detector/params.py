@@ -165,6 +165,8 @@ class DetectorParams:
     #: more; of the hypotheses over 40 px that failed on frames without the pattern, 73% had fewer than 3
     clipped_min_contrast: float = 4.0  #: ... or this much on a clipped board (its white at ``verify.CLIPPED_WHITE``
     #: or above): the clipping cuts the upper half of its noise off, and a 1 px stroke on it fades to a few gray levels
+    min_bar_depth: float = 0.7    #: thinning: each bar's median at least this share of the ring's depth below the
+    #: white (the same ink; the grey arms of a drone's shadow inside a ring are not bars)
     ink_level: float = 0.3        #: ``ink_level``: a ring whose thinning test fails is tested again on the pixels
     #: within this share of the ring's contrast from its ink (a shadow on the board, grey, is then not ink)
     model_max_px: float = 16.0    #: ``model``: rings under this many px across that fail both: the pattern's image
@@ -347,6 +349,9 @@ class DetectorParams:
             raise ValueError(f"snap_shift must be in (0, 1] ring radii (turn snap off in rescues), got {self.snap_shift!r}")
         if not (isinstance(self.board_ring_ratio, (int, float)) and 0 < self.board_ring_ratio < 1):
             raise ValueError(f"board_ring_ratio must be in (0, 1), got {self.board_ring_ratio!r}")
+        if isinstance(self.min_bar_depth, bool) or not (isinstance(self.min_bar_depth, (int, float))
+                                                        and 0 <= self.min_bar_depth <= 1):
+            raise ValueError(f"min_bar_depth must be in [0, 1] of the ring's depth, got {self.min_bar_depth!r}")
         if isinstance(self.ink_level, bool) or not (isinstance(self.ink_level, (int, float)) and 0 < self.ink_level < 0.5):
             raise ValueError(f"ink_level must be in (0, 0.5) of the ring's contrast (turn ink_level off in rescues), "
                              f"got {self.ink_level!r}")

@@ -38,9 +38,31 @@ def _intersect(l1, l2):
     return np.array([(r1 * d - b * r2) / det, (a * r2 - r1 * c) / det])
 
 
+def _bar_depth(p: Patch, lv: PatchLevels, pair, x, shape) -> float:
+    """The shallower bar's depth below the board's white as a share of the ring's (``lv.contrast``): the median of
+    the valid pixels within half a bar's width of its line, 0.3-0.7 of its arm's length from the crossing ``x``."""
+    yy, xx = np.mgrid[0:p.n, 0:p.n]
+    xx, yy = xx.ravel() - float(x[0]), yy.ravel() - float(x[1])
+    img, valid = p.img.ravel().astype(np.float64), p.valid.ravel()
+    r = np.hypot(xx, yy) / p.R
+    near = valid & (r > 0.3 * shape.tip) & (r < 0.7 * shape.tip)
+    half = max(1.0, 0.5 * shape.bar_half * p.R)
+    depths = []
+    for rho, th in pair:
+        c, s_ = math.cos(th), math.sin(th)
+        # the line through the crossing: distance from it, (x - x0) cos + (y - y0) sin
+        on = near & (np.abs(xx * c + yy * s_) <= half)
+        if on.sum() < 6:
+            return 0.0
+        depths.append((lv.white - float(np.median(img[on]))) / max(lv.contrast, 1.0))
+    return min(depths)
+
+
 def verify_thinning(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvidence | None:
     """Guo-Hall skeleton of the dark pixels inside the ring: its two longest lines cross at the centre, with white
-    between them (``params.min_white_quadrants``)."""
+    between them (``params.min_white_quadrants``), and the lines are ink as the ring is: each bar's median at least
+    ``params.min_bar_depth`` of the ring's depth below the white (MBZIRC's bars and wider; a grey cross, such as
+    the shadow of a drone's arms inside a ring, is not a pattern)."""
     dark = (p.img < lv.threshold) & _disk(p, INNER)
     skel = guo_hall(dark)
     if skel.sum() < params.min_line_length * p.R:
@@ -56,6 +78,8 @@ def verify_thinning(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossE
         return None
     if _quadrants_white(p, lv, pair, params.proportions) < params.min_white_quadrants:
         return None  # the lines are the skeleton of a dark blob, not of two bars on white
+    if not params.proportions.thin_bars and _bar_depth(p, lv, pair, x, params.proportions) < params.min_bar_depth:
+        return None  # the lines are grey, not ink: the arms of a shadow (the drone's) inside a ring
     # a Hough normal angle th means direction th + 90 deg
     angles = (pair[0][1] + np.pi / 2, pair[1][1] + np.pi / 2)
     frac = min(1.0, sum(support) / (2 * 1.4 * p.R))
