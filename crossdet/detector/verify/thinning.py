@@ -9,7 +9,7 @@ from ..params import DetectorParams
 from ..rectify import Patch
 from ._hough import hough_lines, line_support
 from .guo_hall import guo_hall
-from .levels import CrossEvidence, INNER, PatchLevels, _disk
+from .levels import CrossEvidence, INNER, PatchLevels, _disk, _grid
 from .whole import _quadrants_white
 
 __all__ = ["verify_thinning"]
@@ -41,9 +41,9 @@ def _intersect(l1, l2):
 def _bar_depth(p: Patch, lv: PatchLevels, pair, x, shape) -> float:
     """The shallower bar's depth below the board's white as a share of the ring's (``lv.contrast``): the median of
     the valid pixels within half a bar's width of its line, 0.3-0.7 of its arm's length from the crossing ``x``."""
-    yy, xx = np.mgrid[0:p.n, 0:p.n]
-    xx, yy = xx.ravel() - float(x[0]), yy.ravel() - float(x[1])
-    img, valid = p.img.ravel().astype(np.float64), p.valid.ravel()
+    xs, ys = _grid(p.n)  # cached per patch size
+    xx, yy = xs - float(x[0]), ys - float(x[1])
+    img, valid = p.img.ravel(), p.valid.ravel()
     r = np.hypot(xx, yy) / p.R
     near = valid & (r > 0.3 * shape.tip) & (r < 0.7 * shape.tip)
     half = max(1.0, 0.5 * shape.bar_half * p.R)
