@@ -121,12 +121,13 @@ class SceneParams:
             raise ValueError(f"exposure must be a positive gain or None (auto), got {self.exposure}")
         if self.jpeg_quality is not None and not 1 <= self.jpeg_quality <= 100:
             raise ValueError(f"jpeg_quality must be in 1..100 or None, got {self.jpeg_quality}")
-        for name, lo, hi in (("face_px", 64, 4096), ("side_face_px", 32, 4096), ("supersample", 1, 4)):
+        for name, lo, hi, auto in (("face_px", 64, 4096, True), ("side_face_px", 32, 4096, True),
+                                   ("supersample", 1, 4, False)):
             v = getattr(self, name)
-            if v is None and name != "supersample":
-                continue
+            if v is None and auto:
+                continue  # from the camera (``render.rig.face_sizes``)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or int(v) != v or not lo <= v <= hi:
-                raise ValueError(f"{name} must be an integer in [{lo}, {hi}]{'' if name == 'supersample' else ' or None'}, got {v!r}")
+                raise ValueError(f"{name} must be an integer in [{lo}, {hi}]{' or None' if auto else ''}, got {v!r}")
         if int(self.seed) != self.seed or self.seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
 

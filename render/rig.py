@@ -121,11 +121,9 @@ def face_sizes(camera: fisheye.CameraModel, *, per_pixel: float = FACE_PX_PER_PI
         if not sel.any():
             continue
         t = [_tangent_plane(r[sel], FACES[n]) for r in probes]
-        du, dv = (t[0] - t[1]) / (2 * e), (t[2] - t[3]) / (2 * e)
-        a, b, c, d = du[:, 0], dv[:, 0], du[:, 1], dv[:, 1]
-        s2, det = a * a + b * b + c * c + d * d, a * d - b * c
-        smin = np.sqrt(np.maximum(0.0, 0.5 * (s2 - np.sqrt(np.maximum(s2 * s2 - 4 * det * det, 0.0)))))
-        fine = smin > 0
+        J = np.stack([(t[0] - t[1]) / (2 * e), (t[2] - t[3]) / (2 * e)], axis=2)  # (N, 2, 2): d(tangent) / d(px)
+        smin = np.linalg.svd(J, compute_uv=False)[:, -1]
+        fine = np.isfinite(smin) & (smin > 0)
         if fine.any():
             need[n] = float(np.quantile(2.0 * per_pixel / smin[fine], 0.9))
 

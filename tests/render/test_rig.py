@@ -19,10 +19,9 @@ def _face_px_per_pixel(rig):
     for k, n in enumerate(rig.faces_used):
         lo = rig.offsets[n]
         face[(my >= lo) & (my <= lo + rig.sizes[n] - 1)] = k
-    a, b = (mx[1:-1, 2:] - mx[1:-1, :-2]) / 2, (mx[2:, 1:-1] - mx[:-2, 1:-1]) / 2
-    c, d = (my[1:-1, 2:] - my[1:-1, :-2]) / 2, (my[2:, 1:-1] - my[:-2, 1:-1]) / 2
-    s2, det = a * a + b * b + c * c + d * d, a * d - b * c
-    smin = np.sqrt(np.maximum(0.0, 0.5 * (s2 - np.sqrt(np.maximum(s2 * s2 - 4 * det * det, 0.0)))))
+    J = np.stack([np.stack([(mx[1:-1, 2:] - mx[1:-1, :-2]) / 2, (mx[2:, 1:-1] - mx[:-2, 1:-1]) / 2], axis=-1),
+                  np.stack([(my[1:-1, 2:] - my[1:-1, :-2]) / 2, (my[2:, 1:-1] - my[:-2, 1:-1]) / 2], axis=-1)], axis=-2)
+    smin = np.linalg.svd(J, compute_uv=False)[..., -1]
     f = face[1:-1, 1:-1]
     same = (f >= 0) & (f == face[1:-1, 2:]) & (f == face[1:-1, :-2]) & (f == face[2:, 1:-1]) & (f == face[:-2, 1:-1])
     same &= rig.valid[1:-1, 1:-1]
