@@ -59,6 +59,17 @@ def small_ring_found(spec: str, seed: int, index: int, params: DetectorParams | 
     return image
 
 
+def found_only_with(spec: str, seed: int, index: int, rescue: str, *, variant: str, within_px: float) -> None:
+    """Render frame ``index`` of ``spec`` and ``seed``; the default detector finds one pattern there, of ``variant``,
+    within ``within_px`` of the labelled centre, and the detector without ``rescue`` finds nothing."""
+    image, label = dataset_frame(spec, seed, index)
+    cam = fisheye.default_camera()
+    found = crossdet.Detector(cam).detect(image)
+    assert len(found) == 1 and np.hypot(*np.subtract(found[0].center, label["center_px"])) < within_px
+    assert found[0].variant == variant
+    assert crossdet.Detector(cam, DetectorParams().without(rescue)).detect(image) == []
+
+
 def draw_pattern(spec: fisheye.PatternSpec, ring_px: float, *, shape=(480, 640), center=(331.3, 236.7),
                  angle_deg: float = 17.0, blur: float = 0.7, noise: float = 2.0, seed: int = 0) -> np.ndarray:
     """The pattern drawn from its spec (metres scaled to ``ring_px`` for the ring's outer diameter) on a white board

@@ -11,10 +11,8 @@ import numpy as np
 import pytest
 
 import crossdet
-import fisheye
 from crossdet.detector.params import DetectorParams
-from tests.detector.drawn import draw_pattern_on
-from tests.helpers import dataset_frame
+from tests.detector.drawn import draw_pattern_on, found_only_with
 
 _C, _D = (321.4, 238.7), 64.0
 
@@ -73,9 +71,4 @@ def test_ink_level_and_min_bar_depth_are_validated():
 def test_a_rendered_ring_with_the_drone_s_shadow_inside_is_found():
     """Descent seed 9100, frame 44: a ring 95 x 82 px with the hexacopter's shadow over its centre (13 % of the
     pattern). At the levels' midpoint the shadow is ink and the skeleton branches; nearer the ink it is not."""
-    img, lab = dataset_frame("descent", 9100, 44)
-    cam = fisheye.default_camera()
-    found = crossdet.Detector(cam).detect(img)
-    assert len(found) == 1 and np.hypot(*(np.array(found[0].center) - lab["center_px"])) < 1.5
-    assert found[0].variant == "thinning"
-    assert crossdet.Detector(cam, DetectorParams().without("ink_level")).detect(img) == []
+    found_only_with("descent", 9100, 44, "ink_level", variant="thinning", within_px=1.5)

@@ -10,9 +10,8 @@ import numpy as np
 import pytest
 
 import crossdet
-import fisheye
 from crossdet.detector.params import DetectorParams
-from tests.helpers import dataset_frame
+from tests.detector.drawn import found_only_with
 
 _S, _DIAM, _SQUEEZE = 8, 36.0, 0.62
 
@@ -63,9 +62,4 @@ def test_a_squeezed_ring_with_one_bar_is_not_a_pattern(seed):
 def test_a_rendered_ring_with_the_drone_s_arm_across_a_quadrant_is_found():
     """Descent held-out seed 1020, frame 73: a ring 35 x 24 px 46 degrees off-axis with the drone's shadow across
     11 % of the pattern, an arm of it inside one quadrant. Its closing test fails; the thinning test finds it."""
-    img, lab = dataset_frame("descent", 1020, 73)
-    cam = fisheye.default_camera()
-    found = crossdet.Detector(cam).detect(img)
-    assert len(found) == 1 and np.hypot(*(np.array(found[0].center) - lab["center_px"])) < 1.0
-    assert found[0].variant == "thinning"
-    assert crossdet.Detector(cam, DetectorParams().without("squeezed")).detect(img) == []
+    found_only_with("descent", 1020, 73, "squeezed", variant="thinning", within_px=1.0)
