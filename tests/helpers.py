@@ -68,4 +68,12 @@ def dataset_frame(spec: str, seed: int, index: int, *, faces: tuple[int, int] | 
     params = sample_params(load_spec(ROOT / "datasets" / "specs" / f"{spec}.toml"), index, seed=seed)
     if faces is not None:
         params = params.replace(face_px=faces[0], side_face_px=faces[1])
-    return render.render(params, fisheye.default_camera())
+    return render.render(params, dataset_camera(spec))
+
+
+def dataset_camera(spec: str):
+    """The camera a dataset spec renders with (its ``camera`` key)."""
+    from crossdet.dataset.generate import _camera
+    from crossdet.dataset.spec import load_spec
+
+    return _camera(load_spec(ROOT / "datasets" / "specs" / f"{spec}.toml"))

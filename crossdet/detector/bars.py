@@ -10,7 +10,9 @@ view. On a coarse pyramid level (x1/8, x1/4), where a close pattern's bars are a
    (at the crossing the largest dark disk has a radius of ``w / sqrt(2)`` for bars ``w`` wide);
 3. the *arms* (``arms``): from a crossing, the dark runs along 72 rays make exactly four arms of a bar pattern's
    length (a bar's half-length over its width, from the pattern's proportions), opposite arms collinear (the
-   image of a straight bar is straight, whatever the perspective) and crossing at 40 degrees or more;
+   image of a straight bar is straight, whatever the perspective) and crossing at 40 degrees or more; near the
+   frame's edge three arms in view, the fourth the opposite of the one not collinear with another, leaving the
+   frame (dark up to its edge);
 4. *ink on white*: the bars' gray level at most ``BAR_TO_BOARD`` of the quadrants' between them (a ratio, so a
    shadow or glare across the pattern scales both sides alike);
 5. the *ring*: rays between the arms cross the quadrant's white, then the ring's dark band at about the arms'
@@ -26,7 +28,9 @@ the collinearity tolerance.
 Limits: bars that cross at 60 degrees or less in the image (a close view tilted 45 degrees) merge around the
 crossing on this level and are not followed; and the few ring points in view do not tell a circle from a square:
 a window's cross of mullions in its dark frame, seen from so close that most of the frame is out of view, passes
-(drawn, ``tests/detector/test_bars.py``). Two bars crossing without a ring, or one bar in a ring, do not.
+(drawn, ``tests/detector/test_bars.py``). Two bars crossing without a ring, or one bar in a ring, do not. A
+crossing at the frame's corner or within a pixel of its edge on this level (8 px at full resolution), or with the
+ring in view in only one quadrant, is not found.
 """
 
 from __future__ import annotations
@@ -56,6 +60,8 @@ MIN_BAR_DEPTH = 15.0
 MAX_BEND_DEG = 12.0
 #: the two bars cross at this angle or more (degrees; 90 seen square-on)
 MIN_CROSS_DEG = 40.0
+#: arms left out of view: the crossing at least this many bar widths inside the frame
+EDGE_MARGIN = 0.25
 #: rays per quadrant searched for the ring, at these shares of the quadrant's angle
 _RING_RAYS = (0.25, 0.375, 0.5, 0.625, 0.75)
 #: rays between the arms that may find something other than the ring inside the frame
@@ -243,13 +249,20 @@ def _arm_runs(is_arm: np.ndarray) -> list[tuple[int, int]]:
     return out
 
 
-def arms(binary: np.ndarray, c, width: float, shape: Proportions, *, pad: tuple[np.ndarray, int] | None = None):
-    """The four arms of a cross of bars ``width`` px wide at ``c``: ``(angles, lengths, cut)`` (radians, px, the
-    arm reaches the frame's edge) or None. An arm is a run of rays whose dark run is at least 0.58 of the
+def arms(binary: np.ndarray, c, width: float, shape: Proportions, *, pad: tuple[np.ndarray, int] | None = None,
+         edge_arm: bool = True):
+    """The four arms of a cross of bars ``width`` px wide at ``c``: ``(angles, lengths, cut, edge)`` (radians, px,
+    the arm reaches the frame's edge; ``edge``: one arm taken as out of view, see below) or None. An arm is a run of rays whose dark run is at least 0.58 of the
     pattern's bar half-length (1.2 bar widths where it leaves the frame) and at most its ring's outer radius
     and half again (a bar merged with the ring on a coarse level); opposite arms collinear within
     ``MAX_BEND_DEG``, the bars crossing at ``MIN_CROSS_DEG`` or more. ``c`` is integral (a pixel); ``pad``:
-    ``(padded(binary, margin), margin)`` made once for many points."""
+    ``(padded(binary, margin), margin)`` made once for many points.
+
+    ``edge_arm``: a crossing near the frame's edge may show three arms, two of them one straight bar. The
+    fourth is the third's opposite, taken as out of view where the ray that way is dark up to the frame's edge
+    (``_edge_arms``). The crossing must then be
+    ``EDGE_MARGIN`` bar widths inside the frame (on the edge itself, rays along the edge find any dark band
+    that meets it). A T of dark stripes, whose ray to the missing arm meets white, is not a cross."""
     half_len = shape.tip / (2 * shape.bar_half)  # a bar's half-length, in bar widths (3.8 on MBZIRC's)
     reach = 1.0 / (2 * shape.bar_half)  # the ring's outer radius, in bar widths
     rmax = 1.5 * reach * width
@@ -261,29 +274,63 @@ def arms(binary: np.ndarray, c, width: float, shape: Proportions, *, pad: tuple[
     runs = _arm_runs(is_arm)
     if len(runs) > 4:  # single rays along a dark edge
         runs = [g for g in runs if g[0] != g[1]]
-    if len(runs) != 4:
+    if len(runs) not in ((3, 4) if edge_arm else (4,)):
         return None
-    angles, lengths, cuts = [], [], []
+    found = []  # (angle, length, cut) per run
     for s, e in runs:
         n = (e - s) % N_RAYS + 1
         mid = (s + (n - 1) // 2) % N_RAYS
-        angles.append(float((_ANGLES[s] + (n - 1) / 2 * (2 * np.pi / N_RAYS)) % (2 * np.pi)))
-        lengths.append(float(length[mid]))
-        cuts.append(bool(cut[mid]))
-    order = np.argsort(angles)
-    angles = [angles[k] for k in order]
-    lengths = [lengths[k] for k in order]
-    cuts = [cuts[k] for k in order]
+        found.append((float((_ANGLES[s] + (n - 1) / 2 * (2 * np.pi / N_RAYS)) % (2 * np.pi)),
+                      float(length[mid]), bool(cut[mid])))
     bend = math.radians(MAX_BEND_DEG)
+    longest = 1.5 * reach * width - 1
+    if len(found) == 4:
+        got = _cross(found, bend, longest)
+        if got is not None or not edge_arm:
+            return None if got is None else (*got, False)
+    # fewer arms, or four of which one leaves the frame where the crossing's own dark reaches the frame's edge
+    # (its direction is then that of the dark's last ray): the missing ones from their opposites
+    H, W = binary.shape
+    if min(c[0], c[1], W - 1 - c[0], H - 1 - c[1]) < EDGE_MARGIN * width:
+        return None  # a crossing on the frame's edge: rays along it find any dark band that meets the edge
+    sets = [found] if len(found) < 4 else [found[:k] + found[k + 1:] for k in range(4) if found[k][2]]
+    for seen in sets:
+        full = _edge_arms(seen, length, cut, bend)
+        got = None if full is None else _cross(full, bend, longest)
+        if got is not None:
+            return (*got, True)
+    return None
+
+
+def _cross(found: list[tuple[float, float, bool]], bend: float, longest: float):
+    """Four arms ``(angle, length, cut)``: ``(angles, lengths, cuts)`` in increasing angle when opposite arms are
+    collinear within ``bend`` (radians), the bars cross at ``MIN_CROSS_DEG`` or more, and no arm in view is
+    ``longest`` px or more (a dark stripe, not a bar: no end in view); else None."""
+    found = sorted(found)
+    angles = [f[0] for f in found]
     for k in (0, 1):
         if abs((angles[k + 2] - angles[k]) % (2 * np.pi) - np.pi) > bend:
             return None
     crossing = (angles[1] - angles[0]) % np.pi
     if min(crossing, np.pi - crossing) < math.radians(MIN_CROSS_DEG):
         return None
-    if any(L > 1.5 * reach * width - 1 for L, k in zip(lengths, cuts) if not k):
-        return None  # a dark stripe, not a bar: no end in view
-    return tuple(angles), lengths, cuts
+    if any(L > longest for _, L, k in found if not k):
+        return None
+    return tuple(angles), [f[1] for f in found], [f[2] for f in found]
+
+
+def _edge_arms(seen: list[tuple[float, float, bool]], length: np.ndarray, cut: np.ndarray, bend: float):
+    """Three arms ``(angle, length, cut)`` in view: the four, the missing one ``(angle, length, True)`` leaving the
+    frame at once, or None. Two of the three must be collinear within ``bend`` (radians), the fourth is the
+    third's opposite, and the ray nearest it (``length``, ``cut`` per ray, as ``_runs`` gives them) must be dark
+    up to the frame's edge."""
+    for k in range(3):
+        i, j = [m for m in range(3) if m != k]
+        if abs((seen[j][0] - seen[i][0]) % (2 * np.pi) - np.pi) <= bend:
+            a = (seen[k][0] + np.pi) % (2 * np.pi)
+            ray = int(round(a / (2 * np.pi / N_RAYS))) % N_RAYS
+            return seen + [(float(a), float(length[ray]), True)] if cut[ray] else None
+    return None
 
 
 def _mean_along(img: np.ndarray, c, angles, r0: float, r1: float) -> float | None:
@@ -457,12 +504,13 @@ def refine_center(img: np.ndarray, c, width: float, angles, lengths) -> tuple[fl
 
 
 def bar_crosses(pyr: list[np.ndarray], levels, shape: Proportions, *, window: int, min_range: float,
-                max_points: int, spend=None) -> list[BarCross]:
+                max_points: int, spend=None, edge_arms: bool = True) -> list[BarCross]:
     """The crosses found from their bars on the pyramid's ``levels`` (coarsest first), in full-resolution px.
 
     ``spend()``, if given, is asked before each crossing's arms are followed (False stops the search);
     ``window`` and ``min_range`` make the dark binary, ``max_points`` crossings per level are
-    followed."""
+    followed; ``edge_arms``: a crossing near the frame's edge may show three arms (``arms``'
+    ``edge_arm``)."""
     out: list[BarCross] = []
     for L in levels:
         if L >= len(pyr):
@@ -485,10 +533,10 @@ def bar_crosses(pyr: list[np.ndarray], levels, shape: Proportions, *, window: in
                 return out
             c = (float(x), float(y))
             w = math.sqrt(2.0) * v
-            got = arms(binary, c, w, shape, pad=pad)
+            got = arms(binary, c, w, shape, pad=pad, edge_arm=edge_arms)
             if got is None:
                 continue
-            angles, lengths, cuts = got
+            angles, lengths, cuts, edge = got
             bar = _mean_along(img, c, angles, 0.0, 2.0 * w)
             board = _mean_along(img, c, _bisectors(angles), 1.5 * w, 3.0 * w)
             if bar is None or board is None or board - bar < MIN_BAR_DEPTH or bar > BAR_TO_BOARD * board:
@@ -499,6 +547,8 @@ def bar_crosses(pyr: list[np.ndarray], levels, shape: Proportions, *, window: in
             s = 2.0 ** L
             k = 2.0 ** min(L, 2)  # the finer level's pixels per coarse one
             sharp = refine_center(fine, (c[0] * k, c[1] * k), w * k, angles, [ln * k for ln in lengths])
+            if edge and sharp is None:
+                continue  # an arm taken as out of view: the bars in view must show both their edges, straight
             center = (c[0] * s, c[1] * s) if sharp is None else (sharp[0] * s / k, sharp[1] * s / k)
             found.append((x, y, v))
             inner, outer = ring[0] * s, ring[1] * s

@@ -234,6 +234,8 @@ class DetectorParams:
     bars_window: int = 25         #: ... the dark binary's neighbourhood (px on those levels)
     bars_min_range: float = 30.0  #: ... the least range of gray levels in it for ink beside white
     bars_max_points: int = 40     #: ... crossings followed per level, largest first
+    bars_edge_arms: bool = True   #: ... a crossing near the frame's edge with three arms in view: the
+    #: fourth is the third's opposite, taken as out of view where the ray that way is dark up to the edge
     # --- geometry --------------------------------------------------------------------------
     pattern: PatternSpec = MBZIRC  #: the pattern looked for (``fisheye.PatternSpec``): its proportions set the
     #: stages' bands (``proportions``), its ring's diameter the distance
@@ -257,6 +259,8 @@ class DetectorParams:
         mp = self.bars_max_points
         if isinstance(mp, bool) or not isinstance(mp, int) or mp < 1:
             raise ValueError(f"bars_max_points must be an integer >= 1, got {mp!r}")
+        if not isinstance(self.bars_edge_arms, bool):
+            raise ValueError(f"bars_edge_arms must be True or False, got {self.bars_edge_arms!r}")
         if not isinstance(self.max_detections, int) or self.max_detections < 0:
             raise ValueError(f"max_detections must be an integer >= 0 (0: no limit), got {self.max_detections!r}")
         if not (isinstance(self.max_step_fraction, (int, float)) and 0 < self.max_step_fraction <= 1):

@@ -297,7 +297,7 @@ class BarsStage(Stage):
             if not budget.spend(self.name, COST["bars_level"]):
                 break
             for cross in bar_crosses(fr.pyr, (L,), p.proportions, window=p.bars_window, min_range=p.bars_min_range,
-                                     max_points=p.bars_max_points,
+                                     max_points=p.bars_max_points, edge_arms=p.bars_edge_arms,
                                      spend=lambda: budget.spend(self.name, COST["bars_cross"])):
                 d = bars_detection(cross, fr.gray.shape, det.camera, det.verifier.geometry)
                 if d is not None:

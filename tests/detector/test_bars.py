@@ -29,10 +29,11 @@ def _rot(tilt_deg: float, yaw_deg: float) -> np.ndarray:
 
 
 def _canonical(spec: fisheye.PatternSpec, *, px_per_m: float, bars_drawn: int = 2, ring: bool = True,
-               window: bool = False) -> np.ndarray:
+               window: bool = False, half_bar: int = 0) -> np.ndarray:
     """The board seen square-on, ``px_per_m`` px a metre, its centre at the image's centre; ``bars_drawn`` of
     the two bars, the ring or not; ``window``: a window instead, a dark square frame where the ring would be and
-    mullions from the middle of each side to the opposite one."""
+    mullions from the middle of each side to the opposite one; ``half_bar`` 1 or -1: the second bar from the
+    centre to one tip only, that sign's (three arms)."""
     n = int(round(spec.board_m * px_per_m)) | 1
     img = np.full((n, n), 60, np.uint8)
     c = (n - 1) / 2
@@ -55,7 +56,9 @@ def _canonical(spec: fisheye.PatternSpec, *, px_per_m: float, bars_drawn: int = 
         half = spec.ring_inner_m / 2 + 0.01 if window else spec.bar_length_m / 2  # mullions meet the frame
         d = np.array([math.cos(t), math.sin(t)]) * half * s
         nrm = np.array([-math.sin(t), math.cos(t)]) * spec.bar_width_m / 2 * s
-        pts = np.array([c + d + nrm, c + d - nrm, c - d - nrm, c - d + nrm])
+        ends = (0 * d, d) if half_bar == 1 and a in (135.0, 90.0) else \
+            (-d, 0 * d) if half_bar == -1 and a in (135.0, 90.0) else (-d, d)
+        pts = np.array([c + ends[1] + nrm, c + ends[1] - nrm, c + ends[0] - nrm, c + ends[0] + nrm])
         cv2.fillConvexPoly(img, np.rint(pts * 16).astype(np.int32), 15, cv2.LINE_AA, shift=4)
     return img
 
@@ -175,6 +178,75 @@ def test_a_close_window_passes_for_the_pattern():
     assert 0 < passed < len(CLOSE)
 
 
+#: close views whose crossing is 20-40 px from the frame's edge (left, right, top, bottom): an arm leaves the frame
+#: at once
+EDGE = [((20.0, 150.0), 0.9, 30.0, 30.0), ((600.0, 260.0), 1.0, 15.0, 40.0), ((200.0, 25.0), 1.0, 35.0, 80.0),
+        ((450.0, 330.0), 1.0, 35.0, 40.0)]
+
+
+@pytest.mark.parametrize("case", EDGE)
+def test_a_crossing_near_the_edge_with_arms_out_of_view(case):
+    """The arm that leaves the frame at once is its opposite's (``bars_edge_arms``); without that the cross is
+    not found by its bars."""
+    center, dist, tilt, yaw = case
+    img, truth = view(center=center, distance_m=dist, tilt_deg=tilt, yaw_deg=yaw, seed=3)
+    kw = dict(window=25, min_range=30, max_points=40)
+    shape = proportions(fisheye.MBZIRC)
+    found = bars.bar_crosses(pyramid(img, 4), (3,), shape, **kw)
+    assert len(found) == 1 and math.dist(found[0].center, truth) < 0.25 * found[0].width_px
+    H, W = SHAPE
+    out = [a for a in found[0].angles  # arms whose bar (3.8 widths to a tip) leaves the frame before its tip
+           if not 0 <= truth[0] + 3.8 * found[0].width_px * math.cos(a) < W
+           or not 0 <= truth[1] + 3.8 * found[0].width_px * math.sin(a) < H]
+    assert len(out) >= 1
+    assert bars.bar_crosses(pyramid(img, 4), (3,), shape, edge_arms=False, **kw) == []
+
+
+def test_the_detector_finds_crossings_near_the_edge():
+    """The ``bars`` stage runs only after a cut ring hypothesis failed (``Frame.cut_tried``): the detector finds
+    two of the four close views near the edge (the others make no cut hypothesis), one of them by its bars
+    alone."""
+    det, off = crossdet.Detector(None), crossdet.Detector(None, DetectorParams(bars_edge_arms=False))
+    hits, by_bars = 0, 0
+    for center, dist, tilt, yaw in EDGE:
+        img, truth = view(center=center, distance_m=dist, tilt_deg=tilt, yaw_deg=yaw, seed=3)
+        got = [d for d in det.detect(img) if math.dist(d.center, truth) < 15]
+        hits += bool(got)
+        by_bars += bool(got) and not [d for d in off.detect(img) if math.dist(d.center, truth) < 15]
+    assert hits >= 2 and by_bars >= 1
+
+
+@pytest.mark.parametrize("half", [1, -1])
+def test_a_half_cross_in_a_ring_is_not_one(half):
+    """Three arms in a ring, the fourth missing inside the frame (its ray meets the board's white), give
+    nothing on every close view."""
+    for center, dist, tilt, yaw in CLOSE:
+        img, _ = view(center=center, distance_m=dist, tilt_deg=tilt, yaw_deg=yaw, half_bar=half)
+        assert bars.bar_crosses(pyramid(img, 4), (3,), proportions(fisheye.MBZIRC), window=25, min_range=30,
+                                max_points=40) == []
+
+
+def test_arms_out_of_view_on_drawn_shapes():
+    """A plus sign whose crossing is 4 px from the frame's edge: its arm that way is cut at once and taken as
+    the opposite's; a T there whose missing arm's ray meets white first is not a cross; nor is a plus on the
+    edge itself."""
+    b = np.zeros((80, 80), np.uint8)
+    cv2.rectangle(b, (37, 10), (42, 70), 1, -1)
+    cv2.rectangle(b, (10, 37), (70, 42), 1, -1)
+    shape = proportions(fisheye.MBZIRC)
+    w = math.sqrt(2) * float(cv2.distanceTransform(b, cv2.DIST_L2, 3)[40, 40])
+    top = np.ascontiguousarray(b[36:])  # the crossing at (40, 4): its upper arm is 4 px long in the frame
+    got = bars.arms(top, (40.0, 4.0), w, shape)
+    assert got is not None
+    up = [k for k, a in enumerate(got[0]) if abs(math.degrees(a) - 270) < 5]
+    assert len(up) == 1 and got[2][up[0]]  # the arm up, cut by the frame's edge
+    assert bars.arms(top, (40.0, 4.0), w, shape, edge_arm=False) is None
+    t = b.copy()
+    t[10:37, 37:43] = 0  # a T: no arm up, and the ray up meets white one row inside the frame
+    assert bars.arms(np.ascontiguousarray(t[35:]), (40.0, 5.0), w, shape) is None
+    assert bars.arms(np.ascontiguousarray(b[40:]), (40.0, 0.0), w, shape) is None  # on the edge: left out
+
+
 def test_four_arms_and_arms_on_drawn_shapes():
     """A plus sign has four arms facing in pairs; an L, a T and a thick stripe do not."""
     b = np.zeros((80, 80), np.uint8)
@@ -218,3 +290,28 @@ def test_work_is_charged_and_capped():
 def test_params_checked(field, value):
     with pytest.raises(ValueError, match=field):
         DetectorParams(**{field: value})
+
+
+@pytest.mark.render
+@pytest.mark.camera_faces
+@pytest.mark.parametrize("seed,index", [(50, 84), (1050, 91)], ids=["tuning 84", "held-out 91"])
+def test_rendered_close_views_with_an_arm_out_of_view(seed, index):
+    """Perspective frames 0.6-0.7 m over the board: the crossing 33-57 px from the frame's left edge, its arm that
+    way cut at once. Found by its bars with ``bars_edge_arms`` (with the spec's camera and with none), and not
+    without. Both frames were looked at while the rule was built; it also finds two frames that were not (seed
+    5001 frame 93, seed 9100 frame 89)."""
+    from tests.helpers import dataset_camera, dataset_frame
+
+    image, label = dataset_frame("perspective", seed, index)
+    cam = dataset_camera("perspective")
+    for det in (crossdet.Detector(cam), crossdet.Detector(None)):
+        found = det.detect(image)
+        assert len(found) == 1 and found[0].variant == "bars"
+        assert math.dist(found[0].center, label["center_px"]) < 5.0  # bars 40-50 px wide
+    assert crossdet.Detector(cam, DetectorParams(bars_edge_arms=False)).detect(image) == []
+
+
+def test_edge_arms_param_checked():
+    for bad in (1, "yes", None):
+        with pytest.raises(ValueError, match="bars_edge_arms"):
+            DetectorParams(bars_edge_arms=bad)
