@@ -19,7 +19,8 @@ view. On a coarse pyramid level (x1/8, x1/4), where a close pattern's bars are a
    length, as wide as the pattern's ring is for its radius, in at least two quadrants; rays that find something
    else inside the frame count against it (``ring_points``);
 6. the *centre*: the crossing of the two bars' axes, fitted to the middle of the bars' dark runs on a finer level
-   (``refine_center``).
+   (``refine_center``); those runs' widths are the bars', the wider at most ``MAX_BAR_WIDTH_RATIO`` times the
+   other's (``bar_width_ratio``: two stripes of different widths crossing are not the pattern's bars).
 
 It needs no camera: the tests are projective (straight bars stay straight) and the ratios are loose enough for
 the foreshortening of a close, tilted view. A fisheye lens bends the bars a little over a few bar widths, within
@@ -43,7 +44,7 @@ import numpy as np
 
 from .proportions import Proportions
 
-__all__ = ["BAR_TO_BOARD", "BarCross", "arms", "bar_crosses", "crossing_points", "dark_binary", "four_arms",
+__all__ = ["BAR_TO_BOARD", "BarCross", "arms", "bar_crosses", "bar_width_ratio", "crossing_points", "dark_binary", "four_arms",
            "refine_center", "ring_ellipse", "ring_points"]
 
 #: rays cast from a crossing
@@ -60,6 +61,10 @@ MIN_BAR_DEPTH = 15.0
 MAX_BEND_DEG = 12.0
 #: the two bars cross at this angle or more (degrees; 90 seen square-on)
 MIN_CROSS_DEG = 40.0
+#: the wider bar at most this many times as wide as the other (``bar_width_ratio``): the bars are printed alike,
+#: and a board tilted 60 degrees (the ``perspective`` spec's steepest) foreshortens one bar's width to half the
+#: other's at most (1 / cos 60); 10 % more for the measurement
+MAX_BAR_WIDTH_RATIO = 2.2
 #: arms left out of view: the crossing at least this many bar widths inside the frame
 EDGE_MARGIN = 0.25
 #: rays per quadrant searched for the ring, at these shares of the quadrant's angle
@@ -433,13 +438,13 @@ def ring_ellipse(inner: np.ndarray, outer: np.ndarray, shape: Proportions):
     return (float(x), float(y)), (float(a) * grow, float(b) * grow), float(ang)
 
 
-def _bar_axis(img: np.ndarray, c, angle: float, width: float, reach: float):
+def _bar_axis(img: np.ndarray, c, angle: float, width: float, reach: float, *, side: float = 1.5):
     """Points on a bar's axis: the middles of its dark run across the arm at 1.2 to ``reach`` px from ``c``, on
-    profiles 1.5 bar widths to each side (cut short by the frame's edge)."""
+    profiles ``side`` bar widths to each side (cut short by the frame's edge), as ``(x, y, run width px)``."""
     H, W = img.shape
     cs, sn = math.cos(angle), math.sin(angle)
     nx, ny = -sn, cs
-    span = np.arange(-1.5 * width, 1.5 * width + _STEP, _STEP)
+    span = np.arange(-side * width, side * width + _STEP, _STEP)
     mid = len(span) // 2
     out = []
     for d in np.linspace(1.2 * width, reach, 5):
@@ -469,8 +474,23 @@ def _bar_axis(img: np.ndarray, c, angle: float, width: float, reach: float):
         if a == 0 or b == len(dark) - 1:
             continue  # the run reaches the profile's end: not this bar's two edges
         m = 0.5 * (span[lo_i + a] + span[lo_i + b])
-        out.append((c[0] + cs * d + nx * m, c[1] + sn * d + ny * m))
+        out.append((c[0] + cs * d + nx * m, c[1] + sn * d + ny * m, float(span[lo_i + b] - span[lo_i + a]) + _STEP))
     return out
+
+
+def bar_width_ratio(img: np.ndarray, c, width: float, angles, lengths) -> float | None:
+    """The wider bar's width over the narrower's (each the median dark run across its two arms, as
+    ``refine_center`` samples them on ``img``), or None when a bar has no such run. The pattern's two bars are
+    printed alike; measured 1.0-1.44 on the rendered close views, up to 1.9 on drawn views 1 m away tilted 35
+    degrees (the bars' far ends are farther away)."""
+    bars = []
+    for k in (0, 1):
+        runs = [w for j in (k, k + 2)
+                for *_, w in _bar_axis(img, c, angles[j], width, max(1.5 * width, 0.8 * lengths[j]))]
+        if not runs:
+            return None
+        bars.append(float(np.median(runs)))
+    return max(bars) / min(bars)
 
 
 def _fit_line(pts: np.ndarray):
@@ -488,7 +508,7 @@ def refine_center(img: np.ndarray, c, width: float, angles, lengths) -> tuple[fl
     for k in (0, 1):
         pts = []
         for j in (k, k + 2):
-            pts += _bar_axis(img, c, angles[j], width, max(1.5 * width, 0.8 * lengths[j]))
+            pts += [q[:2] for q in _bar_axis(img, c, angles[j], width, max(1.5 * width, 0.8 * lengths[j]))]
         if len(pts) < 3:
             return None
         lines.append(_fit_line(np.array(pts)))
@@ -549,6 +569,9 @@ def bar_crosses(pyr: list[np.ndarray], levels, shape: Proportions, *, window: in
             sharp = refine_center(fine, (c[0] * k, c[1] * k), w * k, angles, [ln * k for ln in lengths])
             if edge and sharp is None:
                 continue  # an arm taken as out of view: the bars in view must show both their edges, straight
+            ratio = bar_width_ratio(fine, (c[0] * k, c[1] * k), w * k, angles, [ln * k for ln in lengths])
+            if ratio is not None and ratio > MAX_BAR_WIDTH_RATIO:
+                continue  # two dark stripes of different widths crossing, not the pattern's two bars
             center = (c[0] * s, c[1] * s) if sharp is None else (sharp[0] * s / k, sharp[1] * s / k)
             found.append((x, y, v))
             inner, outer = ring[0] * s, ring[1] * s

@@ -226,6 +226,54 @@ def test_a_half_cross_in_a_ring_is_not_one(half):
                                 max_points=40) == []
 
 
+def _clutter(seed: int) -> np.ndarray:
+    """A drawn clutter frame: odd seeds, rings with a diagonal stroke through them (parts of many patterns);
+    even seeds, a dozen dark stripes 10-80 px wide at random on white."""
+    rng = np.random.default_rng(1000 + seed)
+    if seed % 2:
+        img = np.full((480, 752), 230, np.uint8)
+        for _ in range(10):
+            c = (int(rng.integers(-100, 852)), int(rng.integers(-100, 580)))
+            r = int(rng.integers(3, 300))
+            cv2.circle(img, c, r, 20, max(1, r // 10))
+            cv2.line(img, (c[0] - r, c[1] - r), (c[0] + r, c[1] + r), 20, max(1, r // 10))
+        return img
+    img = np.full((480, 752), 220, np.uint8)
+    for _ in range(12):
+        p0 = (int(rng.integers(-50, 800)), int(rng.integers(-50, 530)))
+        p1 = (int(rng.integers(-50, 800)), int(rng.integers(-50, 530)))
+        cv2.line(img, p0, p1, int(rng.integers(0, 80)), int(rng.integers(10, 80)))
+    return img
+
+
+#: drawn clutter frames where two strokes of different widths cross with arcs around: a cross by its bars
+#: without the width test (found among 400 drawn frames of four kinds)
+_UNEQUAL = (41, 53, 78, 94, 314)
+
+
+def test_bars_of_different_widths_are_not_the_pattern(monkeypatch):
+    """Clutter where two dark strokes of different widths cross with arcs of other rings about them: no cross
+    with the bars' width test (``MAX_BAR_WIDTH_RATIO``); without it, each passes for the pattern."""
+    kw = dict(window=25, min_range=30, max_points=40)
+    shape = proportions(fisheye.MBZIRC)
+    pyrs = [pyramid(_clutter(s), 4) for s in _UNEQUAL]
+    assert all(bars.bar_crosses(pyr, (3,), shape, **kw) == [] for pyr in pyrs)
+    monkeypatch.setattr(bars, "MAX_BAR_WIDTH_RATIO", math.inf)
+    assert all(bars.bar_crosses(pyr, (3,), shape, **kw) for pyr in pyrs)
+
+
+def test_bar_width_ratio_on_a_drawn_plus():
+    """A plus of bars 6 and 12 px wide: the ratio is about 2 (the runs' ends are half-pixel samples); equal
+    bars give about 1."""
+    for wide, want in ((6, 1.0), (12, 2.0)):
+        img = np.full((120, 120), 220, np.uint8)
+        cv2.rectangle(img, (57, 10), (62, 110), 20, -1)  # 6 px wide, vertical
+        cv2.rectangle(img, (10, 60 - wide // 2), (110, 59 + wide - wide // 2), 20, -1)
+        ratio = bars.bar_width_ratio(img, (59.5, 59.5), 6.0, (0.0, math.pi / 2, math.pi, 3 * math.pi / 2),
+                                     [45.0] * 4)
+        assert ratio is not None and abs(ratio - want) < 0.2
+
+
 def test_arms_out_of_view_on_drawn_shapes():
     """A plus sign whose crossing is 4 px from the frame's edge: its arm that way is cut at once and taken as
     the opposite's; a T there whose missing arm's ray meets white first is not a cross; nor is a plus on the
