@@ -101,6 +101,52 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     return got
 
 
+#: ``_occluded_ring``: the least ring (level-0 px, the outline's box) taken for one broken by something across it,
+#: and the share of its circumference its outer arc must cover
+OCCLUDED_MIN_PX = 48
+OCCLUDED_MIN_COVERAGE = 0.7
+
+
+def _occluded_ring(pts: np.ndarray, params: DetectorParams, max_res: float):
+    """``(outer arc, ellipse, residual)`` of a ring broken where something lies across it, or None.
+
+    Something lighter than the ring across its band (a hand on the board, a strap) leaves a C: the outline runs
+    round the outer edge, across the break, and back round the inner edge. Its points are split by their radius
+    in a first fit, as a ring cut by the frame's border is (``_partial_ring``); the outer arc, trimmed of what
+    lies off it (at 0.3, 0.15 and 0.08 of its radius, refitted each time), must be an ellipse covering
+    ``OCCLUDED_MIN_COVERAGE`` of its circumference with the inner arc nested in it (``_ring_arcs``).
+    """
+    if len(pts) < 3 * params.min_contour_points:
+        return None
+    e_all = fit_ellipse(pts)
+    if min(e_all[1]) <= 2:
+        return None
+    rho = _radii(pts, e_all)
+    lo, hi = percentile(rho, 20), percentile(rho, 80)
+    if hi - lo < 0.4 * (1.0 - params.proportions.inner):
+        return None  # one edge only: no ring band
+    outer, inner = pts[rho > 0.5 * (lo + hi)], pts[rho <= 0.5 * (lo + hi)]
+    for tol in (0.3, 0.15, 0.08):
+        if len(outer) < 20:
+            return None
+        e = fit_ellipse(outer)
+        if min(e[1]) <= 2:
+            return None
+        outer = outer[np.abs(_radii(outer, e) - 1.0) < tol]
+    return _ring_arcs(outer, inner, max_res, OCCLUDED_MIN_COVERAGE, max_axis_ratio=params.max_axis_ratio,
+                      inner_ratio=params.cut_inner_band)
+
+
+def _radii(pts: np.ndarray, ell) -> np.ndarray:
+    """Each point's radius in the unit-circle frame of ``ell`` (1 on the ellipse)."""
+    (cx, cy), (w, h), ang = ell
+    t = np.radians(ang)
+    c, s = np.cos(t), np.sin(t)
+    u = (c * (pts[:, 0] - cx) + s * (pts[:, 1] - cy)) / (w / 2)
+    v = (-s * (pts[:, 0] - cx) + c * (pts[:, 1] - cy)) / (h / 2)
+    return np.hypot(u, v)
+
+
 def _border_hollow_ring(cnt, contours, hier, child: int, params: DetectorParams, max_res: float, W: int, H: int):
     """A ring that only touches the border keeps its holes: its outline has no inner arc for ``_partial_ring`` to
     split off, but it is a clean hollow ring. ``(pts, ellipse, residual, hole fraction, cut)``, ``cut`` when its
@@ -263,7 +309,7 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
                     offset: tuple[int, int] = (0, 0), partial: bool = False, hull: bool = False,
                     hollow: bool = True, max_residual: float | None = None, contours=None,
                     work=None, edges: tuple[bool, bool, bool, bool] | None = None,
-                    max_px: float | None = None) -> list[RingCandidate]:
+                    max_px: float | None = None, occluded: bool = False) -> list[RingCandidate]:
     """Outer contours of dark components that are ellipses with a hole of the right size.
 
     Cheap filters first (contour length, bounding box), then the ellipse fit,
@@ -281,6 +327,8 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     border); once it refuses, the outlines left are not tested. ``edges`` (left, top, right, bottom) says which
     sides of the binary are the frame's edges (default: all): an outline that reaches only the other sides (a
     crop's inside edges) is not a cut ring. ``max_px`` (level-0 px): outlines whose box is larger are not tested.
+    ``occluded``: an outline without a hole, ``OCCLUDED_MIN_PX`` or larger, may be a ring broken where something
+    lies across it (a hand on the board): a C, its outer and inner arcs nested ellipses (``_occluded_ring``).
     """
     max_res = params.max_fit_residual if max_residual is None else float(max_residual)
     contours, hier = find_contours(binary) if contours is None else contours
@@ -298,7 +346,7 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     lengths = np.fromiter(map(len, contours), np.int64, len(contours))
     # a ring a pixel or so wide (a pattern thinner than MBZIRC's) is often broken for a pixel: no hole
     thin = params.proportions.thin_ring
-    keep = outer_contours(lengths, hier, params.min_contour_points, partial or hull or thin)
+    keep = outer_contours(lengths, hier, params.min_contour_points, partial or hull or thin or occluded)
     ox, oy = offset
     arcs: list = []  # a thin ring's pieces (``_arc_rings``)
     for i in keep:
@@ -313,8 +361,10 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
         if not inside and edges is not None and not ((edges[0] and x <= 1) or (edges[1] and y <= 1)
                                                      or (edges[2] and x + w >= W - 1) or (edges[3] and y + h >= H - 1)):
             continue  # cut by a crop's inside edge only
+        broken = occluded and inside and max(w, h) * scale >= OCCLUDED_MIN_PX
         if work is not None:
-            step = "cut_fit" if not inside else "fit" if child >= 0 or thin or (hull and max(w, h) <= 40) else None
+            step = "cut_fit" if not inside else "fit" if child >= 0 or thin or broken or (hull and max(w, h) <= 40) \
+                else None
             if step is not None and not work.afford(step):
                 break  # the budget is spent: no more outlines are tested
         res_lim = max_res if max(w, h) * scale >= 40 else params.max_fit_residual  # bent: large rings only
@@ -338,6 +388,14 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
                 if hollow:
                     pts, ell, res, frac = cand
                     out.append(RingCandidate(pts * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res, frac, level))
+                continue
+            broken = broken and not thin  # a ring broken open whose cross joins it: the quadrants still holes
+        if broken and hollow:
+            got = _occluded_ring(cnt[:, 0, :].astype(np.float64), params, res_lim)
+            if got is not None:
+                pts, ell, res = got
+                out.append(RingCandidate(pts * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res,
+                                         params.proportions.inner ** 2, level))
                 continue
         if thin and hollow and len(cnt) >= params.min_contour_points:
             got = _open_ring(cnt[:, 0, :].astype(np.float64), params, res_lim)
