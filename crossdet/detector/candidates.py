@@ -309,7 +309,7 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
                     offset: tuple[int, int] = (0, 0), partial: bool = False, hull: bool = False,
                     hollow: bool = True, max_residual: float | None = None, contours=None,
                     work=None, edges: tuple[bool, bool, bool, bool] | None = None,
-                    max_px: float | None = None, occluded: bool = False) -> list[RingCandidate]:
+                    max_px: float | None = None, occluded: float | None = None) -> list[RingCandidate]:
     """Outer contours of dark components that are ellipses with a hole of the right size.
 
     Cheap filters first (contour length, bounding box), then the ellipse fit,
@@ -327,7 +327,8 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     border); once it refuses, the outlines left are not tested. ``edges`` (left, top, right, bottom) says which
     sides of the binary are the frame's edges (default: all): an outline that reaches only the other sides (a
     crop's inside edges) is not a cut ring. ``max_px`` (level-0 px): outlines whose box is larger are not tested.
-    ``occluded``: an outline without a hole, ``OCCLUDED_MIN_PX`` or larger, may be a ring broken where something
+    ``occluded`` (level-0 px: the ring's size that a board region's hole says): an outline that is not a clean
+    hollow ring, ``OCCLUDED_MIN_PX`` or larger and 0.6-1.5 times that size, may be a ring broken where something
     lies across it (a hand on the board): a C, its outer and inner arcs nested ellipses (``_occluded_ring``).
     """
     max_res = params.max_fit_residual if max_residual is None else float(max_residual)
@@ -346,7 +347,13 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     lengths = np.fromiter(map(len, contours), np.int64, len(contours))
     # a ring a pixel or so wide (a pattern thinner than MBZIRC's) is often broken for a pixel: no hole
     thin = params.proportions.thin_ring
-    keep = outer_contours(lengths, hier, params.min_contour_points, partial or hull or thin or occluded)
+    keep = outer_contours(lengths, hier, params.min_contour_points, partial or hull or thin)
+    if occluded and not (partial or hull or thin):
+        # outlines without a hole too, long enough to be a broken ring OCCLUDED_MIN_PX across (its two arcs):
+        # the many short ones of a region's noise are not looked at
+        long_ = outer_contours(lengths, hier, max(params.min_contour_points,
+                                                  int(2 * max(OCCLUDED_MIN_PX, 0.6 * occluded) / scale)), True)
+        keep = np.union1d(keep, long_)
     ox, oy = offset
     arcs: list = []  # a thin ring's pieces (``_arc_rings``)
     for i in keep:
@@ -361,10 +368,11 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
         if not inside and edges is not None and not ((edges[0] and x <= 1) or (edges[1] and y <= 1)
                                                      or (edges[2] and x + w >= W - 1) or (edges[3] and y + h >= H - 1)):
             continue  # cut by a crop's inside edge only
-        broken = occluded and inside and max(w, h) * scale >= OCCLUDED_MIN_PX
+        broken = bool(occluded) and inside and max(OCCLUDED_MIN_PX, 0.6 * occluded) <= max(w, h) * scale \
+            <= 1.5 * occluded
         if work is not None:
-            step = "cut_fit" if not inside else "fit" if child >= 0 or thin or broken or (hull and max(w, h) <= 40) \
-                else None
+            step = "cut_fit" if not inside or broken else "fit" if child >= 0 or thin or (hull and max(w, h) <= 40) \
+                else None  # a broken ring's arcs: as many fits as a cut ring's
             if step is not None and not work.afford(step):
                 break  # the budget is spent: no more outlines are tested
         res_lim = max_res if max(w, h) * scale >= 40 else params.max_fit_residual  # bent: large rings only

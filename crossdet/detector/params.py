@@ -229,8 +229,9 @@ class DetectorParams:
     border_band_px: int = 40      #: ``border``: the bands along the frame's edges searched at full resolution for
     #: rings cut by the edge (or touching it) that no board region holds, this many px deep: the part in view of a
     #: ring that ``ring_level`` leaves at full resolution (under 36 px across) with its centre in view
-    occluded_rings: bool = True   #: in a board region, an outline without a hole may be a ring broken where
-    #: something lighter lies across it (a hand on the board): a C of two nested arcs (``candidates._occluded_ring``)
+    occluded_rings: bool = True   #: in a board region, an outline about the size of the board's hole may be a
+    #: ring broken where something lighter lies across it (a hand on the board): a C of two nested arcs
+    #: (``candidates._occluded_ring``)
     bars_levels: tuple[int, ...] = (3,)  #: ``bars``: the pyramid levels searched for a cross by its bars alone
     #: (``crossdet.detector.bars``; x1/8: bars 34-100 px wide at full resolution, rings of about 340 px and up)
     bars_window: int = 25         #: ... the dark binary's neighbourhood (px on those levels)

@@ -212,8 +212,9 @@ class TraceStage(Stage):
                 kw = {**kw, "partial": True}
             if kind == "border":  # only the frame's own edges cut a ring here, and larger rings are the coarse levels'
                 kw = {**kw, "edges": _frame_edges(box, fr.gray.shape), "max_px": 2 * ring_min_px(1, p)}
-            if kind == "clean" and box is not None and p.occluded_rings:
-                kw = {**kw, "occluded": True}  # a board region: its ring may be broken by something across it
+            if kind == "clean" and reg is not None and reg.hole_px > 0 and p.occluded_rings:
+                # a board region: its ring, about the size of the board's hole, may be broken by something across it
+                kw = {**kw, "occluded": reg.hole_px}
             cands = ring_candidates(b, L, p, offset=off, max_residual=fr.loose, contours=contours, work=fr.work, **kw)
             if len(cands) > p.max_ring_candidates:  # best fit first: the grouping below is quadratic in their number
                 cands = sorted(cands, key=lambda c: c.residual)[: p.max_ring_candidates]

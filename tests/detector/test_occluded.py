@@ -80,17 +80,19 @@ def test_a_hand_across_the_ring_is_found():
 
 def test_the_candidate_is_the_ring():
     """On the binary of a ring broken open by a stroke (no cross), the candidate's ellipse is the ring's outer
-    edge: its centre within a pixel, its size within 5 %; without ``occluded``, no candidate."""
+    edge: its centre within a pixel, its size within 5 %; without ``occluded``, or told a ring twice as large, no
+    candidate."""
     img = np.full((240, 320), 235, np.uint8)
     c, R = (160, 120), 50
     cv2.circle(img, c, R - 5, 15, 10)  # the band from 0.8 to 1.0 radii
     cv2.line(img, (160, 120 - R - 20), (160, 120 - R + 20), 200, 14)  # across the band at the top
     b = threshold(img, DetectorParams())
-    got = ring_candidates(b, 0, DetectorParams(), occluded=True)
+    got = ring_candidates(b, 0, DetectorParams(), occluded=2.0 * R)  # the ring size a board hole would say
     assert len(got) == 1
     (x, y), (w, h), _ = got[0].ellipse
     assert math.dist((x, y), c) < 1.0 and abs(max(w, h) / (2 * R) - 1) < 0.05
     assert ring_candidates(b, 0, DetectorParams()) == []
+    assert ring_candidates(b, 0, DetectorParams(), occluded=4.0 * R) == []
 
 
 def test_a_broken_ring_without_its_cross_is_not_the_pattern():
