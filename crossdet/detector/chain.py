@@ -9,7 +9,8 @@ sub-pixel centre (``refine``). The rescues a failed hypothesis may get are named
 ``snap`` and ``snap_shape`` (a small outline moved, scaled and shaped onto the ring nearby), ``recentre`` (a cut
 ring moved onto the bars' crossing and verified again), ``nested`` (a cut outline's patch searched for a ring
 inside), ``shade`` (a patch lit unevenly, by a shadow's edge or glare, divided by the board's own white and tested
-again: ``crossdet.detector.shade``), ``faint`` and ``model`` (the small-ring tests), ``edge_refine`` (a large ring's centre from the bars'
+again: ``crossdet.detector.shade``), ``glare`` (the board's white clipped and the ink grey: the patch stretched
+between its local ink and white levels, ``shade.stretched``), ``faint`` and ``model`` (the small-ring tests), ``edge_refine`` (a large ring's centre from the bars'
 edges), ``squeezed`` (a ring in the closing band by its minor axis only: the thinning test too) and ``ink_level``
 (the thinning test again on the pixels near the ink's level: a grey shadow on the board is not ink). Every verification is charged to the frame's work budget.
 """
@@ -33,7 +34,8 @@ from .precheck import (_SNAP_COS, _SNAP_MAX_AXIS_RATIO, _SNAP_RATIOS, _SNAP_SIN,
                        view_precheck)
 from .rectify import Patch, ViewGeometry, _circle_through, _two_circle_frame, ellipse_affine, ring_edge
 from .refine import refine_center, refine_center_edges
-from .shade import is_shaded, normalized
+from .shade import is_glared, is_shaded, normalized, stretched
+
 from .verify.closing import verify_closing
 from .verify.faint import verify_faint
 from .verify.levels import faint_floor, patch_levels, patch_radius
@@ -297,6 +299,18 @@ class Verifier:
                 ev = _VERIFY[variant](flat, lv_f, p)
                 if ev is not None:
                     patch, lv = flat, lv_f
+        if ev is None and lv is not None and lv.contrast >= p.min_contrast and "glare" in p.rescues \
+                and is_glared(patch, lv):
+            # glare on the board: the white clipped and the ink grey under it; between the local ink and white
+            # levels the pattern is at one contrast again
+            if work is not None:
+                work.charge(self.patch_step(variant, major_px))
+            flat = stretched(patch, p.proportions)
+            lv_f = patch_levels(flat, p.proportions)
+            if lv_f is not None and lv_f.contrast >= p.min_contrast and lv_f.ring_fill >= p.min_ring_fill:
+                ev = _VERIFY[variant](flat, lv_f, p)
+                if ev is not None:
+                    patch, lv, ok = flat, lv_f, True
         if ev is None and ok and variant == "thinning" and "ink_level" in p.rescues:
             # the drone's shadow on the board, grey between the ink and the white: at the levels' midpoint it is
             # ink, and its arms and body add branches to the skeleton; the pixels near the ink's own level are the

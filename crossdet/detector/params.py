@@ -37,7 +37,7 @@ DEFAULT_STAGES = tuple(s for s in SEARCH_STAGES
 FALLBACKS = ("bars", "split_boards", "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes",
              "board_hulls", "border", "full_frame")
 #: the rescues the verification chain may give a failed hypothesis (``crossdet.detector.chain``)
-RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "shade", "faint", "model", "edge_refine",
+RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "shade", "glare", "faint", "model", "edge_refine",
            "squeezed", "ink_level")
 #: each stage's share of the frame's work budget (units; ``DetectorParams.stage_work``), from the units each stage
 #: had spent when it found its pattern on 3,300 rendered positives (tuning and held-out seeds of every spec, fresh
