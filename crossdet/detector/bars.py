@@ -44,8 +44,8 @@ import numpy as np
 
 from .proportions import Proportions
 
-__all__ = ["BAR_TO_BOARD", "BarCross", "arms", "bar_crosses", "bar_width_ratio", "crossing_points", "dark_binary", "four_arms",
-           "refine_center", "ring_ellipse", "ring_points"]
+__all__ = ["BAR_TO_BOARD", "BarCross", "arms", "bar_crosses", "bar_width_ratio", "crossing_points", "dark_binary",
+           "four_arms", "refine_center", "ring_ellipse", "ring_points"]
 
 #: rays cast from a crossing
 N_RAYS = 72
@@ -257,17 +257,17 @@ def _arm_runs(is_arm: np.ndarray) -> list[tuple[int, int]]:
 def arms(binary: np.ndarray, c, width: float, shape: Proportions, *, pad: tuple[np.ndarray, int] | None = None,
          edge_arm: bool = True):
     """The four arms of a cross of bars ``width`` px wide at ``c``: ``(angles, lengths, cut, edge)`` (radians, px,
-    the arm reaches the frame's edge; ``edge``: one arm taken as out of view, see below) or None. An arm is a run of rays whose dark run is at least 0.58 of the
-    pattern's bar half-length (1.2 bar widths where it leaves the frame) and at most its ring's outer radius
-    and half again (a bar merged with the ring on a coarse level); opposite arms collinear within
-    ``MAX_BEND_DEG``, the bars crossing at ``MIN_CROSS_DEG`` or more. ``c`` is integral (a pixel); ``pad``:
-    ``(padded(binary, margin), margin)`` made once for many points.
+    the arm reaches the frame's edge; ``edge``: one arm taken as out of view, see below) or None. An arm is a run
+    of rays whose dark run is at least 0.58 of the pattern's bar half-length (1.2 bar widths where it leaves the
+    frame) and at most its ring's outer radius and half again (a bar merged with the ring on a coarse level);
+    opposite arms collinear within ``MAX_BEND_DEG``, the bars crossing at ``MIN_CROSS_DEG`` or more. ``c`` is
+    integral (a pixel); ``pad``: ``(padded(binary, margin), margin)`` made once for many points.
 
     ``edge_arm``: a crossing near the frame's edge may show three arms, two of them one straight bar. The
     fourth is the third's opposite, taken as out of view where the ray that way is dark up to the frame's edge
-    (``_edge_arms``). The crossing must then be
-    ``EDGE_MARGIN`` bar widths inside the frame (on the edge itself, rays along the edge find any dark band
-    that meets it). A T of dark stripes, whose ray to the missing arm meets white, is not a cross."""
+    (``_edge_arms``). The crossing must then be ``EDGE_MARGIN`` bar widths inside the frame (on the edge itself,
+    rays along the edge find any dark band that meets it). A T of dark stripes, whose ray to the missing arm
+    meets white, is not a cross."""
     half_len = shape.tip / (2 * shape.bar_half)  # a bar's half-length, in bar widths (3.8 on MBZIRC's)
     reach = 1.0 / (2 * shape.bar_half)  # the ring's outer radius, in bar widths
     rmax = 1.5 * reach * width
@@ -293,8 +293,8 @@ def arms(binary: np.ndarray, c, width: float, shape: Proportions, *, pad: tuple[
         got = _cross(found, bend, longest)
         if got is not None or not edge_arm:
             return None if got is None else (*got, False)
-    # fewer arms, or four of which one leaves the frame where the crossing's own dark reaches the frame's edge
-    # (its direction is then that of the dark's last ray): the missing ones from their opposites
+    # three arms, or four of which one leaves the frame where the crossing's own dark reaches the frame's edge
+    # (its direction is then that of the dark's last ray): the fourth from its opposite
     H, W = binary.shape
     if min(c[0], c[1], W - 1 - c[0], H - 1 - c[1]) < EDGE_MARGIN * width:
         return None  # a crossing on the frame's edge: rays along it find any dark band that meets the edge
