@@ -78,12 +78,7 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     e_all = fit_ellipse(q)
     if min(e_all[1]) <= 2:
         return None
-    (cx, cy), (w, h), ang = e_all
-    t = np.radians(ang)
-    c, s = np.cos(t), np.sin(t)
-    u = (c * (q[:, 0] - cx) + s * (q[:, 1] - cy)) / (w / 2)
-    v = (-s * (q[:, 0] - cx) + c * (q[:, 1] - cy)) / (h / 2)
-    rho = np.hypot(u, v)
+    rho = _radii(q, e_all)
     lo, hi = percentile(rho, 20), percentile(rho, 80)
     if hi - lo < 0.4 * (1.0 - params.proportions.inner):
         return None  # one edge only: not a ring (the two edges are 0.2 radii apart on MBZIRC's pattern)

@@ -50,6 +50,15 @@ __all__ = ["RESCUES", "Verifier"]
 _VERIFY = {"closing": verify_closing, "thinning": verify_thinning, "lines": verify_lines}
 
 
+def _retest(flat: Patch, variant: str, p: DetectorParams):
+    """The variant's test on a patch lit again (``shade``, ``glare``): ``(evidence or None, its levels)``; no
+    evidence when its levels show no ring on white."""
+    lv = patch_levels(flat, p.proportions)
+    if lv is None or lv.contrast < p.min_contrast or lv.ring_fill < p.min_ring_fill:
+        return None, lv
+    return _VERIFY[variant](flat, lv, p), lv
+
+
 class Verifier:
     """The verification chain of a detector's parameters and view geometry.
 
@@ -294,11 +303,9 @@ class Verifier:
             if work is not None:
                 work.charge(self.patch_step(variant, major_px))
             flat = normalized(patch, p.proportions)
-            lv_f = patch_levels(flat, p.proportions)
-            if lv_f is not None and lv_f.contrast >= p.min_contrast and lv_f.ring_fill >= p.min_ring_fill:
-                ev = _VERIFY[variant](flat, lv_f, p)
-                if ev is not None:
-                    patch, lv = flat, lv_f
+            ev, lv_f = _retest(flat, variant, p)
+            if ev is not None:
+                patch, lv = flat, lv_f
         if ev is None and lv is not None and lv.contrast >= p.min_contrast and "glare" in p.rescues \
                 and is_glared(patch, lv):
             # glare on the board: the white clipped and the ink grey under it; between the local ink and white
@@ -306,11 +313,9 @@ class Verifier:
             if work is not None:
                 work.charge(self.patch_step(variant, major_px))
             flat = stretched(patch, p.proportions)
-            lv_f = patch_levels(flat, p.proportions)
-            if lv_f is not None and lv_f.contrast >= p.min_contrast and lv_f.ring_fill >= p.min_ring_fill:
-                ev = _VERIFY[variant](flat, lv_f, p)
-                if ev is not None:
-                    patch, lv, ok = flat, lv_f, True
+            ev, lv_f = _retest(flat, variant, p)
+            if ev is not None:
+                patch, lv, ok = flat, lv_f, True
         if ev is None and ok and variant == "thinning" and "ink_level" in p.rescues:
             # the drone's shadow on the board, grey between the ink and the white: at the levels' midpoint it is
             # ink, and its arms and body add branches to the skeleton; the pixels near the ink's own level are the

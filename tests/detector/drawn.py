@@ -101,3 +101,16 @@ def draw_pattern(spec: fisheye.PatternSpec, ring_px: float, *, shape=(480, 640),
         small = cv2.GaussianBlur(small, (0, 0), blur)
     small += np.random.default_rng(seed).normal(0, noise, small.shape)
     return np.clip(np.rint(small), 0, 255).astype(np.uint8)
+
+
+def rings_with_strokes(rng, shape=(480, 752)) -> np.ndarray:
+    """Ten dark rings of random sizes on white, each with a diagonal stroke through it (parts of many patterns,
+    none of them one), drawn with ``rng``."""
+    H, W = shape
+    img = np.full((H, W), 230, np.uint8)
+    for _ in range(10):
+        c = (int(rng.integers(-100, W + 100)), int(rng.integers(-100, H + 100)))
+        r = int(rng.integers(3, 300))
+        cv2.circle(img, c, r, 20, max(1, r // 10))
+        cv2.line(img, (c[0] - r, c[1] - r), (c[0] + r, c[1] + r), 20, max(1, r // 10))
+    return img

@@ -15,6 +15,7 @@ from crossdet.detector import bars
 from crossdet.detector.params import DetectorParams
 from crossdet.detector.proportions import proportions
 from crossdet.detector.threshold import pyramid
+from tests.detector.drawn import rings_with_strokes
 
 SHAPE = (360, 640)
 F = 420.0  # px
@@ -231,13 +232,7 @@ def _clutter(seed: int) -> np.ndarray:
     even seeds, a dozen dark stripes 10-80 px wide at random on white."""
     rng = np.random.default_rng(1000 + seed)
     if seed % 2:
-        img = np.full((480, 752), 230, np.uint8)
-        for _ in range(10):
-            c = (int(rng.integers(-100, 852)), int(rng.integers(-100, 580)))
-            r = int(rng.integers(3, 300))
-            cv2.circle(img, c, r, 20, max(1, r // 10))
-            cv2.line(img, (c[0] - r, c[1] - r), (c[0] + r, c[1] + r), 20, max(1, r // 10))
-        return img
+        return rings_with_strokes(rng)
     img = np.full((480, 752), 220, np.uint8)
     for _ in range(12):
         p0 = (int(rng.integers(-50, 800)), int(rng.integers(-50, 530)))

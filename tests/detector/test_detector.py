@@ -237,6 +237,8 @@ def test_never_raises_on_odd_valid_frames():
     blurred noise: a list, empty (none of them holds a pattern), with and without a camera and an altitude."""
     import cv2
 
+    from tests.detector.drawn import rings_with_strokes
+
     rng = np.random.default_rng(0)
     dets = [crossdet.Detector(fisheye.default_camera()), crossdet.Detector(None)]
     for k in range(24):
@@ -252,12 +254,7 @@ def test_never_raises_on_odd_valid_frames():
                             (int(rng.integers(1, 200)), int(rng.integers(1, 200))), float(rng.uniform(0, 180)), 0, 360,
                             int(rng.integers(0, 256)), int(rng.integers(-1, 20)))
         elif kind == 3:
-            img = np.full((480, 752), 230, np.uint8)
-            for _ in range(10):
-                c = (int(rng.integers(-100, 852)), int(rng.integers(-100, 580)))
-                r = int(rng.integers(3, 300))
-                cv2.circle(img, c, r, 20, max(1, r // 10))
-                cv2.line(img, (c[0] - r, c[1] - r), (c[0] + r, c[1] + r), 20, max(1, r // 10))
+            img = rings_with_strokes(rng)
         elif kind == 4:
             img = cv2.resize(rng.integers(0, 256, (12, 19), dtype=np.uint8), (752, 480), interpolation=cv2.INTER_NEAREST)
         else:
