@@ -522,7 +522,8 @@ def board_blob_candidates(gray: np.ndarray, box: tuple[int, int, int, int], para
         return []
     hist = np.cumsum(cv2.calcHist([np.ascontiguousarray(crop)], [0], None, [256], [0, 256]).ravel())
     p99 = int(np.searchsorted(hist, quantile * hist[-1]))  # the 99th percentile's gray level
-    b = (crop >= min(250.0, p99 - params.blob_margin)).astype(np.uint8)
+    # the pixels at or above the level (an integer image: above the level's ceiling less one), as 0 / 1
+    b = cv2.threshold(crop, math.ceil(min(250.0, p99 - params.blob_margin)) - 1, 1, cv2.THRESH_BINARY)[1]
     contours, _ = cv2.findContours(b, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     if work is not None:
         work.outlines(len(contours))

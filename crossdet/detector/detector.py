@@ -17,7 +17,7 @@ from .frame import as_altitude, as_gray, step_fraction
 from .params import DetectorParams
 from .rectify import ViewGeometry
 from .search import SEARCH_STAGES, Frame, _stage_name, board_sizes, early_entries, new_frame, plan, planned_stages, run
-from .threshold import BoardRegion, board_rois, bright_binary, fine_threshold, ring_level, ring_min_px, threshold
+from .threshold import BoardRegion, board_rois, bright_binary, bright_blobs, fine_threshold, ring_level, ring_min_px, threshold
 
 __all__ = ["Detector", "SEARCH_STAGES", "STAGES"]
 
@@ -135,8 +135,8 @@ class Detector:
         early: list = []
         if 0 in fr.levels:
             t1 = time.perf_counter()
-            fr.regions, fr.bright, fr.big_boards, fr.boards = self._fine_regions(fr.gray, fr.pyr, fr.altitude_m,
-                                                                                 merged=fr.merged)
+            fr.regions, fr.bright, fr.big_boards, fr.boards, fr.blobs = self._fine_regions(
+                fr.gray, fr.pyr, fr.altitude_m, merged=fr.merged)
             if "board_levels" in p.stages:
                 early = early_entries(fr.big_boards + [r for r in fr.regions if r is not None and r.holed],
                                       fr.levels, len(fr.pyr), p)
@@ -174,7 +174,7 @@ class Detector:
 
     def _fine_regions(self, gray: np.ndarray, pyr: list[np.ndarray],
                       altitude_m: float | None = None, *,
-                      merged: list | None = None) -> tuple[list, np.ndarray | None, list, list]:
+                      merged: list | None = None) -> tuple[list, np.ndarray | None, list, list, tuple | None]:
         """Where to search at full resolution, the half-resolution bright binary, boards too large for a
         region whose hole is a large ring (``board_rois(large=...)``), and every board region found (even
         when they are too many to narrow the search: the board-blob last resort looks at them): regions
@@ -182,19 +182,21 @@ class Detector:
         whole frame (``[None]``) when the regions do not narrow the search. With the
         altitude, only blobs from 0.15 to 3.5 times the board's size at nadir (off-axis and tilted
         boards look smaller, a board merged with a bright roof larger). ``merged`` receives the boxes of holed
-        blobs too large for a region (``board_rois(merged=...)``)."""
+        blobs too large for a region (``board_rois(merged=...)``). Last, the bright binary's blobs
+        (``bright_blobs``), for the stages that look at the blobs too large for a region."""
         p = self.params
         size = board_sizes(self.camera, altitude_m, p)
         if len(pyr) < 2 or (size is not None and size[0] >= size[1]):
-            return [None], None, [], []
+            return [None], None, [], [], None
         bright = bright_binary(pyr[1], p)
+        blobs = bright_blobs(bright)
         large: list = []
         rois = board_rois(pyr[1], p, gray.shape, size_px=size, bright=bright,
                           large=large if "board_levels" in p.stages else None,
-                          merged=merged if "split_boards" in p.stages else None)
+                          merged=merged if "split_boards" in p.stages else None, blobs=blobs)
         if not rois or sum((r.box[2] - r.box[0]) * (r.box[3] - r.box[1]) for r in rois) > p.max_roi_fraction * gray.size:
-            return [None], bright, large, rois
-        return rois, bright, large, rois
+            return [None], bright, large, rois, blobs
+        return rois, bright, large, rois, blobs
 
     def fine_binary(self, gray: np.ndarray, reg: BoardRegion | None,
                     bright: np.ndarray | None) -> tuple[tuple[int, int], np.ndarray]:

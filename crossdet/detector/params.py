@@ -21,9 +21,6 @@ SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "fr
                  "border", "full_frame")
 #: the stages run by default: all but
 #:
-#: - ``roof_blobs``, which finds 15 more of 3,743 frames (9 of them on held-out and fresh seeds: boards merged with
-#:   a bright roof, far or oblique; commit ``1aba9c0``) and costs 7.5-8.5% on frames without the pattern, which would
-#:   take them over ArUco's time (``docs/results.md``, *What each stage finds*);
 #: - ``narrow_boards``, ``wide`` and ``board_holes``: without them, alone or together, no frame's result changed on
 #:   3,743 frames (tuning, held-out and fresh seeds of every spec, the CMU photos; commit ``3da8b27``), the stages
 #:   after them finding what they found; they cost 6-8% (the first and last) and 5-6% (``wide``) on frames without
@@ -31,8 +28,11 @@ SEARCH_STAGES = ("roi", "quick_boards", "board_levels", "regions", "levels", "fr
 #: - ``full_frame``, which finds 5 and 4 more of the 87 and 86 positives of the oblique spec's tuning and held-out
 #:   seeds (boards merged with a bright roof, squeezed far off-axis) and costs 20% on frames without the pattern
 #:   (median, 200 negatives).
+#:
+#: ``roof_blobs`` (a board merged with a bright car roof) is on: on the 4,335 frame records it finds 7 frames, 6 of
+#: them on held-out and fresh seeds, for 5% of the time on the negatives sets (``docs/results.md``).
 DEFAULT_STAGES = tuple(s for s in SEARCH_STAGES
-                       if s not in ("roof_blobs", "narrow_boards", "wide", "board_holes", "full_frame"))
+                       if s not in ("narrow_boards", "wide", "board_holes", "full_frame"))
 #: the stages run only when the stages before them found nothing
 FALLBACKS = ("bars", "split_boards", "narrow_boards", "wide", "board_blobs", "roof_blobs", "board_holes",
              "board_hulls", "border", "full_frame")
@@ -140,7 +140,7 @@ class DetectorParams:
     roof_blob_max_px: float = 400.0  #: ``roof_blobs``: the bright blobs too large for a board region
     #: (``board_max_px``) up to this size (px; a board merged with a bright car roof): their brightest pixels,
     #: at most ``roof_top_px``, are the board (its level within ``blob_margin`` of theirs, so only with
-    #: ``board_blobs``); off by default (``DEFAULT_STAGES``)
+    #: ``board_blobs``)
     roof_top_px: float = 60.0     #: ... the board is among a blob box's brightest this many px (the board of the
     #: smallest ring, 7 px, covers about 50 px at 2:1 obliquity)
     board_ring_ratio: float = 0.68  #: ring outer diameter / board side (PATTERN.md, measured on real frames)

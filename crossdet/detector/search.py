@@ -106,6 +106,7 @@ class Frame:
     #: the board regions (``Detector.fine_regions``), computed when a stage first needs them
     regions: list | None = None
     bright: np.ndarray | None = None
+    blobs: tuple | None = None  #: ``threshold.bright_blobs(bright)``
     big_boards: list = field(default_factory=list)
     boards: list = field(default_factory=list)
     #: a ring hypothesis cut by the frame's border was verified (and failed): the ``bars`` stage runs only then
@@ -268,7 +269,7 @@ class RoofBlobStage(Stage):
         p = fr.params
         t1 = time.perf_counter()
         cands: list = []
-        for box in roof_blobs(fr.bright, p, fr.gray.shape):  # a blob in another's hole: the same boards twice
+        for box in roof_blobs(fr.bright, p, fr.gray.shape, blobs=fr.blobs):  # a blob in another's hole: the same boards twice
             if not fr.work.budget.spend(self.name, _blob_cost(box)):
                 break
             q = max(0.99, 1 - p.roof_top_px / _area(box))

@@ -11,7 +11,7 @@ import numpy as np
 from ._regions import blob_stats, keep_near_bright, region_boxes
 from .params import DetectorParams
 
-__all__ = ["pyramid", "threshold", "fine_threshold", "bright_binary", "board_rois", "roof_blobs", "BoardRegion",
+__all__ = ["pyramid", "threshold", "fine_threshold", "bright_binary", "bright_blobs", "board_rois", "roof_blobs", "BoardRegion",
            "levels_for_altitude", "nadir_level", "ring_level", "ring_min_px"]
 
 
@@ -118,20 +118,27 @@ SPLIT_MARGIN = 2
 ROOF_MAX_BLOBS = 4
 #: ... each box grown by this many full-resolution px on each side
 ROOF_MARGIN_PX = 8
+#: ... and no blob longer than this many times its width (a lane line, a kerb, a car's side in grazing light: a
+#: roof with a board on it is about as wide as long)
+ROOF_MAX_ELONGATION = 4.0
 
 
-def roof_blobs(bright: np.ndarray, params: DetectorParams, shape0: tuple[int, int]) -> list[tuple[int, int, int, int]]:
+def roof_blobs(bright: np.ndarray, params: DetectorParams, shape0: tuple[int, int], *,
+               blobs: tuple | None = None) -> list[tuple[int, int, int, int]]:
     """Boxes (full-resolution ``(x0, y0, x1, y1)``) of the half-resolution bright binary's blobs too large for a
     board region (longer side over ``params.board_max_px``) and up to ``params.roof_blob_max_px``: a board merged
-    with a bright car roof. Largest box first, at most ``ROOF_MAX_BLOBS``.
+    with a bright car roof. Largest box first, at most ``ROOF_MAX_BLOBS``. ``blobs``: ``bright_blobs(bright)``,
+    if the caller has it already.
 
-    >>> b = np.zeros((120, 200), np.uint8); b[10:20, 10:150] = 255; b[50:55, 10:20] = 255
+    >>> b = np.zeros((120, 200), np.uint8); b[10:60, 10:150] = 255  # a roof
+    >>> b[90:95, 10:20] = 255; b[100:104, 30:190] = 255  # a speck, a lane line
     >>> roof_blobs(b, DetectorParams(), (240, 400))
-    [(12, 12, 308, 48)]
+    [(12, 12, 308, 128)]
     """
-    bx0, by0, bw, bh = bright_blobs(bright)[:4]
+    bx0, by0, bw, bh = (bright_blobs(bright) if blobs is None else blobs)[:4]
     side = 2 * np.maximum(bw, bh)
-    keep = np.flatnonzero((side > params.board_max_px) & (side <= params.roof_blob_max_px))
+    keep = np.flatnonzero((side > params.board_max_px) & (side <= params.roof_blob_max_px)
+                           & (np.maximum(bw, bh) <= ROOF_MAX_ELONGATION * np.minimum(bw, bh)))
     keep = keep[np.argsort(-(bw[keep] * bh[keep]), kind="stable")][:ROOF_MAX_BLOBS]
     H, W = shape0
     m = ROOF_MARGIN_PX
@@ -142,7 +149,7 @@ def roof_blobs(bright: np.ndarray, params: DetectorParams, shape0: tuple[int, in
 def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int], *,
                size_px: tuple[float, float] | None = None, bright: np.ndarray | None = None,
                large: list | None = None, scale: int = 2, min_hole_px: float = 0.0,
-               merged: list | None = None) -> list[BoardRegion]:
+               merged: list | None = None, blobs: tuple | None = None) -> list[BoardRegion]:
     """Regions around small bright boards, most likely first (``BoardRegion``).
 
     A small pattern sits on a white board that is brighter than its surroundings:
@@ -163,13 +170,15 @@ def board_rois(half: np.ndarray, params: DetectorParams, shape0: tuple[int, int]
     board joined to a bright roof or a lane line (``split_binary`` cuts it off). Regions that overlap or lie
     less than ``params.roi_merge_gap_px`` apart are merged, repeatedly (the pieces of a board that its dark ring
     splits into separate bright blobs in small or grazing views); a merged region keeps the higher priority and
-    the larger hole. The sizing and merging are compiled (``_regions.region_boxes``).
+    the larger hole. The sizing and merging are compiled (``_regions.region_boxes``). ``blobs``:
+    ``bright_blobs(bright)``, if the caller has it already.
     """
     if bright is None:
         bright = bright_binary(half, params)
     H, W = shape0
     lo, hi = (params.board_min_px, params.board_max_px) if size_px is None else size_px
-    blobs = bright_blobs(bright)
+    if blobs is None:
+        blobs = bright_blobs(bright)
     boxes, holed, area, hole, m, lboxes, lhole, n_large = region_boxes(
         *blobs, lo / scale, hi / scale, float(params.board_max_px), int(scale), int(W), int(H),
         float(min_hole_px), large is not None, int(params.roi_merge_gap_px))

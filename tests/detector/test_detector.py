@@ -418,7 +418,8 @@ def test_the_board_blob_last_resort_also_looks_at_board_regions_too_many_to_narr
     """Rendered 13 px ring (the far spec, ``--seed 5``, frame 118): the board regions cover more than
     ``max_roi_fraction`` of the frame, so the whole frame is searched instead, and no outline fits the ring.
     The board-blob last resort still looks at those regions: the board's blob gives the ring, within 1 px;
-    without it (``without("board_blobs")``) and the holes fallback after it (which finds this ring too) the frame is missed."""
+    without it (``without("board_blobs")``) and the fallbacks after it that find this ring too (the holes, the roof
+    blobs) the frame is missed."""
     from crossdet.detector.threshold import pyramid
 
     from tests.helpers import dataset_frame
@@ -426,9 +427,10 @@ def test_the_board_blob_last_resort_also_looks_at_board_regions_too_many_to_narr
     img, lab = dataset_frame("far", 5, 118)
     cam = fisheye.default_camera()
     det = crossdet.Detector(cam)
-    regions, _, _, boards = det._fine_regions(img, pyramid(img, 5))
+    regions, _, _, boards, _ = det._fine_regions(img, pyramid(img, 5))
     assert regions == [None] and boards  # the whole frame is searched; the regions are still known
-    assert crossdet.Detector(cam, crossdet.DetectorParams().without("board_blobs", "board_holes", "board_hulls")).detect(img) == []
+    assert crossdet.Detector(cam, crossdet.DetectorParams().without("board_blobs", "board_holes", "board_hulls",
+                                                                    "roof_blobs")).detect(img) == []
     holes = crossdet.Detector(cam, crossdet.DetectorParams().without("board_blobs")).detect(img)
     assert holes and np.hypot(holes[0].center[0] - lab["center_px"][0], holes[0].center[1] - lab["center_px"][1]) < 1.5
     found = det.detect(img)

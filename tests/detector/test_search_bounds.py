@@ -193,7 +193,8 @@ def test_the_board_blobs_look_at_their_first_regions_only(monkeypatch):
     free = dict(max_work=10**6, max_stage_work=10**6, stage_work={})
     for n in (1, 6, 50):
         seen.clear()
-        crossdet.Detector(CAM, crossdet.DetectorParams(blob_max_regions=n, **free)).detect(img)
+        # (the roof-blob stage's boxes are not board regions: off here, so that only the board blobs are counted)
+        crossdet.Detector(CAM, crossdet.DetectorParams(blob_max_regions=n, **free).without("roof_blobs")).detect(img)
         assert 1 <= len(seen) <= n, (n, len(seen))
         if n == 50:
             assert len(seen) > 6  # the frame has more board regions than the default looks at
@@ -283,7 +284,7 @@ def test_the_full_frame_stage_finds_a_board_merged_with_a_bright_roof():
     """Oblique spec, tuning seed, frame 10: the board, squeezed 2:1 on a bright car roof, merges with it and no
     board region covers its ring; the opt-in ``full_frame`` stage (the whole frame at full resolution) finds it
     at the label, and a frame without the pattern gives nothing with it either. (By default ``split_boards``
-    finds it: ``tests/detector/test_split_boards.py``.)"""
+    finds it, and ``roof_blobs`` after it: ``tests/detector/test_split_boards.py``.)"""
     from dataclasses import replace
 
     from crossdet.detector.params import DEFAULT_STAGES
@@ -292,7 +293,7 @@ def test_the_full_frame_stage_finds_a_board_merged_with_a_bright_roof():
     assert "full_frame" not in DEFAULT_STAGES
     img, label = dataset_frame("oblique", 30, 10)
     cam = fisheye.default_camera()
-    p = crossdet.DetectorParams().without("split_boards")
+    p = crossdet.DetectorParams().without("split_boards", "roof_blobs")
     assert crossdet.Detector(cam, p).detect(img) == []
     found = crossdet.Detector(cam, replace(p, stages=p.stages | {"full_frame"})).detect(img)
     assert len(found) == 1 and found[0].stage == "full_frame"
@@ -304,10 +305,10 @@ def test_the_full_frame_stage_finds_a_board_merged_with_a_bright_roof():
 
 def test_stages_and_rescues_are_turned_on_and_off_by_name():
     p = crossdet.DetectorParams()
-    on = p.including("roof_blobs", "full_frame", "board_frame")
-    assert {"roof_blobs", "full_frame"} <= on.stages and "board_frame" in on.rescues
-    assert on.without("roof_blobs", "full_frame") == p  # back to the defaults
+    on = p.including("wide", "full_frame", "board_frame")
+    assert {"wide", "full_frame"} <= on.stages and "board_frame" in on.rescues
+    assert on.without("wide", "full_frame") == p  # back to the defaults
     assert p.without("snap").including("snap") == p
     with pytest.raises(ValueError, match="including: unknown stages or rescues \\['nope'\\]"):
-        p.including("roof_blobs", "nope")
+        p.including("wide", "nope")
     assert set(crossdet.DetectorParams().stages) == set(crossdet.detector.params.DEFAULT_STAGES)

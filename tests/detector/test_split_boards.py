@@ -84,7 +84,8 @@ def test_the_stage_is_a_default_fallback_with_its_own_share():
 @pytest.mark.parametrize("spec,seed,index", [("oblique", 30, 10), ("oblique", 1030, 52)])
 def test_a_board_merged_with_a_roof_and_a_lane_line_is_found(spec, seed, index):
     """Oblique spec, tuning seed frame 10 and held-out seed frame 52: the board on a bright roof joined to a lane
-    line, no board region holding it; ``split_boards`` finds it at the label, and nothing is found without it."""
+    line, no board region holding it; ``split_boards`` finds it at the label. Without it, ``roof_blobs`` (after it)
+    finds frame 10 by the board's brightest pixels; without both, nothing is found."""
     from tests.helpers import dataset_frame
 
     img, label = dataset_frame(spec, seed, index)
@@ -94,7 +95,9 @@ def test_a_board_merged_with_a_roof_and_a_lane_line_is_found(spec, seed, index):
     assert len(found) == 1 and found[0].stage == "split_boards"
     assert np.hypot(*(np.array(found[0].center) - label["center_px"])) < 0.2 * label["ring_diameter_px"]
     assert t["budget"]["per_stage"]["split_boards"] <= STAGE_WORK["split_boards"] + MAX_VERIFICATION
-    assert crossdet.Detector(cam, DetectorParams().without("split_boards")).detect(img) == []
+    later = crossdet.Detector(cam, DetectorParams().without("split_boards")).detect(img)
+    assert [f.stage for f in later] == (["roof_blobs"] if index == 10 else [])
+    assert crossdet.Detector(cam, DetectorParams().without("split_boards", "roof_blobs")).detect(img) == []
 
 
 @pytest.mark.render

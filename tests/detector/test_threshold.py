@@ -16,9 +16,8 @@ from tests.detector.drawn import small_ring_found
 def test_a_board_merged_with_a_bright_roof_is_the_roof_blob_s_brightest_pixels(seed, index):
     """A rendered frame of the default spec: a 9.5 px ring on a board clipped white on a bright car roof. Board and
     roof make one bright blob too large for a board region, and the ring leaves no outline. The roof-blob
-    fallback (off by default: it found none of the fresh positive frames it was measured on) takes the
-    blob's brightest 60 px for the board and finds the ring within 0.5 px; with it off, as by default, the frame is
-    lost."""
+    fallback takes the blob's brightest 60 px for the board and finds the ring within 0.5 px; with it off, the
+    frame is lost."""
     from crossdet.detector.params import SEARCH_STAGES
     from crossdet.detector.threshold import bright_binary, pyramid, roof_blobs
 
@@ -29,7 +28,9 @@ def test_a_board_merged_with_a_bright_roof_is_the_roof_blob_s_brightest_pixels(s
     p = DetectorParams()
     boxes = roof_blobs(bright_binary(pyramid(image, 2)[1], p), p, image.shape)
     assert any(x0 < cx < x1 and y0 < cy < y1 for x0, y0, x1, y1 in boxes)  # the ring is inside a roof blob
-    assert crossdet.Detector(fisheye.default_camera()).detect(image) == []
+    found = crossdet.Detector(fisheye.default_camera()).detect(image)
+    assert [f.stage for f in found] == ["roof_blobs"] and np.hypot(found[0].center[0] - cx, found[0].center[1] - cy) < 0.5
+    assert crossdet.Detector(fisheye.default_camera(), p.without("roof_blobs")).detect(image) == []
 
 
 @pytest.mark.render
@@ -442,7 +443,7 @@ def test_blobs_from_runs_are_opencvs_contours(seed):
 def test_roof_blobs_are_opencvs_components_of_roof_size(seed):
     """Random half-resolution bright binaries (roofs, boards, strips, specks): ``roof_blobs`` gives the boxes of
     OpenCV's 8-connected components whose longer side is over ``board_max_px`` and up to ``roof_blob_max_px``
-    at full resolution, grown by ``ROOF_MARGIN_PX`` and clipped to the frame, the largest boxes first, at most
+    at full resolution and at most four times their shorter side, grown by ``ROOF_MARGIN_PX`` and clipped to the frame, the largest boxes first, at most
     ``ROOF_MAX_BLOBS``."""
     from crossdet.detector.threshold import ROOF_MARGIN_PX, ROOF_MAX_BLOBS, roof_blobs
 
@@ -462,7 +463,7 @@ def test_roof_blobs_are_opencvs_components_of_roof_size(seed):
         n, _, st, _ = cv2.connectedComponentsWithStats(img, connectivity=8)
         want = []
         for x, y, w, h, _a in st[1:]:
-            if params.board_max_px < 2 * max(w, h) <= params.roof_blob_max_px:
+            if params.board_max_px < 2 * max(w, h) <= params.roof_blob_max_px and max(w, h) <= 4 * min(w, h):
                 want.append(((w * h), (max(0, 2 * x - m), max(0, 2 * y - m), min(752, 2 * (x + w) + m), min(480, 2 * (y + h) + m))))
         got = roof_blobs(img, params, (480, 752))
         assert len(got) == min(len(want), ROOF_MAX_BLOBS)
