@@ -69,7 +69,8 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     frame): then the outline's two longest runs off the border are taken for the two arcs (the outer one need cover
     only ``TWO_RUN_MIN_COVERAGE`` of its circumference there), and if the inner one is no arc (the cross joined to
     the ring breaks it up), the longest run alone may be the outer arc: an ellipse of at least 40 points covering
-    half its circumference.
+    half its circumference; or either of the two runs, around the other (``_arc_around_cross``,
+    ``params.cut_cross_arcs``).
     """
     off = (pts[:, 0] > 1) & (pts[:, 1] > 1) & (pts[:, 0] < W - 2) & (pts[:, 1] < H - 2)
     q = pts[off]
@@ -93,7 +94,37 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
                          inner_ratio=params.cut_inner_band)
     if got is None and runs and len(runs[-1]) >= 40:
         got = _ring_arcs(pts[runs[-1]], None, max_res, 0.5, max_axis_ratio=params.max_axis_ratio)
+    if got is None and len(runs) >= 2 and params.cut_cross_arcs:
+        got = _arc_around_cross(pts[runs[-2]], pts[runs[-1]], max_res, params.max_axis_ratio)
     return got
+
+
+#: ``_arc_around_cross``: the share of its circumference the outer arc must cover ...
+CROSS_ARC_MIN_COVERAGE = 0.4
+#: ... and the other run's radii (in the outer arc's unit-circle frame): its 10th percentile under the first value
+#: (the bars reach in toward the centre), its 75th over the second (the ring's inner edge, at 0.8 on MBZIRC's)
+CROSS_ARC_RADII = (0.5, 0.6)
+
+
+def _arc_around_cross(a: np.ndarray, b: np.ndarray, max_res: float, max_axis_ratio: float):
+    """``(outer arc, ellipse, residual)`` of a small ring cut near its centre whose cross is joined to it, or None.
+
+    The outline's two longest runs off the border (``a``, ``b``) are the ring's outer arc and, inside it, the ring's
+    inner edge with the bars' outlines reaching in from it toward the centre: that run can be the longer one, and it
+    is no arc (a ring 25 x 10 px squeezed at the bottom edge of a fisheye frame: 24 points outside, 26 inside). Either
+    run may be the outer arc: an ellipse covering ``CROSS_ARC_MIN_COVERAGE`` of its circumference, with every point
+    of the other run inside it, some of them well inside and most near it (``CROSS_ARC_RADII``). A sliver of
+    texture cut by the border has both edges close together and is refused.
+    """
+    lo, hi = CROSS_ARC_RADII
+    for outer, other in ((a, b), (b, a)):
+        got = _ring_arcs(outer, None, max_res, CROSS_ARC_MIN_COVERAGE, max_axis_ratio=max_axis_ratio)
+        if got is None:
+            continue
+        rho = _radii(other, got[1])
+        if rho.max() < 1.0 and percentile(rho, 10) < lo and percentile(rho, 75) > hi:
+            return got
+    return None
 
 
 #: ``_occluded_ring``: the least ring (level-0 px, the outline's box) taken for one broken by something across it,

@@ -229,6 +229,8 @@ class DetectorParams:
     border_band_px: int = 40      #: ``border``: the bands along the frame's edges searched at full resolution for
     #: rings cut by the edge (or touching it) that no board region holds, this many px deep: the part in view of a
     #: ring that ``ring_level`` leaves at full resolution (under 36 px across) with its centre in view
+    cut_cross_arcs: bool = True   #: a ring cut near its centre whose outline's two runs off the border are its
+    #: outer arc and, inside it, its inner edge with the bars joined (``candidates._arc_around_cross``)
     occluded_rings: bool = True   #: in a board region, an outline about the size of the board's hole may be a
     #: ring broken where something lighter lies across it (a hand on the board): a C of two nested arcs
     #: (``candidates._occluded_ring``)
@@ -262,6 +264,8 @@ class DetectorParams:
         mp = self.bars_max_points
         if isinstance(mp, bool) or not isinstance(mp, int) or mp < 1:
             raise ValueError(f"bars_max_points must be an integer >= 1, got {mp!r}")
+        if not isinstance(self.cut_cross_arcs, bool):
+            raise ValueError(f"cut_cross_arcs must be True or False, got {self.cut_cross_arcs!r}")
         if not isinstance(self.occluded_rings, bool):
             raise ValueError(f"occluded_rings must be True or False, got {self.occluded_rings!r}")
         if not isinstance(self.bars_edge_arms, bool):

@@ -71,3 +71,56 @@ def test_a_squeezed_ring_cut_by_the_top_edge_is_found_by_the_border_stage():
     assert np.hypot(*(np.array(found[0].center) - c)) < 1.0
     without = crossdet.Detector(cam, crossdet.DetectorParams().without("border")).detect(img)
     assert not any(np.hypot(*(np.array(d.center) - c)) < 3 for d in without)
+
+
+def _half_ellipse(cx, cy, a, b, n, *, scale=1.0, lo=0.0, hi=np.pi):
+    t = np.linspace(lo, hi, n)
+    return np.column_stack([cx + scale * a * np.cos(t), cy - scale * b * np.sin(t)])
+
+
+def test_an_outer_arc_around_the_bars_is_a_cut_ring_and_a_sliver_is_not():
+    """``_arc_around_cross`` on the two runs of a drawn outline, a ring 25 x 10 px cut at its centre by the bottom
+    edge: the outer arc (24 points) and, inside it, the inner edge (0.8 of the size) with two bars reaching in to
+    0.1 of the radius (26 points, the longer run, no arc). Either order gives the outer ellipse, its centre within
+    0.3 px and its axes within 5 %. A sliver of texture (its other edge at 0.85-0.95 of the radius), a run that
+    leaves the arc (a point at 1.1) and no run inside it at all give nothing."""
+    from crossdet.detector.candidates import _arc_around_cross
+
+    p = crossdet.DetectorParams()
+    outer = _half_ellipse(50.0, 40.0, 12.5, 5.0, 24)
+    edge = _half_ellipse(50.0, 40.0, 12.5, 5.0, 14, scale=0.8, lo=0.15, hi=np.pi - 0.15)
+    bars = np.concatenate([np.linspace(edge[0], [50.0 + 1.2, 40.0 - 0.2], 6), np.linspace(edge[-1], [50.0 - 1.2, 40.0 - 0.2], 6)])
+    inner = np.concatenate([edge, bars])
+    assert len(inner) > len(outer)
+    for a, b in ((outer, inner), (inner, outer)):
+        got = _arc_around_cross(a, b, p.max_fit_residual, p.max_axis_ratio)
+        assert got is not None
+        (x, y), axes, _ = got[1]
+        assert np.hypot(x - 50.0, y - 40.0) < 0.3
+        assert abs(max(axes) / 25.0 - 1) < 0.05 and abs(min(axes) / 10.0 - 1) < 0.05
+    sliver = _half_ellipse(50.0, 40.0, 12.5, 5.0, 26, scale=0.9)
+    sliver[::2] = _half_ellipse(50.0, 40.0, 12.5, 5.0, 26, scale=0.85)[::2]
+    assert _arc_around_cross(outer, sliver, p.max_fit_residual, p.max_axis_ratio) is None
+    leaves = inner.copy()
+    leaves[3] = [50.0, 40.0 - 1.1 * 5.0]
+    assert _arc_around_cross(outer, leaves, p.max_fit_residual, p.max_axis_ratio) is None
+    far = inner + [40.0, 0.0]
+    assert _arc_around_cross(outer, far, p.max_fit_residual, p.max_axis_ratio) is None
+
+
+@pytest.mark.render
+@pytest.mark.camera_faces
+def test_a_ring_cut_at_its_centre_whose_bars_join_it_is_found_from_its_outer_arc():
+    """Frame 84 of the oblique spec's tuning seed as datasets render it now: a ring 25 x 10 px 76 degrees off-axis,
+    its centre 2 px above the bottom edge. Its outline's run inside (the inner edge and the bars) is longer than its
+    outer arc and no arc itself; the outer arc around it gives the hypothesis, which the ``border`` stage verifies at
+    the label. With ``cut_cross_arcs`` off it is missed."""
+    from tests.helpers import dataset_camera, dataset_frame
+
+    img, lab = dataset_frame("oblique", 30, 84)
+    c = np.array(lab["center_px"])
+    assert lab["in_view"] == "partial" and c[1] > 470
+    cam = dataset_camera("oblique")
+    found = crossdet.Detector(cam).detect(img)
+    assert [d.stage for d in found] == ["border"] and np.hypot(*(np.array(found[0].center) - c)) < 1.0
+    assert crossdet.Detector(cam, crossdet.DetectorParams(cut_cross_arcs=False)).detect(img) == []

@@ -167,6 +167,7 @@ BAD_PARAMS = [
     ("hole_board_block_size", (2, 8, -1, 7.0)),
     ("model_max_px", (-1.0, "16")),
     ("model_z", (0, -2.0, "6")),
+    ("cut_cross_arcs", (1, "yes", None)),
 ]
 
 
