@@ -44,8 +44,9 @@ RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "shade", "
 #: seeds of oblique, descent and perspective) and the CMU photos: about 1.3 times the most any stage needed
 #: (quick boards 111, board levels 103, regions 390, levels 744, frame 972, region hulls 539, wide 394, board blobs
 #: 781, board hulls 413, narrow boards 72), 150 for ``board_holes``, which found none of them; 220 for ``border``
-#: (its 9 finds on 3,743 frames needed 50-167)
-STAGE_WORK = {"roi": 900, "quick_boards": 150, "board_levels": 150, "regions": 500, "levels": 950, "frame": 1300,
+#: (its 9 finds on 3,743 frames needed 50-167). ``regions``: 650, since a ring cut by the top edge on generator 2's
+#: frames (``obl777`` 156) needed 574 (13 of the 4,335 frame records spend 480 or more there)
+STAGE_WORK = {"roi": 900, "quick_boards": 150, "board_levels": 150, "regions": 650, "levels": 950, "frame": 1300,
               "region_hulls": 700, "narrow_boards": 150, "wide": 520, "board_blobs": 1000, "roof_blobs": 500,
               "board_holes": 150, "board_hulls": 540, "border": 220, "bars": 200,
               "split_boards": 130}

@@ -312,3 +312,26 @@ def test_stages_and_rescues_are_turned_on_and_off_by_name():
     with pytest.raises(ValueError, match="including: unknown stages or rescues \\['nope'\\]"):
         p.including("wide", "nope")
     assert set(crossdet.DetectorParams().stages) == set(crossdet.detector.params.DEFAULT_STAGES)
+
+
+@pytest.mark.render
+@pytest.mark.camera_faces
+def test_the_regions_share_holds_a_ring_cut_by_the_top_edge_behind_a_large_false_one():
+    """Oblique spec, seed 777, frame 156 as datasets render it now: a ring 29 x 12 px cut by the top edge, its board
+    region's binary traced after a larger outline that fails. The ``regions`` stage reaches it at 574 units, within
+    its share (``STAGE_WORK["regions"]``, 650); at a share of 500 it is not reached and no later stage finds it.
+    The frame's own budget (``max_work``) is the same either way."""
+    from tests.helpers import dataset_camera, dataset_frame
+
+    from crossdet.detector.params import STAGE_WORK
+
+    img, lab = dataset_frame("oblique", 777, 156)
+    c = np.array(lab["center_px"])
+    assert lab["in_view"] == "partial" and c[1] < 5
+    cam = dataset_camera("oblique")
+    t: dict = {}
+    found = crossdet.Detector(cam).detect(img, timings=t)
+    assert [d.stage for d in found] == ["regions"] and np.hypot(*(np.array(found[0].center) - c)) < 1.5
+    assert 500 < t["budget"]["per_stage"]["regions"] <= STAGE_WORK["regions"]
+    small = {**STAGE_WORK, "regions": 500}
+    assert crossdet.Detector(cam, crossdet.DetectorParams(stage_work=small)).detect(img) == []
