@@ -174,6 +174,8 @@ class DetectorParams:
     #: fitted to the gray levels (``verify.model``); also a ring cut by the border whose minor axis is under
     #: ``closing_max_px`` (the pixels inside the frame fitted)
     model_z: float = 6.0          #: ... the cross (both bars) this many standard errors deep
+    model_motion_px: tuple[float, ...] = (2.0, 3.0, 4.0)  #: ... its final fits also with these motion blurs (px, a
+    #: line's length; four directions each, ``verify.model.MODEL_MOTION_DEG``); ``()`` for the isotropic blurs only
     model_min_score: float = 0.45  #: ... and a ring found by that fit alone must score this much (on default seeds
     #: 0-7 and far 5 and 7 the 66 patterns it found scored 0.49 and up; noise on a car body beside a blank board 0.41)
     max_area_ratio: float = 3.0   #: closing: largest / smallest of the four areas
@@ -369,6 +371,10 @@ class DetectorParams:
         if isinstance(self.ink_level, bool) or not (isinstance(self.ink_level, (int, float)) and 0 < self.ink_level < 0.5):
             raise ValueError(f"ink_level must be in (0, 0.5) of the ring's contrast (turn ink_level off in rescues), "
                              f"got {self.ink_level!r}")
+        mm = self.model_motion_px
+        if not (isinstance(mm, tuple) and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                and math.isfinite(v) and 0 < v <= 20 for v in mm)):
+            raise ValueError(f"model_motion_px must be a tuple of blur lengths in (0, 20] px, got {mm!r}")
         if not (isinstance(self.model_z, (int, float)) and self.model_z > 0):
             raise ValueError(f"model_z must be a positive number of standard errors, got {self.model_z!r}")
         for name in ("small_precheck_contrast", "large_precheck_contrast"):
@@ -446,7 +452,7 @@ class DetectorParams:
         if unknown:
             raise ValueError(f"unknown DetectorParams keys: {unknown}")
         d = dict(data)
-        for k in ("variants", "bar_width_range", "cut_inner_ratio", "bars_levels"):
+        for k in ("variants", "bar_width_range", "cut_inner_ratio", "bars_levels", "model_motion_px"):
             if k in d:
                 d[k] = tuple(d[k])
         if "pattern" in d:

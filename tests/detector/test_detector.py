@@ -535,7 +535,9 @@ def test_a_thin_cut_ring_on_a_board_at_the_frame_s_edge_is_found_at_full_resolut
     ``--seed 0``, frame 39): half the ring is off the frame and its stroke across the squeeze is a pixel or two
     wide, broken up on the coarse levels where cut rings are looked for. Its board region
     reaches the frame's edge, and there cut rings are looked for at full resolution too
-    (``partial_in_regions``): found within 3 px by the lines variant; without that it is missed."""
+    (``partial_in_regions``): found within 3 px by the lines variant. Without that, a coarse level's outline of
+    it, whose run inside (the inner edge with the bars) is longer than its outer arc, still gives the hypothesis
+    (``cut_cross_arcs``), within 3 px too; without both it is missed."""
     from tests.helpers import dataset_frame
 
     img, lab = dataset_frame("partial", 0, 39)
@@ -544,8 +546,11 @@ def test_a_thin_cut_ring_on_a_board_at_the_frame_s_edge_is_found_at_full_resolut
     assert found and found[0].variant == "lines"
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 3.0
     coarse = crossdet.DetectorParams(partial_in_regions=False)
+    (arc,) = crossdet.Detector(fisheye.default_camera(), coarse).detect(img)
+    assert arc.stage == "levels" and np.hypot(arc.center[0] - lab["center_px"][0], arc.center[1] - lab["center_px"][1]) < 3.0
+    neither = crossdet.DetectorParams(partial_in_regions=False, cut_cross_arcs=False)
     assert not any(np.hypot(d.center[0] - lab["center_px"][0], d.center[1] - lab["center_px"][1]) < 15
-                   for d in crossdet.Detector(fisheye.default_camera(), coarse).detect(img))
+                   for d in crossdet.Detector(fisheye.default_camera(), neither).detect(img))
 
 
 @pytest.mark.render
@@ -712,8 +717,10 @@ def test_a_faint_small_ring_passes_the_precheck_by_its_bilinear_mean(spec, seed,
 
     img, lab = dataset_frame(spec, seed, index)
     assert crossdet.Detector(fisheye.default_camera()).detect(img)
-    # the board-blob last resort finds these frames too: off, so that the precheck alone is tested
-    det = crossdet.Detector(fisheye.default_camera(), crossdet.DetectorParams().without("board_blobs"))
+    # the board-blob last resort finds these frames too, and the model test's motion blurs from other outlines:
+    # off, so that the precheck alone is tested
+    det = crossdet.Detector(fisheye.default_camera(),
+                            crossdet.DetectorParams(model_motion_px=()).without("board_blobs"))
     found = det.detect(img)
     assert found and np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 1.0
     saved = P._smooth_ring_contrast

@@ -227,7 +227,10 @@ def test_a_ring_found_by_the_model_fit_alone_must_score_model_min_score(monkeypa
 
     image, label = dataset_frame("default", 0, 26)
     cam = fisheye.default_camera()
-    (found,) = crossdet.Detector(cam).detect(image)
+    # the isotropic blurs only: with the motion blurs (``model_motion_px``) the faint test's small cross passes the
+    # model's check too, and the ring is no longer one the model fit alone finds
+    iso = crossdet.DetectorParams(model_motion_px=())
+    (found,) = crossdet.Detector(cam, iso).detect(image)
     assert np.hypot(*np.subtract(found.center, label["center_px"])) < 1.0 and 0.45 < found.score < 0.6
     real, seen = chain.verify_model, []
 
@@ -239,8 +242,8 @@ def test_a_ring_found_by_the_model_fit_alone_must_score_model_min_score(monkeypa
         return replace(ev, evidence=ev.evidence - 2 * (found.score - 0.40))
 
     monkeypatch.setattr(chain, "verify_model", weaker)
-    assert crossdet.Detector(cam).detect(image) == [] and seen
-    (kept,) = crossdet.Detector(cam, crossdet.DetectorParams(model_min_score=0.35)).detect(image)
+    assert crossdet.Detector(cam, iso).detect(image) == [] and seen
+    (kept,) = crossdet.Detector(cam, replace(iso, model_min_score=0.35)).detect(image)
     assert kept.score == pytest.approx(0.40, abs=0.01) and kept.center == found.center
 
 
@@ -355,3 +358,80 @@ def test_a_squeezed_ring_cut_by_the_top_edge_is_found_by_the_model_fit():
     found = crossdet.Detector(cam).detect(img)
     assert len(found) == 1 and np.hypot(*np.subtract(found[0].center, label["center_px"])) < 1.0
     assert crossdet.Detector(cam, DetectorParams().without("model")).detect(img) == []
+
+
+def _smeared(img: np.ndarray, length: float, deg: float) -> np.ndarray:
+    """``img`` smeared along a line ``length`` px long at ``deg`` degrees, drawn as the renderer draws its motion
+    blur (``render.effects``: a line of samples, each rounded to the nearest kernel pixel)."""
+    n = int(np.ceil(length)) | 1
+    k = np.zeros((n, n), np.float32)
+    c, a = (n - 1) / 2, np.radians(deg)
+    for t in np.linspace(-length / 2, length / 2, 4 * n):
+        k[int(round(c + t * np.sin(a))), int(round(c + t * np.cos(a)))] += 1
+    return cv2.filter2D(img.astype(np.float32), -1, k / k.sum(), borderType=cv2.BORDER_REFLECT)
+
+
+def _motion_case(seed: int, length: float, deg: float, **kw):
+    """A 10 px pattern squeezed to 0.65 along 20 degrees (a tilted board) smeared by a motion of ``length`` px at
+    ``deg``, then noise of 3; its outer ellipse (cv2 form) as drawn."""
+    img, ell, *_ = _tiny_pattern(major=10.0, seed=seed, noise=0.0, size=48, **kw)
+    img = _smeared(img, length, deg) + np.random.default_rng(seed + 100).normal(0, 3.0, img.shape)
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8), ell
+
+
+def _model_with(img, ell, params):
+    view = ViewGeometry(None, None).virtual(ell[0])
+    return verify_model(img, Patch(img, view, ell, 14, extent=1.75), params, major_px=max(ell[1]))
+
+
+def test_model_finds_a_small_ring_smeared_by_motion():
+    """A 10 px ring on a tilted board smeared 3 and 4 px by a motion between the directions fitted (20, 65, 110, 155
+    degrees; four seeds each): every one is found with the motion blurs (``model_motion_px``), 6 of the 32 are
+    lost without them. A motion of 2 px: all 16 either way."""
+    on, off = DetectorParams(), DetectorParams(model_motion_px=())
+    found = {True: 0, False: 0}
+    for length in (3.0, 4.0):
+        for deg in (20.0, 65.0, 110.0, 155.0):
+            for seed in range(4):
+                img, ell = _motion_case(seed, length, deg)
+                found[True] += _model_with(img, ell, on) is not None
+                found[False] += _model_with(img, ell, off) is not None
+    assert found[True] == 32 and found[False] == 26, found
+    for deg in (20.0, 65.0, 110.0, 155.0):
+        for seed in range(4):
+            img, ell = _motion_case(seed, 2.0, deg)
+            assert _model_with(img, ell, on) is not None and _model_with(img, ell, off) is not None
+
+
+@pytest.mark.parametrize("kind", ["ring only", "one bar", "line across", "cross only", "ring and blob", "blank",
+                                  "texture", "grey ring", "grey cross"])
+def test_model_rejects_what_is_not_the_pattern_when_smeared_by_motion(kind):
+    """The look-alikes of ``test_model_rejects_what_is_not_the_pattern``, smeared 3 px in four directions: the
+    motion blurs fitted make none of them a pattern."""
+    kw = {"ring only": dict(bars=0), "one bar": dict(bars=1), "line across": dict(bars=1, line=True),
+          "cross only": dict(ring=False), "ring and blob": dict(bars=0, blob=True), "blank": dict(ring=False, bars=0),
+          "texture": dict(ring=False, bars=0, texture=25.0), "grey ring": dict(ring_ink=0.35),
+          "grey cross": dict(bar_ink=0.3)}[kind]
+    hits = 0
+    for deg in (0.0, 45.0, 100.0, 150.0):
+        for seed in range(4):
+            img, ell = _motion_case(seed, 3.0, deg, **kw)
+            hits += _model_with(img, ell, DetectorParams()) is not None
+    assert hits == 0
+
+
+@pytest.mark.render
+@pytest.mark.camera_faces
+def test_a_small_ring_blurred_by_the_drones_motion_is_found_by_the_motion_fit():
+    """The default spec's tuning seed, frame 26, as datasets render it now: an 11 px ring 57 degrees off-axis with
+    1.7 px of motion blur. The model test finds it with a motion blur fitted, at the label; without
+    (``model_motion_px=()``), the frame is missed."""
+    import crossdet
+    from tests.helpers import dataset_camera
+
+    img, lab = dataset_frame("default", 0, 26)
+    assert lab["blur_px"] > 1.5 and lab["ring_diameter_px"] < 12
+    cam = dataset_camera("default")
+    found = crossdet.Detector(cam).detect(img)
+    assert len(found) == 1 and np.hypot(*(np.array(found[0].center) - lab["center_px"])) < 1.5
+    assert crossdet.Detector(cam, DetectorParams(model_motion_px=())).detect(img) == []

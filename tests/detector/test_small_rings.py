@@ -157,9 +157,10 @@ def test_a_snapped_small_outline_gets_the_ring_s_shape(seed, index, monkeypatch)
     """Rendered frames of the default spec: a 10-12 px ring whose outline, moved and scaled onto the ring
     (``snap_ring``), is still off in shape (turned or squeezed by a few degrees or a tenth), so its 1 px strokes
     fall off the hypothesis' annulus. Fitting the shape too (``_snap_shape``) finds the ring within 0.5 px; without
-    it the frame is lost."""
+    it the frame is lost (with the model test's isotropic blurs only: its motion blurs find the ring from the
+    unfitted shape too)."""
     image = small_ring_found("default", seed, index)
-    fixed = DetectorParams(snap_shape_turn_deg=0.0, snap_shape_squeeze=0.0)
+    fixed = DetectorParams(snap_shape_turn_deg=0.0, snap_shape_squeeze=0.0, model_motion_px=())
     assert crossdet.Detector(fisheye.default_camera(), fixed).detect(image) == []
 
 

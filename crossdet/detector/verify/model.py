@@ -13,13 +13,18 @@ from ..rectify import Patch
 from ._pattern_fit import PHI_TABLE, pattern_fit, pattern_search, pattern_shape
 from .levels import CLIPPED_WHITE, CrossEvidence
 
-__all__ = ["MODEL_PSF_FIT_PX", "MODEL_PSF_PX", "verify_model"]
+__all__ = ["MODEL_MOTION_DEG", "MODEL_MOTION_MAX_RESIDUAL", "MODEL_PSF_FIT_PX", "MODEL_PSF_PX", "verify_model"]
 
 
 #: the image's blur (Gaussian sigma, px) that ``verify_model`` searches with, besides each pixel's own area; the
 #: best hypothesis is fitted again with each of ``MODEL_PSF_FIT_PX`` and the one that fits best is judged
 MODEL_PSF_PX = 0.5
 MODEL_PSF_FIT_PX = (0.2, 0.35, 0.5, 0.7, 0.9)
+#: ... and with each motion blur of ``DetectorParams.model_motion_px`` in these directions (degrees in the image):
+#: a line ``L`` px long, fitted as a Gaussian of its variance ``L**2 / 12`` along it on top of ``MODEL_PSF_PX``
+MODEL_MOTION_DEG = (0.0, 45.0, 90.0, 135.0)
+#: ... a motion blur's fit is judged only when its residual is at most this share of the isotropic blurs' best
+MODEL_MOTION_MAX_RESIDUAL = 0.9
 #: ... its first search: the cross's rotation in 3 degree steps; then +-1.5 degrees with the centre shifted
 #: by up to 0.08 ring radii in eight directions; then the scale (``_MODEL_SCALES``, of the outline's ellipse)
 _MODEL_THETAS = np.radians(np.arange(0.0, 90.0, 3.0))
@@ -46,11 +51,11 @@ def _pixels_to_unit(p: Patch, px: np.ndarray) -> np.ndarray:
 
 
 def _model_pixels(gray: np.ndarray, p: Patch, major_px: float, extent: float = 1.15):
-    """The image pixels near a ring for ``verify_model``: ``(u, y, nbr, JJ)`` with ``u`` their unit coordinates
+    """The image pixels near a ring for ``verify_model``: ``(u, y, nbr, J)`` with ``u`` their unit coordinates
     (N x 2), ``y`` their gray levels, ``nbr`` each one's right and lower neighbour among them (N x 2 row indices,
-    -1: none) and ``JJ`` the covariance in unit coordinates (2 x 2) of an isotropic image blur of 1 px^2
-    (``J J^T``, ``J`` the unit coordinates' Jacobian at the centre); None when the ring's centre is off the lens'
-    field."""
+    -1: none) and ``J`` the unit coordinates' Jacobian at the centre (2 x 2, unit coordinates per image pixel: an
+    image blur of covariance ``S`` is ``J S J^T`` in unit coordinates); None when the ring's centre is off the
+    lens' field."""
     ctr = p.to_pixels(np.array([[p.c, p.c]]))[0]
     if not np.isfinite(ctr).all():
         return None
@@ -79,7 +84,7 @@ def _model_pixels(gray: np.ndarray, p: Patch, major_px: float, extent: float = 1
     down = np.full(idx.shape, -1, np.int64)
     down[:-1, :] = idx[1:, :]
     nbr = np.column_stack([right.ravel()[sel], down.ravel()[sel]])
-    return np.ascontiguousarray(u[sel]), y, nbr, J @ J.T
+    return np.ascontiguousarray(u[sel]), y, nbr, J
 
 
 @lru_cache(maxsize=8)
@@ -87,6 +92,21 @@ def _shape(shape: Proportions) -> np.ndarray:
     """The fit kernels' pattern (``pattern_shape``) of a pattern's proportions, made once."""
     out = pattern_shape(shape.inner, shape.bar_half, shape.tip)
     out.setflags(write=False)
+    return out
+
+
+def _fit_blurs(J: np.ndarray, motion_px: tuple[float, ...] = (), *, motion_only: bool = False) -> list[np.ndarray]:
+    """The blurs ``verify_model``'s final fits try, as covariances in unit coordinates (``J``: unit coordinates per
+    image pixel): each isotropic one of ``MODEL_PSF_FIT_PX`` (unless ``motion_only``), then each motion of
+    ``motion_px`` in each direction of ``MODEL_MOTION_DEG`` (a pixel's box, ``MODEL_PSF_PX`` and a line ``L`` px
+    long: variance ``L**2 / 12`` along it)."""
+    JJ = J @ J.T
+    out = [] if motion_only else [(psf ** 2 + 1.0 / 12.0) * JJ for psf in MODEL_PSF_FIT_PX]
+    base = (MODEL_PSF_PX ** 2 + 1.0 / 12.0) * np.eye(2)
+    for L in motion_px:
+        for a in np.radians(MODEL_MOTION_DEG):
+            d = np.array([math.cos(a), math.sin(a)])
+            out.append(J @ (base + (L * L / 12.0) * np.outer(d, d)) @ J.T)
     return out
 
 
@@ -104,7 +124,10 @@ def verify_model(gray: np.ndarray, p: Patch, params: DetectorParams, *, major_px
     ellipse is often a few percent off); the best hypothesis is the one whose two bars together are the most
     significant. It is fitted again with each blur of ``MODEL_PSF_FIT_PX`` and judged with the one that fits
     best, the bars' arms (0.3-0.76 ring radii out) and their crossing fitted apart, so that a blob in the middle
-    is not taken for two bars.
+    is not taken for two bars. When that is no pattern, the same with each motion blur of
+    ``params.model_motion_px`` in four directions (``MODEL_MOTION_DEG``: a drone moving or turning during the
+    exposure smears a small ring along one direction; a Gaussian of the line's variance along it stands in for
+    the line), judged only if it fits clearly better (``MODEL_MOTION_MAX_RESIDUAL``).
 
     A cross needs: the bars together ``params.model_z`` standard errors deep, the ring 5 and each bar's arms 3
     (each discounted for residuals correlated between neighbouring pixels, as a texture's are and sensor noise's
@@ -120,7 +143,8 @@ def verify_model(gray: np.ndarray, p: Patch, params: DetectorParams, *, major_px
     got = _model_pixels(gray, p, major_px, params.model_extent)
     if got is None:
         return None
-    u, y, nbr, JJ = got
+    u, y, nbr, J = got
+    JJ = J @ J.T
     if len(y) < 24:
         return None
     cov = (MODEL_PSF_PX ** 2 + 1.0 / 12.0) * JJ  # (a pixel's area: a box of variance 1/12)
@@ -140,15 +164,35 @@ def verify_model(gray: np.ndarray, p: Patch, params: DetectorParams, *, major_px
     if pattern_search(u, y, c00, c01, c11, hyps, PHI_TABLE, shape, out) < 0:
         return None
     # the blur that fits best: the depths (gray levels of full cover) scale with it
-    one, fit, best = np.array([[out[0], out[1], out[2], out[14]]]), np.empty(16), None
-    for psf in MODEL_PSF_FIT_PX:
-        cov = (psf ** 2 + 1.0 / 12.0) * JJ
+    one = np.array([[out[0], out[1], out[2], out[14]]])
+    # judged with the isotropic blur that fits best; when that is no pattern, with the motion blur that fits best,
+    # if it fits clearly better (a shade or a grey stroke, fitted with a motion blur, comes out deeper: it must not
+    # pass for black ink where the isotropic fit is the better one)
+    iso = _best_fit(u, y, nbr, _fit_blurs(J), one, shape)
+    if iso is None:
+        return None
+    ev = _judge(iso, p, params)
+    if ev is not None or not params.model_motion_px:
+        return ev
+    moved = _best_fit(u, y, nbr, _fit_blurs(J, params.model_motion_px, motion_only=True), one, shape)
+    if moved is None or moved[11] > MODEL_MOTION_MAX_RESIDUAL * iso[11]:
+        return None
+    return _judge(moved, p, params)
+
+
+def _best_fit(u, y, nbr, covs: list[np.ndarray], one: np.ndarray, shape: np.ndarray) -> np.ndarray | None:
+    """``pattern_fit``'s output (16) for the hypothesis ``one`` with the blur of ``covs`` whose residual is the
+    smallest, or None (none is determined, or ``covs`` is empty)."""
+    fit, best = np.empty(16), None
+    for cov in covs:
         if pattern_fit(u, y, nbr, float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 1]), one, PHI_TABLE, shape, fit) >= 0 \
                 and (best is None or fit[11] < best[11]):
             best = fit.copy()
-    if best is None:
-        return None
-    out = best
+    return best
+
+
+def _judge(out: np.ndarray, p: Patch, params: DetectorParams) -> CrossEvidence | None:
+    """``verify_model``'s tests of a final fit (``pattern_fit``'s output): a cross, or None."""
     theta, sx, sy, white, ring, arms1, arms2, t_ring, t1, t2, t_cross, _, _, _, _, rho = (float(v) for v in out)
     # residuals correlated between neighbours (a texture, not sensor noise): fewer independent pixels, smaller
     # t values (an AR(1) series' effective sample size, n (1 - rho) / (1 + rho))
