@@ -44,8 +44,8 @@ import numpy as np
 
 from .proportions import Proportions
 
-__all__ = ["BAR_TO_BOARD", "BarCross", "arms", "bar_crosses", "bar_width_ratio", "crossing_points", "dark_binary",
-           "four_arms", "refine_center", "ring_ellipse", "ring_points"]
+__all__ = ["BAR_TO_BOARD", "BarCross", "arms", "bar_crosses", "bar_samples", "bar_width_ratio", "crossing_points",
+           "dark_binary", "four_arms", "refine_center", "ring_ellipse", "ring_points"]
 
 #: rays cast from a crossing
 N_RAYS = 72
@@ -478,18 +478,25 @@ def _bar_axis(img: np.ndarray, c, angle: float, width: float, reach: float, *, s
     return out
 
 
-def bar_width_ratio(img: np.ndarray, c, width: float, angles, lengths) -> float | None:
+def bar_samples(img: np.ndarray, c, width: float, angles, lengths) -> list[list[tuple[float, float, float]]]:
+    """Per bar (arms 0 and 2, arms 1 and 3): the ``(x, y, run width px)`` of the middles of its arms' dark runs on
+    ``img`` (``_bar_axis``), what ``refine_center`` and ``bar_width_ratio`` measure."""
+    return [[q for j in (k, k + 2) for q in _bar_axis(img, c, angles[j], width, max(1.5 * width, 0.8 * lengths[j]))]
+            for k in (0, 1)]
+
+
+def bar_width_ratio(img: np.ndarray, c, width: float, angles, lengths, *,
+                    samples: list | None = None) -> float | None:
     """The wider bar's width over the narrower's (each the median dark run across its two arms, as
     ``refine_center`` samples them on ``img``), or None when a bar has no such run. The pattern's two bars are
     printed alike; measured 1.0-1.44 on the rendered close views, up to 1.9 on drawn views 1 m away tilted 35
-    degrees (the bars' far ends are farther away)."""
+    degrees (the bars' far ends are farther away). ``samples``: ``bar_samples(...)`` of the same arguments, if
+    the caller has them."""
     bars = []
-    for k in (0, 1):
-        runs = [w for j in (k, k + 2)
-                for *_, w in _bar_axis(img, c, angles[j], width, max(1.5 * width, 0.8 * lengths[j]))]
+    for runs in bar_samples(img, c, width, angles, lengths) if samples is None else samples:
         if not runs:
             return None
-        bars.append(float(np.median(runs)))
+        bars.append(float(np.median([w for *_, w in runs])))
     return max(bars) / min(bars)
 
 
@@ -500,18 +507,16 @@ def _fit_line(pts: np.ndarray):
     return m, vt[0]
 
 
-def refine_center(img: np.ndarray, c, width: float, angles, lengths) -> tuple[float, float] | None:
+def refine_center(img: np.ndarray, c, width: float, angles, lengths, *,
+                  samples: list | None = None) -> tuple[float, float] | None:
     """The crossing of the two bars' axes on ``img`` (its own pixels): each axis a line fitted to the middles of
     its two arms' dark runs; None when an axis has fewer than three points or the crossing is more than a bar
-    width from ``c``."""
+    width from ``c``. ``samples``: ``bar_samples(...)`` of the same arguments, if the caller has them."""
     lines = []
-    for k in (0, 1):
-        pts = []
-        for j in (k, k + 2):
-            pts += [q[:2] for q in _bar_axis(img, c, angles[j], width, max(1.5 * width, 0.8 * lengths[j]))]
-        if len(pts) < 3:
+    for runs in bar_samples(img, c, width, angles, lengths) if samples is None else samples:
+        if len(runs) < 3:
             return None
-        lines.append(_fit_line(np.array(pts)))
+        lines.append(_fit_line(np.array([q[:2] for q in runs])))
     (p0, d0), (p1, d1) = lines
     A = np.array([d0, -d1]).T
     if abs(np.linalg.det(A)) < 1e-6:
@@ -566,10 +571,12 @@ def bar_crosses(pyr: list[np.ndarray], levels, shape: Proportions, *, window: in
                 continue
             s = 2.0 ** L
             k = 2.0 ** min(L, 2)  # the finer level's pixels per coarse one
-            sharp = refine_center(fine, (c[0] * k, c[1] * k), w * k, angles, [ln * k for ln in lengths])
+            fc, fw, fl = (c[0] * k, c[1] * k), w * k, [ln * k for ln in lengths]  # on the finer level
+            samples = bar_samples(fine, fc, fw, angles, fl)  # both tests below measure the same runs
+            sharp = refine_center(fine, fc, fw, angles, fl, samples=samples)
             if edge and sharp is None:
                 continue  # an arm taken as out of view: the bars in view must show both their edges, straight
-            ratio = bar_width_ratio(fine, (c[0] * k, c[1] * k), w * k, angles, [ln * k for ln in lengths])
+            ratio = bar_width_ratio(fine, fc, fw, angles, fl, samples=samples)
             if ratio is not None and ratio > MAX_BAR_WIDTH_RATIO:
                 continue  # two dark stripes of different widths crossing, not the pattern's two bars
             center = (c[0] * s, c[1] * s) if sharp is None else (sharp[0] * s / k, sharp[1] * s / k)

@@ -73,18 +73,10 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     ``params.cut_cross_arcs``).
     """
     off = (pts[:, 0] > 1) & (pts[:, 1] > 1) & (pts[:, 0] < W - 2) & (pts[:, 1] < H - 2)
-    q = pts[off]
-    if len(q) < 3 * params.min_contour_points:
+    split = _split_by_radius(pts[off], params)
+    if split is None:
         return None
-    e_all = fit_ellipse(q)
-    if min(e_all[1]) <= 2:
-        return None
-    rho = _radii(q, e_all)
-    lo, hi = percentile(rho, 20), percentile(rho, 80)
-    if hi - lo < 0.4 * (1.0 - params.proportions.inner):
-        return None  # one edge only: not a ring (the two edges are 0.2 radii apart on MBZIRC's pattern)
-    got = _ring_arcs(q[rho > 0.5 * (lo + hi)], q[rho <= 0.5 * (lo + hi)], max_res, 0.35,
-                     inner_ratio=params.cut_inner_band)
+    got = _ring_arcs(*split, max_res, 0.35, inner_ratio=params.cut_inner_band)
     if got is not None:
         return got
     runs = _longest_off_border_runs(off)
@@ -142,16 +134,10 @@ def _occluded_ring(pts: np.ndarray, params: DetectorParams, max_res: float):
     lies off it (at 0.3, 0.15 and 0.08 of its radius, refitted each time), must be an ellipse covering
     ``OCCLUDED_MIN_COVERAGE`` of its circumference with the inner arc nested in it (``_ring_arcs``).
     """
-    if len(pts) < 3 * params.min_contour_points:
+    split = _split_by_radius(pts, params)
+    if split is None:
         return None
-    e_all = fit_ellipse(pts)
-    if min(e_all[1]) <= 2:
-        return None
-    rho = _radii(pts, e_all)
-    lo, hi = percentile(rho, 20), percentile(rho, 80)
-    if hi - lo < 0.4 * (1.0 - params.proportions.inner):
-        return None  # one edge only: no ring band
-    outer, inner = pts[rho > 0.5 * (lo + hi)], pts[rho <= 0.5 * (lo + hi)]
+    outer, inner = split
     for tol in (0.3, 0.15, 0.08):
         if len(outer) < 20:
             return None
@@ -161,6 +147,24 @@ def _occluded_ring(pts: np.ndarray, params: DetectorParams, max_res: float):
         outer = outer[np.abs(_radii(outer, e) - 1.0) < tol]
     return _ring_arcs(outer, inner, max_res, OCCLUDED_MIN_COVERAGE, max_axis_ratio=params.max_axis_ratio,
                       inner_ratio=params.cut_inner_band)
+
+
+def _split_by_radius(pts: np.ndarray, params: DetectorParams):
+    """A C-shaped outline's points split into its outer and inner arcs, ``(outer, inner)``, by their radius in an
+    ellipse fitted to them all (above or below the midpoint of the 20th and 80th percentiles); None when there are
+    too few points (under three ``min_contour_points``), the fit has no width, or the radii show one edge only
+    (spread under 0.4 of the ring's band: the two edges are 0.2 radii apart on MBZIRC's pattern)."""
+    if len(pts) < 3 * params.min_contour_points:
+        return None
+    e_all = fit_ellipse(pts)
+    if min(e_all[1]) <= 2:
+        return None
+    rho = _radii(pts, e_all)
+    lo, hi = percentile(rho, 20), percentile(rho, 80)
+    if hi - lo < 0.4 * (1.0 - params.proportions.inner):
+        return None
+    mid = 0.5 * (lo + hi)
+    return pts[rho > mid], pts[rho <= mid]
 
 
 def _radii(pts: np.ndarray, ell) -> np.ndarray:

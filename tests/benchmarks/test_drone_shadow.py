@@ -1,20 +1,14 @@
 """``benchmarks/drone_shadow.py``: the drawn hexacopter's silhouette against its closed-form geometry, its errors
 on bad input."""
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
+from tests.benchmarks import load_benchmark
 
 
 def _module():
-    spec = importlib.util.spec_from_file_location("drone_shadow", ROOT / "benchmarks" / "drone_shadow.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_benchmark("drone_shadow")
 
 
 @pytest.mark.parametrize("size,turn", [(100.0, 0.0), (160.0, 0.4)])

@@ -1,19 +1,13 @@
 """``benchmarks/motion_blur.py``: its blur kernel against the closed form, its errors on bad input."""
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
+from tests.benchmarks import load_benchmark
 
 
 def _module():
-    spec = importlib.util.spec_from_file_location("motion_blur", ROOT / "benchmarks" / "motion_blur.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_benchmark("motion_blur")
 
 
 @pytest.mark.parametrize("length,deg", [(2.0, 0.0), (3.0, 90.0), (4.0, 45.0), (5.0, 30.0)])

@@ -25,6 +25,10 @@ MODEL_PSF_FIT_PX = (0.2, 0.35, 0.5, 0.7, 0.9)
 MODEL_MOTION_DEG = (0.0, 45.0, 90.0, 135.0)
 #: ... a motion blur's fit is judged only when its residual is at most this share of the isotropic blurs' best
 MODEL_MOTION_MAX_RESIDUAL = 0.9
+#: ``_fit_blurs``' image covariances: a pixel's box and ``MODEL_PSF_PX``, and each motion direction's ``d d^T``
+_BASE_COV = (MODEL_PSF_PX ** 2 + 1.0 / 12.0) * np.eye(2)
+_MOTION_DD = tuple(np.outer(d, d) for d in
+                   (np.array([math.cos(a), math.sin(a)]) for a in np.radians(MODEL_MOTION_DEG)))
 #: ... its first search: the cross's rotation in 3 degree steps; then +-1.5 degrees with the centre shifted
 #: by up to 0.08 ring radii in eight directions; then the scale (``_MODEL_SCALES``, of the outline's ellipse)
 _MODEL_THETAS = np.radians(np.arange(0.0, 90.0, 3.0))
@@ -102,11 +106,9 @@ def _fit_blurs(J: np.ndarray, motion_px: tuple[float, ...] = (), *, motion_only:
     long: variance ``L**2 / 12`` along it)."""
     JJ = J @ J.T
     out = [] if motion_only else [(psf ** 2 + 1.0 / 12.0) * JJ for psf in MODEL_PSF_FIT_PX]
-    base = (MODEL_PSF_PX ** 2 + 1.0 / 12.0) * np.eye(2)
     for L in motion_px:
-        for a in np.radians(MODEL_MOTION_DEG):
-            d = np.array([math.cos(a), math.sin(a)])
-            out.append(J @ (base + (L * L / 12.0) * np.outer(d, d)) @ J.T)
+        for dd in _MOTION_DD:
+            out.append(J @ (_BASE_COV + (L * L / 12.0) * dd) @ J.T)
     return out
 
 
