@@ -167,6 +167,94 @@ def _split_by_radius(pts: np.ndarray, params: DetectorParams):
     return pts[rho > mid], pts[rho <= mid]
 
 
+#: ``_quadrant_ring``: the least outline (level-0 px, its box) whose holes are looked at as a ring's quadrants ...
+QUADRANT_MIN_PX = 40
+#: ... its holes this share of its box or larger (a quadrant of a ring that a shadow joins to its board's frame,
+#: about twice the ring's size, is 0.024 of it; a third of one 0.008) ...
+QUADRANT_MIN_HOLE = 0.005
+#: ... those whose convex hull holds no corner of another's more than this deep, px (quadrants and pieces of them;
+#: not the board's white margin, a crescent round the ring between the joins) ...
+QUADRANT_INSIDE_PX = 1.0
+#: ... two to this many of them (the four quadrants, split by a shadow's arms; a grid's windows are more; one
+#: white hole alone is any dark shape's) ...
+QUADRANT_MAX_HOLES = 16
+#: ... their points beyond this radius in an ellipse fitted to their hull are the ring's inner edge ...
+QUADRANT_EDGE_RADIUS = 0.85
+#: ... an ellipse round this share of the circumference (36 sectors) ...
+QUADRANT_MIN_COVERAGE = 0.6
+#: ... with all the holes' points within this radius of it (the quadrants lie inside the ring; a grid's corners
+#: stick out of any ellipse fitted to it) ...
+QUADRANT_MAX_RADIUS = 1.08
+#: ... and filling this share of it (MBZIRC's quadrants: 0.75; the shadow's arms across them take some) ...
+QUADRANT_FILL = (0.35, 0.9)
+#: ... and unlike the outline's own ellipse, if it is one: centres this share of the ring's size apart, or sizes
+#: this share different (else the outline is that ring's)
+QUADRANT_SAME = 0.05
+
+
+def _quadrant_ring(contours, hier, child: int, box_area: float, params: DetectorParams, max_res: float):
+    """``(points, ellipse, residual, hole fraction)`` of a ring from the white quadrants inside it, or None.
+
+    A ring joined to something dark outside it (the drone's shadow, its rotor disks reaching from the ring to the
+    board's frame; a dark glove on the board) has no outline of its own: its outline is the joined shape's. The
+    quadrants between the bars are still holes of that outline, and what bounds them outside is the ring's inner
+    edge. Of the outline's holes (``QUADRANT_MIN_HOLE`` of its box, ``box_area``, and 4 px or more), those whose
+    convex hull holds no corner of another's (the board's white margin wraps round the others) are taken, two to
+    ``QUADRANT_MAX_HOLES``; their points beyond ``QUADRANT_EDGE_RADIUS`` in an ellipse fitted to their hull are
+    the inner edge: an ellipse (its residual within ``max_res`` and ``params.max_fit_residual``: a clean curve, not
+    a grid's corners) round ``QUADRANT_MIN_COVERAGE`` of it, with all the holes' points within
+    ``QUADRANT_MAX_RADIUS`` of it and filling ``QUADRANT_FILL`` of it. The ring is that ellipse over
+    ``proportions.inner``.
+    """
+    holes = []
+    min_area = max(4.0, QUADRANT_MIN_HOLE * box_area)
+    k = child
+    while k >= 0:
+        c = contours[k]
+        k = hier[k, 0]
+        if len(c) < 6:
+            continue
+        a = cv2.contourArea(c)
+        if a >= min_area:
+            holes.append((a, c, cv2.convexHull(c)))
+    if not 2 <= len(holes) <= 3 * QUADRANT_MAX_HOLES:
+        return None
+    keep = []
+    for i, (a, c, hull) in enumerate(holes):
+        if not any(j != i and cv2.pointPolygonTest(hull, (float(x), float(y)), True) > QUADRANT_INSIDE_PX
+                   for j, q in enumerate(holes) for x, y in q[2][:, 0, :]):
+            keep.append((a, c))
+    if not 2 <= len(keep) <= QUADRANT_MAX_HOLES:
+        return None
+    pts = np.concatenate([c[:, 0, :] for _, c in keep]).astype(np.float64)
+    hull = cv2.convexHull(pts.astype(np.float32))[:, 0, :].astype(np.float64)
+    if len(hull) < 6:
+        return None
+    e = fit_ellipse(hull)
+    if min(e[1]) <= 4 or max(e[1]) > params.max_axis_ratio * min(e[1]):
+        return None
+    edge = pts[_radii(pts, e) > QUADRANT_EDGE_RADIUS]
+    got = _ring_arcs(edge, None, min(max_res, params.max_fit_residual), QUADRANT_MIN_COVERAGE,
+                     max_axis_ratio=params.max_axis_ratio)
+    if got is None:
+        return None
+    _, (c, axes, ang), res = got
+    if float(_radii(pts, got[1]).max()) > QUADRANT_MAX_RADIUS:
+        return None
+    fill = sum(a for a, _ in keep) / (np.pi * axes[0] * axes[1] / 4)
+    if not QUADRANT_FILL[0] <= fill <= QUADRANT_FILL[1]:
+        return None
+    inner = params.proportions.inner
+    ell = (c, (axes[0] / inner, axes[1] / inner), ang)
+    return ellipse_points(ell), ell, res, float(fill * inner**2)
+
+
+def _same_ellipse(a, b, tol: float) -> bool:
+    """Whether two ellipses have centres and major axes within ``tol`` of the larger major axis."""
+    d = max(max(a[1]), max(b[1]))
+    return math.dist(a[0], b[0]) <= tol * d and abs(max(a[1]) - max(b[1])) <= tol * d
+
+
 def _radii(pts: np.ndarray, ell) -> np.ndarray:
     """Each point's radius in the unit-circle frame of ``ell`` (1 on the ellipse)."""
     (cx, cy), (w, h), ang = ell
@@ -422,6 +510,13 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
             continue  # cut by the border
         if child >= 0:
             cand = _hollow_ring(cnt, contours, hier, child, params, res_lim)
+            if hollow and params.quadrant_rings and max(w, h) * scale >= QUADRANT_MIN_PX \
+                    and (work is None or work.afford("fit")):
+                # the ring inside a larger dark shape joined to it (its outline, if an ellipse, is that shape's)
+                q = _quadrant_ring(contours, hier, child, float(w * h), params, res_lim)
+                if q is not None and (cand is None or not _same_ellipse(cand[1], q[1], QUADRANT_SAME)):
+                    pts, ell, res, frac = q
+                    out.append(RingCandidate(pts * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res, frac, level))
             if cand is not None:
                 if hollow:
                     pts, ell, res, frac = cand

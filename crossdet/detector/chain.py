@@ -34,7 +34,7 @@ from .precheck import (_SNAP_COS, _SNAP_MAX_AXIS_RATIO, _SNAP_RATIOS, _SNAP_SIN,
                        view_precheck)
 from .rectify import Patch, ViewGeometry, _circle_through, _two_circle_frame, ellipse_affine, ring_edge
 from .refine import refine_center, refine_center_edges
-from .shade import is_glared, is_shaded, normalized, stretched
+from .shade import SHADE_DISKS, is_glared, is_shaded, normalized, stretched
 
 from .verify.closing import verify_closing
 from .verify.faint import verify_faint
@@ -300,12 +300,14 @@ class Verifier:
                 ev = far
         if ev is None and ok and "shade" in p.rescues and is_shaded(patch):
             # a shadow's edge (or glare) across the pattern: the patch at one contrast on both sides of it
-            if work is not None:
-                work.charge(self.patch_step(variant, major_px))
-            flat = normalized(patch, p.proportions)
-            ev, lv_f = _retest(flat, variant, p)
-            if ev is not None:
-                patch, lv = flat, lv_f
+            for disk in SHADE_DISKS:  # the white under a broad shadow, then under one as narrow as a rotor's disk
+                if work is not None:
+                    work.charge(self.patch_step(variant, major_px))
+                flat = normalized(patch, p.proportions, disk=disk)
+                ev, lv_f = _retest(flat, variant, p)
+                if ev is not None:
+                    patch, lv = flat, lv_f
+                    break
         if ev is None and lv is not None and lv.contrast >= p.min_contrast and "glare" in p.rescues \
                 and is_glared(patch, lv):
             # glare on the board: the white clipped and the ink grey under it; between the local ink and white

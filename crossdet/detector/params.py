@@ -237,6 +237,9 @@ class DetectorParams:
     occluded_rings: bool = True   #: in a board region, an outline about the size of the board's hole may be a
     #: ring broken where something lighter lies across it (a hand on the board): a C of two nested arcs
     #: (``candidates._occluded_ring``)
+    quadrant_rings: bool = True   #: an outline with holes, 40 px or more, may be a larger dark shape joined to a
+    #: ring (the drone's shadow bridging it to the board's frame): the ring from the white quadrants inside it
+    #: (``candidates._quadrant_ring``)
     bars_levels: tuple[int, ...] = (3,)  #: ``bars``: the pyramid levels searched for a cross by its bars alone
     #: (``crossdet.detector.bars``; x1/8: bars 34-100 px wide at full resolution, rings of about 340 px and up)
     bars_window: int = 25         #: ... the dark binary's neighbourhood (px on those levels)
@@ -271,6 +274,8 @@ class DetectorParams:
             raise ValueError(f"cut_cross_arcs must be True or False, got {self.cut_cross_arcs!r}")
         if not isinstance(self.occluded_rings, bool):
             raise ValueError(f"occluded_rings must be True or False, got {self.occluded_rings!r}")
+        if not isinstance(self.quadrant_rings, bool):
+            raise ValueError(f"quadrant_rings must be True or False, got {self.quadrant_rings!r}")
         if not isinstance(self.bars_edge_arms, bool):
             raise ValueError(f"bars_edge_arms must be True or False, got {self.bars_edge_arms!r}")
         if not isinstance(self.max_detections, int) or self.max_detections < 0:

@@ -18,11 +18,16 @@ import numpy as np
 from .rectify import Patch
 from .proportions import Proportions
 
-__all__ = ["GLARE_GREY_INK", "GLARE_WHITE", "SHADED_RATIO", "is_glared", "is_shaded", "normalized", "stretched"]
+__all__ = ["GLARE_GREY_INK", "GLARE_WHITE", "SHADED_RATIO", "SHADE_DISKS", "is_glared", "is_shaded", "normalized",
+           "stretched"]
 
 #: a patch is shaded when the board just outside the ring (1.06-1.3 ring radii) is this many times brighter in its
 #: 90th percentile than in its 10th (an evenly lit board: 1.0-1.2; the drone's shadow across it: 2-4)
 SHADED_RATIO = 1.6
+#: ``normalized``: the closings' disks tried, in strokes across. 2.5: the board's white under a shadow's edge or
+#: a broad shadow; 1.6: also under the drone's rotor disks and body, about twice a stroke across on a drone as
+#: wide as the ring (the strokes, narrower than the disk, are still taken out of the white)
+SHADE_DISKS = (2.5, 1.6)
 
 
 #: ``is_glared``: the board's white at least this gray level (clipped by the glare) ...
@@ -55,11 +60,11 @@ def is_shaded(p: Patch) -> bool:
     return hi >= SHADED_RATIO * max(lo, 1.0)
 
 
-def normalized(p: Patch, shape: Proportions) -> Patch:
+def normalized(p: Patch, shape: Proportions, *, disk: float = SHADE_DISKS[0]) -> Patch:
     """A copy of the patch whose gray levels are divided by the board's local white (a closing with a disk
-    about 2.5 strokes wide, then smoothed), scaled so that the brightest white is where it was."""
+    ``disk`` strokes wide, then smoothed), scaled so that the brightest white is where it was."""
     stroke = max(2.0 * shape.bar_half, 1.0 - shape.inner) * p.R  # the widest stroke, patch px
-    k = 2 * int(round(1.25 * stroke)) + 1
+    k = 2 * int(round(0.5 * disk * stroke)) + 1
     img = p.img.astype(np.float32)
     fill = float(np.percentile(p.img[p.valid], 90)) if p.valid.any() else 255.0
     img[~p.valid] = fill  # off the frame: board-white, no edge

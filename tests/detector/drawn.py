@@ -59,15 +59,17 @@ def small_ring_found(spec: str, seed: int, index: int, params: DetectorParams | 
     return image
 
 
-def found_only_with(spec: str, seed: int, index: int, rescue: str, *, variant: str, within_px: float) -> None:
+def found_only_with(spec: str, seed: int, index: int, rescue: str, *, variant: str, within_px: float,
+                    base: DetectorParams | None = None) -> None:
     """Render frame ``index`` of ``spec`` and ``seed``; the default detector finds one pattern there, of ``variant``,
-    within ``within_px`` of the labelled centre, and the detector without ``rescue`` finds nothing."""
+    within ``within_px`` of the labelled centre, and the detector without ``rescue`` finds nothing (``base``: the
+    parameters it is taken from, default ``DetectorParams()``)."""
     image, label = dataset_frame(spec, seed, index)
     cam = fisheye.default_camera()
     found = crossdet.Detector(cam).detect(image)
     assert len(found) == 1 and np.hypot(*np.subtract(found[0].center, label["center_px"])) < within_px
     assert found[0].variant == variant
-    assert crossdet.Detector(cam, DetectorParams().without(rescue)).detect(image) == []
+    assert crossdet.Detector(cam, (base or DetectorParams()).without(rescue)).detect(image) == []
 
 
 def draw_pattern(spec: fisheye.PatternSpec, ring_px: float, *, shape=(480, 640), center=(331.3, 236.7),

@@ -595,8 +595,9 @@ def test_a_ring_joined_to_the_board_frame_by_the_drone_shadow_is_found_at_full_r
     seed 2, frame 199): at the ring's own pyramid level ring, shadow and frame are one dark component and no ring
     outline exists. With nothing found, ``wide`` searches holed board regions at full resolution with the coarse
     block (``wide_min_px``), where the ring is a clean outline. ``wide`` is off by default (it found nothing else
-    on 3,743 frames of every spec and the CMU photos, and costs 5-6 % on frames without the pattern): the default
-    detector misses this frame."""
+    on 3,743 frames of every spec and the CMU photos, and costs 5-6 % on frames without the pattern). The default
+    detector finds it from the ring's white quadrants, holes of the joined outline (``quadrant_rings``); without
+    them it misses this frame."""
     img, lab = render.render(SceneParams(
         blur_px=0.8693, car_heading_deg=337.6114, ground="concrete", height_above_board_m=2.8046, noise=0.0061,
         offset_x_m=0.6152, offset_y_m=-1.2163, pitch_deg=2.001, roll_deg=-2.0729, seed=109963928,
@@ -604,9 +605,13 @@ def test_a_ring_joined_to_the_board_frame_by_the_drone_shadow_is_found_at_full_r
     assert lab["shadow_on_pattern"] > 0.01 and 50 < lab["ring_diameter_px"] < 70
     cam = fisheye.default_camera()
     assert "wide" not in crossdet.DetectorParams().stages
-    assert crossdet.Detector(cam).detect(img) == []
-    found = crossdet.Detector(cam, crossdet.DetectorParams().including("wide")).detect(img)
+    no_quadrants = crossdet.DetectorParams(quadrant_rings=False)
+    assert crossdet.Detector(cam, no_quadrants).detect(img) == []
+    found = crossdet.Detector(cam, no_quadrants.including("wide")).detect(img)
     assert found and found[0].stage == "wide"
+    assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 0.5
+    found = crossdet.Detector(cam).detect(img)
+    assert len(found) == 1
     assert np.hypot(found[0].center[0] - lab["center_px"][0], found[0].center[1] - lab["center_px"][1]) < 0.5
 
 

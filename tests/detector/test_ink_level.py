@@ -70,5 +70,8 @@ def test_ink_level_and_min_bar_depth_are_validated():
 @pytest.mark.camera_faces
 def test_a_rendered_ring_with_the_drone_s_shadow_inside_is_found():
     """Descent seed 9100, frame 44: a ring 95 x 82 px with the hexacopter's shadow over its centre (13 % of the
-    pattern). At the levels' midpoint the shadow is ink and the skeleton branches; nearer the ink it is not."""
-    found_only_with("descent", 9100, 44, "ink_level", variant="thinning", within_px=1.5)
+    pattern). At the levels' midpoint the shadow is ink and the skeleton branches; nearer the ink it is not. (Without
+    ``ink_level`` the ring's white quadrants give another hypothesis that passes, ``quadrant_rings``: the claim is
+    made without them.)"""
+    found_only_with("descent", 9100, 44, "ink_level", variant="thinning", within_px=1.5,
+                    base=DetectorParams(quadrant_rings=False))

@@ -57,25 +57,40 @@ def _found(det, img, ring_px: float) -> bool:
 
 
 ON = crossdet.Detector(None)
-OFF = crossdet.Detector(None, DetectorParams(occluded_rings=False))
+OCCLUDED = crossdet.Detector(None, DetectorParams(quadrant_rings=False))  # the C's outer arc alone
+OFF = crossdet.Detector(None, DetectorParams(occluded_rings=False, quadrant_rings=False))
 
 
 @pytest.mark.parametrize("ring_px", [80.0, 160.0])
 def test_a_ring_broken_by_a_light_stroke_is_found(ring_px):
     """The stroke (gray 200 on the board's 240) across the band of an 80 and a 160 px ring: found in 4 of 8 frames
-    or more with the rescue (5 and 4 when it was added), in none without it."""
+    or more from the C's outer arc (5 and 4 when it was added), 5 or more with the quadrant rings too (6 and 7:
+    the stroke joins the ring's pieces to the board's edge, and its quadrants are holes of that outline), in none
+    without either."""
     frames = list(_frames(_stroke, ring_px, 200, 8, seed=1))
-    assert sum(_found(ON, img, ring_px) for img in frames) >= 4
+    assert sum(_found(OCCLUDED, img, ring_px) for img in frames) >= 4
+    assert sum(_found(ON, img, ring_px) for img in frames) >= 5
     assert sum(_found(OFF, img, ring_px) for img in frames) == 0
 
 
 def test_a_hand_across_the_ring_is_found():
-    """A light hand (gray 215) over 60 and 120 px rings, the case not tuned on: 16 of 20 frames or more with the
-    rescue, 8 or fewer without it (17 and 7 when it was added)."""
+    """A light hand (gray 215) over 60 and 120 px rings, the case not tuned on: 16 of 20 frames or more from the
+    C's outer arc (17 when it was added), 18 or more with the quadrant rings too (20), 8 or fewer without either
+    (7)."""
     frames = [(img, px) for px in (60.0, 120.0) for img in _frames(_hand, px, 215, 10, seed=100)]
-    with_it = sum(_found(ON, img, px) for img, px in frames)
-    without = sum(_found(OFF, img, px) for img, px in frames)
-    assert with_it >= 16 and without <= 8
+    assert sum(_found(OCCLUDED, img, px) for img, px in frames) >= 16
+    assert sum(_found(ON, img, px) for img, px in frames) >= 18
+    assert sum(_found(OFF, img, px) for img, px in frames) <= 8
+
+
+def test_a_dark_hand_across_the_ring_and_onto_the_board_is_found():
+    """A dark hand or sleeve (gray 40, near the ink's 12) across the ring's band and out over the board: one outline
+    with the ring, which ``occluded_rings`` cannot split; the white quadrants inside it give the ring
+    (``quadrant_rings``, built for the drone's shadow and not looked at on hands). 60 and 120 px rings: 16 of 20
+    frames or more found (19 when it was added), none without it."""
+    frames = [(img, px) for px in (60.0, 120.0) for img in _frames(_hand, px, 40, 10, seed=100)]
+    assert sum(_found(ON, img, px) for img, px in frames) >= 16
+    assert sum(_found(OCCLUDED, img, px) for img, px in frames) == 0
 
 
 def test_the_candidate_is_the_ring():

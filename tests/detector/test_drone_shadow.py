@@ -1,0 +1,145 @@
+"""The drone's shadow across the pattern: a hexacopter's silhouette as wide as the ring.
+
+Two parts of the detector meet it. Its rotor disks reach from the ring's band to the board's frame, so the ring has
+no outline of its own; the white quadrants inside it, holes of the joined outline, still give the ring
+(``candidates._quadrant_ring``, ``quadrant_rings``). And its body and rotor disks, about twice a stroke across,
+darken the board between the bars: the patch divided by the board's white under a closing 1.6 strokes wide shows
+the board white again (``shade.SHADE_DISKS``). The frames are drawn (``tests/detector/drawn.draw_pattern``, a
+drawing the detector was not tuned on) with the shadow of ``benchmarks/drone_shadow.py`` over them; the truth is
+where the pattern was drawn.
+"""
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+import crossdet
+import fisheye
+from crossdet.detector import chain
+from crossdet.detector.candidates import find_contours, ring_candidates
+from crossdet.detector.params import DetectorParams
+from crossdet.detector.threshold import threshold
+from tests.benchmarks import load_benchmark
+from tests.detector.drawn import draw_pattern
+
+CENTER = np.array((331.3, 236.7)) + 3.5 / 8  # draw_pattern's centre, in pixel-centre coordinates
+SHADOW = load_benchmark("drone_shadow").drone_shadow
+
+
+def _shadowed(ring_px: float, *, depth: float, size: float, seed: int, blank: bool = False) -> np.ndarray:
+    """A drawn MBZIRC pattern, its ink grey (54 on a board of 225: a printed board in the sun, blurred 1.2 px, noise
+    3 gray levels), with a hexacopter's shadow ``size`` ring diameters across over it, centred within 0.3 radii of
+    the pattern's centre, taking ``depth`` of the light; ``blank``: the board without its ring and cross."""
+    rng = np.random.default_rng(seed)
+    img = draw_pattern(fisheye.MBZIRC, ring_px, angle_deg=float(rng.uniform(0, 90)), seed=seed, blur=1.2,
+                       noise=4.0).astype(np.float32)
+    img = 45.0 + 0.75 * img
+    if blank:
+        cv2.circle(img, tuple(int(v) for v in CENTER), int(0.52 * ring_px), 240, -1)  # before the ink's grey
+    c = CENTER + rng.uniform(-0.3, 0.3, 2) * ring_px / 2
+    m = SHADOW(img.shape, c, size * ring_px, float(rng.uniform(0, np.pi)))
+    return np.clip(img * (1 - depth * m), 0, 255).astype(np.uint8)
+
+
+def _found(det, img, ring_px: float) -> bool:
+    return any(math.dist(d.center, CENTER) < max(3.0, 0.1 * ring_px) for d in det.detect(img))
+
+
+def _joined(ring_px: float = 100.0):
+    """A ring and cross joined to the board's dark frame by three dark disks on the ring's band (each 0.2 ring
+    diameters, with a stalk out to the frame), as the binary of the frame's own threshold; and the ring's truth."""
+    img = draw_pattern(fisheye.MBZIRC, ring_px, blur=0.7, seed=4)
+    R = ring_px / 2
+    for a in (0.4, 2.3, 4.4):
+        d = np.array([math.cos(a), math.sin(a)])
+        p = CENTER + d * 1.05 * R
+        cv2.circle(img, tuple(int(v) for v in p), int(0.2 * R), 60, -1)
+        cv2.line(img, tuple(int(v) for v in p), tuple(int(v) for v in CENTER + d * 2.2 * R), 60, int(0.1 * R))
+    return img, ring_px
+
+
+def test_the_quadrants_give_a_ring_joined_to_the_board_s_frame():
+    """The joined outline is no ring; from its quadrants the candidate is (on the x1/4 level, where the detector
+    looks for rings of 80-160 px): centre within 0.04 ring diameters (a pixel of that level), size within 6 % of
+    the drawn ring; without ``quadrant_rings`` no candidate of the ring's size."""
+    for D in (80.0, 120.0, 160.0):
+        img, _ = _joined(D)
+        b = threshold(cv2.pyrDown(cv2.pyrDown(img)), DetectorParams())
+
+        def near(cands):
+            return [c for c in cands if math.dist(c.ellipse[0], CENTER) < 0.1 * D and abs(c.major_px / D - 1) < 0.15]
+
+        with_q = near(ring_candidates(b, 2, DetectorParams()))
+        without = near(ring_candidates(b, 2, DetectorParams(quadrant_rings=False)))
+        assert without == []
+        assert len(with_q) == 1
+        (x, y), (w, h), _ = with_q[0].ellipse
+        assert math.dist((x, y), CENTER) < 0.04 * D and abs(max(w, h) / D - 1) < 0.06
+
+
+def test_a_clean_ring_gets_no_second_candidate():
+    """A ring with its own outline: the quadrants' ellipse is that ring's, and no candidate is added."""
+    img = draw_pattern(fisheye.MBZIRC, 100.0, seed=5)
+    for level in (0, 1):
+        b = threshold(img if level == 0 else cv2.pyrDown(img), DetectorParams())
+        assert len(ring_candidates(b, level, DetectorParams())) == \
+            len(ring_candidates(b, level, DetectorParams(quadrant_rings=False)))
+
+
+def test_holes_in_a_grid_are_no_ring():
+    """A dark grid of 3 x 3 square windows, walls 6 px (a window, a crate's slats): its holes' hull is a square,
+    no ellipse, and no candidate comes of it."""
+    img = np.full((240, 320), 230, np.uint8)
+    cv2.rectangle(img, (100, 60), (220, 180), 20, -1)
+    for i in range(3):
+        for j in range(3):
+            x, y = 106 + 38 * i, 66 + 38 * j
+            cv2.rectangle(img, (x, y), (x + 31, y + 31), 230, -1)
+    b = threshold(img, DetectorParams())
+    contours, hier = find_contours(b)
+    assert hier is not None and (hier[0][:, 3] >= 0).sum() == 9  # the nine windows are holes of one outline
+    assert ring_candidates(b, 0, DetectorParams()) == ring_candidates(b, 0, DetectorParams(quadrant_rings=False))
+
+
+@pytest.fixture(scope="module")
+def drawn_frames():
+    """Forty drawn frames: rings of 70, 100, 140 and 200 px, a shadow one diameter across taking 75 % of the light."""
+    return [(_shadowed(px, depth=0.75, size=1.0, seed=200 + k), px) for px in (70.0, 100.0, 140.0, 200.0)
+            for k in range(10)]
+
+
+def test_a_drone_s_shadow_as_wide_as_the_ring_is_read_through(drawn_frames, monkeypatch):
+    """With both parts, 34 of the 40 drawn frames or more are found (37 when they were added); without them, 30 or
+    fewer (27; the quadrants alone 33, the finer closing alone 31)."""
+    on = sum(_found(crossdet.Detector(None), img, px) for img, px in drawn_frames)
+    monkeypatch.setattr(chain, "SHADE_DISKS", (2.5,))
+    off_det = crossdet.Detector(None, DetectorParams(quadrant_rings=False))
+    off = sum(_found(off_det, img, px) for img, px in drawn_frames)
+    assert on >= 34 and off <= 30
+
+
+def test_each_part_finds_frames_of_its_own(drawn_frames, monkeypatch):
+    """The quadrants alone and the finer closing alone each find frames the other misses."""
+    q_only = crossdet.Detector(None)
+    monkeypatch.setattr(chain, "SHADE_DISKS", (2.5,))
+    a = {k for k, (img, px) in enumerate(drawn_frames) if _found(q_only, img, px)}
+    monkeypatch.setattr(chain, "SHADE_DISKS", (2.5, 1.6))
+    s_only = crossdet.Detector(None, DetectorParams(quadrant_rings=False))
+    b = {k for k, (img, px) in enumerate(drawn_frames) if _found(s_only, img, px)}
+    assert a - b and b - a
+
+
+def test_no_pattern_in_a_shadow_on_a_blank_board():
+    """The same shadows on the drawn board without its ring and cross: nothing is found."""
+    det = crossdet.Detector(None)
+    for k in range(10):
+        for px in (70.0, 140.0):
+            assert det.detect(_shadowed(px, depth=0.75, size=1.0, seed=300 + k, blank=True)) == []
+
+
+def test_param_checked():
+    for bad in (1, "yes", None):
+        with pytest.raises(ValueError, match="quadrant_rings"):
+            DetectorParams(quadrant_rings=bad)
