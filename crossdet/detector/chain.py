@@ -11,8 +11,11 @@ ring moved onto the bars' crossing and verified again), ``nested`` (a cut outlin
 inside), ``shade`` (a patch lit unevenly, by a shadow's edge or glare, divided by the board's own white and tested
 again: ``crossdet.detector.shade``), ``glare`` (the board's white clipped and the ink grey: the patch stretched
 between its local ink and white levels, ``shade.stretched``), ``faint`` and ``model`` (the small-ring tests), ``edge_refine`` (a large ring's centre from the bars'
-edges), ``squeezed`` (a ring in the closing band by its minor axis only: the thinning test too) and ``ink_level``
-(the thinning test again on the pixels near the ink's level: a grey shadow on the board is not ink). Every verification is charged to the frame's work budget.
+edges), ``squeezed`` (a ring in the closing band by its minor axis only: the thinning test too), ``ink_level``
+(the thinning test again on the pixels near the ink's level: a grey shadow on the board is not ink) and
+``shade_rules`` (a cross that passed its test and failed the whole-cross rules on a patch lit unevenly, judged
+again divided by the board's white: the drone's rotor disks darken the quadrants). Every verification is charged
+to the frame's work budget.
 """
 
 from __future__ import annotations
@@ -265,12 +268,15 @@ class Verifier:
         return det
 
     def verify_view(self, gray, view, ell_v, variant: str, residual: float, ellipse_px, major_px: float, *,
-                     partial: bool, t: dict, t0: float, recentre: bool = True, work: "_Work | None" = None):
+                     partial: bool, t: dict, t0: float, recentre: bool = True, lit: bool = False,
+                     work: "_Work | None" = None):
         """Patch, levels, cross variant and centre of a ring hypothesis (ellipse in the virtual view).
 
         A border-cut ring's ellipse comes from a short arc and can sit a good part of the radius
         off: there the bars may cross up to twice as far from the patch centre, and the
         hypothesis is moved onto the crossing and verified once more from the start.
+        ``lit``: the patch is judged divided by its board's white only (``shade``; the second look at a shaded
+        patch whose cross passed its variant and failed the whole-cross rules).
         Returns ``(patch, detection or None)``.
         """
         p = self.params
@@ -279,8 +285,9 @@ class Verifier:
         patch = self.rectified_patch(gray, view, ell_v, patch_radius(variant, p.proportions), partial=partial)
         lv = patch_levels(patch, p.proportions)
         ok = lv is not None and lv.contrast >= p.min_contrast and lv.ring_fill >= p.min_ring_fill
-        ev = _VERIFY[variant](patch, lv, p) if ok else None
-        if ev is None and ok and partial and recentre and variant == "lines" and "recentre" in p.rescues:
+        ev = _VERIFY[variant](patch, lv, p) if ok and not lit else None
+        relit = False  # the patch judged is a lit-again copy (``shade``, ``glare``)
+        if ev is None and ok and partial and recentre and not lit and variant == "lines" and "recentre" in p.rescues:
             far = _VERIFY[variant](patch, lv, replace(p, max_center_offset=p.recentre_max_offset))
             if far is not None:
                 _, axes, ang = ell_v
@@ -306,8 +313,10 @@ class Verifier:
                 flat = normalized(patch, p.proportions, disk=disk)
                 ev, lv_f = _retest(flat, variant, p)
                 if ev is not None:
-                    patch, lv = flat, lv_f
+                    patch, lv, relit = flat, lv_f, True
                     break
+        if lit and ev is None:
+            return patch, None
         if ev is None and lv is not None and lv.contrast >= p.min_contrast and "glare" in p.rescues \
                 and is_glared(patch, lv):
             # glare on the board: the white clipped and the ink grey under it; between the local ink and white
@@ -317,7 +326,7 @@ class Verifier:
             flat = stretched(patch, p.proportions)
             ev, lv_f = _retest(flat, variant, p)
             if ev is not None:
-                patch, lv, ok = flat, lv_f, True
+                patch, lv, ok, relit = flat, lv_f, True, True
         if ev is None and ok and variant == "thinning" and "ink_level" in p.rescues:
             # the drone's shadow on the board, grey between the ink and the white: at the levels' midpoint it is
             # ink, and its arms and body add branches to the skeleton; the pixels near the ink's own level are the
@@ -380,7 +389,15 @@ class Verifier:
                 or (variant != "closing"
                     and broken_arms(patch, lv, c_patch, ev.angles, depth=p.broken_arm_depth,
                                     shape=p.proportions) > p.max_broken_arms)):
-            return patch, None  # the "bars" go on beyond the ring, or what lies between them is not board: no cross
+            # the "bars" go on beyond the ring, or what lies between them is not board: no cross. Unless the board
+            # is lit unevenly (the drone's shadow: its rotor disks darken the quadrants, its arms continue the
+            # bars): then the cross is judged once more on the patch divided by the board's white
+            if relit or lit or "shade_rules" not in p.rescues or not is_shaded(patch):
+                return patch, None
+            if work is not None:
+                work.charge(self.patch_step(variant, major_px))
+            return self.verify_view(gray, view, ell_v, variant, residual, ellipse_px, major_px, partial=partial, t=t,
+                                    t0=clock(), recentre=False, lit=True, work=work)
         if "edge_refine" in p.rescues and major_px >= p.edge_min_px and ev.bars == 2:
             # a large ring: the bars' edges at full resolution, which a shadow across the pattern does not move
             t2 = clock()

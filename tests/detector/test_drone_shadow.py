@@ -143,3 +143,26 @@ def test_param_checked():
     for bad in (1, "yes", None):
         with pytest.raises(ValueError, match="quadrant_rings"):
             DetectorParams(quadrant_rings=bad)
+
+
+@pytest.mark.render
+def test_a_cross_failing_the_whole_cross_rules_under_the_shadow_is_judged_lit_again():
+    """Descent, held-out seed 1020, frame 7 (a 129 px ring), with the benchmark's shadow one ring diameter across
+    taking 40 % of the light: the cross passes its test, but the rotor disks darken the quadrants and the
+    whole-cross rules fail on the patch as it is; divided by the board's white they pass (``shade_rules``). The
+    frame is held out: the rule was built on the tuning seeds (clutter tuning 66), and this is the one held-out
+    frame it finds in the benchmark."""
+    from tests.helpers import dataset_frame
+
+    image, label = dataset_frame("descent", 1020, 7)
+    D = label["ring_diameter_px"]
+    m = SHADOW(image.shape, (434.7353, 179.6459), D, 0.69964)
+    img = np.clip(image.astype(np.float32) * (1 - 0.4 * m), 0, 255).astype(np.uint8)
+    cam = fisheye.default_camera()
+
+    def hit(params):
+        return any(math.dist(d.center, label["center_px"]) < max(3.0, 0.15 * D)
+                   for d in crossdet.Detector(cam, params).detect(img))
+
+    assert hit(DetectorParams())
+    assert not hit(DetectorParams().without("shade_rules"))
