@@ -64,7 +64,7 @@ def normalized(p: Patch, shape: Proportions, *, disk: float = SHADE_DISKS[0]) ->
     """A copy of the patch whose gray levels are divided by the board's local white (a closing with a disk
     ``disk`` strokes wide, then smoothed), scaled so that the brightest white is where it was."""
     stroke = max(2.0 * shape.bar_half, 1.0 - shape.inner) * p.R  # the widest stroke, patch px
-    k = 2 * int(round(0.5 * disk * stroke)) + 1
+    k = 2 * int(0.5 * disk * stroke) + 1  # the widest odd disk within ``disk`` strokes: what is wider stays white
     img = p.img.astype(np.float32)
     fill = float(np.percentile(p.img[p.valid], 90)) if p.valid.any() else 255.0
     img[~p.valid] = fill  # off the frame: board-white, no edge

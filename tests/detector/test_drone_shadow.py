@@ -111,13 +111,13 @@ def drawn_frames():
 
 
 def test_a_drone_s_shadow_as_wide_as_the_ring_is_read_through(drawn_frames, monkeypatch):
-    """With both parts, 34 of the 40 drawn frames or more are found (37 when they were added); without them, 30 or
-    fewer (27; the quadrants alone 33, the finer closing alone 31)."""
+    """With both parts, 38 of the 40 drawn frames or more are found (40 when last measured); without them, at
+    least four fewer (34; the quadrants alone 37, the finer closing alone 36)."""
     on = sum(_found(crossdet.Detector(None), img, px) for img, px in drawn_frames)
     monkeypatch.setattr(chain, "SHADE_DISKS", (2.5,))
     off_det = crossdet.Detector(None, DetectorParams(quadrant_rings=False))
     off = sum(_found(off_det, img, px) for img, px in drawn_frames)
-    assert on >= 34 and off <= 30
+    assert on >= 38 and on - off >= 4
 
 
 def test_each_part_finds_frames_of_its_own(drawn_frames, monkeypatch):
@@ -166,3 +166,28 @@ def test_a_cross_failing_the_whole_cross_rules_under_the_shadow_is_judged_lit_ag
 
     assert hit(DetectorParams())
     assert not hit(DetectorParams().without("shade_rules"))
+
+
+def test_the_skeleton_s_lines_are_paired_beyond_the_two_strongest(drawn_frames, monkeypatch):
+    """The shadow's arms, as dark as the ink under it, add lines to the thinning test's skeleton, and the strongest
+    two may be an arm and a bar: the bars are looked for among the four strongest distinct lines
+    (``thinning.THINNING_LINES``). Paired from the two strongest alone, 32 of the 40 drawn frames or fewer are
+    found (31 when measured; 40 with four)."""
+    from crossdet.detector.verify import thinning
+
+    monkeypatch.setattr(thinning, "THINNING_LINES", 2)
+    det = crossdet.Detector(None)
+    assert sum(_found(det, img, px) for img, px in drawn_frames) <= 32
+
+
+def test_the_first_pair_is_the_strongest_line_and_the_strongest_across_it():
+    """``_hough_pairs``: of distinct lines (strongest first), pairs at least 55 degrees apart, by the weaker line's
+    rank, then the stronger's; a line 8 degrees or less and 0.15 radii from a stronger one is that line again."""
+    from crossdet.detector.verify.thinning import _distinct, _hough_pairs
+
+    lines = np.array([[10.0, 0.0], [10.5, 0.05], [3.0, 1.6], [20.0, 0.3], [5.0, 2.4]], np.float32)
+    d = _distinct(lines, 20.0, 4)
+    assert [round(t, 2) for _, t in d] == [0.0, 1.6, 0.3, 2.4]  # 0.05 is the first line again
+    pairs = _hough_pairs(d)
+    # directions 0, 92, 17 and 138 degrees: 0-17 and 0-138 (43 apart) and 92-138 (46) are too close
+    assert [(round(a[1], 2), round(b[1], 2)) for a, b in pairs] == [(0.0, 1.6), (1.6, 0.3), (0.3, 2.4)]

@@ -68,10 +68,13 @@ def test_ink_level_and_min_bar_depth_are_validated():
 
 @pytest.mark.render
 @pytest.mark.camera_faces
-def test_a_rendered_ring_with_the_drone_s_shadow_inside_is_found():
+def test_a_rendered_ring_with_the_drone_s_shadow_inside_is_found(monkeypatch):
     """Descent seed 9100, frame 44: a ring 95 x 82 px with the hexacopter's shadow over its centre (13 % of the
     pattern). At the levels' midpoint the shadow is ink and the skeleton branches; nearer the ink it is not. (Without
-    ``ink_level`` the ring's white quadrants give another hypothesis that passes, ``quadrant_rings``: the claim is
-    made without them.)"""
+    ``ink_level`` the ring's white quadrants give another hypothesis that passes, ``quadrant_rings``, and the
+    thinning test's other line pairs pass too, ``thinning.THINNING_LINES``: the claim is made without them.)"""
+    from crossdet.detector.verify import thinning
+
+    monkeypatch.setattr(thinning, "THINNING_LINES", 2)
     found_only_with("descent", 9100, 44, "ink_level", variant="thinning", within_px=1.5,
                     base=DetectorParams(quadrant_rings=False))

@@ -31,12 +31,18 @@ def _hit(found, ring_px) -> bool:
 
 @pytest.mark.parametrize("ring_px, depth, normal_deg, offset", [(126.0, 0.3, 60, 0.1), (80.0, 0.5, 60, 0.1),
                                                                 (200.0, 0.3, 60, 0.1), (40.0, 0.3, 90, 0.1)])
-def test_a_shadow_edge_along_a_bar_is_read_through(ring_px, depth, normal_deg, offset):
+def test_a_shadow_edge_along_a_bar_is_read_through(ring_px, depth, normal_deg, offset, monkeypatch):
     """The edge runs nearly along a bar (the pattern turned 17 degrees, the edge's normal 60): the whole-patch
     levels read the shadowed board as ink and every cross test fails; the divided patch passes (the 40 px ring is
-    also found by the thinning test at the ink's level, ``ink_level``, the other rescue for shadows)."""
+    also found by the thinning test at the ink's level, ``ink_level``, the other rescue for shadows, and by the
+    thinning test's other line pairs, ``thinning.THINNING_LINES``: the misses are asserted with its first pair
+    only)."""
+    from crossdet.detector.verify import thinning
+
     img = _shadowed(ring_px, depth=depth, normal_deg=normal_deg, offset=offset)
-    assert not _hit(Detector(None, DetectorParams().without("shade", "ink_level")).detect(img), ring_px)
+    with monkeypatch.context() as m:
+        m.setattr(thinning, "THINNING_LINES", 2)
+        assert not _hit(Detector(None, DetectorParams().without("shade", "ink_level")).detect(img), ring_px)
     found = Detector(None).detect(img)
     assert _hit(found, ring_px)
 
@@ -73,3 +79,33 @@ def test_a_shadow_over_a_lone_ring_or_a_ring_with_one_bar_is_still_no_pattern():
         side = (xx - 331) * 0.5 + (yy - 236) * 0.866 > 12
         img = np.clip(img * np.where(side, 0.35, 1.0), 0, 255).astype(np.uint8)
         assert det.detect(img) == []
+
+
+def test_the_finer_closing_keeps_a_rotor_s_shadow_out_of_the_ink():
+    """A drone's rotor disk, two strokes across, shading a quadrant to 30 % of its light: divided by the white of
+    the closing 1.6 strokes across (the widest odd disk within that) the quadrant there is lifted over half the
+    board's white (0.57 when written; the thinning test's threshold is about halfway from the ink), its edge
+    still grey from the smoothing; under the closing 2.5 strokes across, wider than the disk, it stays at the
+    shade's 0.3."""
+    from crossdet.detector.proportions import proportions
+    from crossdet.detector.rectify import Patch, ViewGeometry, ellipse_affine
+    from crossdet.detector.shade import normalized
+
+    D = 126.0
+    img = draw_pattern(fisheye.MBZIRC, D, blur=0.8, noise=2.0, angle_deg=17).astype(np.float32)
+    a = math.radians(17.0)  # a quadrant's middle: between the bars at 17 + 45 and 17 - 45 degrees
+    spot = CENTRE + 0.5 * D / 2 * np.array([math.cos(a), math.sin(a)])
+    m = np.zeros(img.shape, np.float32)
+    cv2.circle(m, tuple(int(round(v)) for v in spot), int(0.1 * D), 1.0, -1, cv2.LINE_AA)
+    shaded = np.clip(img * (1 - 0.7 * cv2.GaussianBlur(m, (0, 0), 1.0)), 0, 255).astype(np.uint8)
+    view = ViewGeometry(None, None).virtual(CENTRE)
+    patch = Patch(shaded, view, ellipse_affine(((float(CENTRE[0]), float(CENTRE[1])), (D, D), 0.0)), 22)
+    shape = proportions(fisheye.MBZIRC)
+    yy, xx = np.mgrid[0:patch.n, 0:patch.n]  # the patch: the ring's circle of radius R about (c, c), unturned
+    sx, sy = patch.c + 0.5 * patch.R * math.cos(a), patch.c + 0.5 * patch.R * math.sin(a)
+    inside = np.hypot(xx - sx, yy - sy) < 0.15 * patch.R
+    board = (patch.radius > 1.06) & (patch.radius < 1.3) & patch.valid
+    for disk, lo, hi in ((1.6, 0.5, 1.2), (2.5, 0.0, 0.35)):
+        flat = normalized(patch, shape, disk=disk)
+        level = float(np.median(flat.img[inside])) / float(np.median(flat.img[board]))
+        assert lo <= level <= hi, (disk, level)

@@ -15,17 +15,35 @@ from .whole import _quadrants_white
 __all__ = ["verify_thinning"]
 
 
-def _hough_pairs(lines: np.ndarray, min_sep_deg: float = 55.0):
-    """First line and the strongest one at least ``min_sep_deg`` away in direction (``lines``: (N, 2), strongest first)."""
-    if len(lines) < 2:
-        return None
-    rho0, th0 = lines[0]
-    for rho, th in lines[1:]:
-        d = abs(np.degrees(th - th0)) % 180
-        d = min(d, 180 - d)
-        if d >= min_sep_deg:
-            return (float(rho0), float(th0)), (float(rho), float(th))
-    return None
+#: ``verify_thinning``: the skeleton's strongest distinct lines paired (a drone's shadow adds the lines of its
+#: arms, a third of a stroke wide and as dark as the ink under a deep shadow, to the bars')
+THINNING_LINES = 4
+
+
+def _distinct(lines: np.ndarray, R: float, n: int) -> list:
+    """The ``n`` strongest lines (``(N, 2)`` rho, theta, strongest first) that are not another stronger one again
+    (within 8 degrees and 0.15 ``R`` of it: the Hough transform's neighbouring bins of one line)."""
+    out: list = []
+    for rho, th in lines:
+        if len(out) == n:
+            break
+        if not any(_angle_deg(th, t) < 8.0 and abs(rho - r) < 0.15 * R for r, t in out):
+            out.append((float(rho), float(th)))
+    return out
+
+
+def _angle_deg(a: float, b: float) -> float:
+    """The angle between two line directions, degrees in [0, 90]."""
+    d = abs(math.degrees(a - b)) % 180
+    return min(d, 180 - d)
+
+
+def _hough_pairs(lines: list, min_sep_deg: float = 55.0):
+    """Pairs of the distinct ``lines`` at least ``min_sep_deg`` apart in direction, the strongest first (by the
+    weaker line's rank, then the stronger's): the first is the strongest line and the strongest one across it."""
+    pairs = [(j, i) for i in range(len(lines)) for j in range(i + 1, len(lines))
+             if _angle_deg(lines[i][1], lines[j][1]) >= min_sep_deg]
+    return [(lines[i], lines[j]) for j, i in sorted(pairs)]
 
 
 def _intersect(l1, l2):
@@ -67,9 +85,15 @@ def verify_thinning(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossE
     skel = guo_hall(dark)
     if skel.sum() < params.min_line_length * p.R:
         return None
-    pair = _hough_pairs(hough_lines(skel, int(0.5 * p.R)))
-    if pair is None:
-        return None
+    for pair in _hough_pairs(_distinct(hough_lines(skel, int(0.5 * p.R)), p.R, THINNING_LINES)):
+        ev = _cross(p, lv, params, skel, pair)
+        if ev is not None:
+            return ev
+    return None
+
+
+def _cross(p: Patch, lv: PatchLevels, params: DetectorParams, skel: np.ndarray, pair) -> CrossEvidence | None:
+    """The evidence of two skeleton lines as the cross's bars, or None."""
     x = _intersect(*pair)
     if x is None or np.hypot(x[0] - p.c, x[1] - p.c) > params.max_center_offset * p.R:
         return None
