@@ -181,8 +181,9 @@ def test_the_skeleton_s_lines_are_paired_beyond_the_two_strongest(drawn_frames, 
 
 
 def test_the_first_pair_is_the_strongest_line_and_the_strongest_across_it():
-    """``_hough_pairs``: of distinct lines (strongest first), pairs at least 55 degrees apart, by the weaker line's
-    rank, then the stronger's; a line 8 degrees or less and 0.15 radii from a stronger one is that line again."""
+    """``_hough_pairs``: of distinct lines (strongest first), pairs at least 55 degrees apart, by the stronger line's
+    rank, then the weaker's (the first: the strongest line and the strongest across it); a line 8 degrees or less
+    and 0.15 radii from a stronger one is that line again."""
     from crossdet.detector.verify.thinning import _distinct, _hough_pairs
 
     lines = np.array([[10.0, 0.0], [10.5, 0.05], [3.0, 1.6], [20.0, 0.3], [5.0, 2.4]], np.float32)
@@ -191,3 +192,7 @@ def test_the_first_pair_is_the_strongest_line_and_the_strongest_across_it():
     pairs = _hough_pairs(d)
     # directions 0, 92, 17 and 138 degrees: 0-17 and 0-138 (43 apart) and 92-138 (46) are too close
     assert [(round(a[1], 2), round(b[1], 2)) for a, b in pairs] == [(0.0, 1.6), (1.6, 0.3), (0.3, 2.4)]
+    # 0 and 30 degrees are too close to 0 for a pair, 140 and 30 are not: the strongest line's pair comes first
+    d = [(0.0, 0.0), (0.0, math.radians(140)), (0.0, math.radians(30)), (0.0, math.radians(90))]
+    assert [(round(math.degrees(a[1])), round(math.degrees(b[1]))) for a, b in _hough_pairs(d)] == \
+        [(0, 90), (140, 30), (30, 90)]

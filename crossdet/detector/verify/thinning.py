@@ -39,11 +39,10 @@ def _angle_deg(a: float, b: float) -> float:
 
 
 def _hough_pairs(lines: list, min_sep_deg: float = 55.0):
-    """Pairs of the distinct ``lines`` at least ``min_sep_deg`` apart in direction, the strongest first (by the
-    weaker line's rank, then the stronger's): the first is the strongest line and the strongest one across it."""
-    pairs = [(j, i) for i in range(len(lines)) for j in range(i + 1, len(lines))
-             if _angle_deg(lines[i][1], lines[j][1]) >= min_sep_deg]
-    return [(lines[i], lines[j]) for j, i in sorted(pairs)]
+    """Pairs of the distinct ``lines`` at least ``min_sep_deg`` apart in direction, by the stronger line's rank,
+    then the weaker's: the first is the strongest line and the strongest one across it (the paper's pair)."""
+    return [(lines[i], lines[j]) for i in range(len(lines)) for j in range(i + 1, len(lines))
+            if _angle_deg(lines[i][1], lines[j][1]) >= min_sep_deg]
 
 
 def _intersect(l1, l2):
