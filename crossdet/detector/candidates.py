@@ -219,10 +219,11 @@ def _quadrant_ring(contours, hier, child: int, box_area: float, params: Detector
             holes.append((a, c, cv2.convexHull(c)))
     if not 2 <= len(holes) <= 3 * QUADRANT_MAX_HOLES:
         return None
+    corners = [h[:, 0, :].astype(np.float64) for _, _, h in holes]
     keep = []
-    for i, (a, c, hull) in enumerate(holes):
-        if not any(j != i and cv2.pointPolygonTest(hull, (float(x), float(y)), True) > QUADRANT_INSIDE_PX
-                   for j, q in enumerate(holes) for x, y in q[2][:, 0, :]):
+    for i, (a, c, _) in enumerate(holes):
+        others = np.concatenate(corners[:i] + corners[i + 1:])
+        if not np.any(_depth_inside(corners[i], others) > QUADRANT_INSIDE_PX):
             keep.append((a, c))
     if not 2 <= len(keep) <= QUADRANT_MAX_HOLES:
         return None
@@ -247,6 +248,26 @@ def _quadrant_ring(contours, hier, child: int, box_area: float, params: Detector
     inner = params.proportions.inner
     ell = (c, (axes[0] / inner, axes[1] / inner), ang)
     return ellipse_points(ell), ell, res, float(fill * inner**2)
+
+
+def _depth_inside(hull: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """How deep each of ``pts`` (N, 2) lies inside the convex polygon ``hull`` (M, 2, in order): its least distance
+    to the edges' lines, positive inside (``cv2.pointPolygonTest(..., True)`` for the points inside, at once).
+
+    >>> sq = np.array([[0, 0], [4, 0], [4, 4], [0, 4]], float)
+    >>> _depth_inside(sq, np.array([[2, 2], [1, 2], [5, 2]], float)).tolist()
+    [2.0, 1.0, -1.0]
+    """
+    a = hull
+    e = np.roll(hull, -1, axis=0) - a
+    length = np.hypot(e[:, 0], e[:, 1])
+    a, e, length = a[length > 0], e[length > 0], length[length > 0]
+    if len(a) < 3:
+        return np.full(len(pts), -np.inf)
+    # twice the signed area: the polygon's turn (image axes or not), so that inside is positive
+    turn = np.sign(np.sum(e[:, 0] * a[:, 1] - e[:, 1] * a[:, 0]))
+    d = (e[None, :, 0] * (pts[:, None, 1] - a[None, :, 1]) - e[None, :, 1] * (pts[:, None, 0] - a[None, :, 0]))
+    return (-turn * d / length[None, :]).min(axis=1)
 
 
 def _same_ellipse(a, b, tol: float) -> bool:
