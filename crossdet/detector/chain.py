@@ -14,7 +14,8 @@ between its local ink and white levels, ``shade.stretched``), ``faint`` and ``mo
 edges), ``squeezed`` (a ring in the closing band by its minor axis only: the thinning test too), ``ink_level``
 (the thinning test again on the pixels near the ink's level: a grey shadow on the board is not ink) and
 ``shade_rules`` (a cross that passed its test and failed the whole-cross rules on a patch lit unevenly, judged
-again divided by the board's white: the drone's rotor disks darken the quadrants). Every verification is charged
+again divided by the board's white as ``shade`` divides it, with ``shade`` on: the drone's rotor disks darken the
+quadrants). Every verification is charged
 to the frame's work budget.
 """
 
@@ -392,7 +393,7 @@ class Verifier:
             # the "bars" go on beyond the ring, or what lies between them is not board: no cross. Unless the board
             # is lit unevenly (the drone's shadow: its rotor disks darken the quadrants, its arms continue the
             # bars): then the cross is judged once more on the patch divided by the board's white
-            if relit or lit or "shade_rules" not in p.rescues or not is_shaded(patch):
+            if relit or lit or not {"shade", "shade_rules"} <= p.rescues or not is_shaded(patch):
                 return patch, None
             if work is not None:
                 work.charge(self.patch_step(variant, major_px))
