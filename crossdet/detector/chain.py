@@ -269,26 +269,30 @@ class Verifier:
         return det
 
     def verify_view(self, gray, view, ell_v, variant: str, residual: float, ellipse_px, major_px: float, *,
-                     partial: bool, t: dict, t0: float, recentre: bool = True, lit: bool = False,
+                     partial: bool, t: dict, t0: float, recentre: bool = True, lit: Patch | None = None,
                      work: "_Work | None" = None):
         """Patch, levels, cross variant and centre of a ring hypothesis (ellipse in the virtual view).
 
         A border-cut ring's ellipse comes from a short arc and can sit a good part of the radius
         off: there the bars may cross up to twice as far from the patch centre, and the
         hypothesis is moved onto the crossing and verified once more from the start.
-        ``lit``: the patch is judged divided by its board's white only (``shade``; the second look at a shaded
-        patch whose cross passed its variant and failed the whole-cross rules).
+        ``lit``: the hypothesis' patch, made already, to be judged divided by its board's white only (``shade``;
+        the second look at a shaded patch whose cross passed its variant and failed the whole-cross rules).
         Returns ``(patch, detection or None)``.
         """
         p = self.params
         clock = time.perf_counter
         small = variant == "closing"
-        patch = self.rectified_patch(gray, view, ell_v, patch_radius(variant, p.proportions), partial=partial)
+        if lit is None:
+            patch = self.rectified_patch(gray, view, ell_v, patch_radius(variant, p.proportions), partial=partial)
+        else:
+            patch = lit
         lv = patch_levels(patch, p.proportions)
         ok = lv is not None and lv.contrast >= p.min_contrast and lv.ring_fill >= p.min_ring_fill
-        ev = _VERIFY[variant](patch, lv, p) if ok and not lit else None
+        ev = _VERIFY[variant](patch, lv, p) if ok and lit is None else None
         relit = False  # the patch judged is a lit-again copy (``shade``, ``glare``)
-        if ev is None and ok and partial and recentre and not lit and variant == "lines" and "recentre" in p.rescues:
+        if ev is None and ok and partial and recentre and lit is None and variant == "lines" \
+                and "recentre" in p.rescues:
             far = _VERIFY[variant](patch, lv, replace(p, max_center_offset=p.recentre_max_offset))
             if far is not None:
                 _, axes, ang = ell_v
@@ -316,7 +320,7 @@ class Verifier:
                 if ev is not None:
                     patch, lv, relit = flat, lv_f, True
                     break
-        if lit and ev is None:
+        if lit is not None and ev is None:
             return patch, None
         if ev is None and lv is not None and lv.contrast >= p.min_contrast and "glare" in p.rescues \
                 and is_glared(patch, lv):
@@ -393,12 +397,10 @@ class Verifier:
             # the "bars" go on beyond the ring, or what lies between them is not board: no cross. Unless the board
             # is lit unevenly (the drone's shadow: its rotor disks darken the quadrants, its arms continue the
             # bars): then the cross is judged once more on the patch divided by the board's white
-            if relit or lit or not {"shade", "shade_rules"} <= p.rescues or not is_shaded(patch):
+            if relit or lit is not None or not {"shade", "shade_rules"} <= p.rescues or not is_shaded(patch):
                 return patch, None
-            if work is not None:
-                work.charge(self.patch_step(variant, major_px))
             return self.verify_view(gray, view, ell_v, variant, residual, ellipse_px, major_px, partial=partial, t=t,
-                                    t0=clock(), recentre=False, lit=True, work=work)
+                                    t0=clock(), recentre=False, lit=patch, work=work)
         if "edge_refine" in p.rescues and major_px >= p.edge_min_px and ev.bars == 2:
             # a large ring: the bars' edges at full resolution, which a shadow across the pattern does not move
             t2 = clock()

@@ -9,7 +9,7 @@ from ..params import DetectorParams
 from ..rectify import Patch
 from ._hough import hough_lines, parallel_pairs
 from .levels import CrossEvidence, INNER, PatchLevels, _disk
-from .thinning import _intersect
+from .thinning import _angle_deg, _intersect
 from .whole import _quadrants_white
 
 __all__ = ["verify_lines"]
@@ -31,9 +31,7 @@ def verify_lines(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossEvid
     first = (float(mid_r[0]), float(mid_t[0]))  # bars as (mid rho, theta), strongest first
     for k in range(1, len(bars)):
         b = (float(mid_r[k]), float(mid_t[k]))
-        d = abs(np.degrees(b[1] - first[1])) % 180
-        d = min(d, 180 - d)
-        if d >= params.lines_min_angle_deg:
+        if _angle_deg(b[1], first[1]) >= params.lines_min_angle_deg:
             x = _intersect(first, b)
             if x is None or np.hypot(x[0] - p.c, x[1] - p.c) > params.max_center_offset * p.R:
                 continue
