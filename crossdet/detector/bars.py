@@ -14,7 +14,9 @@ view. On a coarse pyramid level (x1/8, x1/4), where a close pattern's bars are a
    frame's edge three arms in view, the fourth the opposite of the one not collinear with another, leaving the
    frame (dark up to its edge);
 4. *ink on white*: the bars' gray level at most ``BAR_TO_BOARD`` of the quadrants' between them (a ratio, so a
-   shadow or glare across the pattern scales both sides alike);
+   shadow or glare across the pattern scales both sides alike), and of each quadrant's in view on its own: the
+   lower quartile of its bisector's gray levels (``quadrant_levels``). The four quadrants of a pattern are its
+   board's white; the ground between two boards, or beyond one board's edge, taken for a quadrant is not;
 5. the *ring*: rays between the arms cross the quadrant's white, then the ring's dark band at about the arms'
    length, as wide as the pattern's ring is for its radius, in at least two quadrants; rays that find something
    else inside the frame count against it (``ring_points``);
@@ -45,7 +47,7 @@ import numpy as np
 from .proportions import Proportions
 
 __all__ = ["BAR_TO_BOARD", "BarCross", "arms", "bar_crosses", "bar_samples", "bar_width_ratio", "crossing_points",
-           "dark_binary", "four_arms", "refine_center", "ring_ellipse", "ring_points"]
+           "dark_binary", "four_arms", "quadrant_levels", "refine_center", "ring_ellipse", "ring_points"]
 
 #: rays cast from a crossing
 N_RAYS = 72
@@ -349,6 +351,26 @@ def _mean_along(img: np.ndarray, c, angles, r0: float, r1: float) -> float | Non
     return float(img[yi[ok], xi[ok]].mean()) if ok.any() else None
 
 
+def quadrant_levels(img: np.ndarray, c, angles, r0: float, r1: float) -> list[float]:
+    """The lower quartile of the gray levels on each quadrant's bisector from ``r0`` to ``r1`` px of the crossing
+    ``c`` (``angles``: the four arms' directions), for the quadrants with 3 samples or more inside the frame.
+
+    A quadrant of the pattern is its board's white up to the ring, so its quartile is the white's (0.23-0.45 of
+    the bars' level on 20 close rendered views, a rendered drone's shadow over one quadrant included); a
+    bisector that leaves a board for the ground beside it has the ground's.
+    """
+    H, W = img.shape
+    r = np.arange(r0, r1, _STEP)
+    out = []
+    for a in _bisectors(angles):
+        xi = np.rint(c[0] + math.cos(a) * r).astype(np.int64)
+        yi = np.rint(c[1] + math.sin(a) * r).astype(np.int64)
+        ok = (xi >= 0) & (xi < W) & (yi >= 0) & (yi < H)
+        if int(ok.sum()) >= 3:
+            out.append(float(np.percentile(img[yi[ok], xi[ok]], 25)))
+    return out
+
+
 def _bisectors(angles) -> list[float]:
     return [angles[k] + 0.5 * ((angles[(k + 1) % 4] - angles[k]) % (2 * np.pi)) for k in range(4)]
 
@@ -566,6 +588,8 @@ def bar_crosses(pyr: list[np.ndarray], levels, shape: Proportions, *, window: in
             board = _mean_along(img, c, _bisectors(angles), 1.5 * w, 3.0 * w)
             if bar is None or board is None or board - bar < MIN_BAR_DEPTH or bar > BAR_TO_BOARD * board:
                 continue
+            if any(bar > BAR_TO_BOARD * q for q in quadrant_levels(img, c, angles, 1.5 * w, 3.0 * w)):
+                continue  # a "quadrant" of ground: the bars are the ground between boards
             ring = ring_points(binary, c, w, angles, lengths, cuts, shape)
             if ring is None:
                 continue

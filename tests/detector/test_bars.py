@@ -158,6 +158,67 @@ def test_other_proportions_from_the_spec():
     assert crossdet.Detector(None, pattern=spec).detect(img)
 
 
+def _find(img):
+    return bars.bar_crosses(pyramid(img, 4), (3,), proportions(fisheye.MBZIRC), window=25, min_range=30,
+                            max_points=40)
+
+
+@pytest.mark.parametrize("seed", [45, 144])
+def test_the_ground_between_boards_is_no_quadrant(seed, monkeypatch):
+    """Tiled boards with a ring and one bar each (``one_bar_rings``): the gray ground between the boards, at the
+    frame's corner, has four "arms" and the boards' edges for a ring, and its quadrants' mean passes for board.
+    One of its quadrants is ground (``quadrant_levels``): nothing is found, by the stage or the detector; without
+    the per-quadrant test the stage finds that crossing (the false pattern these seeds gave)."""
+    from crossdet.adversarial import adversarial_frame
+
+    img = adversarial_frame("one_bar_rings", seed=seed)
+    assert _find(img) == []
+    for det in (crossdet.Detector(None), crossdet.Detector(fisheye.default_camera())):
+        assert det.detect(img) == []
+    monkeypatch.setattr(bars, "quadrant_levels", lambda *a: [])
+    assert len(_find(img)) == 1
+
+
+def test_quadrant_levels_on_drawn_quadrants():
+    """The lower quartile on each bisector: a plus of 25 on white 220 with one quadrant painted 90 gives 220,
+    220, 220 and 90 (in the arms' order), and a bisector out of the frame gives no level."""
+    img = np.full((200, 200), 220, np.uint8)
+    c = (100.0, 100.0)
+    img[100:, 100:] = 90  # the quadrant between the arms at 0 and 90 degrees (image y down)
+    img[95:106, :] = 25
+    img[:, 95:106] = 25
+    angles = [0.0, np.pi / 2, np.pi, 1.5 * np.pi]
+    got = bars.quadrant_levels(img, c, angles, 15.0, 30.0)
+    assert got == [90.0, 220.0, 220.0, 220.0]
+    assert len(bars.quadrant_levels(img[:, :100], (99.0, 100.0), angles, 15.0, 30.0)) == 2
+
+
+def test_a_shadow_over_one_quadrant_is_found():
+    """A shadow taking 40 % of the light over one quadrant's middle (the drone's rotor, say): that quadrant's
+    level falls to 0.6 of the others', still far above the bars', and the close view is found. (A shadow deeper
+    than about half the light turns the quadrant to ink in the dark binary, and the crossing is no longer one of
+    four arms: a limit of the stage's first step, not of its quadrant test.)"""
+    img, truth = view(noise=1.0)
+    found = _find(img)
+    assert len(found) == 1
+    x = found[0]
+    w = x.width_px
+    H, W = img.shape
+    inside = [(int(round(x.center[0] + 2.25 * w * np.cos(a))), int(round(x.center[1] + 2.25 * w * np.sin(a))))
+              for a in bars._bisectors(x.angles)]
+    inside = [(u, v) for u, v in inside if w <= u < W - w and w <= v < H - w]
+    assert inside  # a quadrant wholly in view
+    shade = np.ones(img.shape, np.float32)
+    cv2.circle(shade, inside[0], int(round(0.7 * w)), 0.6, -1)
+    dark = np.clip(img * shade, 0, 255).astype(np.uint8)
+    c3 = (x.center[0] / 8, x.center[1] / 8)  # the crossing on level 3, where the stage measures
+    lit = bars.quadrant_levels(pyramid(img, 4)[3], c3, x.angles, 1.5 * w / 8, 3 * w / 8)
+    shaded = bars.quadrant_levels(pyramid(dark, 4)[3], c3, x.angles, 1.5 * w / 8, 3 * w / 8)
+    assert min(shaded) < 0.7 * min(lit) and min(shaded) > 2 * float(np.percentile(img[img < 60], 50))
+    again = _find(dark)
+    assert len(again) == 1 and math.dist(again[0].center, truth) < 0.25 * w
+
+
 @pytest.mark.parametrize("kw", [{"ring": False}, {"bars_drawn": 1}], ids=["no ring", "one bar"])
 def test_parts_of_a_pattern_are_not_one(kw):
     """Two crossing bars without the ring, and one bar in the ring, give nothing."""
@@ -248,12 +309,14 @@ _UNEQUAL = (41, 53, 78, 94, 314)
 
 def test_bars_of_different_widths_are_not_the_pattern(monkeypatch):
     """Clutter where two dark strokes of different widths cross with arcs of other rings about them: no cross
-    with the bars' width test (``MAX_BAR_WIDTH_RATIO``); without it, each passes for the pattern."""
+    with the bars' width test (``MAX_BAR_WIDTH_RATIO``); without it, each passes for the pattern (with the
+    per-quadrant test off as well: the ground around some of these strokes fails it too)."""
     kw = dict(window=25, min_range=30, max_points=40)
     shape = proportions(fisheye.MBZIRC)
     pyrs = [pyramid(_clutter(s), 4) for s in _UNEQUAL]
     assert all(bars.bar_crosses(pyr, (3,), shape, **kw) == [] for pyr in pyrs)
     monkeypatch.setattr(bars, "MAX_BAR_WIDTH_RATIO", math.inf)
+    monkeypatch.setattr(bars, "quadrant_levels", lambda *a: [])
     assert all(bars.bar_crosses(pyr, (3,), shape, **kw) for pyr in pyrs)
 
 
