@@ -36,12 +36,12 @@ COST = {"precheck": 1, "view_precheck": 3, "patch": 20, "patch_ring": 32, "patch
         "split": 4}
 #: ``blob``: pixels of the region per further unit
 BLOB_PX_PER_UNIT = 4000
-#: the most one verification, once started, can charge: its start, six patches (its own; a cut ring's recentred one
-#: and, in it, ``shade``'s two closings and ``glare``'s and ``ink_level``'s retests; ``shade_rules``' second look
-#: charges only its two closings), the faint test, two model fits (one judging a faint cross, one on its own) and the nested search. A
-#: frame overruns its budget, and a stage its share, by at most this, or by one binary's outlines
-#: (``report()["largest_step"]``)
-MAX_VERIFICATION = COST["precheck"] + 6 * COST["patch_large"] + COST["faint"] + 2 * COST["model"] + COST["nested"]
+#: the most one verification, once started, can charge: its start, eight patches (its own; a cut ring's recentred
+#: one and, in it, ``shade``'s two closings and ``glare``'s and ``ink_level``'s retests; ``other_pairs``' skeleton on
+#: the patch and on its lit copy; ``shade_rules``' second look charges only its two closings), the faint test, two
+#: model fits (one judging a faint cross, one on its own) and the nested search. A frame overruns its budget, and a
+#: stage its share, by at most this, or by one binary's outlines (``report()["largest_step"]``)
+MAX_VERIFICATION = COST["precheck"] + 8 * COST["patch_large"] + COST["faint"] + 2 * COST["model"] + COST["nested"]
 
 
 class WorkBudget:

@@ -45,7 +45,7 @@ from .verify.faint import verify_faint
 from .verify.levels import faint_floor, patch_levels, patch_radius
 from .verify.lines import verify_lines
 from .verify.model import verify_model
-from .verify.thinning import verify_thinning
+from .verify.thinning import thinning_crosses, verify_thinning
 from .verify.whole import broken_arms, continued_arms, dark_quadrants
 
 __all__ = ["RESCUES", "Verifier"]
@@ -388,19 +388,26 @@ class Verifier:
             return patch, None
         if max(spreads) > 0.13:
             return patch, None  # the "bars" are not bar-like
-        if major_px >= p.whole_cross_min_px and (
-                continued_arms(patch, lv, ev.angles, depth=p.continued_arm_depth) > p.max_continued_arms
-                or dark_quadrants(patch, lv, c_patch, ev.angles, depth=p.dark_quadrant_depth) > p.max_dark_quadrants
-                or (variant != "closing"
-                    and broken_arms(patch, lv, c_patch, ev.angles, depth=p.broken_arm_depth,
-                                    shape=p.proportions) > p.max_broken_arms)):
+        if major_px >= p.whole_cross_min_px and not self._whole(patch, lv, c_patch, ev.angles, variant):
             # the "bars" go on beyond the ring, or what lies between them is not board: no cross. Unless the board
-            # is lit unevenly (the drone's shadow: its rotor disks darken the quadrants, its arms continue the
-            # bars): then the cross is judged once more on the patch divided by the board's white
-            if relit or lit is not None or not {"shade", "shade_rules"} <= p.rescues or not is_shaded(patch):
+            # is lit unevenly (the drone's shadow: its arms, as dark as the ink there, may be the thinning test's
+            # pair, and its rotor disks darken the quadrants): then the skeleton's other pairs are judged, and the
+            # cross once more on the patch divided by the board's white
+            pairs = variant == "thinning" and "other_pairs" in p.rescues
+            again = not relit and lit is None and {"shade", "shade_rules"} <= p.rescues
+            if not (pairs or again) or not (relit or is_shaded(patch)):
                 return patch, None
-            return self.verify_view(gray, view, ell_v, variant, residual, ellipse_px, major_px, partial=partial, t=t,
-                                    t0=clock(), recentre=False, lit=patch, work=work)
+            other = None
+            if pairs:
+                if work is not None:
+                    work.charge(self.patch_step(variant, major_px))
+                other = self._other_pair(patch, lv, ev, reach)
+            if other is None:
+                if not again:
+                    return patch, None
+                return self.verify_view(gray, view, ell_v, variant, residual, ellipse_px, major_px, partial=partial,
+                                        t=t, t0=clock(), recentre=False, lit=patch, work=work)
+            ev, c_patch = other
         if "edge_refine" in p.rescues and major_px >= p.edge_min_px and ev.bars == 2:
             # a large ring: the bars' edges at full resolution, which a shadow across the pattern does not move
             t2 = clock()
@@ -432,6 +439,33 @@ class Verifier:
             distance_m=distance,
             ray=None if ray is None else tuple(float(v) for v in ray),
         )
+
+    def _whole(self, patch: Patch, lv, c_patch, angles, variant: str) -> bool:
+        """The whole-cross rules (``verify.whole``): the bars stop at the ring, the quadrants between them are
+        board, and (but for the closing variant) each arm is ink from the crossing to the ring."""
+        p = self.params
+        return not (continued_arms(patch, lv, angles, depth=p.continued_arm_depth) > p.max_continued_arms
+                    or dark_quadrants(patch, lv, c_patch, angles, depth=p.dark_quadrant_depth) > p.max_dark_quadrants
+                    or (variant != "closing"
+                        and broken_arms(patch, lv, c_patch, angles, depth=p.broken_arm_depth,
+                                        shape=p.proportions) > p.max_broken_arms))
+
+    def _other_pair(self, patch: Patch, lv, ev, reach: float):
+        """``other_pairs``: the first of the thinning test's other passing line pairs (``thinning_crosses``) whose
+        refined crossing is within ``reach`` patch radii of the centre, bar-like and passes the whole-cross rules,
+        as ``(evidence, crossing)``; None if none does."""
+        for alt in thinning_crosses(patch, lv, self.params):
+            if np.allclose(alt.angles, ev.angles) and np.allclose(alt.center, ev.center):
+                continue  # the pair already judged
+            ref = refine_center(patch, lv, alt)
+            if ref is None:
+                continue
+            c_alt, spreads = ref
+            if math.hypot(c_alt[0] - patch.c, c_alt[1] - patch.c) > reach * patch.R or max(spreads) > 0.13:
+                continue
+            if self._whole(patch, lv, c_alt, alt.angles, "thinning"):
+                return alt, c_alt
+        return None
 
     def nested(self, gray: np.ndarray, view, patch: Patch, t: dict, work: "_Work | None" = None) -> Detection | None:
         """Search a failed border-cut hypothesis' undistorted patch for a smaller ring inside it.

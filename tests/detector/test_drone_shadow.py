@@ -168,6 +168,60 @@ def test_a_cross_failing_the_whole_cross_rules_under_the_shadow_is_judged_lit_ag
     assert not hit(DetectorParams().without("shade_rules"))
 
 
+@pytest.mark.render
+@pytest.mark.camera_faces
+def test_a_shadow_s_arm_paired_with_a_bar_gives_way_to_the_bars():
+    """Clutter, held-out seed 1060, frame 10 (a 123 px ring), with the benchmark's shadow one ring diameter across
+    taking 75 % of the light: the thinning test's first passing pair of lines is an arm of the shadow and a bar, and
+    the whole-cross rules refuse it (the other bar lies in a "quadrant"); the next passing pair, the two bars, passes
+    them (``other_pairs``). Held out: the rescue was built on the tuning seeds' misses, and this is the one
+    held-out frame it adds in the benchmark at 0.6 and 0.75 of the light."""
+    from tests.helpers import dataset_frame
+
+    image, label = dataset_frame("clutter", 1060, 10)
+    D = label["ring_diameter_px"]
+    m = SHADOW(image.shape, (352.1686, 250.6352), D, 0.07927)
+    img = np.clip(image.astype(np.float32) * (1 - 0.75 * m), 0, 255).astype(np.uint8)
+    cam = fisheye.default_camera()
+
+    def hit(params):
+        return any(math.dist(d.center, label["center_px"]) < max(3.0, 0.15 * D)
+                   for d in crossdet.Detector(cam, params).detect(img))
+
+    assert hit(DetectorParams())
+    assert not hit(DetectorParams().without("other_pairs"))
+
+
+def test_other_pairs_are_every_passing_pair_in_order():
+    """``thinning_crosses``: its first is ``verify_thinning``'s evidence; on a drawn clean pattern's patch every
+    passing pair is the bars (lines of the bars' two edges among the four strongest): the same crossing within a
+    pixel and a half, every direction within 6 degrees of the first pair's or at right angles to it."""
+    from crossdet.detector.candidates import RingCandidate, ellipse_points
+    from crossdet.detector.verify.levels import patch_levels
+    from crossdet.detector.verify.thinning import thinning_crosses, verify_thinning
+
+    img = draw_pattern(fisheye.MBZIRC, 100.0, angle_deg=20.0, seed=1, blur=1.0, noise=2.0)
+    det = crossdet.Detector(None)
+    got = det.detect(img)
+    assert len(got) == 1 and got[0].variant == "thinning"
+    ver = det.verifier
+    ell = got[0].ellipse
+    view = ver.geometry.virtual(ell[0])
+    pts = view.from_pixels(ellipse_points(ell))
+    from crossdet.detector.ellipse_fit import fit_ellipse
+
+    patch = ver.rectified_patch(img, view, fit_ellipse(pts), 24)
+    lv = patch_levels(patch, det.params.proportions)
+    all_ = list(thinning_crosses(patch, lv, det.params))
+    first = verify_thinning(patch, lv, det.params)
+    assert all_ and first is not None and np.allclose(all_[0].angles, first.angles)
+    for ev in all_:
+        assert math.dist(ev.center, all_[0].center) < 1.5
+        for a in ev.angles:  # the drawn bars are at right angles
+            d = (math.degrees(a) - math.degrees(all_[0].angles[0])) % 90
+            assert min(d, 90 - d) < 6.0
+
+
 def test_the_skeleton_s_lines_are_paired_beyond_the_two_strongest(drawn_frames, monkeypatch):
     """The shadow's arms, as dark as the ink under it, add lines to the thinning test's skeleton, and the strongest
     two may be an arm and a bar: the bars are looked for among the four strongest distinct lines

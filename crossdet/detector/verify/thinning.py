@@ -12,7 +12,7 @@ from .guo_hall import guo_hall
 from .levels import CrossEvidence, INNER, PatchLevels, _disk, _grid
 from .whole import _quadrants_white
 
-__all__ = ["verify_thinning"]
+__all__ = ["thinning_crosses", "verify_thinning"]
 
 
 #: ``verify_thinning``: the skeleton's strongest distinct lines paired (a drone's shadow adds the lines of its
@@ -80,15 +80,21 @@ def verify_thinning(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossE
     between them (``params.min_white_quadrants``), and the lines are ink as the ring is: each bar's median at least
     ``params.min_bar_depth`` of the ring's depth below the white (MBZIRC's bars and wider; a grey cross, such as
     the shadow of a drone's arms inside a ring, is not a pattern)."""
+    return next(thinning_crosses(p, lv, params), None)
+
+
+def thinning_crosses(p: Patch, lv: PatchLevels, params: DetectorParams):
+    """Every pair of the skeleton's strongest distinct lines that passes ``verify_thinning``'s tests, as
+    ``CrossEvidence``, in the order of ``_hough_pairs`` (the first is ``verify_thinning``'s). Under a drone's shadow
+    the first may be an arm of the shadow and a bar, which the whole-cross rules then refuse (``other_pairs``)."""
     dark = (p.img < lv.threshold) & _disk(p, INNER)
     skel = guo_hall(dark)
     if skel.sum() < params.min_line_length * p.R:
-        return None
+        return
     for pair in _hough_pairs(_distinct(hough_lines(skel, int(0.5 * p.R)), p.R, THINNING_LINES)):
         ev = _cross(p, lv, params, skel, pair)
         if ev is not None:
-            return ev
-    return None
+            yield ev
 
 
 def _cross(p: Patch, lv: PatchLevels, params: DetectorParams, skel: np.ndarray, pair) -> CrossEvidence | None:
