@@ -389,21 +389,17 @@ class Verifier:
         if max(spreads) > 0.13:
             return patch, None  # the "bars" are not bar-like
         if major_px >= p.whole_cross_min_px and not self._whole(patch, lv, c_patch, ev.angles, variant):
-            # the "bars" go on beyond the ring, or what lies between them is not board: no cross. Unless the board
-            # is lit unevenly (the drone's shadow: its arms, as dark as the ink there, may be the thinning test's
-            # pair, and its rotor disks darken the quadrants): then the skeleton's other pairs are judged, and the
-            # cross once more on the patch divided by the board's white
-            pairs = variant == "thinning" and "other_pairs" in p.rescues
-            again = not relit and lit is None and {"shade", "shade_rules"} <= p.rescues
-            if not (pairs or again) or not (relit or is_shaded(patch)):
-                return patch, None
+            # the "bars" go on beyond the ring, or what lies between them is not board: no cross. Unless another
+            # pair of the skeleton's lines is the cross (a drone's shadow: its arms, as dark as the ink under it, may
+            # be the thinning test's first pair with a bar), or the board is lit unevenly (its rotor disks darken the
+            # quadrants): then the cross is judged once more on the patch divided by the board's white
             other = None
-            if pairs:
+            if variant == "thinning" and "other_pairs" in p.rescues:
                 if work is not None:
                     work.charge(self.patch_step(variant, major_px))
                 other = self._other_pair(patch, lv, ev, reach)
             if other is None:
-                if not again:
+                if relit or lit is not None or not {"shade", "shade_rules"} <= p.rescues or not is_shaded(patch):
                     return patch, None
                 return self.verify_view(gray, view, ell_v, variant, residual, ellipse_px, major_px, partial=partial,
                                         t=t, t0=clock(), recentre=False, lit=patch, work=work)

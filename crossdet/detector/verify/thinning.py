@@ -86,7 +86,8 @@ def verify_thinning(p: Patch, lv: PatchLevels, params: DetectorParams) -> CrossE
 def thinning_crosses(p: Patch, lv: PatchLevels, params: DetectorParams):
     """Every pair of the skeleton's strongest distinct lines that passes ``verify_thinning``'s tests, as
     ``CrossEvidence``, in the order of ``_hough_pairs`` (the first is ``verify_thinning``'s). Under a drone's shadow
-    the first may be an arm of the shadow and a bar, which the whole-cross rules then refuse (``other_pairs``)."""
+    the first may be an arm of the shadow and a bar, which the whole-cross rules then refuse; the chain's
+    ``other_pairs`` judges the others by the rules in turn."""
     dark = (p.img < lv.threshold) & _disk(p, INNER)
     skel = guo_hall(dark)
     if skel.sum() < params.min_line_length * p.R:
