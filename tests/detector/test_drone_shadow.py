@@ -174,8 +174,8 @@ def test_a_shadow_s_arm_paired_with_a_bar_gives_way_to_the_bars():
     """Clutter, held-out seed 1060, frame 10 (a 123 px ring), with the benchmark's shadow one ring diameter across
     taking 75 % of the light: the thinning test's first passing pair of lines is an arm of the shadow and a bar, and
     the whole-cross rules refuse it (the other bar lies in a "quadrant"); the next passing pair, the two bars, passes
-    them (``other_pairs``). Held out: the rescue was built on the tuning seeds' misses, and this is the one
-    held-out frame it adds in the benchmark at 0.6 and 0.75 of the light."""
+    them (``other_pairs``). Held out: the rescue was built on the tuning seeds' misses; this is a held-out frame it
+    adds in the benchmark (drawn with the shadows of a run at 0.6 and 0.75 of the light)."""
     from tests.helpers import dataset_frame
 
     image, label = dataset_frame("clutter", 1060, 10)
