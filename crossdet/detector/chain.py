@@ -15,8 +15,10 @@ edges), ``squeezed`` (a ring in the closing band by its minor axis only: the thi
 (the thinning test again on the pixels near the ink's level: a grey shadow on the board is not ink) and
 ``shade_rules`` (a cross that passed its test and failed the whole-cross rules on a patch lit unevenly, judged
 again divided by the board's white as ``shade`` divides it, with ``shade`` on: the drone's rotor disks darken the
-quadrants). Every verification is charged
-to the frame's work budget.
+quadrants), ``other_pairs`` (a thinning cross refused by the whole-cross rules: the test's other passing pairs
+of skeleton lines judged by them in turn; a drone shadow's arm and a bar may be the first) and ``inner_edge`` (a
+whole outline that fails may be a ring joined to dark shapes just outside it: the ring's outer edge searched
+inside it). Every verification is charged to the frame's work budget.
 """
 
 from __future__ import annotations
@@ -61,6 +63,13 @@ def _retest(flat: Patch, variant: str, p: DetectorParams):
     if lv is None or lv.contrast < p.min_contrast or lv.ring_fill < p.min_ring_fill:
         return None, lv
     return _VERIFY[variant](flat, lv, p), lv
+
+
+#: ``inner_edge``: whole outlines this large (major axis, px) that fail get their ring's outer edge searched inside
+#: them (a drone's shadow's rotor disks just outside a 60-260 px ring join it to them) ...
+INNER_EDGE_MIN_PX = 60.0
+#: ... between these shares of their radius (the ring's ellipse 1.1-2 times smaller than the joined outline's)
+INNER_EDGE_RANGE = (0.5, 0.9)
 
 
 class Verifier:
@@ -264,6 +273,9 @@ class Verifier:
                                            partial=False, t=t, t0=clock(), work=work)
         if det is None and cand.partial and "nested" in p.rescues:
             det = self.nested(gray, view, patch, t, work)
+        if det is None and not cand.partial and not small and "inner_edge" in p.rescues \
+                and cand.major_px >= INNER_EDGE_MIN_PX:
+            det = self.inner_edge(gray, view, ell_v, t, work)
         if det is not None and short and det.score < p.short_hull_min_score:
             return None
         return det
@@ -462,6 +474,37 @@ class Verifier:
             if self._whole(patch, lv, c_alt, alt.angles, "thinning"):
                 return alt, c_alt
         return None
+
+    def inner_edge(self, gray: np.ndarray, view, ell_v, t: dict, work: "_Work | None" = None) -> Detection | None:
+        """``inner_edge``: a whole outline that failed may be a ring joined to dark shapes just outside it (the rotor
+        disks of a drone's shadow on the board's white margin): its outline, and the ellipse fitted to it, are then
+        larger than the ring. The ring's outer edge is searched inside it (``INNER_EDGE_RANGE`` of its radius) and,
+        when an ellipse, verified from the start: a verification of its own in the work budget."""
+        if work is not None:  # a verification of its own, started within the caps
+            if not work.budget.verify(work.stage):
+                return None
+            work.charge("view_precheck")
+        lo, hi = INNER_EDGE_RANGE
+        edge = ring_edge(gray, view, ell_v, 32, rising=True, r_lo=lo, r_hi=hi)
+        if edge is None:
+            return None
+        e_in = fit_ellipse(edge)
+        if min(e_in[1]) <= 0 or not lo <= max(e_in[1]) / max(ell_v[1]) <= hi:
+            return None
+        residual = fit_residual(edge, e_in)
+        if residual > self.params.max_fit_residual:
+            return None
+        px = view.to_pixels(ellipse_points(e_in))
+        px = px[np.isfinite(px).all(axis=1)]
+        if len(px) < 8:
+            return None
+        ell_px = fit_ellipse(px)
+        variant = self.candidate_variant(min(ell_px[1]), False)
+        if work is not None:
+            work.charge(self.patch_step(variant, max(ell_px[1])))
+        _, det = self.verify_view(gray, view, e_in, variant, residual, ell_px, max(ell_px[1]), partial=False, t=t,
+                                  t0=time.perf_counter(), work=work)
+        return det
 
     def nested(self, gray: np.ndarray, view, patch: Patch, t: dict, work: "_Work | None" = None) -> Detection | None:
         """Search a failed border-cut hypothesis' undistorted patch for a smaller ring inside it.

@@ -38,7 +38,7 @@ FALLBACKS = ("bars", "split_boards", "narrow_boards", "wide", "board_blobs", "ro
              "board_hulls", "border", "full_frame")
 #: the rescues the verification chain may give a failed hypothesis (``crossdet.detector.chain``)
 RESCUES = ("board_frame", "snap", "snap_shape", "recentre", "nested", "shade", "glare", "faint", "model", "edge_refine",
-           "squeezed", "ink_level", "shade_rules", "other_pairs")
+           "squeezed", "ink_level", "shade_rules", "other_pairs", "inner_edge")
 #: each stage's share of the frame's work budget (units; ``DetectorParams.stage_work``), from the units each stage
 #: had spent when it found its pattern on 3,300 rendered positives (tuning and held-out seeds of every spec, fresh
 #: seeds of oblique, descent and perspective) and the CMU photos: about 1.3 times the most any stage needed

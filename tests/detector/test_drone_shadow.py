@@ -192,6 +192,53 @@ def test_a_shadow_s_arm_paired_with_a_bar_gives_way_to_the_bars():
     assert not hit(DetectorParams().without("other_pairs"))
 
 
+@pytest.mark.render
+@pytest.mark.camera_faces
+@pytest.mark.parametrize("index,center,turn,depth", [(38, (309.9561, 267.6659), 1.55062, 0.6),
+                                                      (45, (429.6866, 240.2746), 0.87868, 0.75)])
+def test_a_ring_joined_to_its_shadow_s_rotor_disks_is_found_inside_its_outline(index, center, turn, depth):
+    """Descent, held-out seed 1020, frames 38 and 45 (137 and 221 px rings), with the benchmark's shadow one ring
+    diameter across: rotor disks on the ring's band and the board's margin join them to the ring, whose outline and
+    its ellipse are then larger than the ring; the ring's outer edge inside that outline is an ellipse and verifies
+    (``inner_edge``). Held out: the rescue was built on the tuning seeds' misses; these two frames are among those
+    it adds in the benchmark."""
+    from tests.helpers import dataset_frame
+
+    image, label = dataset_frame("descent", 1020, index)
+    D = label["ring_diameter_px"]
+    m = SHADOW(image.shape, center, D, turn)
+    img = np.clip(image.astype(np.float32) * (1 - depth * m), 0, 255).astype(np.uint8)
+    cam = fisheye.default_camera()
+
+    def hit(params):
+        return any(math.dist(d.center, label["center_px"]) < max(3.0, 0.15 * D)
+                   for d in crossdet.Detector(cam, params).detect(img))
+
+    assert hit(DetectorParams())
+    assert not hit(DetectorParams().without("inner_edge"))
+
+
+@pytest.mark.parametrize("bars", [True, False], ids=["pattern", "ring only"])
+def test_inner_edge_finds_the_ring_inside_a_larger_outline(bars):
+    """``Verifier.inner_edge`` given an outline's ellipse 1.5 times the ring's, centred on it (a drawn 100 px
+    pattern): the ring's outer edge inside it is found and the pattern verified at its centre; a drawn ring with no
+    cross inside the same ellipse gives nothing."""
+    img = draw_pattern(fisheye.MBZIRC, 100.0, angle_deg=30.0, seed=2, blur=1.0, noise=2.0)
+    if not bars:
+        img = img.copy()
+        cv2.circle(img, tuple(int(v) for v in CENTER), int(0.39 * 100), 225, -1)  # the cross painted over
+    det = crossdet.Detector(None)
+    big = (tuple(CENTER), (150.0, 150.0), 0.0)
+    view = det.verifier.geometry.virtual(big[0])
+    ell_v = big  # no camera: the virtual view is the frame
+    got = det.verifier.inner_edge(img, view, ell_v, {"verification": 0.0, "refinement": 0.0})
+    if bars:
+        assert got is not None and math.dist(got.center, CENTER) < 1.5
+        assert 90 < max(got.ellipse[1]) < 110
+    else:
+        assert got is None
+
+
 def test_other_pairs_are_every_passing_pair_in_order():
     """``thinning_crosses``: its first is ``verify_thinning``'s evidence; on a drawn clean pattern's patch every
     passing pair is the bars (lines of the bars' two edges among the four strongest): the same crossing within a

@@ -41,8 +41,10 @@ def test_a_large_ring_joined_to_the_drone_s_shadow_is_a_clean_contour_at_one_eig
     size is left; at x1/8 (level 3) the ring is a clean contour, fitted to within 10% of its labelled diameter. The
     default search (``pyramid_levels=4``) finds the pattern within 0.5 px. Down to x1/4 only, the board region's
     search finds it too (frame 261): cut by the region's edge, the ring's outline keeps its outer and inner arcs
-    (``candidates.TWO_RUN_MIN_COVERAGE``); without that, it is missed. The outlines' claims are made without
-    ``quadrant_rings`` (at x1/8 the ring's white quadrants give a second candidate of about its size)."""
+    (``candidates.TWO_RUN_MIN_COVERAGE``); without that, it is missed, unless the ring's outer edge is searched
+    inside the outline joined to the shadow (``inner_edge``, which was built on drawn shadows and finds this
+    rendered one). The outlines' claims are made without ``quadrant_rings`` (at x1/8 the ring's white quadrants give
+    a second candidate of about its size)."""
     from crossdet.detector.candidates import ring_candidates
     from crossdet.detector.threshold import pyramid, threshold
 
@@ -63,11 +65,17 @@ def test_a_large_ring_joined_to_the_drone_s_shadow_is_a_clean_contour_at_one_eig
     assert found and np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
     import crossdet.detector.candidates as C
 
-    three = crossdet.Detector(fisheye.default_camera(), DetectorParams(pyramid_levels=3, quadrant_rings=False))
+    three = crossdet.Detector(fisheye.default_camera(),
+                              DetectorParams(pyramid_levels=3, quadrant_rings=False).without("inner_edge"))
+    inner = crossdet.Detector(fisheye.default_camera(), DetectorParams(pyramid_levels=3, quadrant_rings=False))
     saved = C.TWO_RUN_MIN_COVERAGE
     try:
         C.TWO_RUN_MIN_COVERAGE = 0.35
         assert three.detect(image) == []
+        if index == 261:
+            # the ring's outer edge inside the outline joined to the shadow (``inner_edge``) finds it as well
+            found = inner.detect(image)
+            assert found and np.hypot(*np.subtract(found[0].center, label["center_px"])) < 0.5
     finally:
         C.TWO_RUN_MIN_COVERAGE = saved
     if index == 261:
