@@ -340,15 +340,22 @@ def _edge_arms(seen: list[tuple[float, float, bool]], length: np.ndarray, cut: n
     return None
 
 
-def _mean_along(img: np.ndarray, c, angles, r0: float, r1: float) -> float | None:
-    """Mean gray level on rays at ``angles`` from ``r0`` to ``r1`` px (inside the frame); None if no sample."""
+def _rays(img: np.ndarray, c, angles, r0: float, r1: float) -> tuple[np.ndarray, np.ndarray]:
+    """The gray levels on rays at ``angles`` from ``c``, ``r0`` to ``r1`` px every ``_STEP``: ``(levels, inside)``,
+    one row per ray, ``inside`` marking the samples inside the frame (the others are the nearest edge pixel's)."""
     H, W = img.shape
     r = np.arange(r0, r1, _STEP)
     a = np.asarray(angles, float)
-    xi = np.rint(c[0] + np.cos(a)[:, None] * r[None]).astype(np.int64).ravel()
-    yi = np.rint(c[1] + np.sin(a)[:, None] * r[None]).astype(np.int64).ravel()
+    xi = np.rint(c[0] + np.cos(a)[:, None] * r[None]).astype(np.int64)
+    yi = np.rint(c[1] + np.sin(a)[:, None] * r[None]).astype(np.int64)
     ok = (xi >= 0) & (xi < W) & (yi >= 0) & (yi < H)
-    return float(img[yi[ok], xi[ok]].mean()) if ok.any() else None
+    return img[np.clip(yi, 0, H - 1), np.clip(xi, 0, W - 1)], ok
+
+
+def _mean_along(img: np.ndarray, c, angles, r0: float, r1: float) -> float | None:
+    """Mean gray level on rays at ``angles`` from ``r0`` to ``r1`` px (inside the frame); None if no sample."""
+    v, ok = _rays(img, c, angles, r0, r1)
+    return float(v[ok].mean()) if ok.any() else None
 
 
 def quadrant_levels(img: np.ndarray, c, angles, r0: float, r1: float) -> list[float]:
@@ -359,16 +366,8 @@ def quadrant_levels(img: np.ndarray, c, angles, r0: float, r1: float) -> list[fl
     the bars' level on 20 close rendered views, a rendered drone's shadow over one quadrant included); a
     bisector that leaves a board for the ground beside it has the ground's.
     """
-    H, W = img.shape
-    r = np.arange(r0, r1, _STEP)
-    out = []
-    for a in _bisectors(angles):
-        xi = np.rint(c[0] + math.cos(a) * r).astype(np.int64)
-        yi = np.rint(c[1] + math.sin(a) * r).astype(np.int64)
-        ok = (xi >= 0) & (xi < W) & (yi >= 0) & (yi < H)
-        if int(ok.sum()) >= 3:
-            out.append(float(np.percentile(img[yi[ok], xi[ok]], 25)))
-    return out
+    v, ok = _rays(img, c, _bisectors(angles), r0, r1)
+    return [float(np.percentile(row[m], 25)) for row, m in zip(v, ok) if np.count_nonzero(m) >= 3]
 
 
 def _bisectors(angles) -> list[float]:

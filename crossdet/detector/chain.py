@@ -384,22 +384,13 @@ class Verifier:
         t["verification"] += t1 - t0
         if ev is None:
             return patch, None
-        ref = (np.array(ev.center), (0.0, 0.0)) if ev.fitted else refine_center(patch, lv, ev)
-        if ref is None and ev.bars == 1:
-            # one bar clear and the other faded on a clipped board (``verify_faint``): the ring's centre, on a
-            # small ring whose canonical frame was fitted to its outer edge
-            ref = np.array([patch.c, patch.c]), (0.0, 0.0)
-        t["refinement"] += clock() - t1
-        if ref is None:
-            return patch, None
-        c_patch, spreads = ref
         # a cut ring's patch is centred on its outer ellipse's centre (not rectified from two edges), which a
         # steep tilt close by moves off the pattern's centre: its refined crossing may be farther off
         reach = p.partial_max_center_offset if partial and variant == "lines" else p.max_center_offset
-        if math.hypot(c_patch[0] - patch.c, c_patch[1] - patch.c) > reach * patch.R:
+        c_patch = self._crossing(patch, lv, ev, reach)
+        t["refinement"] += clock() - t1
+        if c_patch is None:
             return patch, None
-        if max(spreads) > 0.13:
-            return patch, None  # the "bars" are not bar-like
         if major_px >= p.whole_cross_min_px and not self._whole(patch, lv, c_patch, ev.angles, variant):
             # the "bars" go on beyond the ring, or what lies between them is not board: no cross. Unless another
             # pair of the skeleton's lines is the cross (a drone's shadow: its arms, as dark as the ink under it, may
@@ -458,20 +449,30 @@ class Verifier:
                         and broken_arms(patch, lv, c_patch, angles, depth=p.broken_arm_depth,
                                         shape=p.proportions) > p.max_broken_arms))
 
+    @staticmethod
+    def _crossing(patch: Patch, lv, ev, reach: float):
+        """The cross's refined centre in patch pixels (``refine_center``; a fitted evidence's own), or None when
+        there is none, it is over ``reach`` patch radii from the centre, or the "bars" are not bar-like."""
+        ref = (np.array(ev.center), (0.0, 0.0)) if ev.fitted else refine_center(patch, lv, ev)
+        if ref is None and ev.bars == 1:
+            # one bar clear and the other faded on a clipped board (``verify_faint``): the ring's centre, on a
+            # small ring whose canonical frame was fitted to its outer edge
+            ref = np.array([patch.c, patch.c]), (0.0, 0.0)
+        if ref is None:
+            return None
+        c_patch, spreads = ref
+        if math.hypot(c_patch[0] - patch.c, c_patch[1] - patch.c) > reach * patch.R or max(spreads) > 0.13:
+            return None
+        return c_patch
+
     def _other_pair(self, patch: Patch, lv, ev, reach: float):
         """``other_pairs``: the first of the thinning test's other passing line pairs (``thinning_crosses``) whose
-        refined crossing is within ``reach`` patch radii of the centre, bar-like and passes the whole-cross rules,
-        as ``(evidence, crossing)``; None if none does."""
+        crossing (``_crossing``) passes the whole-cross rules, as ``(evidence, crossing)``; None if none does."""
         for alt in thinning_crosses(patch, lv, self.params):
             if np.allclose(alt.angles, ev.angles) and np.allclose(alt.center, ev.center):
                 continue  # the pair already judged
-            ref = refine_center(patch, lv, alt)
-            if ref is None:
-                continue
-            c_alt, spreads = ref
-            if math.hypot(c_alt[0] - patch.c, c_alt[1] - patch.c) > reach * patch.R or max(spreads) > 0.13:
-                continue
-            if self._whole(patch, lv, c_alt, alt.angles, "thinning"):
+            c_alt = self._crossing(patch, lv, alt, reach)
+            if c_alt is not None and self._whole(patch, lv, c_alt, alt.angles, "thinning"):
                 return alt, c_alt
         return None
 

@@ -145,19 +145,16 @@ def test_param_checked():
             DetectorParams(quadrant_rings=bad)
 
 
-@pytest.mark.render
-def test_a_cross_failing_the_whole_cross_rules_under_the_shadow_is_judged_lit_again():
-    """Descent, held-out seed 1020, frame 7 (a 129 px ring), with the benchmark's shadow one ring diameter across
-    taking 40 % of the light: the cross passes its test, but the rotor disks darken the quadrants and the
-    whole-cross rules fail on the patch as it is; divided by the board's white they pass (``shade_rules``). The
-    frame is held out: the rule was built on the tuning seeds (clutter tuning 66), and this is the one held-out
-    frame it finds in the benchmark."""
+def _found_only_with(rescue: str, spec: str, seed: int, index: int, center, turn: float, depth: float) -> None:
+    """Frame ``index`` of a spec's seed, rendered, with the benchmark's shadow one ring diameter across (centred at
+    ``center``, turned by ``turn``, taking ``depth`` of the light): the default lens's detector finds its pattern
+    within the benchmark's tolerance, and does not with ``rescue`` off."""
     from tests.helpers import dataset_frame
 
-    image, label = dataset_frame("descent", 1020, 7)
+    image, label = dataset_frame(spec, seed, index)
     D = label["ring_diameter_px"]
-    m = SHADOW(image.shape, (434.7353, 179.6459), D, 0.69964)
-    img = np.clip(image.astype(np.float32) * (1 - 0.4 * m), 0, 255).astype(np.uint8)
+    m = SHADOW(image.shape, center, D, turn)
+    img = np.clip(image.astype(np.float32) * (1 - depth * m), 0, 255).astype(np.uint8)
     cam = fisheye.default_camera()
 
     def hit(params):
@@ -165,7 +162,17 @@ def test_a_cross_failing_the_whole_cross_rules_under_the_shadow_is_judged_lit_ag
                    for d in crossdet.Detector(cam, params).detect(img))
 
     assert hit(DetectorParams())
-    assert not hit(DetectorParams().without("shade_rules"))
+    assert not hit(DetectorParams().without(rescue))
+
+
+@pytest.mark.render
+def test_a_cross_failing_the_whole_cross_rules_under_the_shadow_is_judged_lit_again():
+    """Descent, held-out seed 1020, frame 7 (a 129 px ring), with the benchmark's shadow one ring diameter across
+    taking 40 % of the light: the cross passes its test, but the rotor disks darken the quadrants and the
+    whole-cross rules fail on the patch as it is; divided by the board's white they pass (``shade_rules``). The
+    frame is held out: the rule was built on the tuning seeds (clutter tuning 66), and this is the one held-out
+    frame it finds in the benchmark."""
+    _found_only_with("shade_rules", "descent", 1020, 7, (434.7353, 179.6459), 0.69964, 0.4)
 
 
 @pytest.mark.render
@@ -176,20 +183,7 @@ def test_a_shadow_s_arm_paired_with_a_bar_gives_way_to_the_bars():
     the whole-cross rules refuse it (the other bar lies in a "quadrant"); the next passing pair, the two bars, passes
     them (``other_pairs``). Held out: the rescue was built on the tuning seeds' misses; this is a held-out frame it
     adds in the benchmark (drawn with the shadows of a run at 0.6 and 0.75 of the light)."""
-    from tests.helpers import dataset_frame
-
-    image, label = dataset_frame("clutter", 1060, 10)
-    D = label["ring_diameter_px"]
-    m = SHADOW(image.shape, (352.1686, 250.6352), D, 0.07927)
-    img = np.clip(image.astype(np.float32) * (1 - 0.75 * m), 0, 255).astype(np.uint8)
-    cam = fisheye.default_camera()
-
-    def hit(params):
-        return any(math.dist(d.center, label["center_px"]) < max(3.0, 0.15 * D)
-                   for d in crossdet.Detector(cam, params).detect(img))
-
-    assert hit(DetectorParams())
-    assert not hit(DetectorParams().without("other_pairs"))
+    _found_only_with("other_pairs", "clutter", 1060, 10, (352.1686, 250.6352), 0.07927, 0.75)
 
 
 @pytest.mark.render
@@ -202,20 +196,7 @@ def test_a_ring_joined_to_its_shadow_s_rotor_disks_is_found_inside_its_outline(i
     its ellipse are then larger than the ring; the ring's outer edge inside that outline is an ellipse and verifies
     (``inner_edge``). Held out: the rescue was built on the tuning seeds' misses; these two frames are among those
     it adds in the benchmark."""
-    from tests.helpers import dataset_frame
-
-    image, label = dataset_frame("descent", 1020, index)
-    D = label["ring_diameter_px"]
-    m = SHADOW(image.shape, center, D, turn)
-    img = np.clip(image.astype(np.float32) * (1 - depth * m), 0, 255).astype(np.uint8)
-    cam = fisheye.default_camera()
-
-    def hit(params):
-        return any(math.dist(d.center, label["center_px"]) < max(3.0, 0.15 * D)
-                   for d in crossdet.Detector(cam, params).detect(img))
-
-    assert hit(DetectorParams())
-    assert not hit(DetectorParams().without("inner_edge"))
+    _found_only_with("inner_edge", "descent", 1020, index, center, turn, depth)
 
 
 @pytest.mark.parametrize("bars", [True, False], ids=["pattern", "ring only"])
@@ -243,7 +224,8 @@ def test_other_pairs_are_every_passing_pair_in_order():
     """``thinning_crosses``: its first is ``verify_thinning``'s evidence; on a drawn clean pattern's patch every
     passing pair is the bars (lines of the bars' two edges among the four strongest): the same crossing within a
     pixel and a half, every direction within 6 degrees of the first pair's or at right angles to it."""
-    from crossdet.detector.candidates import RingCandidate, ellipse_points
+    from crossdet.detector.candidates import ellipse_points
+    from crossdet.detector.ellipse_fit import fit_ellipse
     from crossdet.detector.verify.levels import patch_levels
     from crossdet.detector.verify.thinning import thinning_crosses, verify_thinning
 
@@ -255,8 +237,6 @@ def test_other_pairs_are_every_passing_pair_in_order():
     ell = got[0].ellipse
     view = ver.geometry.virtual(ell[0])
     pts = view.from_pixels(ellipse_points(ell))
-    from crossdet.detector.ellipse_fit import fit_ellipse
-
     patch = ver.rectified_patch(img, view, fit_ellipse(pts), 24)
     lv = patch_levels(patch, det.params.proportions)
     all_ = list(thinning_crosses(patch, lv, det.params))
