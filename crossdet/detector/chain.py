@@ -48,7 +48,7 @@ from .verify.levels import faint_floor, patch_levels, patch_radius
 from .verify.lines import verify_lines
 from .verify.model import verify_model
 from .verify.thinning import thinning_crosses, verify_thinning
-from .verify.whole import broken_arms, continued_arms, dark_quadrants
+from .verify.whole import broken_arms, continued_arms, dark_margin, dark_quadrants, ring_gaps
 
 __all__ = ["RESCUES", "Verifier"]
 
@@ -441,13 +441,18 @@ class Verifier:
 
     def _whole(self, patch: Patch, lv, c_patch, angles, variant: str) -> bool:
         """The whole-cross rules (``verify.whole``): the bars stop at the ring, the quadrants between them are
-        board, and (but for the closing variant) each arm is ink from the crossing to the ring."""
+        board, and (but for the closing variant) each arm is ink from the crossing to the ring and the board's
+        margin beyond the ring is white; the lines variant's ring (but for a thin ring, a pixel or so in the patch,
+        which reads broken in places) is ink all round."""
         p = self.params
         return not (continued_arms(patch, lv, angles, depth=p.continued_arm_depth) > p.max_continued_arms
                     or dark_quadrants(patch, lv, c_patch, angles, depth=p.dark_quadrant_depth) > p.max_dark_quadrants
                     or (variant != "closing"
-                        and broken_arms(patch, lv, c_patch, angles, depth=p.broken_arm_depth,
-                                        shape=p.proportions) > p.max_broken_arms))
+                        and (broken_arms(patch, lv, c_patch, angles, depth=p.broken_arm_depth,
+                                         shape=p.proportions) > p.max_broken_arms
+                             or dark_margin(patch, lv) > p.max_dark_margin))
+                    or (variant == "lines" and not p.proportions.thin_ring
+                        and ring_gaps(patch, lv, p.proportions) > p.max_ring_gaps))
 
     @staticmethod
     def _crossing(patch: Patch, lv, ev, reach: float):

@@ -212,6 +212,12 @@ class DetectorParams:
     #: (``verify.whole.broken_arms``; one may be, by the frame's edge or a shadow; "bars" read from the arcs of other
     #: rings inside the ring have two or more)
     broken_arm_depth: float = 0.3
+    max_ring_gaps: int = 1        #: lines: the ring is ink all round; at most this many of its 12 sectors in view may
+    #: be under half ink (``verify.whole.ring_gaps``; 0-1 on the rendered and real patterns, 2-3 on outlines
+    #: hypothesised around two touching rings or across a checkerboard; not judged on a thin ring)
+    max_dark_margin: float = 0.25  #: thinning and lines: at most this share of the board's margin beyond the ring
+    #: darker than the ring/board midpoint (``verify.whole.dark_margin``; 0-0.14 on the rendered and real patterns,
+    #: 0.35 on a checkerboard)
     # --- partial views (no whole ring) ---------------------------------------------------
     partial: bool = True          #: also take rings cut by the frame border (ellipse from the visible arc)
     partial_max_level: int = 3    #: the coarsest pyramid level searched for rings cut by the border (2: x1/4;
@@ -303,10 +309,14 @@ class DetectorParams:
         wc = self.whole_cross_min_px
         if isinstance(wc, bool) or not isinstance(wc, (int, float)) or not math.isfinite(wc) or wc < 0:
             raise ValueError(f"whole_cross_min_px must be a size in pixels >= 0, got {wc!r}")
-        for name, most in (("max_continued_arms", 4), ("max_dark_quadrants", 4), ("max_broken_arms", 4)):
+        for name, most in (("max_continued_arms", 4), ("max_dark_quadrants", 4), ("max_broken_arms", 4),
+                           ("max_ring_gaps", 12)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= most:
                 raise ValueError(f"{name} must be an integer in 0..{most}, got {v!r}")
+        dm = self.max_dark_margin
+        if isinstance(dm, bool) or not isinstance(dm, (int, float)) or not 0 <= dm <= 1:
+            raise ValueError(f"max_dark_margin must be a share in 0..1, got {dm!r}")
         dl = self.deadline_ms
         if dl is not None and (isinstance(dl, bool) or not isinstance(dl, (int, float)) or not math.isfinite(dl)
                                or dl <= 0):

@@ -12,7 +12,7 @@ from ..proportions import Proportions
 from ._whole_kernels import white_away_from_lines
 from .levels import INNER, MBZIRC_PROPORTIONS, PatchLevels, _ang_dist, _grid
 
-__all__ = ["MIN_WHITE_QUADRANTS", "broken_arms", "continued_arms", "dark_quadrants"]
+__all__ = ["MIN_WHITE_QUADRANTS", "broken_arms", "continued_arms", "dark_margin", "dark_quadrants", "ring_gaps"]
 
 
 #: share of the inner disk away from both bars that must be white (about 0.9 on a real pattern; a dark blob
@@ -169,3 +169,53 @@ def _arm_whole(dx, dy, img, a: float, sign: float, half: float, white: float, ne
             return False
     return True
 
+
+
+#: ``ring_gaps``: the ring's band is judged in this many sectors around the patch centre
+RING_SECTORS = 12
+
+
+def ring_gaps(p: Patch, lv: PatchLevels, shape: Proportions = MBZIRC_PROPORTIONS) -> int:
+    """How many of the ring's ``RING_SECTORS`` sectors (``shape.ring_band``, the ones with 6 valid pixels or
+    more) are under half ink: gaps in the ring.
+
+    A pattern's ring is ink all round; so is the part of a cut ring in the frame. An outline hypothesised around
+    two touching rings, or across a checkerboard, has its "ring" dark where it crosses their strokes and white
+    between them: 2-3 sectors of 12 on the drawn adversarial frames, 0-1 on the rendered and real patterns the
+    lines variant finds.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> n, R = 61, 25
+    >>> yy, xx = np.mgrid[0:n, 0:n]
+    >>> r = np.hypot(xx - 30, yy - 30) / R
+    >>> img = np.where((r > 0.8) & (r < 1.0), 20, 220).astype(np.uint8)
+    >>> lv = PatchLevels(20.0, 220.0, 120.0, 200.0, 1.0)
+    >>> ring_gaps(SimpleNamespace(img=img, R=R, n=n, valid=np.ones((n, n), bool)), lv)
+    0
+    >>> img[:, 31:] = 220  # the right half of the ring gone
+    >>> ring_gaps(SimpleNamespace(img=img, R=R, n=n, valid=np.ones((n, n), bool)), lv)
+    6
+    """
+    idx, ang = _annulus(p.n, p.R, *shape.ring_band)
+    if not p.valid.all():
+        keep = p.valid.ravel()[idx]
+        idx, ang = idx[keep], ang[keep]
+    dark = p.img.ravel()[idx] < lv.threshold
+    sector = ((ang + np.pi) * (RING_SECTORS / (2 * np.pi))).astype(np.int64) % RING_SECTORS
+    count = np.bincount(sector, minlength=RING_SECTORS)
+    ink = np.bincount(sector, weights=dark, minlength=RING_SECTORS)
+    return int(np.sum((count >= 6) & (ink < 0.5 * count)))
+
+
+def dark_margin(p: Patch, lv: PatchLevels) -> float:
+    """The share of the board's margin just beyond the ring (``_BEYOND`` radii; its valid pixels) darker than the
+    ring/board midpoint: 0-0.14 on the rendered and real patterns, 0.35 on a checkerboard read as one (its
+    squares go on beyond the "ring"). 0 when fewer than 8 pixels of the margin are in view."""
+    idx, _ = _annulus(p.n, p.R, *_BEYOND)
+    if not p.valid.all():
+        idx = idx[p.valid.ravel()[idx]]
+    if len(idx) < 8:
+        return 0.0
+    return float(np.mean(p.img.ravel()[idx] < lv.threshold))
