@@ -17,8 +17,8 @@ edges), ``squeezed`` (a ring in the closing band by its minor axis only: the thi
 again divided by the board's white as ``shade`` divides it, with ``shade`` on: the drone's rotor disks darken the
 quadrants), ``other_pairs`` (a thinning cross refused by the whole-cross rules: the test's other passing pairs
 of skeleton lines judged by them in turn; a drone shadow's arm and a bar may be the first) and ``inner_edge`` (a
-whole outline that fails may be a ring joined to dark shapes just outside it: the ring's outer edge searched
-inside it). Every verification is charged to the frame's work budget.
+whole outline that fails, or is not an ellipse, may be a ring joined to dark shapes just outside it: the ring's
+outer edge searched inside it). Every verification is charged to the frame's work budget.
 """
 
 from __future__ import annotations
@@ -70,6 +70,9 @@ def _retest(flat: Patch, variant: str, p: DetectorParams):
 INNER_EDGE_MIN_PX = 60.0
 #: ... between these shares of their radius (the ring's ellipse 1.1-2 times smaller than the joined outline's)
 INNER_EDGE_RANGE = (0.5, 0.9)
+#: ... and so do those that fail the fit-residual test up to this residual (a drone's shadow joined to one side of
+#: the ring bends its outline: 0.14 on a rendered one; drone-shadow benchmark: as many found at 0.3, fewer at 0.15)
+INNER_EDGE_MAX_RESIDUAL = 0.2
 
 
 class Verifier:
@@ -253,6 +256,10 @@ class Verifier:
             return None
         residual = fit_residual(pts_v, ell_v) if bent else cand.residual
         if residual > (1.5 if bent else 1.0) * p.max_fit_residual:
+            if not cand.partial and not small and "inner_edge" in p.rescues and cand.major_px >= INNER_EDGE_MIN_PX \
+                    and residual <= INNER_EDGE_MAX_RESIDUAL:
+                # not an ellipse: a ring joined to a shadow over part of its outline may lie inside it
+                return self.inner_edge(gray, view, ell_v, t, work)
             return None
         if in_view:
             if not view_precheck(gray, view, ell_v, cand.major_px, p):
@@ -482,9 +489,9 @@ class Verifier:
         return None
 
     def inner_edge(self, gray: np.ndarray, view, ell_v, t: dict, work: "_Work | None" = None) -> Detection | None:
-        """``inner_edge``: a whole outline that failed may be a ring joined to dark shapes just outside it (the rotor
-        disks of a drone's shadow on the board's white margin): its outline, and the ellipse fitted to it, are then
-        larger than the ring. The ring's outer edge is searched inside it (``INNER_EDGE_RANGE`` of its radius) and,
+        """``inner_edge``: a whole outline that failed, or is not an ellipse (``INNER_EDGE_MAX_RESIDUAL``), may be a
+        ring joined to dark shapes just outside it (the rotor disks or the body of a drone's shadow on the board's
+        white margin): its outline, and the ellipse fitted to it, are then larger than the ring. The ring's outer edge is searched inside it (``INNER_EDGE_RANGE`` of its radius) and,
         when an ellipse, verified from the start: a verification of its own in the work budget."""
         if work is not None:  # a verification of its own, started within the caps
             if not work.budget.verify(work.stage):

@@ -145,10 +145,10 @@ def test_param_checked():
             DetectorParams(quadrant_rings=bad)
 
 
-def _found_only_with(rescue: str, spec: str, seed: int, index: int, center, turn: float, depth: float) -> None:
+def _shadowed_frame(spec: str, seed: int, index: int, center, turn: float, depth: float):
     """Frame ``index`` of a spec's seed, rendered, with the benchmark's shadow one ring diameter across (centred at
-    ``center``, turned by ``turn``, taking ``depth`` of the light): the default lens's detector finds its pattern
-    within the benchmark's tolerance, and does not with ``rescue`` off."""
+    ``center``, turned by ``turn``, taking ``depth`` of the light), and a function telling whether a detector with
+    the default lens finds its pattern within the benchmark's tolerance."""
     from tests.helpers import dataset_frame
 
     image, label = dataset_frame(spec, seed, index)
@@ -161,6 +161,12 @@ def _found_only_with(rescue: str, spec: str, seed: int, index: int, center, turn
         return any(math.dist(d.center, label["center_px"]) < max(3.0, 0.15 * D)
                    for d in crossdet.Detector(cam, params).detect(img))
 
+    return hit
+
+
+def _found_only_with(rescue: str, spec: str, seed: int, index: int, center, turn: float, depth: float) -> None:
+    """``_shadowed_frame``'s frame: found by the default detector, not with ``rescue`` off."""
+    hit = _shadowed_frame(spec, seed, index, center, turn, depth)
     assert hit(DetectorParams())
     assert not hit(DetectorParams().without(rescue))
 
@@ -177,13 +183,18 @@ def test_a_cross_failing_the_whole_cross_rules_under_the_shadow_is_judged_lit_ag
 
 @pytest.mark.render
 @pytest.mark.camera_faces
-def test_a_shadow_s_arm_paired_with_a_bar_gives_way_to_the_bars():
+def test_a_shadow_s_arm_paired_with_a_bar_gives_way_to_the_bars(monkeypatch):
     """Clutter, held-out seed 1060, frame 10 (a 123 px ring), with the benchmark's shadow one ring diameter across
     taking 75 % of the light: the thinning test's first passing pair of lines is an arm of the shadow and a bar, and
     the whole-cross rules refuse it (the other bar lies in a "quadrant"); the next passing pair, the two bars, passes
     them (``other_pairs``). Held out: the rescue was built on the tuning seeds' misses; this is a held-out frame it
-    adds in the benchmark (drawn with the shadows of a run at 0.6 and 0.75 of the light)."""
-    _found_only_with("other_pairs", "clutter", 1060, 10, (352.1686, 250.6352), 0.07927, 0.75)
+    adds in the benchmark (drawn with the shadows of a run at 0.6 and 0.75 of the light). ``inner_edge`` inside
+    outlines that are no ellipse (``chain.INNER_EDGE_MAX_RESIDUAL``) finds it too: it is off for that claim, and
+    finds the frame alone."""
+    frame = ("clutter", 1060, 10, (352.1686, 250.6352), 0.07927, 0.75)
+    assert _shadowed_frame(*frame)(DetectorParams().without("other_pairs"))
+    monkeypatch.setattr(chain, "INNER_EDGE_MAX_RESIDUAL", 0.0)
+    _found_only_with("other_pairs", *frame)
 
 
 @pytest.mark.render
@@ -197,6 +208,41 @@ def test_a_ring_joined_to_its_shadow_s_rotor_disks_is_found_inside_its_outline(i
     (``inner_edge``). Held out: the rescue was built on the tuning seeds' misses; these two frames are among those
     it adds in the benchmark."""
     _found_only_with("inner_edge", "descent", 1020, index, center, turn, depth)
+
+
+@pytest.mark.render
+@pytest.mark.camera_faces
+@pytest.mark.parametrize("spec,seed,index,center,turn,depth", [
+    ("descent", 1020, 40, (313.0672, 260.6746), 2.13629, 0.75),
+    ("default", 41, 54, (230.6127, 270.8294), 0.57541, 0.6)])
+def test_a_ring_joined_to_its_shadow_on_one_side_is_found_inside_its_bent_outline(spec, seed, index, center, turn,
+                                                                                   depth, monkeypatch):
+    """Descent and default held-out frames (67 and 74 px rings) under the benchmark's shadow one ring diameter
+    across: the shadow's body and rotor disks join one side of the ring, and its outline is no ellipse (it fails
+    the fit-residual test); searched inside it, the ring's outer edge is one and verifies (``inner_edge`` up to
+    ``chain.INNER_EDGE_MAX_RESIDUAL``). Without that, the frame is missed. Held out: the limit was found on a
+    thin-pattern frame and set on the benchmark's three seed groups alike; these are two of the frames it adds."""
+    hit = _shadowed_frame(spec, seed, index, center, turn, depth)
+    assert hit(DetectorParams())
+    monkeypatch.setattr(chain, "INNER_EDGE_MAX_RESIDUAL", 0.0)
+    assert not hit(DetectorParams())
+
+
+@pytest.mark.render
+@pytest.mark.camera_faces
+def test_a_thin_ring_joined_to_the_drone_s_shadow_is_found(monkeypatch):
+    """The thin-pattern spec's held-out frame 43 (a 73 px ring, its strokes 2.5 % of it): the rendered drone's
+    shadow touches the ring from outside, and the joined outline (1.45 times the ring, residual 0.14) is no
+    ellipse. The ring inside it is found and verified; without ``INNER_EDGE_MAX_RESIDUAL`` nothing is."""
+    from tests.helpers import dataset_frame
+
+    image, label = dataset_frame("thin-pattern", 1040, 43)
+    assert label["drone_shadow"]
+    det = crossdet.Detector(fisheye.default_camera(), pattern=fisheye.THIN)
+    found = det.detect(image)
+    assert len(found) == 1 and math.dist(found[0].center, label["center_px"]) < 0.15 * label["ring_diameter_px"]
+    monkeypatch.setattr(chain, "INNER_EDGE_MAX_RESIDUAL", 0.0)
+    assert det.detect(image) == []
 
 
 @pytest.mark.parametrize("bars", [True, False], ids=["pattern", "ring only"])

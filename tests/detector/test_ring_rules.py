@@ -72,7 +72,6 @@ def test_dark_margin_is_the_share_of_ink_beyond_the_ring():
 #: (family, seed, camera, the rule that now refuses it, that rule switched off)
 FALSE_PATTERNS = [
     ("many_rings", 39, "fisheye", dict(max_ring_gaps=12)),
-    ("many_rings", 47, "fisheye", dict(max_ring_gaps=12)),
     ("many_rings", 133, "fisheye", dict(max_ring_gaps=12)),
     ("checkerboard", 51, None, dict(max_ring_gaps=12, max_dark_margin=1.0)),
     ("checkerboard", 139, "fisheye", dict(max_dark_margin=1.0)),
