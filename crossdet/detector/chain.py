@@ -448,16 +448,18 @@ class Verifier:
 
     def _whole(self, patch: Patch, lv, c_patch, angles, variant: str) -> bool:
         """The whole-cross rules (``verify.whole``): the bars stop at the ring, the quadrants between them are
-        board, and (but for the closing variant) each arm is ink from the crossing to the ring and the board's
-        margin beyond the ring is white; the lines variant's ring (but for a thin ring, a pixel or so in the patch,
-        which reads broken in places) is ink all round."""
+        board, the board's margin beyond the ring is white (but for a small thin ring, whose blurred margin reads
+        dark in places), and (but for the closing variant) each arm is ink from the crossing to the ring; the lines
+        variant's ring (but for a thin ring, a pixel or so in the patch, which reads broken in places) is ink all
+        round."""
         p = self.params
+        closing = variant == "closing"
         return not (continued_arms(patch, lv, angles, depth=p.continued_arm_depth) > p.max_continued_arms
                     or dark_quadrants(patch, lv, c_patch, angles, depth=p.dark_quadrant_depth) > p.max_dark_quadrants
-                    or (variant != "closing"
-                        and (broken_arms(patch, lv, c_patch, angles, depth=p.broken_arm_depth,
-                                         shape=p.proportions) > p.max_broken_arms
-                             or dark_margin(patch, lv) > p.max_dark_margin))
+                    or (not closing and broken_arms(patch, lv, c_patch, angles, depth=p.broken_arm_depth,
+                                                    shape=p.proportions) > p.max_broken_arms)
+                    or (not (closing and p.proportions.thin_ring)
+                        and dark_margin(patch, lv) > (p.max_dark_margin_closing if closing else p.max_dark_margin))
                     or (variant == "lines" and not p.proportions.thin_ring
                         and ring_gaps(patch, lv, p.proportions) > p.max_ring_gaps))
 

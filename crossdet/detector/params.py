@@ -218,6 +218,8 @@ class DetectorParams:
     max_dark_margin: float = 0.25  #: thinning and lines: at most this share of the board's margin beyond the ring
     #: darker than the ring/board midpoint (``verify.whole.dark_margin``; 0-0.14 on the rendered and real patterns,
     #: 0.35 on a checkerboard)
+    max_dark_margin_closing: float = 0.35  #: ... and the closing variant's (the margin a pixel or two wide, blurred
+    #: with the ring: up to 0.32 on rendered patterns; tiled boards with one bar read as a small pattern, 0.37-0.42)
     # --- partial views (no whole ring) ---------------------------------------------------
     partial: bool = True          #: also take rings cut by the frame border (ellipse from the visible arc)
     partial_max_level: int = 3    #: the coarsest pyramid level searched for rings cut by the border (2: x1/4;
@@ -314,9 +316,10 @@ class DetectorParams:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= most:
                 raise ValueError(f"{name} must be an integer in 0..{most}, got {v!r}")
-        dm = self.max_dark_margin
-        if isinstance(dm, bool) or not isinstance(dm, (int, float)) or not 0 <= dm <= 1:
-            raise ValueError(f"max_dark_margin must be a share in 0..1, got {dm!r}")
+        for name in ("max_dark_margin", "max_dark_margin_closing"):
+            dm = getattr(self, name)
+            if isinstance(dm, bool) or not isinstance(dm, (int, float)) or not 0 <= dm <= 1:
+                raise ValueError(f"{name} must be a share in 0..1, got {dm!r}")
         dl = self.deadline_ms
         if dl is not None and (isinstance(dl, bool) or not isinstance(dl, (int, float)) or not math.isfinite(dl)
                                or dl <= 0):

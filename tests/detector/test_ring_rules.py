@@ -75,14 +75,17 @@ FALSE_PATTERNS = [
     ("many_rings", 133, "fisheye", dict(max_ring_gaps=12)),
     ("checkerboard", 51, None, dict(max_ring_gaps=12, max_dark_margin=1.0)),
     ("checkerboard", 139, "fisheye", dict(max_dark_margin=1.0)),
+    ("one_bar_tiles", 213, "fisheye", dict(max_dark_margin_closing=1.0)),
+    ("one_bar_tiles", 330, "fisheye", dict(max_dark_margin_closing=1.0)),
 ]
 
 
 @pytest.mark.parametrize("family,seed,camera,off", FALSE_PATTERNS)
 def test_touching_rings_and_checkerboards_are_no_pattern(family, seed, camera, off):
-    """Two rings touching (their strokes crossing read as a cut ring's cross, the "ring" an outline around both)
-    and checkerboards (the squares go on beyond the "ring"): nothing is found; with the rule that refuses them
-    switched off, the false pattern is reported."""
+    """Two rings touching (their strokes crossing read as a cut ring's cross, the "ring" an outline around both),
+    checkerboards (the squares go on beyond the "ring") and tiled small boards with one bar each (a "ring" around
+    several, the grey ground between them its margin; the closing variant): nothing is found; with the rule that
+    refuses them switched off, the false pattern is reported."""
     from crossdet.adversarial import adversarial_frame
 
     img = adversarial_frame(family, seed=seed)
@@ -129,6 +132,7 @@ def test_a_gap_in_the_ring(a0):
 
 def test_the_rules_options_are_checked():
     for bad in (dict(max_ring_gaps=13), dict(max_ring_gaps=-1), dict(max_ring_gaps=1.5),
-                dict(max_dark_margin=1.5), dict(max_dark_margin=True), dict(max_dark_margin="0.2")):
+                dict(max_dark_margin=1.5), dict(max_dark_margin=True), dict(max_dark_margin="0.2"),
+                dict(max_dark_margin_closing=-0.1), dict(max_dark_margin_closing=None)):
         with pytest.raises(ValueError, match=next(iter(bad))):
             DetectorParams(**bad)
