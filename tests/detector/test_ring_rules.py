@@ -68,8 +68,8 @@ def test_dark_margin_is_the_share_of_ink_beyond_the_ring():
     assert 0.45 < want < 0.55
 
 
-#: the false patterns the lines and thinning variants gave on drawn adversarial frames before these rules:
-#: (family, seed, camera, the rule that now refuses it, that rule switched off)
+#: false patterns the detector gave on drawn adversarial frames before these rules (lines, thinning, closing):
+#: (family, seed, camera, the rule that now refuses it switched off)
 FALSE_PATTERNS = [
     ("many_rings", 39, "fisheye", dict(max_ring_gaps=12)),
     ("many_rings", 133, "fisheye", dict(max_ring_gaps=12)),
