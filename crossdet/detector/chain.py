@@ -255,10 +255,10 @@ class Verifier:
         if min(ell_v[1]) <= 0:
             return None
         residual = fit_residual(pts_v, ell_v) if bent else cand.residual
+        # a whole outline this large that fails may be a ring joined to a shadow just outside it
+        inner = not cand.partial and not small and "inner_edge" in p.rescues and cand.major_px >= INNER_EDGE_MIN_PX
         if residual > (1.5 if bent else 1.0) * p.max_fit_residual:
-            if not cand.partial and not small and "inner_edge" in p.rescues and cand.major_px >= INNER_EDGE_MIN_PX \
-                    and residual <= INNER_EDGE_MAX_RESIDUAL:
-                # not an ellipse: a ring joined to a shadow over part of its outline may lie inside it
+            if inner and residual <= INNER_EDGE_MAX_RESIDUAL:  # not an ellipse: joined over part of its outline
                 return self.inner_edge(gray, view, ell_v, t, work)
             return None
         if in_view:
@@ -280,8 +280,7 @@ class Verifier:
                                            partial=False, t=t, t0=clock(), work=work)
         if det is None and cand.partial and "nested" in p.rescues:
             det = self.nested(gray, view, patch, t, work)
-        if det is None and not cand.partial and not small and "inner_edge" in p.rescues \
-                and cand.major_px >= INNER_EDGE_MIN_PX:
+        if det is None and inner:
             det = self.inner_edge(gray, view, ell_v, t, work)
         if det is not None and short and det.score < p.short_hull_min_score:
             return None
@@ -454,14 +453,14 @@ class Verifier:
         round."""
         p = self.params
         closing = variant == "closing"
+        thin = p.proportions.thin_ring
+        margin = None if closing and thin else p.max_dark_margin_closing if closing else p.max_dark_margin
         return not (continued_arms(patch, lv, angles, depth=p.continued_arm_depth) > p.max_continued_arms
                     or dark_quadrants(patch, lv, c_patch, angles, depth=p.dark_quadrant_depth) > p.max_dark_quadrants
                     or (not closing and broken_arms(patch, lv, c_patch, angles, depth=p.broken_arm_depth,
                                                     shape=p.proportions) > p.max_broken_arms)
-                    or (not (closing and p.proportions.thin_ring)
-                        and dark_margin(patch, lv) > (p.max_dark_margin_closing if closing else p.max_dark_margin))
-                    or (variant == "lines" and not p.proportions.thin_ring
-                        and ring_gaps(patch, lv, p.proportions) > p.max_ring_gaps))
+                    or (margin is not None and dark_margin(patch, lv) > margin)
+                    or (variant == "lines" and not thin and ring_gaps(patch, lv, p.proportions) > p.max_ring_gaps))
 
     @staticmethod
     def _crossing(patch: Patch, lv, ev, reach: float):
@@ -493,8 +492,9 @@ class Verifier:
     def inner_edge(self, gray: np.ndarray, view, ell_v, t: dict, work: "_Work | None" = None) -> Detection | None:
         """``inner_edge``: a whole outline that failed, or is not an ellipse (``INNER_EDGE_MAX_RESIDUAL``), may be a
         ring joined to dark shapes just outside it (the rotor disks or the body of a drone's shadow on the board's
-        white margin): its outline, and the ellipse fitted to it, are then larger than the ring. The ring's outer edge is searched inside it (``INNER_EDGE_RANGE`` of its radius) and,
-        when an ellipse, verified from the start: a verification of its own in the work budget."""
+        white margin): its outline, and the ellipse fitted to it, are then larger than the ring. The ring's outer
+        edge is searched inside it (``INNER_EDGE_RANGE`` of its radius) and, when an ellipse, verified from the
+        start: a verification of its own in the work budget."""
         if work is not None:  # a verification of its own, started within the caps
             if not work.budget.verify(work.stage):
                 return None

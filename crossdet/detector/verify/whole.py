@@ -50,6 +50,15 @@ def _annulus(n: int, R: int, lo: float, hi: float) -> tuple[np.ndarray, np.ndarr
     return idx, ang
 
 
+def _in_view(p: Patch, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """``_annulus``' pixels of the patch that are in the frame: flat indices and directions."""
+    idx, ang = _annulus(p.n, p.R, lo, hi)
+    if p.valid.all():
+        return idx, ang
+    keep = p.valid.ravel()[idx]
+    return idx[keep], ang[keep]
+
+
 def continued_arms(p: Patch, lv: PatchLevels, angles: tuple[float, float], *, depth: float = 0.4) -> int:
     """How many of the cross's four arms go on beyond the ring.
 
@@ -59,10 +68,7 @@ def continued_arms(p: Patch, lv: PatchLevels, angles: tuple[float, float], *, de
     are darker along the arms. Sectors with fewer than 4 valid pixels (a ring cut by the border) count as
     stopping. ``angles`` are the bars' directions (patch coordinates, radians).
     """
-    idx, ang = _annulus(p.n, p.R, *_BEYOND)  # only the annulus' pixels (a tenth of the patch)
-    if not p.valid.all():
-        keep = p.valid.ravel()[idx]
-        idx, ang = idx[keep], ang[keep]
+    idx, ang = _in_view(p, *_BEYOND)  # only the annulus' pixels (a tenth of the patch)
     img = p.img.ravel()[idx]
     width = np.radians(12.0)
     n = 0
@@ -170,9 +176,17 @@ def _arm_whole(dx, dy, img, a: float, sign: float, half: float, white: float, ne
     return True
 
 
-
 #: ``ring_gaps``: the ring's band is judged in this many sectors around the patch centre
 RING_SECTORS = 12
+
+
+@lru_cache(maxsize=32)
+def _sectors(n: int, R: int, lo: float, hi: float) -> np.ndarray:
+    """Each ``_annulus`` pixel's sector (0 .. ``RING_SECTORS`` - 1, from -180 degrees; read-only)."""
+    _, ang = _annulus(n, R, lo, hi)
+    out = ((ang + np.pi) * (RING_SECTORS / (2 * np.pi))).astype(np.int64) % RING_SECTORS
+    out.setflags(write=False)
+    return out
 
 
 def ring_gaps(p: Patch, lv: PatchLevels, shape: Proportions = MBZIRC_PROPORTIONS) -> int:
@@ -198,12 +212,12 @@ def ring_gaps(p: Patch, lv: PatchLevels, shape: Proportions = MBZIRC_PROPORTIONS
     >>> ring_gaps(SimpleNamespace(img=img, R=R, n=n, valid=np.ones((n, n), bool)), lv)
     6
     """
-    idx, ang = _annulus(p.n, p.R, *shape.ring_band)
+    idx, _ = _annulus(p.n, p.R, *shape.ring_band)
+    sector = _sectors(p.n, p.R, *shape.ring_band)
     if not p.valid.all():
         keep = p.valid.ravel()[idx]
-        idx, ang = idx[keep], ang[keep]
+        idx, sector = idx[keep], sector[keep]
     dark = p.img.ravel()[idx] < lv.threshold
-    sector = ((ang + np.pi) * (RING_SECTORS / (2 * np.pi))).astype(np.int64) % RING_SECTORS
     count = np.bincount(sector, minlength=RING_SECTORS)
     ink = np.bincount(sector, weights=dark, minlength=RING_SECTORS)
     return int(np.sum((count >= 6) & (ink < 0.5 * count)))
@@ -213,9 +227,7 @@ def dark_margin(p: Patch, lv: PatchLevels) -> float:
     """The share of the board's margin just beyond the ring (``_BEYOND`` radii; its valid pixels) darker than the
     ring/board midpoint: 0-0.14 on the rendered and real patterns, 0.35 on a checkerboard read as one (its
     squares go on beyond the "ring"). 0 when fewer than 8 pixels of the margin are in view."""
-    idx, _ = _annulus(p.n, p.R, *_BEYOND)
-    if not p.valid.all():
-        idx = idx[p.valid.ravel()[idx]]
+    idx, _ = _in_view(p, *_BEYOND)
     if len(idx) < 8:
         return 0.0
     return float(np.mean(p.img.ravel()[idx] < lv.threshold))
