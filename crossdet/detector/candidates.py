@@ -57,7 +57,8 @@ def fit_residual(points: np.ndarray, ellipse) -> float:
 TWO_RUN_MIN_COVERAGE = 0.25
 
 
-def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_res: float):
+def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_res: float, *,
+                  frame_edge: np.ndarray | None = None):
     """Ellipse of a ring cut by the frame border, from the outer arc of its C-shaped outline, or None.
 
     The outline of a cut ring runs along the outer edge, the border and back along
@@ -70,9 +71,12 @@ def _partial_ring(pts: np.ndarray, W: int, H: int, params: DetectorParams, max_r
     only ``TWO_RUN_MIN_COVERAGE`` of its circumference there), and if the inner one is no arc (the cross joined to
     the ring breaks it up), the longest run alone may be the outer arc: an ellipse of at least 40 points covering
     half its circumference; or either of the two runs, around the other (``_arc_around_cross``,
-    ``params.cut_cross_arcs``).
+    ``params.cut_cross_arcs``). ``frame_edge``: a mask of the binary's size, nonzero where the frame's edge runs inside
+    it (``ring_candidates``); points on it are on the border too.
     """
     off = (pts[:, 0] > 1) & (pts[:, 1] > 1) & (pts[:, 0] < W - 2) & (pts[:, 1] < H - 2)
+    if frame_edge is not None:
+        off &= frame_edge[pts[:, 1].astype(np.intp), pts[:, 0].astype(np.intp)] == 0
     split = _split_by_radius(pts[off], params)
     if split is None:
         return None
@@ -448,7 +452,8 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
                     offset: tuple[int, int] = (0, 0), partial: bool = False, hull: bool = False,
                     hollow: bool = True, max_residual: float | None = None, contours=None,
                     work=None, edges: tuple[bool, bool, bool, bool] | None = None,
-                    max_px: float | None = None, occluded: float | None = None) -> list[RingCandidate]:
+                    max_px: float | None = None, occluded: float | None = None,
+                    frame_edge: np.ndarray | None = None) -> list[RingCandidate]:
     """Outer contours of dark components that are ellipses with a hole of the right size.
 
     Cheap filters first (contour length, bounding box), then the ellipse fit,
@@ -469,6 +474,9 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     ``occluded`` (level-0 px: the ring's size that a board region's hole says): an outline that is not a clean
     hollow ring, ``OCCLUDED_MIN_PX`` or larger and 0.6-1.5 times that size, may be a ring broken where something
     lies across it (a hand on the board): a C, its outer and inner arcs nested ellipses (``_occluded_ring``).
+    ``frame_edge`` (uint8, the binary's shape; with ``partial``): nonzero where the frame's edge runs inside the binary
+    (a patch resampled from the frame, whose corner lies off the frame): an outline touching it is cut there as by
+    the binary's own border.
     """
     max_res = params.max_fit_residual if max_residual is None else float(max_residual)
     contours, hier = find_contours(binary) if contours is None else contours
@@ -502,6 +510,18 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
         if max(w, h) < min_px or max(w, h) > max_box:
             continue
         inside = x > 1 and y > 1 and x + w < W - 1 and y + h < H - 1
+        if inside and frame_edge is not None and partial and frame_edge[y:y + h, x:x + w].any() \
+                and frame_edge[cnt[:, 0, 1], cnt[:, 0, 0]].any():
+            # reaches the frame's edge inside the binary: a cut ring if its arcs say so, and also tested as any
+            # other outline (a whole ring that touches the edge)
+            if work is not None and not work.afford("cut_fit"):
+                break
+            got = _partial_ring(cnt[:, 0, :].astype(np.float64), W, H, params,
+                                max_res if max(w, h) * scale >= 40 else params.max_fit_residual, frame_edge=frame_edge)
+            if got is not None:
+                pts, ell, res = got
+                out.append(RingCandidate(pts * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res, 0.5, level,
+                                         partial=True))
         if not inside and not partial:
             continue  # cut by the border, and no cut rings wanted
         if not inside and edges is not None and not ((edges[0] and x <= 1) or (edges[1] and y <= 1)

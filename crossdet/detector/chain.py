@@ -48,7 +48,7 @@ from .verify.levels import faint_floor, patch_levels, patch_radius
 from .verify.lines import verify_lines
 from .verify.model import verify_model
 from .verify.thinning import thinning_crosses, verify_thinning
-from .verify.whole import broken_arms, continued_arms, dark_margin, dark_quadrants, ring_gaps
+from .verify.whole import broken_arms, continued_arms, dark_margin, dark_quadrants, irregular_bars, ring_gaps
 
 __all__ = ["RESCUES", "Verifier"]
 
@@ -460,7 +460,9 @@ class Verifier:
                     or (not closing and broken_arms(patch, lv, c_patch, angles, depth=p.broken_arm_depth,
                                                     shape=p.proportions) > p.max_broken_arms)
                     or (margin is not None and dark_margin(patch, lv) > margin)
-                    or (variant == "lines" and not thin and ring_gaps(patch, lv, p.proportions) > p.max_ring_gaps))
+                    or (variant == "lines" and not thin and ring_gaps(patch, lv, p.proportions) > p.max_ring_gaps)
+                    or (variant == "lines" and p.max_irregular_bars < 1
+                        and irregular_bars(patch, lv, c_patch, angles) > p.max_irregular_bars))
 
     @staticmethod
     def _crossing(patch: Patch, lv, ev, reach: float):
@@ -528,6 +530,10 @@ class Verifier:
         often the board's or the car's, cut by the border, with the ring inside. In the patch (a
         perspective view) that ring is an ordinary ellipse: the patch is thresholded and searched
         like a frame (border-cut rings included), and each ring found is verified from the start.
+        The frame's edge runs through the patch where part of it lies off the frame: a ring's outline that
+        meets it there is tried as a cut ring too (``ring_candidates``' ``frame_edge``), as well as an
+        outline like any other (a small ring 75 degrees off-axis at a fisheye's top or bottom edge, its centre
+        a pixel or two inside the frame, is cut there and nowhere else).
         """
         p = self.params
         t0 = time.perf_counter()
@@ -541,7 +547,8 @@ class Verifier:
         b[~patch.valid] = 0
         if work is not None:
             work.charge("nested")
-        sub = ring_candidates(b, 0, p, partial=True)
+        edge = None if patch.valid.all() else cv2.dilate((~patch.valid).astype(np.uint8), np.ones((3, 3), np.uint8))
+        sub = ring_candidates(b, 0, p, partial=True, frame_edge=edge)
         t["verification"] += time.perf_counter() - t0
         for c in sorted(sub, key=lambda c: -c.major_px):
             if c.major_px > 0.85 * patch.n or c.major_px < 0.15 * patch.n:

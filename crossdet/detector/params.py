@@ -215,6 +215,9 @@ class DetectorParams:
     max_ring_gaps: int = 1        #: lines: the ring is ink all round; at most this many of its 12 sectors in view may
     #: be under half ink (``verify.whole.ring_gaps``; 0-1 on the rendered and real patterns, 2-3 on outlines
     #: hypothesised around two touching rings or across a checkerboard; not judged on a thin ring)
+    max_irregular_bars: float = 0.5  #: lines: at most this share of the profiles across the arms may find a dark
+    #: run off the bar's line or not its width (``verify.whole.irregular_bars``; 0-0.5 on the rendered patterns, 99 %
+    #: at 0.33 or under; 0.44-0.88 on drawn rings whose arcs were read as bars); 1 to not judge
     max_dark_margin: float = 0.25  #: thinning and lines: at most this share of the board's margin beyond the ring
     #: darker than the ring/board midpoint (``verify.whole.dark_margin``; 0-0.14 on the rendered and real patterns,
     #: 0.35 on a checkerboard)
@@ -316,7 +319,7 @@ class DetectorParams:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= most:
                 raise ValueError(f"{name} must be an integer in 0..{most}, got {v!r}")
-        for name in ("max_dark_margin", "max_dark_margin_closing"):
+        for name in ("max_dark_margin", "max_dark_margin_closing", "max_irregular_bars"):
             dm = getattr(self, name)
             if isinstance(dm, bool) or not isinstance(dm, (int, float)) or not 0 <= dm <= 1:
                 raise ValueError(f"{name} must be a share in 0..1, got {dm!r}")

@@ -58,8 +58,9 @@ def test_border_band_px_is_validated():
 @pytest.mark.render
 def test_a_squeezed_ring_cut_by_the_top_edge_is_found_by_the_border_stage():
     """Frame 9 of the oblique spec's tuning seed (30): a 30 px ring 75 degrees off-axis, squeezed to 13 px, its
-    centre 5 px below the top edge and a tenth of it out of view. No board region holds the cut board, and the
-    coarse levels break the ring up; the band along the top edge at full resolution finds it."""
+    centre 5 px below the top edge and a tenth of it out of view. Its board's cut outline is a hypothesis, in whose
+    patch the ring is found cut by the frame's edge (``nested``); without that, no board region holds the ring,
+    and the coarse levels break it up: the band along the top edge at full resolution finds it."""
     from tests.helpers import dataset_frame
 
     img, lab = dataset_frame("oblique", 30, 9)
@@ -67,9 +68,12 @@ def test_a_squeezed_ring_cut_by_the_top_edge_is_found_by_the_border_stage():
     assert lab["ring_in_view_fraction"] < 1 and c[1] < 10
     cam = fisheye.default_camera()
     found = crossdet.Detector(cam).detect(img)
+    assert len(found) == 1 and np.hypot(*(np.array(found[0].center) - c)) < 1.0
+    p = crossdet.DetectorParams().without("nested")
+    found = crossdet.Detector(cam, p).detect(img)
     assert found and found[0].stage == "border"
     assert np.hypot(*(np.array(found[0].center) - c)) < 1.0
-    without = crossdet.Detector(cam, crossdet.DetectorParams().without("border")).detect(img)
+    without = crossdet.Detector(cam, p.without("border")).detect(img)
     assert not any(np.hypot(*(np.array(d.center) - c)) < 3 for d in without)
 
 

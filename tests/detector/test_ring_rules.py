@@ -69,11 +69,11 @@ def test_dark_margin_is_the_share_of_ink_beyond_the_ring():
 
 
 #: false patterns the detector gave on drawn adversarial frames before these rules (lines, thinning, closing):
-#: (family, seed, camera, the rule that now refuses it switched off)
+#: (family, seed, camera, the rules that now refuse it switched off; ``irregular_bars`` refuses checkerboard 51 too)
 FALSE_PATTERNS = [
     ("many_rings", 39, "fisheye", dict(max_ring_gaps=12)),
     ("many_rings", 133, "fisheye", dict(max_ring_gaps=12)),
-    ("checkerboard", 51, None, dict(max_ring_gaps=12, max_dark_margin=1.0)),
+    ("checkerboard", 51, None, dict(max_ring_gaps=12, max_dark_margin=1.0, max_irregular_bars=1.0)),
     ("checkerboard", 139, "fisheye", dict(max_dark_margin=1.0)),
     ("one_bar_tiles", 213, "fisheye", dict(max_dark_margin_closing=1.0)),
     ("one_bar_tiles", 330, "fisheye", dict(max_dark_margin_closing=1.0)),

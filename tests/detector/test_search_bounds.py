@@ -268,7 +268,9 @@ def test_a_rendered_pattern_with_one_bar_painted_out_is_not_a_pattern(h):
 def test_rings_inside_rings_cut_by_the_border_are_not_a_cross(camera):
     """Overlapping rings without bars (``many_rings``): the arcs of a ring inside another, cut by the frame's edge,
     give the lines variant two pairs of parallel edges; the arms along them are not dark all the way to the ring
-    (``broken_arms``), so nothing is found. With the arms test off (``max_broken_arms=4``) a false pattern is."""
+    (``broken_arms``) and the profiles across them are off their lines (``irregular_bars``), so nothing is found.
+    With either test off nothing is found either; with both off (``max_broken_arms=4``, ``max_irregular_bars=1``)
+    a false pattern is."""
     cam = CAM if camera == "fisheye" else None
     seed = 12 if camera == "fisheye" else 19
     img = adversarial_frame("many_rings", seed=seed)
@@ -276,7 +278,10 @@ def test_rings_inside_rings_cut_by_the_border_are_not_a_cross(camera):
     # the whole search, not cut by the work budget: the arms test, not the budget, is what rejects them
     free = dict(max_work=10**6, max_stage_work=10**6, stage_work={})
     assert crossdet.Detector(cam, crossdet.DetectorParams(**free)).detect(img) == []
-    assert crossdet.Detector(cam, crossdet.DetectorParams(max_broken_arms=4, **free)).detect(img) != []
+    assert crossdet.Detector(cam, crossdet.DetectorParams(max_broken_arms=4, **free)).detect(img) == []
+    assert crossdet.Detector(cam, crossdet.DetectorParams(max_irregular_bars=1.0, **free)).detect(img) == []
+    both = crossdet.DetectorParams(max_broken_arms=4, max_irregular_bars=1.0, **free)
+    assert crossdet.Detector(cam, both).detect(img) != []
 
 
 @pytest.mark.render

@@ -12,7 +12,8 @@ from ..proportions import Proportions
 from ._whole_kernels import white_away_from_lines
 from .levels import INNER, MBZIRC_PROPORTIONS, PatchLevels, _ang_dist, _grid
 
-__all__ = ["MIN_WHITE_QUADRANTS", "broken_arms", "continued_arms", "dark_margin", "dark_quadrants", "ring_gaps"]
+__all__ = ["MIN_WHITE_QUADRANTS", "broken_arms", "continued_arms", "dark_margin", "dark_quadrants", "irregular_bars",
+           "ring_gaps"]
 
 
 #: share of the inner disk away from both bars that must be white (about 0.9 on a real pattern; a dark blob
@@ -231,3 +232,74 @@ def dark_margin(p: Patch, lv: PatchLevels) -> float:
     if len(idx) < 8:
         return 0.0
     return float(np.mean(p.img.ravel()[idx] < lv.threshold))
+
+
+#: ``irregular_bars``: each arm's profiles across it at these distances from the crossing (ring radii) ...
+_PROFILE_AT = (0.25, 0.4, 0.55, 0.7)
+#: ... each this far to either side of the bar's line (ring radii) ...
+_PROFILE_HALF = 0.35
+#: ... whose dark run nearest the line is centred on it within this (ring radii) and as wide as the bars' median
+#: run within this share of it
+_RUN_OFFSET, _RUN_WIDTH = 0.1, 0.5
+
+
+def irregular_bars(p: Patch, lv: PatchLevels, center, angles: tuple[float, float]) -> float:
+    """The share of the profiles across the cross's arms (``_PROFILE_AT`` from the crossing, the ones wholly in
+    the frame) whose dark run is not the bar's: off its line or not its width (0 when there is no profile).
+
+    A pattern's bar is straight and as wide all along. "Bars" read from the arcs of other rings crossing or
+    touching the ring curve away from a straight line and widen where two arcs meet: on the drawn rings that the
+    lines variant took for crosses, 0.44-0.88 of the profiles; on the rendered patterns it found, 0.5 at most
+    (99 % at 0.33 or under). Each profile (every half pixel, ``_PROFILE_HALF`` ring radii to either side) takes the
+    dark run (below ``lv.threshold``) nearest the line, or none; a profile is irregular when that run is centred
+    more than ``_RUN_OFFSET`` ring radii off the line or its width is more than ``_RUN_WIDTH`` of the median run's
+    away from it.
+
+    >>> from types import SimpleNamespace
+    >>> n, R = 61, 25
+    >>> yy, xx = np.mgrid[0:n, 0:n]
+    >>> img = np.full((n, n), 220, np.uint8)
+    >>> img[np.abs(yy - 30) <= 2] = 20; img[np.abs(xx - 30) <= 2] = 20  # two straight bars
+    >>> lv = PatchLevels(20.0, 220.0, 120.0, 200.0, 1.0)
+    >>> patch = SimpleNamespace(img=img, R=R, n=n, valid=np.ones((n, n), bool))
+    >>> irregular_bars(patch, lv, (30.0, 30.0), (0.0, np.pi / 2))
+    0.0
+    >>> img[:] = 220; img[np.abs(yy - 30) <= 2] = 20
+    >>> img[np.abs(np.hypot(xx - 42, yy - 30) - 12) <= 2] = 20  # a small ring touching the line: the other "bar"
+    >>> round(irregular_bars(patch, lv, (30.0, 30.0), (0.0, np.pi / 2)), 2)  # its profiles beyond 0.3 radii
+    0.38
+    """
+    step = 0.5 / p.R
+    span = np.arange(-_PROFILE_HALF, _PROFILE_HALF + 0.5 * step, step)
+    mid = len(span) // 2
+    n = p.n
+    offs, widths = [], []
+    for a in angles:
+        ca, sa = math.cos(a), math.sin(a)
+        for sign in (1.0, -1.0):
+            for t in _PROFILE_AT:
+                x = center[0] + (sign * t * ca - span * sa) * p.R
+                y = center[1] + (sign * t * sa + span * ca) * p.R
+                xi, yi = np.rint(x).astype(np.intp), np.rint(y).astype(np.intp)
+                if xi.min() < 0 or yi.min() < 0 or xi.max() >= n or yi.max() >= n or not p.valid[yi, xi].all():
+                    continue  # the profile leaves the frame: not judged
+                dark = p.img[yi, xi] < lv.threshold
+                idx = np.flatnonzero(dark)
+                if not len(idx):
+                    offs.append(math.inf)
+                    widths.append(0.0)
+                    continue
+                k = int(idx[np.argmin(np.abs(idx - mid))])
+                lo = hi = k
+                while lo > 0 and dark[lo - 1]:
+                    lo -= 1
+                while hi < len(dark) - 1 and dark[hi + 1]:
+                    hi += 1
+                offs.append(abs(0.5 * (span[lo] + span[hi])))
+                widths.append(float(span[hi] - span[lo]))
+    if not offs:
+        return 0.0
+    w = np.asarray(widths)
+    med = float(np.median(w))
+    bad = (np.asarray(offs) > _RUN_OFFSET) | (np.abs(w - med) > _RUN_WIDTH * med)
+    return float(np.mean(bad))
