@@ -450,7 +450,8 @@ class Verifier:
         board, the board's margin beyond the ring is white (but for a small thin ring, whose blurred margin reads
         dark in places), and (but for the closing variant) each arm is ink from the crossing to the ring; the lines
         variant's ring (but for a thin ring, a pixel or so in the patch, which reads broken in places) is ink all
-        round."""
+        round, and its bars straight and as wide all along (but on a board lit unevenly: a drone's shadow's arms
+        beside the bars widen their dark runs)."""
         p = self.params
         closing = variant == "closing"
         thin = p.proportions.thin_ring
@@ -461,7 +462,7 @@ class Verifier:
                                                     shape=p.proportions) > p.max_broken_arms)
                     or (margin is not None and dark_margin(patch, lv) > margin)
                     or (variant == "lines" and not thin and ring_gaps(patch, lv, p.proportions) > p.max_ring_gaps)
-                    or (variant == "lines" and p.max_irregular_bars < 1
+                    or (variant == "lines" and p.max_irregular_bars < 1 and not is_shaded(patch)
                         and irregular_bars(patch, lv, c_patch, angles) > p.max_irregular_bars))
 
     @staticmethod

@@ -217,7 +217,8 @@ class DetectorParams:
     #: hypothesised around two touching rings or across a checkerboard; not judged on a thin ring)
     max_irregular_bars: float = 0.5  #: lines: at most this share of the profiles across the arms may find a dark
     #: run off the bar's line or not its width (``verify.whole.irregular_bars``; 0-0.5 on the rendered patterns, 99 %
-    #: at 0.33 or under; 0.44-0.88 on drawn rings whose arcs were read as bars); 1 to not judge
+    #: at 0.33 or under; 0.44-0.88 on drawn rings whose arcs were read as bars); 1 to not judge. Not judged on a
+    #: board lit unevenly (``shade.is_shaded``): a deep drone shadow's arms beside the bars read 0.56-0.62
     max_dark_margin: float = 0.25  #: thinning and lines: at most this share of the board's margin beyond the ring
     #: darker than the ring/board midpoint (``verify.whole.dark_margin``; 0-0.14 on the rendered and real patterns,
     #: 0.35 on a checkerboard)

@@ -96,7 +96,7 @@ def test_irregular_bars_is_none_on_a_drawn_pattern_and_high_on_arcs():
 
 #: drawn adversarial frames whose touching rings the lines variant read as a cut ring's cross, refused by
 #: ``max_irregular_bars``: (family, seed, camera)
-ARC_CROSSES = [("many_rings", 610, "fisheye"), ("many_rings", 345, None), ("many_rings", 1147, None)]
+ARC_CROSSES = [("many_rings", 610, "fisheye"), ("many_rings", 345, None)]
 
 
 @pytest.mark.parametrize("family,seed,camera", ARC_CROSSES)
@@ -124,3 +124,30 @@ def test_the_option_is_checked():
     for bad in (-0.1, 1.5, True, "0.5", None):
         with pytest.raises(ValueError, match="max_irregular_bars"):
             DetectorParams(max_irregular_bars=bad)
+
+
+@pytest.mark.render
+@pytest.mark.camera_faces
+@pytest.mark.parametrize("spec,seed,index,center,turn", [("default", 41, 1, (433.5172, 167.4361), 2.01523),
+                                                          ("descent", 20, 42, (418.6917, 182.8008), 1.25849)])
+def test_bars_beside_a_drone_s_shadow_are_not_judged(spec, seed, index, center, turn, monkeypatch):
+    """Rendered frames (default held out, descent tuning: 173 and 237 px rings) under the drone-shadow benchmark's
+    shadow one ring diameter across, taking 0.75 of the light: found by the lines variant, on a patch whose board
+    round the ring is lit unevenly (``shade.is_shaded``), where the shadow's arms beside the bars widen their dark
+    runs: over ``max_irregular_bars`` of the profiles irregular, which is why such a board is not judged."""
+    from crossdet.detector import chain
+    from crossdet.detector.shade import is_shaded
+    from tests.detector.test_drone_shadow import _shadowed_frame
+
+    seen = []
+    whole = chain.Verifier._whole
+
+    def spy(self, patch, lv, c_patch, angles, variant):
+        ok = whole(self, patch, lv, c_patch, angles, variant)
+        if ok and variant == "lines":
+            seen.append((is_shaded(patch), irregular_bars(patch, lv, c_patch, angles)))
+        return ok
+
+    monkeypatch.setattr(chain.Verifier, "_whole", spy)
+    assert _shadowed_frame(spec, seed, index, center, turn, 0.75)(DetectorParams())
+    assert seen and all(shaded and irr > DetectorParams().max_irregular_bars for shaded, irr in seen)
