@@ -478,6 +478,9 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
     (a patch resampled from the frame, whose corner lies off the frame): an outline touching it is cut there as by
     the binary's own border.
     """
+    if frame_edge is not None and np.shape(frame_edge) != np.shape(binary):
+        raise ValueError(f"frame_edge must be a mask of the binary's shape {np.shape(binary)}, got "
+                         f"{np.shape(frame_edge)}")
     max_res = params.max_fit_residual if max_residual is None else float(max_residual)
     contours, hier = find_contours(binary) if contours is None else contours
     if hier is None:

@@ -46,6 +46,8 @@ def test_a_ring_cut_by_the_frame_edge_inside_the_binary_is_a_cut_ring():
     assert np.hypot(x - 60.0, y - 52.0) < 6.0
     assert abs(max(w, h) / 60.0 - 1.0) < 0.05
     assert [c for c in ring_candidates(b, 0, p, partial=True) if c.partial] == []
+    with pytest.raises(ValueError, match="frame_edge"):
+        ring_candidates(b, 0, p, partial=True, frame_edge=edge[:-1])
 
 
 @pytest.mark.render
