@@ -31,6 +31,7 @@ class RingCandidate:
     hole_fraction: float         #: hole area / ellipse area
     level: int
     partial: bool = False        #: the ring is cut by the frame border (ellipse fitted to the visible arc)
+    edge_cut: bool = False       #: ... by the frame's edge where it runs inside the binary (``frame_edge``)
 
     @property
     def minor_px(self) -> float:
@@ -524,7 +525,7 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
             if got is not None:
                 pts, ell, res = got
                 out.append(RingCandidate(pts * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res, 0.5, level,
-                                         partial=True))
+                                         partial=True, edge_cut=True))
         if not inside and not partial:
             continue  # cut by the border, and no cut rings wanted
         if not inside and edges is not None and not ((edges[0] and x <= 1) or (edges[1] and y <= 1)

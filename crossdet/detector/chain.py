@@ -288,7 +288,7 @@ class Verifier:
 
     def verify_view(self, gray, view, ell_v, variant: str, residual: float, ellipse_px, major_px: float, *,
                      partial: bool, t: dict, t0: float, recentre: bool = True, lit: Patch | None = None,
-                     work: "_Work | None" = None):
+                     strict: bool = False, work: "_Work | None" = None):
         """Patch, levels, cross variant and centre of a ring hypothesis (ellipse in the virtual view).
 
         A border-cut ring's ellipse comes from a short arc and can sit a good part of the radius
@@ -296,6 +296,8 @@ class Verifier:
         hypothesis is moved onto the crossing and verified once more from the start.
         ``lit``: the hypothesis' patch, made already, to be judged divided by its board's white only (``shade``;
         the second look at a shaded patch whose cross passed its variant and failed the whole-cross rules).
+        ``strict``: a ring cut by the frame's edge inside a patch, judged by ``params.edge_cut_max_faults``
+        (``_whole``).
         Returns ``(patch, detection or None)``.
         """
         p = self.params
@@ -320,7 +322,7 @@ class Verifier:
                     work.charge(self.patch_step(variant, major_px))
                 moved = self.verify_view(gray, view, ((float(c_v[0]), float(c_v[1])), axes, ang), variant, residual,
                                          ellipse_px, major_px, partial=True, t=t, t0=clock(), recentre=False,
-                                         work=work)
+                                         strict=strict, work=work)
                 if moved[1] is not None:
                     return moved
                 # the moved patch's outer edge, found again, can put it back where it was: a ring close by and
@@ -397,7 +399,8 @@ class Verifier:
         t["refinement"] += clock() - t1
         if c_patch is None:
             return patch, None
-        if major_px >= p.whole_cross_min_px and not self._whole(patch, lv, c_patch, ev.angles, variant):
+        if major_px >= p.whole_cross_min_px and not self._whole(patch, lv, c_patch, ev.angles, variant,
+                                                                strict=strict):
             # the "bars" go on beyond the ring, or what lies between them is not board: no cross. Unless another
             # pair of the skeleton's lines is the cross (a drone's shadow: its arms, as dark as the ink under it, may
             # be the thinning test's first pair with a bar), or the board is lit unevenly (its rotor disks darken the
@@ -411,7 +414,7 @@ class Verifier:
                 if relit or lit is not None or not {"shade", "shade_rules"} <= p.rescues or not is_shaded(patch):
                     return patch, None
                 return self.verify_view(gray, view, ell_v, variant, residual, ellipse_px, major_px, partial=partial,
-                                        t=t, t0=clock(), recentre=False, lit=patch, work=work)
+                                        t=t, t0=clock(), recentre=False, lit=patch, strict=strict, work=work)
             ev, c_patch = other
         if "edge_refine" in p.rescues and major_px >= p.edge_min_px and ev.bars == 2:
             # a large ring: the bars' edges at full resolution, which a shadow across the pattern does not move
@@ -445,14 +448,18 @@ class Verifier:
             ray=None if ray is None else tuple(float(v) for v in ray),
         )
 
-    def _whole(self, patch: Patch, lv, c_patch, angles, variant: str) -> bool:
+    def _whole(self, patch: Patch, lv, c_patch, angles, variant: str, *, strict: bool = False) -> bool:
         """The whole-cross rules (``verify.whole``): the bars stop at the ring, the quadrants between them are
         board, the board's margin beyond the ring is white (but for a small thin ring, whose blurred margin reads
         dark in places), and (but for the closing variant) each arm is ink from the crossing to the ring; the lines
         variant's ring (but for a thin ring, a pixel or so in the patch, which reads broken in places) is ink all
         round, and its bars straight and as wide all along (but on a board lit unevenly: a drone's shadow's arms
-        beside the bars widen their dark runs)."""
+        beside the bars widen their dark runs). ``strict`` (a ring cut by the frame's edge inside a patch): at most
+        ``edge_cut_max_faults`` dark quadrants and broken arms."""
         p = self.params
+        if strict:
+            k = p.edge_cut_max_faults
+            p = replace(p, max_dark_quadrants=min(p.max_dark_quadrants, k), max_broken_arms=min(p.max_broken_arms, k))
         closing = variant == "closing"
         thin = p.proportions.thin_ring
         margin = None if closing and thin else p.max_dark_margin_closing if closing else p.max_dark_margin
@@ -568,7 +575,7 @@ class Verifier:
             ell_px = fit_ellipse(px)
             variant = self.candidate_variant(min(ell_px[1]), c.partial)
             _, det = self.verify_view(gray, view, ell_v, variant, c.residual, ell_px, max(ell_px[1]),
-                                       partial=c.partial, t=t, t0=t0, work=work)
+                                       partial=c.partial, t=t, t0=t0, strict=c.edge_cut, work=work)
             if det is not None:
                 return det
         return None

@@ -219,6 +219,10 @@ class DetectorParams:
     #: run off the bar's line or not its width (``verify.whole.irregular_bars``; 0-0.5 on the rendered patterns, 99 %
     #: at 0.33 or under; 0.44-0.88 on drawn rings whose arcs were read as bars); 1 to not judge. Not judged on a
     #: board lit unevenly (``shade.is_shaded``): a deep drone shadow's arms beside the bars read 0.56-0.62
+    edge_cut_max_faults: int = 0  #: a ring found cut by the frame's edge inside a cut hypothesis' patch (``nested``,
+    #: ``RingCandidate.edge_cut``), the weakest hypothesis: at most this many dark quadrants and this many broken
+    #: arms (``max_dark_quadrants``, ``max_broken_arms`` when lower). The rendered rings it finds: 0 and 0; touching
+    #: rings' arcs at a frame's edge read as such a ring's cross: 1 and 1
     max_dark_margin: float = 0.25  #: thinning and lines: at most this share of the board's margin beyond the ring
     #: darker than the ring/board midpoint (``verify.whole.dark_margin``; 0-0.14 on the rendered and real patterns,
     #: 0.35 on a checkerboard)
@@ -316,7 +320,7 @@ class DetectorParams:
         if isinstance(wc, bool) or not isinstance(wc, (int, float)) or not math.isfinite(wc) or wc < 0:
             raise ValueError(f"whole_cross_min_px must be a size in pixels >= 0, got {wc!r}")
         for name, most in (("max_continued_arms", 4), ("max_dark_quadrants", 4), ("max_broken_arms", 4),
-                           ("max_ring_gaps", 12)):
+                           ("max_ring_gaps", 12), ("edge_cut_max_faults", 4)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= most:
                 raise ValueError(f"{name} must be an integer in 0..{most}, got {v!r}")

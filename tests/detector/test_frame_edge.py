@@ -41,7 +41,7 @@ def test_a_ring_cut_by_the_frame_edge_inside_the_binary_is_a_cut_ring():
     p = DetectorParams()
     edge = cv2.dilate((~valid).astype(np.uint8), np.ones((3, 3), np.uint8))
     got = [c for c in ring_candidates(b, 0, p, partial=True, frame_edge=edge) if c.partial]
-    assert len(got) == 1
+    assert len(got) == 1 and got[0].edge_cut
     (x, y), (w, h), _ = got[0].ellipse
     assert np.hypot(x - 60.0, y - 52.0) < 6.0
     assert abs(max(w, h) / 60.0 - 1.0) < 0.05
@@ -96,20 +96,28 @@ def test_irregular_bars_is_none_on_a_drawn_pattern_and_high_on_arcs():
     assert irregular_bars(_patch(arcs, R), LV, (c, c), angles) > 0.5
 
 
-#: drawn adversarial frames whose touching rings the lines variant read as a cut ring's cross, refused by
-#: ``max_irregular_bars``: (family, seed, camera)
-ARC_CROSSES = [("many_rings", 610, "fisheye"), ("many_rings", 345, None)]
+#: drawn adversarial frames whose touching rings, cut by the frame's edge inside a patch, the lines variant read
+#: as a cut ring's cross: (family, seed, camera, the rules that refuse it; all of them off, it is reported)
+ARC_CROSSES = [("many_rings", 610, "fisheye", dict(max_irregular_bars=1.0, edge_cut_max_faults=1)),
+               ("many_rings", 345, None, dict(max_irregular_bars=1.0, edge_cut_max_faults=1)),
+               ("many_rings", 78, None, dict(edge_cut_max_faults=1)),
+               ("many_rings", 1526, "fisheye", dict(edge_cut_max_faults=1))]
 
 
-@pytest.mark.parametrize("family,seed,camera", ARC_CROSSES)
-def test_touching_rings_arcs_are_no_bars(family, seed, camera):
-    """Nothing is found on them; with the rule off (``max_irregular_bars=1``) the false pattern is reported."""
+@pytest.mark.parametrize("family,seed,camera,off", ARC_CROSSES)
+def test_touching_rings_arcs_are_no_bars(family, seed, camera, off):
+    """Nothing is found on them; with each rule that refuses it off alone, nothing either; with all of them off,
+    the false pattern is reported. ``edge_cut_max_faults``: the cross of a ring found cut by the frame's edge
+    inside a patch may have no dark quadrant and no broken arm (these have one of each; the rendered rings that
+    path finds, none)."""
     from crossdet.adversarial import adversarial_frame
 
     img = adversarial_frame(family, seed=seed)
     cam = fisheye.default_camera() if camera else None
     assert crossdet.Detector(cam).detect(img) == []
-    assert len(crossdet.Detector(cam, DetectorParams(max_irregular_bars=1.0)).detect(img)) == 1
+    for k, v in off.items():
+        assert crossdet.Detector(cam, DetectorParams(**{k: v})).detect(img) == [] or len(off) == 1
+    assert len(crossdet.Detector(cam, DetectorParams(**off)).detect(img)) == 1
 
 
 def test_a_drawn_pattern_cut_by_the_border_keeps_its_bars():
@@ -122,10 +130,13 @@ def test_a_drawn_pattern_cut_by_the_border_keeps_its_bars():
     assert np.hypot(found[0].center[0] - c[0], found[0].center[1] - c[1]) < 1.0
 
 
-def test_the_option_is_checked():
+def test_the_options_are_checked():
     for bad in (-0.1, 1.5, True, "0.5", None):
         with pytest.raises(ValueError, match="max_irregular_bars"):
             DetectorParams(max_irregular_bars=bad)
+    for bad in (-1, 5, 0.5, True, None):
+        with pytest.raises(ValueError, match="edge_cut_max_faults"):
+            DetectorParams(edge_cut_max_faults=bad)
 
 
 @pytest.mark.render
@@ -144,8 +155,8 @@ def test_bars_beside_a_drone_s_shadow_are_not_judged(spec, seed, index, center, 
     seen = []
     whole = chain.Verifier._whole
 
-    def spy(self, patch, lv, c_patch, angles, variant):
-        ok = whole(self, patch, lv, c_patch, angles, variant)
+    def spy(self, patch, lv, c_patch, angles, variant, **kw):
+        ok = whole(self, patch, lv, c_patch, angles, variant, **kw)
         if ok and variant == "lines":
             seen.append((is_shaded(patch), irregular_bars(patch, lv, c_patch, angles)))
         return ok
