@@ -217,7 +217,7 @@ class DetectorParams:
     #: hypothesised around two touching rings or across a checkerboard; not judged on a thin ring)
     max_irregular_bars: float = 0.5  #: lines: at most this share of the profiles across the arms may find a dark
     #: run off the bar's line or not its width (``verify.whole.irregular_bars``; 0-0.5 on the rendered patterns, 99 %
-    #: at 0.33 or under; 0.44-0.88 on drawn rings whose arcs were read as bars); 1 to not judge. Not judged on a
+    #: at 0.33 or under; 0.38-0.88 on drawn rings whose arcs were read as bars); 1 to not judge. Not judged on a
     #: board lit unevenly (``shade.is_shaded``): a deep drone shadow's arms beside the bars read 0.56-0.62
     edge_cut_max_faults: int = 0  #: a ring found cut by the frame's edge inside a cut hypothesis' patch (``nested``,
     #: ``RingCandidate.edge_cut``), the weakest hypothesis: at most this many dark quadrants and this many broken

@@ -249,7 +249,7 @@ def irregular_bars(p: Patch, lv: PatchLevels, center, angles: tuple[float, float
 
     A pattern's bar is straight and as wide all along. "Bars" read from the arcs of other rings crossing or
     touching the ring curve away from a straight line and widen where two arcs meet: on the drawn rings that the
-    lines variant took for crosses, 0.44-0.88 of the profiles; on the rendered patterns it found, 0.5 at most
+    lines variant took for crosses, 0.38-0.88 of the profiles; on the rendered patterns it found, 0.5 at most
     (99 % at 0.33 or under). Each profile (every half pixel, ``_PROFILE_HALF`` ring radii to either side) takes the
     dark run (below ``lv.threshold``) nearest the line, or none; a profile is irregular when that run is centred
     more than ``_RUN_OFFSET`` ring radii off the line or its width is more than ``_RUN_WIDTH`` of the median run's
