@@ -514,14 +514,14 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
         if max(w, h) < min_px or max(w, h) > max_box:
             continue
         inside = x > 1 and y > 1 and x + w < W - 1 and y + h < H - 1
+        res_lim = max_res if max(w, h) * scale >= 40 else params.max_fit_residual  # bent: large rings only
         if inside and frame_edge is not None and partial and frame_edge[y:y + h, x:x + w].any() \
                 and frame_edge[cnt[:, 0, 1], cnt[:, 0, 0]].any():
             # reaches the frame's edge inside the binary: a cut ring if its arcs say so, and also tested as any
             # other outline (a whole ring that touches the edge)
             if work is not None and not work.afford("cut_fit"):
                 break
-            got = _partial_ring(cnt[:, 0, :].astype(np.float64), W, H, params,
-                                max_res if max(w, h) * scale >= 40 else params.max_fit_residual, frame_edge=frame_edge)
+            got = _partial_ring(cnt[:, 0, :].astype(np.float64), W, H, params, res_lim, frame_edge=frame_edge)
             if got is not None:
                 pts, ell, res = got
                 out.append(RingCandidate(pts * scale + [ox, oy], _to_level0(ell, scale, ox, oy), res, 0.5, level,
@@ -538,7 +538,6 @@ def ring_candidates(binary: np.ndarray, level: int, params: DetectorParams, *,
                 else None  # a broken ring's arcs: as many fits as a cut ring's
             if step is not None and not work.afford(step):
                 break  # the budget is spent: no more outlines are tested
-        res_lim = max_res if max(w, h) * scale >= 40 else params.max_fit_residual  # bent: large rings only
         if not inside:
             if partial:
                 got = _partial_ring(cnt[:, 0, :].astype(np.float64), W, H, params, res_lim)

@@ -457,16 +457,16 @@ class Verifier:
         beside the bars widen their dark runs). ``strict`` (a ring cut by the frame's edge inside a patch): at most
         ``edge_cut_max_faults`` dark quadrants and broken arms."""
         p = self.params
+        most_dark, most_broken = p.max_dark_quadrants, p.max_broken_arms
         if strict:
-            k = p.edge_cut_max_faults
-            p = replace(p, max_dark_quadrants=min(p.max_dark_quadrants, k), max_broken_arms=min(p.max_broken_arms, k))
+            most_dark, most_broken = min(most_dark, p.edge_cut_max_faults), min(most_broken, p.edge_cut_max_faults)
         closing = variant == "closing"
         thin = p.proportions.thin_ring
         margin = None if closing and thin else p.max_dark_margin_closing if closing else p.max_dark_margin
         return not (continued_arms(patch, lv, angles, depth=p.continued_arm_depth) > p.max_continued_arms
-                    or dark_quadrants(patch, lv, c_patch, angles, depth=p.dark_quadrant_depth) > p.max_dark_quadrants
+                    or dark_quadrants(patch, lv, c_patch, angles, depth=p.dark_quadrant_depth) > most_dark
                     or (not closing and broken_arms(patch, lv, c_patch, angles, depth=p.broken_arm_depth,
-                                                    shape=p.proportions) > p.max_broken_arms)
+                                                    shape=p.proportions) > most_broken)
                     or (margin is not None and dark_margin(patch, lv) > margin)
                     or (variant == "lines" and not thin and ring_gaps(patch, lv, p.proportions) > p.max_ring_gaps)
                     or (variant == "lines" and p.max_irregular_bars < 1 and not is_shaded(patch)
